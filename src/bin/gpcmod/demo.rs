@@ -1,0 +1,78 @@
+//! `gpcmod demo`: the plants on their default settings.
+
+use crate::cli_error::Result;
+use crate::output::write_atomic;
+use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, ArxPlant};
+use clap::Args;
+use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
+use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
+use gpcmod::plant::hydraulic_linear::Link;
+use gpcmod::plant::{open_loop, ParameterSource, Plant};
+use gpcmod::units::pa_to_kgf_cm2;
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct DemoArgs {
+    /// Where the demo writes its traces.
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
+}
+
+pub fn run(args: &DemoArgs) -> Result<()> {
+    println!("== Cantilever modes of the thesis's arm (Appendix B, computed) ==");
+    print_modes(&physics_mode_rows(5)?);
+
+    println!("\n== Flexible link, sampled at h = 0.01 s (eqs 3.19-3.23) ==");
+    let h = 0.01;
+    for modes in 0..=2 {
+        for source in [ParameterSource::Thesis, ParameterSource::Physics] {
+            print_arx(&arx_model(ArxPlant::FlexibleLink, source, modes, h, 0.05, Link::Two)?);
+        }
+        let model = FlexibleLinkConfig { modes, ..Default::default() }.model()?;
+        let w = model.coupled_frequencies()?;
+        if !w.is_empty() {
+            let nyquist = std::f64::consts::PI / h;
+            let list: Vec<String> = w.iter().map(|w| format!("{w:.0}")).collect();
+            println!("  hub-coupled mode frequencies [rad/s]: {} (Nyquist π/h = {nyquist:.0}: they alias)", list.join(", "));
+        }
+    }
+
+    println!("\n== Linearised hydraulic joint, h = 0.005 s (eq. 4.21) ==");
+    print_arx(&arx_model(ArxPlant::HydraulicLinear, ParameterSource::Thesis, 0, 0.005, 0.0, Link::Two)?);
+    print_arx(&arx_model(ArxPlant::HydraulicLinear, ParameterSource::Physics, 0, 0.005, 0.0, Link::Two)?);
+
+    println!("\n== Open loop, 2 s ==");
+    let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), h)?;
+    run_trace(&mut link, 200, |k, u| u[0] = if k < 50 { 0.1 } else { 0.0 }, &args.out.join("flexible_link.csv"))?;
+    let mut arm = HydraulicArm::new(HydraulicArmConfig::default())?;
+    run_trace(&mut arm, 400, |k, u| u[0] = if k < 50 { 0.0001 } else { 0.0 }, &args.out.join("hydraulic_arm.csv"))?;
+    let p = arm.pressures();
+    println!(
+        "  hydraulic arm after a 0.25 s, 0.01 cm spool pulse on joint 1: θ1 = {:.4} rad, θ2 = {:.4} rad, P1 in/out = {:.1}/{:.1} kgf/cm²",
+        arm.angles()[0],
+        arm.angles()[1],
+        pa_to_kgf_cm2(p[0]),
+        pa_to_kgf_cm2(p[1])
+    );
+    Ok(())
+}
+
+fn run_trace(plant: &mut dyn Plant, steps: usize, input: impl FnMut(usize, &mut [f64]), path: &std::path::Path) -> Result<()> {
+    let mut header = vec!["t".to_string()];
+    header.extend(plant.input_names());
+    header.extend(plant.output_names());
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(steps);
+    open_loop(plant, steps, input, |r| rows.push(r.to_vec()))?;
+    write_atomic(path, |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record(&header)?;
+        for r in &rows {
+            csv.write_record(r.iter().map(|v| v.to_string()))?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    let last = rows.last().map(|r| r[1 + plant.input_names().len()]).unwrap_or(0.0);
+    println!("  wrote {} ({} samples; final {} = {last:.5})", path.display(), steps, header[1 + plant.input_names().len()]);
+    Ok(())
+}

@@ -1,0 +1,41 @@
+//! `gpcmod`: the command-line shell around the library.
+
+mod cli_error;
+mod demo;
+mod output;
+mod plant_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Adaptive GPC with on-line model order determination: plants, models, simulations.
+#[derive(Parser)]
+#[command(name = "gpcmod", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the built-in demonstration on default settings (writes under out/demo/).
+    Demo(demo::DemoArgs),
+    /// Plant models: modal data, sampled ARX models, open-loop simulation.
+    #[command(subcommand)]
+    Plant(plant_cmd::PlantCommand),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
+        Command::Plant(cmd) => plant_cmd::run(cmd),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

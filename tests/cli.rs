@@ -1,0 +1,103 @@
+//! The `gpcmod plant …` contract: JSON shapes, printed numbers, and clear
+//! errors with a non-zero exit for bad input.
+
+use std::process::Command;
+
+fn gpcmod(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gpcmod")).args(args).output().expect("run gpcmod")
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = gpcmod(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+fn fails_naming(args: &[&str], needle: &str) {
+    let out = gpcmod(args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(needle), "{args:?}: stderr does not name `{needle}`: {err}");
+}
+
+#[test]
+fn plant_modes_json_has_the_table_b1_fields() {
+    let v = json(&["plant", "modes", "--count", "5", "--json"]);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 5);
+    for key in ["bl", "omega", "delta", "d", "i1", "i2", "i3"] {
+        assert!(rows.iter().all(|r| r[key].is_number()), "{key}");
+    }
+    assert!((rows[0]["bl"].as_f64().unwrap() - 1.8751).abs() < 1e-4);
+    // The printed table, blanks as null.
+    let v = json(&["plant", "modes", "--count", "3", "--source", "thesis", "--json"]);
+    assert!(v[2]["i2"].is_null());
+    assert_eq!(v[2]["i1"].as_f64().unwrap(), 0.00138);
+}
+
+#[test]
+fn plant_arx_flexible_link_reproduces_eq_3_20() {
+    let v = json(&["plant", "arx", "flexible-link", "--modes", "1", "--h", "0.01", "--source", "thesis", "--json"]);
+    assert_eq!(v["order"], 4);
+    assert_eq!(v["h"].as_f64().unwrap(), 0.01);
+    let a: Vec<f64> = v["a"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(a[0], 1.0);
+    // A = 1 + a₁q⁻¹ + …: the printed y-coefficients with the opposite sign.
+    for (a, printed) in a[1..].iter().zip([3.1423, -4.1531, 2.8781, -0.8673]) {
+        assert!((a + printed).abs() <= 0.5e-4);
+    }
+    assert_eq!(v["b"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn plant_arx_hydraulic_linear_reproduces_eq_4_21() {
+    let v = json(&["plant", "arx", "hydraulic-linear", "--h", "0.005", "--source", "thesis", "--json"]);
+    assert_eq!(v["order"], 3);
+    let a1 = v["a"][1].as_f64().unwrap();
+    assert!((a1 + 2.9326).abs() <= 0.5e-4);
+    let phys = json(&["plant", "arx", "hydraulic-linear", "--h", "0.005", "--link", "1", "--json"]);
+    assert_eq!(phys["source"], "physics");
+}
+
+#[test]
+fn plant_simulate_writes_a_trace() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-cli-sim-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = gpcmod(&["plant", "simulate", "flexible-link", "--input", "square", "--duration", "1", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), "t,tau,y_tip,theta,q1,q2");
+    assert_eq!(lines.count(), 100);
+    let out = gpcmod(&["plant", "simulate", "hydraulic-arm", "--input", "prbs", "--joint", "both", "--servo-valve", "--duration", "0.5", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    assert!(text.starts_with("t,xv1,xv2,theta1,theta2,p1_in,p1_out,p2_in,p2_out,omega1,omega2\n"));
+    assert_eq!(text.lines().count(), 101);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_is_named_and_fails() {
+    fails_naming(&["plant", "arx", "flexible-link", "--h", "-0.01"], "`h`");
+    fails_naming(&["plant", "arx", "flexible-link", "--h", "NaN"], "`h`");
+    fails_naming(&["plant", "arx", "flexible-link", "--modes", "6"], "`modes`");
+    fails_naming(&["plant", "arx", "flexible-link", "--source", "bogus"], "--source");
+    fails_naming(&["plant", "arx", "flexible-link", "--damping", "-1"], "`damping`");
+    fails_naming(&["plant", "arx", "hydraulic-linear", "--link", "3"], "--link");
+    fails_naming(&["plant", "modes", "--count", "6"], "--count");
+}
+
+#[test]
+fn a_failed_simulation_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-cli-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    fails_naming(&["plant", "simulate", "flexible-link", "--modes", "9", "--out", dir.to_str().unwrap()], "`modes`");
+    fails_naming(&["plant", "simulate", "flexible-link", "--amplitude", "inf", "--out", dir.to_str().unwrap()], "`amplitude`");
+    fails_naming(&["plant", "simulate", "hydraulic-arm", "--supply-pressure", "-5", "--out", dir.to_str().unwrap()], "supply_pressure");
+    fails_naming(&["plant", "simulate", "flexible-link", "--duration", "0", "--out", dir.to_str().unwrap()], "--duration");
+    assert!(!dir.join("trace.csv").exists());
+    if dir.exists() {
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no stray temporary files");
+    }
+}
