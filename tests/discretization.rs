@@ -1,6 +1,6 @@
 //! Exact sampling against analytic models, through one harness: every case
-#![allow(clippy::needless_range_loop)]
 //! gives A, B and the closed-form Φ(h), Γ(h).
+#![allow(clippy::needless_range_loop)]
 
 use approx::assert_relative_eq;
 use faer::Mat;
