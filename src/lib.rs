@@ -17,10 +17,18 @@
 // over several equal-length buffers read better than zipped iterators here.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+pub mod adaptive;
+pub mod closed_loop;
+pub mod cost;
+pub mod diophantine;
 pub mod discrete;
 pub mod error;
+pub mod gpc;
 pub mod ode;
 pub mod plant;
+pub mod poles;
+pub mod rls;
+pub mod scenario;
 pub mod signal;
 pub mod units;
 

@@ -101,3 +101,49 @@ fn a_failed_simulation_writes_nothing() {
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no stray temporary files");
     }
 }
+
+#[test]
+fn scenarios_lists_the_figures() {
+    let out = gpcmod(&["scenarios"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in ["fig3.2", "fig3.7", "fig4.4", "fig5.22"] {
+        assert!(text.lines().any(|l| l.starts_with(name)), "{name} missing:\n{text}");
+    }
+}
+
+#[test]
+fn simulate_writes_trace_summary_and_plot() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-cli-closed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = gpcmod(&["simulate", "fig4.4", "--duration", "1", "--set", "gpc2.lambda=0.1", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    assert!(trace.starts_with("t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,order_1,N2_1,w_2,"));
+    assert_eq!(trace.lines().count(), 201);
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in ["diverged", "rms_error_last_2s", "max_abs_error", "final_order", "steps", "loops", "stop_reason"] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(summary["steps"], 200);
+    assert_eq!(summary["loops"].as_array().unwrap().len(), 2);
+    assert_eq!(summary["config"]["loops"][1]["controller"]["gpc"]["lambda"], 0.1);
+    let svg = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("model order"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn simulate_rejects_bad_input_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-cli-closed-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    fails_naming(&["simulate", "fig9.9", "--out", d], "fig3.2");
+    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lamda=1", "--out", d], "gpc.lamda");
+    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lambda", "--out", d], "key=value");
+    fails_naming(&["simulate", "fig3.2", "--set", "gpc.nu=50", "--out", d], "gpc.nu");
+    fails_naming(&["simulate", "fig3.2", "--set", "estimator.order=0", "--out", d], "estimator.order");
+    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lambda=-1", "--out", d], "gpc.lambda");
+    fails_naming(&["simulate", "fig3.2", "--duration", "-1", "--out", d], "duration");
+    assert!(!dir.join("trace.csv").exists() && !dir.join("summary.json").exists() && !dir.join("plot.svg").exists());
+}

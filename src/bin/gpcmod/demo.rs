@@ -3,6 +3,8 @@
 use crate::cli_error::Result;
 use crate::output::write_atomic;
 use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, ArxPlant};
+use crate::sim_cmd;
+use gpcmod::closed_loop::simulate;
 use clap::Args;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
@@ -19,6 +21,49 @@ pub struct DemoArgs {
 }
 
 pub fn run(args: &DemoArgs) -> Result<()> {
+    plants(args)?;
+    closed_loop(args)
+}
+
+/// fig3.2 (correct order) and fig3.7 (under-modelled) side by side.
+fn closed_loop(args: &DemoArgs) -> Result<()> {
+    println!("\n== Adaptive GPC on the 2-mode flexible link: correct vs under-modelled estimator ==");
+    let names = ["fig3.2", "fig3.7"];
+    let mut rows: Vec<(String, Vec<String>)> = vec![];
+    let labels = ["estimator order", "diverged", "diverged at [s]", "RMS error, last 2 s", "max |error|", "overshoot", "final J", "largest closed-loop |pole|", "plot"];
+    for l in labels {
+        rows.push((l.to_string(), vec![]));
+    }
+    for name in names {
+        let s = sim_cmd::configure(name, &[], None)?;
+        let o = simulate(&s.config)?;
+        let dir = args.out.join(name);
+        sim_cmd::write_outputs(&s, &o, &dir)?;
+        let m = &o.summary;
+        let l = &m.loops[0];
+        let vals = [
+            m.final_order.to_string(),
+            m.diverged.to_string(),
+            m.diverged_at.map_or("-".into(), |t| format!("{t:.2}")),
+            format!("{:.2e}", m.rms_error_last_2s),
+            format!("{:.3}", m.max_abs_error),
+            format!("{:.1} %", 100.0 * l.overshoot),
+            format!("{:.2e}", l.final_j),
+            l.poles.first().map_or("-".into(), |p| format!("{:.4}", p.modulus)),
+            dir.join("plot.svg").display().to_string(),
+        ];
+        for (row, v) in rows.iter_mut().zip(vals) {
+            row.1.push(v);
+        }
+    }
+    println!("{:28} {:>28} {:>28}", "", names[0], names[1]);
+    for (label, vals) in rows {
+        println!("{label:28} {:>28} {:>28}", vals[0], vals[1]);
+    }
+    Ok(())
+}
+
+fn plants(args: &DemoArgs) -> Result<()> {
     println!("== Cantilever modes of the thesis's arm (Appendix B, computed) ==");
     print_modes(&physics_mode_rows(5)?);
 
@@ -43,9 +88,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 
     println!("\n== Open loop, 2 s ==");
     let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), h)?;
-    run_trace(&mut link, 200, |k, u| u[0] = if k < 50 { 0.1 } else { 0.0 }, &args.out.join("flexible_link.csv"))?;
+    run_trace(&mut link, 200, |k, u| u[0] = if k < 50 { 0.1 } else { 0.0 }, &args.out.join("open-loop").join("flexible_link.csv"))?;
     let mut arm = HydraulicArm::new(HydraulicArmConfig::default())?;
-    run_trace(&mut arm, 400, |k, u| u[0] = if k < 50 { 0.0001 } else { 0.0 }, &args.out.join("hydraulic_arm.csv"))?;
+    run_trace(&mut arm, 400, |k, u| u[0] = if k < 50 { 0.0001 } else { 0.0 }, &args.out.join("open-loop").join("hydraulic_arm.csv"))?;
     let p = arm.pressures();
     println!(
         "  hydraulic arm after a 0.25 s, 0.01 cm spool pulse on joint 1: θ1 = {:.4} rad, θ2 = {:.4} rad, P1 in/out = {:.1}/{:.1} kgf/cm²",

@@ -4,6 +4,8 @@ mod cli_error;
 mod demo;
 mod output;
 mod plant_cmd;
+mod plot;
+mod sim_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +25,10 @@ enum Command {
     /// Plant models: modal data, sampled ARX models, open-loop simulation.
     #[command(subcommand)]
     Plant(plant_cmd::PlantCommand),
+    /// List the built-in closed-loop scenarios (one per thesis figure).
+    Scenarios,
+    /// Run a closed-loop scenario; writes DIR/trace.csv, DIR/summary.json, DIR/plot.svg.
+    Simulate(sim_cmd::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +36,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Plant(cmd) => plant_cmd::run(cmd),
+        Command::Scenarios => sim_cmd::list(),
+        Command::Simulate(args) => sim_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,25 +6,60 @@ use std::path::{Path, PathBuf};
 
 use crate::cli_error::{CliError, Result};
 
+/// Several files written to temporary names and renamed into place only
+/// when all of them are complete: a failure part-way leaves none of them.
+#[derive(Default)]
+pub struct Staged {
+    files: Vec<(PathBuf, PathBuf)>,
+}
+
+impl Staged {
+    /// Writes the content of `path` to a temporary sibling.
+    pub fn write(&mut self, path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let result = (|| {
+            let file = fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
+            let mut w = BufWriter::new(file);
+            fill(&mut w)?;
+            w.flush().map_err(|e| CliError::io(&tmp, e))?;
+            Ok(())
+        })();
+        match result {
+            Ok(()) => {
+                self.files.push((tmp, path.to_path_buf()));
+                Ok(())
+            }
+            Err(e) => {
+                let _ = fs::remove_file(&tmp);
+                Err(e)
+            }
+        }
+    }
+
+    /// Renames every staged file into place.
+    pub fn commit(mut self) -> Result<()> {
+        for (tmp, path) in std::mem::take(&mut self.files) {
+            fs::rename(&tmp, &path).map_err(|e| CliError::io(&path, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.files {
+            let _ = fs::remove_file(tmp);
+        }
+    }
+}
+
 /// Writes `path` through a temporary sibling and renames it into place, so
 /// that an error part-way leaves no file at `path`.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let file = fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
-        let mut w = BufWriter::new(file);
-        fill(&mut w)?;
-        w.flush().map_err(|e| CliError::io(&tmp, e))?;
-        Ok(())
-    })();
-    match result {
-        Ok(()) => fs::rename(&tmp, path).map_err(|e| CliError::io(path, e)),
-        Err(e) => {
-            let _ = fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    let mut staged = Staged::default();
+    staged.write(path, fill)?;
+    staged.commit()
 }

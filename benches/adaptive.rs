@@ -1,0 +1,49 @@
+//! Adaptive GPC step and a full closed-loop scenario (issue targets: order
+//! 10 / N2 100 / Nu 3 ≤ 5 µs; order 6 / N2 20 / Nu 1 ≤ 1 µs; 10 s
+//! flexible-link scenario ≤ 20 ms).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
+use gpcmod::closed_loop::simulate;
+use gpcmod::gpc::GpcConfig;
+use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
+use gpcmod::plant::Plant;
+use gpcmod::rls::RlsConfig;
+use std::hint::black_box;
+
+fn adaptive_step(c: &mut Criterion) {
+    for (name, order, n2, nu, modes) in [("adaptive_step_order6_n2_20_nu1", 6usize, 20usize, 1usize, 2usize), ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4)] {
+        let cfg = AdaptiveGpcConfig {
+            h: 0.01,
+            estimator: RlsConfig { order, p0: 1e3, max_trace: 1e12, ..Default::default() },
+            gpc: GpcConfig { n1: 1, n2, nu, lambda: 1e-3 },
+            u_min: -50.0,
+            u_max: 50.0,
+            ..Default::default()
+        };
+        let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
+        let mut link = FlexibleLink::new(&FlexibleLinkConfig { modes, ..Default::default() }, 0.01).unwrap();
+        let w = vec![0.1; n2];
+        let mut y = [0.0; 8];
+        let mut k = 0u64;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                // The plant keeps the regressor realistic; its cost (~50 ns) is
+                // measured separately in benches/plants.rs.
+                k += 1;
+                link.outputs(&mut y);
+                let wk = if (k / 300) % 2 == 0 { 0.1 } else { -0.1 };
+                let s = ctrl.step(black_box(y[0]), wk, &w).unwrap();
+                link.step(&[s.u]).unwrap();
+            })
+        });
+    }
+}
+
+fn scenario(c: &mut Criterion) {
+    let cfg = gpcmod::scenario::find("fig3.2").unwrap().config;
+    c.bench_function("scenario_fig3.2_10s", |b| b.iter(|| simulate(black_box(&cfg)).unwrap()));
+}
+
+criterion_group!(benches, adaptive_step, scenario);
+criterion_main!(benches);

@@ -1,0 +1,301 @@
+//! The adaptive controller: RLS estimator + GPC law, with input and rate
+//! limits and the on-line N2 schedule of thesis 4.3.3. No I/O, no allocation
+//! per step.
+//!
+//! Each sample t: (1) the estimator takes y(t) (eqs 5.6–5.9) and the cost
+//! function J, J̇ is updated (5.1, 5.29); (2) GPC computes Δu(t) from the new
+//! model (2.12); (3) u(t) = clip(u(t−1) + clip(Δu, ±du_max), u_min, u_max);
+//! (4) the *applied* u(t) and Δu(t) go into the estimator's regressor and the
+//! controller's Δu history, so that limits never wind the loop up.
+//!
+//! **N2 schedule** (thesis 4.3.3: a low N2 for a fast transient, then a
+//! larger one against overshoot): at every setpoint change N2 returns to
+//! `gpc.n2`; it switches to `n2_final` when the rule fires — a time since the
+//! change, or the tracking error falling below a fraction of the step.
+
+use crate::cost::EstimatorCost;
+use crate::error::{positive, Error, Result};
+use crate::gpc::{Gpc, GpcConfig};
+use crate::rls::{Rls, RlsConfig, MAX_ORDER};
+use serde::Serialize;
+
+/// When the N2 schedule switches from `gpc.n2` to `n2_final`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "rule", rename_all = "kebab-case")]
+pub enum N2Switch {
+    /// This many seconds after the last setpoint change.
+    AfterTime {
+        /// Seconds.
+        seconds: f64,
+    },
+    /// When |w − y| falls below `fraction` of the last setpoint step.
+    TrackingError {
+        /// Fraction in (0, 1).
+        fraction: f64,
+    },
+}
+
+/// On-line change of the output horizon N2 (thesis 4.3.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct N2Schedule {
+    /// The larger N2 used once the transient is over.
+    pub n2_final: usize,
+    /// When to switch.
+    pub switch: N2Switch,
+}
+
+/// Configuration of the adaptive controller. `Default`: h = 0.01 s, default
+/// estimator and GPC, no limits, no N2 schedule.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AdaptiveGpcConfig {
+    /// Sample period h \[s\] (also ΔT of J̇, eq. 5.29). Default 0.01.
+    pub h: f64,
+    /// Estimator.
+    pub estimator: RlsConfig,
+    /// GPC law; `gpc.n2` is the initial N2 of a schedule.
+    pub gpc: GpcConfig,
+    /// Optional N2 schedule. Default none.
+    pub n2_schedule: Option<N2Schedule>,
+    /// Lower input limit. Default −∞.
+    pub u_min: f64,
+    /// Upper input limit. Default +∞.
+    pub u_max: f64,
+    /// Rate limit |Δu| ≤ du_max per sample. Default +∞.
+    pub du_max: f64,
+}
+
+impl Default for AdaptiveGpcConfig {
+    fn default() -> Self {
+        AdaptiveGpcConfig {
+            h: 0.01,
+            estimator: RlsConfig::default(),
+            gpc: GpcConfig::default(),
+            n2_schedule: None,
+            u_min: f64::NEG_INFINITY,
+            u_max: f64::INFINITY,
+            du_max: f64::INFINITY,
+        }
+    }
+}
+
+impl AdaptiveGpcConfig {
+    /// Checks every parameter, naming the offending one.
+    pub fn validate(&self) -> Result<()> {
+        positive("h", self.h)?;
+        self.estimator.validate()?;
+        self.gpc.validate()?;
+        if self.u_min.is_nan() || self.u_max.is_nan() || !(self.u_min < self.u_max) {
+            return Err(Error::invalid("u_min", self.u_min, format!("must be < u_max = {}", self.u_max)));
+        }
+        if !(self.du_max > 0.0) {
+            return Err(Error::invalid("du_max", self.du_max, "must be > 0"));
+        }
+        if let Some(s) = self.n2_schedule {
+            GpcConfig { n2: s.n2_final, ..self.gpc }.validate().map_err(|_| Error::invalid("n2_final", s.n2_final, format!("must be ≥ gpc.n1 and give gpc.nu = {} room", self.gpc.nu)))?;
+            match s.switch {
+                N2Switch::AfterTime { seconds } => {
+                    crate::error::non_negative("n2_switch.seconds", seconds)?;
+                }
+                N2Switch::TrackingError { fraction } => {
+                    if !(fraction > 0.0 && fraction < 1.0) {
+                        return Err(Error::invalid("n2_switch.fraction", fraction, "must be in (0, 1)"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Largest N2 the controller may use (setpoint preview length).
+    pub fn max_n2(&self) -> usize {
+        self.n2_schedule.map_or(self.gpc.n2, |s| s.n2_final.max(self.gpc.n2))
+    }
+}
+
+/// What the controller did at one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControlStep {
+    /// Applied input u(t).
+    pub u: f64,
+    /// Applied increment Δu(t) = u(t) − u(t−1).
+    pub du: f64,
+    /// Estimator's a-priori prediction ŷ(t).
+    pub yhat: f64,
+    /// Prediction error y(t) − ŷ(t).
+    pub error: f64,
+    /// Estimator cost J(t) (eq. 5.1).
+    pub j: f64,
+    /// Its slope J̇(t) (eq. 5.29).
+    pub j_dot: f64,
+    /// GPC cost (eq. 2.7) of this sample's optimal plan.
+    pub gpc_cost: f64,
+    /// Model order in use.
+    pub order: usize,
+    /// N2 in use.
+    pub n2: usize,
+}
+
+/// Past samples kept for resizing: enough for the largest order.
+const HISTORY: usize = MAX_ORDER + 1;
+
+/// RLS + GPC.
+#[derive(Debug, Clone)]
+pub struct AdaptiveGpc {
+    cfg: AdaptiveGpcConfig,
+    rls: Rls,
+    gpc: Gpc,
+    /// y(t), y(t−1), … (newest first).
+    y_hist: Vec<f64>,
+    /// u(t−1), u(t−2), … (newest first).
+    u_hist: Vec<f64>,
+    /// Δu(t−1), Δu(t−2), …
+    du_hist: Vec<f64>,
+    u_prev: f64,
+    cost: EstimatorCost,
+    gpc_cost_total: f64,
+    w_prev: Option<f64>,
+    step_size: f64,
+    since_change: f64,
+    n2_now: usize,
+}
+
+impl AdaptiveGpc {
+    /// A controller at rest (u = 0, histories zero).
+    pub fn new(cfg: AdaptiveGpcConfig) -> Result<Self> {
+        cfg.validate()?;
+        let n = cfg.estimator.order;
+        let rls = Rls::new(cfg.estimator.clone())?;
+        let mut gpc = Gpc::new(cfg.gpc, n, n)?;
+        gpc.set_config(GpcConfig { n2: cfg.max_n2(), ..cfg.gpc })?;
+        gpc.set_config(cfg.gpc)?;
+        Ok(AdaptiveGpc {
+            n2_now: cfg.gpc.n2,
+            rls,
+            gpc,
+            y_hist: vec![0.0; HISTORY],
+            u_hist: vec![0.0; HISTORY],
+            du_hist: vec![0.0; HISTORY],
+            u_prev: 0.0,
+            cost: EstimatorCost::default(),
+            gpc_cost_total: 0.0,
+            w_prev: None,
+            step_size: 0.0,
+            since_change: 0.0,
+            cfg,
+        })
+    }
+
+    /// The configuration (its estimator order follows [`set_order`](Self::set_order)).
+    pub fn config(&self) -> &AdaptiveGpcConfig {
+        &self.cfg
+    }
+
+    /// The estimator.
+    pub fn estimator(&self) -> &Rls {
+        &self.rls
+    }
+
+    /// Current model order.
+    pub fn order(&self) -> usize {
+        self.rls.order()
+    }
+
+    /// Estimator cost so far.
+    pub fn cost(&self) -> EstimatorCost {
+        self.cost
+    }
+
+    /// Accumulated GPC cost Σ J_gpc.
+    pub fn gpc_cost_total(&self) -> f64 {
+        self.gpc_cost_total
+    }
+
+    /// Last applied input.
+    pub fn last_input(&self) -> f64 {
+        self.u_prev
+    }
+
+    /// Changes the model order on line (the estimator keeps the shared
+    /// coefficients, see [`Rls::resize`]); the regressor is rebuilt from the
+    /// controller's own history, so the next prediction uses the true past.
+    /// u and Δu are untouched: the change is bumpless in the input.
+    pub fn set_order(&mut self, order: usize) -> Result<()> {
+        self.rls.resize(order)?;
+        // y_hist[0] is y(t) of the last step, already pushed into φ.
+        self.rls.set_history(&self.y_hist[..order], &self.u_hist[..order]);
+        self.cfg.estimator.order = order;
+        Ok(())
+    }
+
+    /// Restarts the accumulated cost functions (e.g. at an order change).
+    pub fn reset_cost(&mut self) {
+        self.cost.reset();
+    }
+
+    /// One sample: measurement `y` = y(t), current setpoint `w_now` = w(t),
+    /// future setpoints `w_future` = [w(t+1), …] (at least
+    /// [`AdaptiveGpcConfig::max_n2`] values).
+    pub fn step(&mut self, y: f64, w_now: f64, w_future: &[f64]) -> Result<ControlStep> {
+        if !w_now.is_finite() {
+            return Err(Error::NonFiniteInput { name: "w", value: w_now });
+        }
+        if let Some(v) = w_future.iter().find(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteInput { name: "w", value: *v });
+        }
+        let est = self.rls.observe(y)?;
+        self.cost.push(est.error, self.cfg.h);
+        self.y_hist.rotate_right(1);
+        self.y_hist[0] = y;
+        self.update_n2(y, w_now)?;
+        let n = self.rls.order();
+        let plan = self.gpc.compute(self.rls.a(), self.rls.b(), &self.y_hist[..n + 1], &self.du_hist[..n], w_future)?;
+        let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
+        let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
+        let du = u - self.u_prev;
+        self.rls.push(y, u);
+        self.u_hist.rotate_right(1);
+        self.u_hist[0] = u;
+        self.du_hist.rotate_right(1);
+        self.du_hist[0] = du;
+        self.u_prev = u;
+        self.gpc_cost_total += plan.cost;
+        Ok(ControlStep {
+            u,
+            du,
+            yhat: est.yhat,
+            error: est.error,
+            j: self.cost.j,
+            j_dot: self.cost.j_dot,
+            gpc_cost: plan.cost,
+            order: n,
+            n2: self.n2_now,
+        })
+    }
+
+    fn update_n2(&mut self, y: f64, w: f64) -> Result<()> {
+        let Some(s) = self.cfg.n2_schedule else { return Ok(()) };
+        // The first sample counts as a setpoint change from the current output.
+        let changed = self.w_prev.is_none_or(|wp| wp != w);
+        if changed {
+            self.step_size = (w - self.w_prev.unwrap_or(y)).abs();
+            self.since_change = 0.0;
+        } else {
+            self.since_change += self.cfg.h;
+        }
+        self.w_prev = Some(w);
+        let target = if changed {
+            self.cfg.gpc.n2
+        } else {
+            let fire = match s.switch {
+                N2Switch::AfterTime { seconds } => self.since_change >= seconds,
+                N2Switch::TrackingError { fraction } => (w - y).abs() <= fraction * self.step_size,
+            };
+            if fire { s.n2_final } else { self.n2_now }
+        };
+        if target != self.n2_now {
+            self.n2_now = target;
+            self.gpc.set_config(GpcConfig { n2: target, ..self.cfg.gpc })?;
+        }
+        Ok(())
+    }
+}

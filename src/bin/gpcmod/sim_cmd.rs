@@ -1,0 +1,179 @@
+//! `gpcmod scenarios` and `gpcmod simulate`: the closed-loop built-ins.
+
+use crate::cli_error::{CliError, Result};
+use crate::output::Staged;
+use crate::plot::{render_panels, Panel, Series};
+use clap::Args;
+use gpcmod::closed_loop::{simulate, Outcome, Summary};
+use gpcmod::scenario::{self, Expectation, Scenario};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+#[command(after_help = "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):\n  plant.modes plant.source plant.damping plant.hub_inertia plant.supply_pressure plant.linear_valve plant.servo_valve\n  plant.delay_steps plant.gravity plant.substeps plant.relief_valves\n  estimator.order estimator.p0 estimator.forgetting estimator.alpha estimator.gamma estimator.delta_t estimator.max_trace estimator.init\n  gpc.n1 gpc.n2 gpc.nu gpc.lambda gpc.n2_final gpc.n2_switch_time gpc.u_min gpc.u_max gpc.du_max gpc.preview gpc.input_scale\n  setpoint.kind setpoint.amplitude setpoint.period setpoint.offset setpoint.start\n  noise.std noise.seed sim.duration sim.divergence_factor sim.exchange")]
+pub struct SimulateArgs {
+    /// Scenario name (see `gpcmod scenarios`).
+    name: String,
+    /// Override a parameter: --set key=value (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Duration [s] (same as --set sim.duration=S).
+    #[arg(long, allow_negative_numbers = true)]
+    duration: Option<f64>,
+    /// Output directory: trace.csv, summary.json, plot.svg.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Applies `--set` overrides and `--duration`.
+pub fn configure(name: &str, sets: &[String], duration: Option<f64>) -> Result<Scenario> {
+    let mut s = scenario::find(name)?;
+    for kv in sets {
+        let (k, v) = kv.split_once('=').ok_or_else(|| CliError(format!("invalid --set `{kv}`: expected key=value")))?;
+        scenario::set(&mut s.config, k.trim(), v.trim())?;
+    }
+    if let Some(d) = duration {
+        s.config.duration = d;
+    }
+    Ok(s)
+}
+
+pub fn list() -> Result<()> {
+    let all = scenario::builtin();
+    let width = all.iter().map(|s| s.name.len()).max().unwrap_or(8);
+    for s in &all {
+        let outcome = |e: &Expectation| match e {
+            Expectation::Tracks { .. } => "tracks",
+            Expectation::Diverges => "diverges",
+            Expectation::FailsToTrack { .. } => "fails to track",
+        };
+        let differs = if outcome(&s.thesis) != outcome(&s.ours) { format!(" [thesis: {}; here: {}]", outcome(&s.thesis), outcome(&s.ours)) } else { String::new() };
+        println!("{:width$}  figs {:16} {}{}", s.name, s.figures, s.description, differs);
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct SummaryJson<'a> {
+    scenario: &'a str,
+    figures: &'a str,
+    description: &'a str,
+    thesis: Expectation,
+    expected: Expectation,
+    meets_expectation: bool,
+    note: &'a str,
+    #[serde(flatten)]
+    summary: &'a Summary,
+    config: &'a gpcmod::closed_loop::ClosedLoopConfig,
+}
+
+/// Whether a run shows the outcome `e`.
+pub fn meets(e: Expectation, s: &Summary) -> bool {
+    match e {
+        Expectation::Tracks { rms_bound } => !s.diverged && s.rms_error_last_2s <= rms_bound,
+        Expectation::Diverges => s.diverged,
+        Expectation::FailsToTrack { rms_min } => !s.diverged && s.rms_error_last_2s >= rms_min,
+    }
+}
+
+pub fn run(a: &SimulateArgs) -> Result<()> {
+    let s = configure(&a.name, &a.sets, a.duration)?;
+    let outcome = simulate(&s.config)?;
+    write_outputs(&s, &outcome, &a.out)?;
+    let m = &outcome.summary;
+    println!(
+        "{}: diverged = {}{}, rms error (last 2 s) = {:.3e}, max |error| = {:.3e}, final order = {}, {} steps -> {}",
+        s.name,
+        m.diverged,
+        m.diverged_at.map_or(String::new(), |t| format!(" at {t:.3} s")),
+        m.rms_error_last_2s,
+        m.max_abs_error,
+        m.final_order,
+        m.steps,
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Writes trace.csv, summary.json and plot.svg of a run into `dir`, all or nothing.
+pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
+    let loops = s.config.loops.len();
+    let suffix = |i: usize| if loops == 1 { String::new() } else { format!("_{}", i + 1) };
+    let mut staged = Staged::default();
+    staged.write(&dir.join("trace.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        let mut header = vec!["t".to_string()];
+        for i in 0..loops {
+            for c in ["w", "y", "u", "du", "yhat", "error", "J", "dJ", "gpc_cost", "order", "N2"] {
+                header.push(format!("{c}{}", suffix(i)));
+            }
+        }
+        csv.write_record(&header)?;
+        for row in &o.records {
+            let mut rec = vec![row[0].t.to_string()];
+            for r in row {
+                let c = &r.control;
+                for v in [r.w, r.y, c.u, c.du, c.yhat, c.error, c.j, c.j_dot, c.gpc_cost] {
+                    rec.push(v.to_string());
+                }
+                rec.push(c.order.to_string());
+                rec.push(c.n2.to_string());
+            }
+            csv.write_record(&rec)?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    let json = SummaryJson {
+        scenario: s.name,
+        figures: s.figures,
+        description: s.description,
+        thesis: s.thesis,
+        expected: s.ours,
+        meets_expectation: meets(s.ours, &o.summary),
+        note: s.note,
+        summary: &o.summary,
+        config: &s.config,
+    };
+    staged.write(&dir.join("summary.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &json)?;
+        w.write_all(b"\n")?;
+        Ok(())
+    })?;
+    let svg_path = dir.join("plot.svg");
+    let svg = plot(s, o, &svg_path)?;
+    staged.write(&svg_path, |w| {
+        w.write_all(svg.as_bytes())?;
+        Ok(())
+    })?;
+    staged.commit()
+}
+
+fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
+    let loops = s.config.loops.len();
+    let col = |i: usize, f: &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64| -> Vec<(f64, f64)> { o.records.iter().filter_map(|r| r.get(i)).map(|r| (r.t, f(r))).collect() };
+    let mut data: Vec<Vec<(f64, f64)>> = vec![];
+    let mut labels = vec![];
+    for i in 0..loops {
+        let n = if loops == 1 { String::new() } else { format!(" {}", i + 1) };
+        for (name, f) in [
+            ("w", &(|r: &gpcmod::closed_loop::LoopRecord| r.w) as &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64),
+            ("y", &|r| r.y),
+            ("u", &|r| r.control.u),
+            ("J", &|r| r.control.j),
+            ("dJ/dt", &|r| r.control.j_dot),
+            ("order", &|r| r.control.order as f64),
+        ] {
+            data.push(col(i, f));
+            labels.push(format!("{name}{n}"));
+        }
+    }
+    let pick = |kinds: &[usize]| -> Vec<Series> { (0..loops).flat_map(|i| kinds.iter().map(move |k| i * 6 + k)).map(|k| Series { label: labels[k].clone(), points: &data[k] }).collect() };
+    let panels = vec![
+        Panel { title: "setpoint w and output y".into(), series: pick(&[0, 1]), log_y: false },
+        Panel { title: "input u".into(), series: pick(&[2]), log_y: false },
+        Panel { title: "estimator cost J and slope dJ/dt (log)".into(), series: pick(&[3, 4]), log_y: true },
+        Panel { title: "model order".into(), series: pick(&[5]), log_y: false },
+    ];
+    render_panels(path, &format!("{} — {} (thesis figs {})", s.name, s.description, s.figures), &panels)
+}

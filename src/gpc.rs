@@ -1,0 +1,231 @@
+//! Generalized Predictive Control (Clarke et al. 1987; thesis 2.3.2,
+//! eqs 2.6–2.13) on the CARIMA model A y(t) = B u(t−1) + ξ/Δ, C = 1.
+//!
+//! Predictions ŷ = G Δu + f (2.11) for j = N1..N2 come from the Diophantine
+//! recursion of [`crate::diophantine`]; the control increments minimise
+//!
+//! ```text
+//! J_gpc = Σ_{j=N1}^{N2} (ŷ(t+j) − w(t+j))² + λ Σ_{k=1}^{Nu} Δu(t+k−1)²      (2.7)
+//! Δu = (GᵀG + λI)⁻¹ Gᵀ (w − f)                                               (2.12)
+//! u(t) = u(t−1) + first element of Δu                                        (2.13)
+//! ```
+//!
+//! G (N2−N1+1 × Nu) holds the step-response coefficients g_{j−1−k}. The
+//! Nu × Nu system is solved by an in-place Cholesky factorisation on
+//! preallocated buffers, so [`Gpc::compute`] never allocates.
+
+use crate::diophantine::{a_tilde, recurse};
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// GPC design parameters. `Default`: N1 = 1, N2 = 10, Nu = 1, λ = 0.1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GpcConfig {
+    /// Minimum output horizon N1 ≥ 1. Default 1.
+    pub n1: usize,
+    /// Maximum output horizon N2 ≥ N1. Default 10.
+    pub n2: usize,
+    /// Control horizon 1 ≤ Nu ≤ N2 − N1 + 1. Default 1.
+    pub nu: usize,
+    /// Control weighting λ ≥ 0. Default 0.1.
+    pub lambda: f64,
+}
+
+impl Default for GpcConfig {
+    fn default() -> Self {
+        GpcConfig { n1: 1, n2: 10, nu: 1, lambda: 0.1 }
+    }
+}
+
+/// Largest output horizon accepted.
+pub const MAX_HORIZON: usize = 10_000;
+
+impl GpcConfig {
+    /// Checks N1 ≥ 1, N2 ≥ N1, 1 ≤ Nu ≤ N2 − N1 + 1, λ ≥ 0 finite.
+    pub fn validate(&self) -> Result<()> {
+        if self.n1 == 0 {
+            return Err(Error::invalid("gpc.n1", self.n1, "must be ≥ 1"));
+        }
+        if self.n2 < self.n1 || self.n2 > MAX_HORIZON {
+            return Err(Error::invalid("gpc.n2", self.n2, format!("must be in gpc.n1 = {} ..= {MAX_HORIZON}", self.n1)));
+        }
+        if self.nu == 0 || self.nu > self.n2 - self.n1 + 1 {
+            return Err(Error::invalid("gpc.nu", self.nu, format!("must be 1..=N2 − N1 + 1 = {}", self.n2 - self.n1 + 1)));
+        }
+        if !(self.lambda >= 0.0 && self.lambda.is_finite()) {
+            return Err(Error::invalid("gpc.lambda", self.lambda, "must be finite and ≥ 0"));
+        }
+        Ok(())
+    }
+}
+
+/// One GPC evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct GpcStep {
+    /// Optimal, unconstrained increment Δu(t).
+    pub du: f64,
+    /// J_gpc (2.7) at the optimal plan.
+    pub cost: f64,
+}
+
+/// The GPC law with its scratch buffers.
+#[derive(Debug, Clone)]
+pub struct Gpc {
+    cfg: GpcConfig,
+    at: Vec<f64>,
+    f: Vec<f64>,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    free: Vec<f64>,
+    m: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl Gpc {
+    /// A controller for models of order up to (na, nb) and horizons up to `cfg.n2`.
+    pub fn new(cfg: GpcConfig, na: usize, nb: usize) -> Result<Self> {
+        cfg.validate()?;
+        let mut gpc = Gpc { cfg, at: vec![], f: vec![], h: vec![], g: vec![], free: vec![], m: vec![], r: vec![] };
+        gpc.reserve(na, nb, cfg.n2);
+        Ok(gpc)
+    }
+
+    fn reserve(&mut self, na: usize, nb: usize, n2: usize) {
+        self.at.resize(na + 2, 0.0);
+        self.f.resize(na + 1, 0.0);
+        self.h.resize(nb.saturating_sub(1), 0.0);
+        self.g.resize(n2, 0.0);
+        self.free.resize(n2, 0.0);
+        self.m.resize(self.cfg.nu * self.cfg.nu, 0.0);
+        self.r.resize(self.cfg.nu, 0.0);
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &GpcConfig {
+        &self.cfg
+    }
+
+    /// Changes the design parameters (e.g. the N2 schedule of thesis 4.3.3).
+    pub fn set_config(&mut self, cfg: GpcConfig) -> Result<()> {
+        cfg.validate()?;
+        self.cfg = cfg;
+        let (na, nb) = (self.f.len() - 1, self.h.len() + 1);
+        self.reserve(na, nb, cfg.n2.max(self.g.len()));
+        Ok(())
+    }
+
+    /// Computes Δu(t) for the model a = [a₁…a_na], b = [b₁…b_nb]
+    /// (y(t) = −Σaᵢy(t−i) + Σbᵢu(t−i)), past outputs `y_past` = [y(t), y(t−1), …]
+    /// (≥ na + 1 values), past increments `du_past` = [Δu(t−1), Δu(t−2), …]
+    /// (≥ nb − 1 values) and future setpoints `w` = [w(t+1), …] (≥ N2 values).
+    pub fn compute(&mut self, a: &[f64], b: &[f64], y_past: &[f64], du_past: &[f64], w: &[f64]) -> Result<GpcStep> {
+        let (na, nb) = (a.len(), b.len());
+        let cfg = self.cfg;
+        if nb == 0 || y_past.len() < na + 1 || du_past.len() + 1 < nb || w.len() < cfg.n2 {
+            return Err(Error::Numerical { context: "gpc", reason: "history or setpoint preview too short".into() });
+        }
+        if self.at.len() != na + 2 || self.h.len() != nb - 1 || self.g.len() < cfg.n2 {
+            self.reserve(na, nb, cfg.n2);
+        }
+        a_tilde(a, &mut self.at);
+        let (g, free) = (&mut self.g, &mut self.free);
+        recurse(&self.at, b, cfg.n2, &mut self.f, &mut self.h, |j, gj, fj, hj| {
+            g[j - 1] = gj;
+            let fy: f64 = fj.iter().zip(y_past).map(|(c, y)| c * y).sum();
+            let fu: f64 = hj.iter().zip(du_past).map(|(c, d)| c * d).sum();
+            free[j - 1] = fy + fu;
+        });
+        // Normal equations over rows j = N1..N2: G[j][k] = g[j−1−k].
+        let nu = cfg.nu;
+        for p in 0..nu {
+            let mut rp = 0.0;
+            for j in cfg.n1..=cfg.n2 {
+                if j > p {
+                    rp += self.g[j - 1 - p] * (w[j - 1] - self.free[j - 1]);
+                }
+            }
+            self.r[p] = rp;
+            for q in p..nu {
+                let mut s = 0.0;
+                for j in cfg.n1.max(q + 1)..=cfg.n2 {
+                    s += self.g[j - 1 - p] * self.g[j - 1 - q];
+                }
+                if p == q {
+                    s += cfg.lambda;
+                }
+                self.m[p * nu + q] = s;
+                self.m[q * nu + p] = s;
+            }
+        }
+        let x0 = cholesky_solve_first(&mut self.m, &mut self.r, nu)?;
+        // J_gpc at the optimum: r now holds the full solution vector.
+        let mut cost = 0.0;
+        for j in cfg.n1..=cfg.n2 {
+            let mut yj = self.free[j - 1];
+            for k in 0..nu.min(j) {
+                yj += self.g[j - 1 - k] * self.r[k];
+            }
+            cost += (yj - w[j - 1]).powi(2);
+        }
+        cost += cfg.lambda * self.r.iter().map(|x| x * x).sum::<f64>();
+        if !x0.is_finite() || !cost.is_finite() {
+            return Err(Error::Numerical { context: "gpc", reason: format!("non-finite control increment {x0}") });
+        }
+        Ok(GpcStep { du: x0, cost })
+    }
+
+    /// Step-response coefficients g₀…g_{N2−1} of the last [`compute`](Self::compute).
+    pub fn step_response(&self) -> &[f64] {
+        &self.g[..self.cfg.n2]
+    }
+
+    /// Free response f(t+1)…f(t+N2) of the last [`compute`](Self::compute).
+    pub fn free_response(&self) -> &[f64] {
+        &self.free[..self.cfg.n2]
+    }
+}
+
+/// Solves M x = r in place (M symmetric positive definite, n × n row-major),
+/// leaving x in `r`; returns x₀. Rejects an ill-conditioned M by its pivots.
+fn cholesky_solve_first(m: &mut [f64], r: &mut [f64], n: usize) -> Result<f64> {
+    let mut max_diag = 0.0f64;
+    for i in 0..n {
+        max_diag = max_diag.max(m[i * n + i].abs());
+    }
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            d -= m[j * n + k] * m[j * n + k];
+        }
+        if !(d > 1e-14 * max_diag) || max_diag == 0.0 {
+            return Err(Error::Numerical {
+                context: "gpc",
+                reason: format!("GᵀG + λI is singular or ill-conditioned (pivot {d:e}); the model has no input gain — use λ > 0"),
+            });
+        }
+        let d = d.sqrt();
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = m[i * n + j];
+            for k in 0..j {
+                s -= m[i * n + k] * m[j * n + k];
+            }
+            m[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = r[i];
+        for k in 0..i {
+            s -= m[i * n + k] * r[k];
+        }
+        r[i] = s / m[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = r[i];
+        for k in i + 1..n {
+            s -= m[k * n + i] * r[k];
+        }
+        r[i] = s / m[i * n + i];
+    }
+    Ok(r[0])
+}

@@ -1,0 +1,421 @@
+//! Named built-in closed-loop scenarios, one per thesis figure (or figure
+//! group), and the `key=value` parameter paths that reach every plant,
+//! estimator and controller parameter.
+//!
+//! **Flexible-link tuning** (the thesis gives none): h = 0.01 s, N1 = 1,
+//! N2 = 30, Nu = 1, λ = 10⁻³, classical RLS with P₀ = 10⁶ and no
+//! forgetting, θ₀ from the plant family ([`EstimatorInit::PlantFamily`]),
+//! setpoint a ±1 square wave of period 10 s, 10 s runs. It was chosen by a
+//! scan (`cargo run --release --example tune_flexible_link`) as the setting
+//! where the correct and the near over-modelled estimators track and the
+//! under-modelled one diverges, as in figs 3.2, 3.7 and 3.9.
+//!
+//! **Hydraulic tuning**: the thesis's own (4.3.3): N1 = 1, Nu = 1, λ = 0.05,
+//! N2 70 → 100 for θ₁ and 40 → 60 for θ₂, the controller working in the
+//! thesis's cm of spool (so that λ means what it meant there), h = 5 ms.
+
+use crate::adaptive::{AdaptiveGpcConfig, N2Schedule, N2Switch};
+use crate::closed_loop::{ClosedLoopConfig, EstimatorInit, Exchange, LoopSpec, Noise, OrderSwitch, PlantSpec, Setpoint};
+use crate::error::{Error, Result};
+use crate::gpc::GpcConfig;
+use crate::plant::flexible_link::FlexibleLinkConfig;
+use crate::plant::hydraulic_arm::{HydraulicArmConfig, ServoValve, ValveModel};
+use crate::rls::RlsConfig;
+use serde::Serialize;
+
+/// The outcome a scenario is expected to show.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "lowercase")]
+pub enum Expectation {
+    /// Does not diverge, and every loop's RMS error over the last 2 s is below `rms_bound`.
+    Tracks {
+        /// Bound on the RMS tracking error (output units).
+        rms_bound: f64,
+    },
+    /// Diverges before the end of the run.
+    Diverges,
+    /// Does not diverge but fails to track: some loop's RMS error over the
+    /// last 2 s is above `rms_min`.
+    FailsToTrack {
+        /// Lower bound on the worst loop's RMS error.
+        rms_min: f64,
+    },
+}
+
+/// A named closed-loop scenario.
+#[derive(Debug, Clone, Serialize)]
+pub struct Scenario {
+    /// Name, after the figure it reproduces (`fig3.2`, `fig6.4-B`, …).
+    pub name: &'static str,
+    /// The thesis figures it covers.
+    pub figures: &'static str,
+    /// One line.
+    pub description: &'static str,
+    /// What the thesis shows.
+    pub thesis: Expectation,
+    /// What this simulation shows (asserted by the integration tests).
+    pub ours: Expectation,
+    /// Why they differ, where they do.
+    pub note: &'static str,
+    /// The run.
+    pub config: ClosedLoopConfig,
+}
+
+const H_LINK: f64 = 0.01;
+const H_ARM: f64 = 0.005;
+
+/// The flexible-link controller for estimator order `order`.
+fn link_loop(order: usize) -> LoopSpec {
+    LoopSpec {
+        controller: AdaptiveGpcConfig {
+            h: H_LINK,
+            estimator: RlsConfig { order, p0: 1e6, max_trace: 1e12, ..RlsConfig::default() },
+            gpc: GpcConfig { n1: 1, n2: 30, nu: 1, lambda: 1e-3 },
+            ..AdaptiveGpcConfig::default()
+        },
+        setpoint: Setpoint::Square { amplitude: 1.0, period: 10.0, offset: 0.0 },
+        preview: false,
+        order_switches: vec![],
+        init: EstimatorInit::PlantFamily,
+        input_scale: 1.0,
+    }
+}
+
+fn link(modes: usize, order: usize) -> ClosedLoopConfig {
+    ClosedLoopConfig {
+        plant: PlantSpec::FlexibleLink { link: FlexibleLinkConfig { modes, ..FlexibleLinkConfig::default() }, h: H_LINK },
+        loops: vec![link_loop(order)],
+        duration: 10.0,
+        noise: None,
+        divergence_factor: 10.0,
+        exchange: Exchange::Immediate,
+    }
+}
+
+fn link_switch(modes: usize, order: usize, at: f64, to: usize) -> ClosedLoopConfig {
+    let mut c = link(modes, order);
+    c.loops[0].order_switches.push(OrderSwitch { at, order: to });
+    c
+}
+
+/// The hydraulic controller of one joint at order `order`.
+fn arm_loop(order: usize, n2: usize, n2_final: Option<usize>, nu: usize) -> LoopSpec {
+    LoopSpec {
+        controller: AdaptiveGpcConfig {
+            h: H_ARM,
+            estimator: RlsConfig { order, p0: 1e4, max_trace: 1e12, ..RlsConfig::default() },
+            gpc: GpcConfig { n1: 1, n2, nu, lambda: 0.05 },
+            n2_schedule: n2_final.map(|n2_final| N2Schedule { n2_final, switch: N2Switch::AfterTime { seconds: 0.5 } }),
+            u_min: -0.5,
+            u_max: 0.5,
+            ..AdaptiveGpcConfig::default()
+        },
+        setpoint: Setpoint::Square { amplitude: 0.5, period: 10.0, offset: 0.0 },
+        preview: false,
+        order_switches: vec![],
+        init: EstimatorInit::PlantFamily,
+        input_scale: 0.01,
+    }
+}
+
+fn arm(arm: HydraulicArmConfig, orders: [usize; 2], n2: [(usize, Option<usize>); 2], nu: usize) -> ClosedLoopConfig {
+    ClosedLoopConfig {
+        plant: PlantSpec::HydraulicArm { arm },
+        loops: vec![arm_loop(orders[0], n2[0].0, n2[0].1, nu), arm_loop(orders[1], n2[1].0, n2[1].1, nu)],
+        duration: 10.0,
+        noise: None,
+        divergence_factor: 10.0,
+        exchange: Exchange::Immediate,
+    }
+}
+
+const THESIS_N2: [(usize, Option<usize>); 2] = [(70, Some(100)), (40, Some(60))];
+
+fn step_setpoints(mut c: ClosedLoopConfig, amplitude: f64) -> ClosedLoopConfig {
+    for l in &mut c.loops {
+        l.setpoint = Setpoint::Step { amplitude, start: 0.0, offset: 0.0 };
+    }
+    c
+}
+
+const TRACKS_LINK: Expectation = Expectation::Tracks { rms_bound: 0.05 };
+const TRACKS_ARM: Expectation = Expectation::Tracks { rms_bound: 0.025 };
+
+/// Every built-in scenario.
+pub fn builtin() -> Vec<Scenario> {
+    let nonlinear = HydraulicArmConfig::default();
+    let linear = HydraulicArmConfig { valve: ValveModel::Linear, ..HydraulicArmConfig::default() };
+    let servo = HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() };
+    let s = |name, figures, description, thesis, ours, note, config| Scenario { name, figures, description, thesis, ours, note, config };
+    vec![
+        s("fig3.2", "3.2–3.6", "2-mode link, 6th-order estimator (correct): tracks the ±1 square wave", TRACKS_LINK, TRACKS_LINK, "", link(2, 6)),
+        s("fig3.7", "3.7", "2-mode link, 4th-order estimator (under-modelled): unstable", Expectation::Diverges, Expectation::Diverges, "", link(2, 4)),
+        s(
+            "fig3.8",
+            "3.8",
+            "1-mode link, 10th-order estimator (over-modelled by 6)",
+            Expectation::Diverges,
+            TRACKS_LINK,
+            "The thesis shows a diverging 14 rad/s oscillation. Here the over-parametrised estimator, started from the 4-mode model, stays in the set of parameters that fit the closed-loop data and the loop tracks, for every tuning scanned (docs/thesis-errata.md, S1).",
+            link(1, 10),
+        ),
+        s("fig3.9", "3.9", "2-mode link, 8th-order estimator (over-modelled by 2): tracks", TRACKS_LINK, TRACKS_LINK, "", link(2, 8)),
+        s(
+            "fig3.11",
+            "3.11, 3.12, 3.17",
+            "2-mode link, estimator switched from order 6 to 4 at 5 s: unstable after the switch",
+            Expectation::Diverges,
+            TRACKS_LINK,
+            "The thesis's loop goes unstable after the switch. Here the estimator keeps a₁..a₄, b₁..b₄ of the converged 6th-order model (Rls::resize) and re-adapts during the setpoint step at 5 s; J jumps by 20 orders of magnitude but the loop keeps tracking (S2).",
+            link_switch(2, 6, 5.0, 4),
+        ),
+        s("fig3.13", "3.13, 3.14, 3.18", "2-mode link, estimator switched from order 4 to 6 at 0.1 s: converges", TRACKS_LINK, TRACKS_LINK, "", link_switch(2, 4, 0.1, 6)),
+        s(
+            "fig3.15",
+            "3.15, 3.16, 3.19",
+            "2-mode link, estimator switched from order 4 to 6 at 0.2 s: converges, later",
+            TRACKS_LINK,
+            Expectation::Diverges,
+            "Here the under-modelled loop diverges within 0.14 s (fig3.7), before the switch at 0.2 s; the thesis's diverged more slowly (S3).",
+            link_switch(2, 4, 0.2, 6),
+        ),
+        s("fig5.4", "5.4, 5.5", "cost function, 2-mode link, order 6 (correct)", TRACKS_LINK, TRACKS_LINK, "", link(2, 6)),
+        s("fig5.6", "5.6", "cost function, 2-mode link, order 4 (under)", Expectation::Diverges, Expectation::Diverges, "", link(2, 4)),
+        s(
+            "fig5.7",
+            "5.7",
+            "cost function, 2-mode link, order 2 (under)",
+            Expectation::Diverges,
+            Expectation::FailsToTrack { rms_min: 0.05 },
+            "The rigid-body estimator does not diverge here: J rises to ~1 (the under-modelling signature) and the output oscillates about the setpoint with an RMS error of ~0.06 (S4).",
+            link(2, 2),
+        ),
+        s("fig5.8", "5.8", "cost function, 2-mode link, order 8 (over by 2)", TRACKS_LINK, TRACKS_LINK, "", link(2, 8)),
+        s("fig5.9", "5.9", "cost function, 2-mode link, order 10 (over by 4): J keeps rising", TRACKS_LINK, TRACKS_LINK, "", link(2, 10)),
+        s("fig5.10", "5.10", "cost function, 1-mode link, order 4 (correct)", TRACKS_LINK, TRACKS_LINK, "", link(1, 4)),
+        s(
+            "fig5.11",
+            "5.11, 5.12",
+            "1-mode link, order 2 (under): unstable",
+            Expectation::Diverges,
+            TRACKS_LINK,
+            "The rigid-body estimator tracks the 1-mode link here: its mode (535 rad/s, hub-coupled) aliases and barely shows at the samples; J settles at 4e-4 instead of 1e-27 (S4).",
+            link(1, 2),
+        ),
+        s("fig5.13", "5.13", "cost function, 1-mode link, order 6 (over by 2)", TRACKS_LINK, TRACKS_LINK, "", link(1, 6)),
+        s(
+            "fig5.14",
+            "5.14",
+            "cost function, 1-mode link, order 8 (over by 4)",
+            Expectation::Diverges,
+            TRACKS_LINK,
+            "The thesis's J grows to 1e-1 by 5 s and the loop goes unstable; here the loop tracks (as fig3.8, S1).",
+            link(1, 8),
+        ),
+        s("fig5.15", "5.15", "cost function, 1-mode link, order 10 (over by 6)", Expectation::Diverges, TRACKS_LINK, "As fig3.8 (S1).", link(1, 10)),
+        s("fig4.4", "4.4–4.7", "hydraulic arm, nonlinear valves, order 3 both links, N2 70→100 / 40→60, Nu = 1, λ = 0.05", TRACKS_ARM, TRACKS_ARM, "", arm(nonlinear.clone(), [3, 3], THESIS_N2, 1)),
+        s("fig4.8", "4.8, 4.9", "hydraulic arm with linearised valves (4.11/4.12), same tuning", TRACKS_ARM, TRACKS_ARM, "", arm(linear.clone(), [3, 3], THESIS_N2, 1)),
+        s("fig4.10-A", "4.10 (upper)", "hydraulic arm, constant setpoint, N2 schedule 70→100 / 40→60", TRACKS_ARM, TRACKS_ARM, "", step_setpoints(arm(nonlinear.clone(), [3, 3], THESIS_N2, 1), 0.5)),
+        s(
+            "fig4.10-B",
+            "4.10 (lower)",
+            "hydraulic arm, constant setpoint, N2 fixed at 100 / 70: slower",
+            TRACKS_ARM,
+            Expectation::Diverges,
+            "In consistent units the joints are lightly damped hydraulic resonances (errata H7); with the long horizon from the start the adaptation runs away within 0.5 s (S5).",
+            step_setpoints(arm(nonlinear.clone(), [3, 3], [(100, None), (70, None)], 1), 0.5),
+        ),
+        s("fig4.11", "4.11", "hydraulic arm, N2 = 50 / 20 (faster, more overshoot)", TRACKS_ARM, TRACKS_ARM, "", arm(nonlinear.clone(), [3, 3], [(50, None), (20, None)], 1)),
+        s("fig4.12", "4.12", "hydraulic arm, N2 = 200 / 200 (slow)", TRACKS_ARM, TRACKS_ARM, "", arm(nonlinear.clone(), [3, 3], [(200, None), (200, None)], 1)),
+        s("fig4.13", "4.13", "hydraulic arm, Nu = 3", TRACKS_ARM, Expectation::Diverges, "Nu = 3 drives the spool to its limits from the first sample and the estimator blows up within 20 ms (S5).", arm(nonlinear.clone(), [3, 3], THESIS_N2, 3)),
+        s("fig4.14", "4.14", "hydraulic arm, Nu = 10", TRACKS_ARM, Expectation::Diverges, "As fig4.13 (S5).", arm(nonlinear.clone(), [3, 3], THESIS_N2, 10)),
+        s("fig5.16", "5.16, 5.17", "cost function, linearised hydraulic arm, order 3 both, step", TRACKS_ARM, TRACKS_ARM, "", step_setpoints(arm(linear, [3, 3], THESIS_N2, 1), 0.5)),
+        s("fig5.18", "5.18", "cost function, nonlinear hydraulic arm, order 3 both, step", TRACKS_ARM, TRACKS_ARM, "", step_setpoints(arm(nonlinear.clone(), [3, 3], THESIS_N2, 1), 0.5)),
+        s("fig5.19", "5.19, 5.20", "hydraulic arm, link 1 under-modelled (order 2), link 2 order 3", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", step_setpoints(arm(nonlinear.clone(), [2, 3], THESIS_N2, 1), 0.5)),
+        s("fig5.21", "5.21", "hydraulic arm, both links over-modelled (order 4): J grows moderately", TRACKS_ARM, TRACKS_ARM, "", step_setpoints(arm(nonlinear, [4, 4], THESIS_N2, 1), 0.5)),
+        s(
+            "fig5.22",
+            "5.22, 5.23",
+            "hydraulic arm with servovalves (order 5), order 3 estimators: θ₁ misses its setpoint",
+            Expectation::FailsToTrack { rms_min: 0.05 },
+            Expectation::Diverges,
+            "Under-modelled by the servovalve's two states, the loop here diverges (at 1.7 s) rather than settling off its setpoint (S5).",
+            step_setpoints(arm(servo, [3, 3], THESIS_N2, 1), 0.5),
+        ),
+    ]
+}
+
+/// The scenario called `name`.
+pub fn find(name: &str) -> Result<Scenario> {
+    builtin().into_iter().find(|s| s.name == name).ok_or_else(|| {
+        Error::invalid("scenario", name, format!("unknown; built-ins: {}", builtin().iter().map(|s| s.name).collect::<Vec<_>>().join(", ")))
+    })
+}
+
+/// Every parameter path accepted by [`set`], for help texts.
+pub const KEYS: &[&str] = &[
+    "plant.modes", "plant.source", "plant.damping", "plant.hub_inertia",
+    "plant.supply_pressure", "plant.linear_valve", "plant.servo_valve", "plant.delay_steps", "plant.gravity", "plant.substeps", "plant.relief_valves",
+    "estimator.order", "estimator.p0", "estimator.forgetting", "estimator.alpha", "estimator.gamma", "estimator.delta_t", "estimator.max_trace", "estimator.init",
+    "gpc.n1", "gpc.n2", "gpc.nu", "gpc.lambda", "gpc.n2_final", "gpc.n2_switch_time", "gpc.u_min", "gpc.u_max", "gpc.du_max", "gpc.preview", "gpc.input_scale",
+    "setpoint.kind", "setpoint.amplitude", "setpoint.period", "setpoint.offset", "setpoint.start",
+    "noise.std", "noise.seed", "sim.duration", "sim.divergence_factor", "sim.exchange",
+];
+
+fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
+    value.trim().parse().map_err(|_| Error::invalid(key, value, "cannot parse the value"))
+}
+
+fn parse_bool(key: &str, value: &str) -> Result<bool> {
+    match value.trim() {
+        "true" | "1" | "on" | "yes" => Ok(true),
+        "false" | "0" | "off" | "no" => Ok(false),
+        _ => Err(Error::invalid(key, value, "expected true or false")),
+    }
+}
+
+/// Sets one parameter by path. `estimator.*`, `gpc.*` and `setpoint.*` apply
+/// to every loop; `estimator2.*`, `gpc1.*`, `setpoint2.*` … to one loop
+/// (1-based). Values are in the crate's units (SI; the hydraulic controller's
+/// u in cm, see `gpc.input_scale`). Validation of ranges happens when the run
+/// starts, naming the parameter.
+pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
+    let (group, field) = key.split_once('.').ok_or_else(|| Error::invalid(key, value, "expected group.field, e.g. gpc.lambda"))?;
+    let digits = group.trim_start_matches(|c: char| c.is_ascii_alphabetic()).to_string();
+    let base = &group[..group.len() - digits.len()];
+    let loops: Vec<usize> = if digits.is_empty() {
+        (0..cfg.loops.len()).collect()
+    } else {
+        let i: usize = parse(key, &digits)?;
+        if i == 0 || i > cfg.loops.len() {
+            return Err(Error::invalid(key, value, format!("loop number must be 1..={}", cfg.loops.len())));
+        }
+        vec![i - 1]
+    };
+    let unknown = || Error::invalid(key, value, format!("unknown parameter; known: {}", KEYS.join(", ")));
+    match base {
+        "plant" => set_plant(&mut cfg.plant, key, field, value).map_err(|e| if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") { unknown() } else { e }),
+        "sim" => {
+            match field {
+                "duration" => cfg.duration = parse(key, value)?,
+                "divergence_factor" => cfg.divergence_factor = parse(key, value)?,
+                "exchange" => {
+                    cfg.exchange = match value {
+                        "immediate" => Exchange::Immediate,
+                        "delayed" => Exchange::Delayed,
+                        _ => return Err(Error::invalid(key, value, "expected immediate or delayed")),
+                    }
+                }
+                _ => return Err(unknown()),
+            }
+            Ok(())
+        }
+        "noise" => {
+            let n = cfg.noise.get_or_insert(Noise { std: 0.0, seed: 1 });
+            match field {
+                "std" => n.std = parse(key, value)?,
+                "seed" => n.seed = parse(key, value)?,
+                _ => return Err(unknown()),
+            }
+            Ok(())
+        }
+        "estimator" | "gpc" | "setpoint" => {
+            for i in loops {
+                set_loop(&mut cfg.loops[i], base, field, key, value).map_err(|e| if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") { unknown() } else { e })?;
+            }
+            Ok(())
+        }
+        _ => Err(unknown()),
+    }
+}
+
+fn unknown_field() -> Error {
+    Error::invalid("", "", "unknown")
+}
+
+fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Result<()> {
+    match plant {
+        PlantSpec::FlexibleLink { link, h } => match field {
+            "modes" => link.modes = parse(key, value)?,
+            "source" => link.source = value.parse().map_err(|_| Error::invalid(key, value, "expected physics or thesis"))?,
+            "damping" => link.damping = parse(key, value)?,
+            "hub_inertia" => link.hub_inertia = parse(key, value)?,
+            "h" => *h = parse(key, value)?,
+            _ => return Err(unknown_field()),
+        },
+        PlantSpec::HydraulicArm { arm } => match field {
+            "supply_pressure" => arm.supply_pressure = parse(key, value)?,
+            "linear_valve" => arm.valve = if parse_bool(key, value)? { ValveModel::Linear } else { ValveModel::SquareRoot },
+            "servo_valve" => arm.servo_valve = parse_bool(key, value)?.then(ServoValve::default),
+            "delay_steps" => arm.delay_steps = parse(key, value)?,
+            "gravity" => arm.gravity = parse(key, value)?,
+            "substeps" => arm.substeps = parse(key, value)?,
+            "relief_valves" => arm.relief_valves = parse_bool(key, value)?,
+            _ => return Err(unknown_field()),
+        },
+    }
+    Ok(())
+}
+
+fn set_loop(l: &mut LoopSpec, group: &str, field: &str, key: &str, value: &str) -> Result<()> {
+    let c = &mut l.controller;
+    match (group, field) {
+        ("estimator", "order") => c.estimator.order = parse(key, value)?,
+        ("estimator", "p0") => c.estimator.p0 = parse(key, value)?,
+        ("estimator", "forgetting") => c.estimator.forgetting = parse(key, value)?,
+        ("estimator", "alpha") => c.estimator.alpha = parse(key, value)?,
+        ("estimator", "gamma") => c.estimator.gamma = parse(key, value)?,
+        ("estimator", "delta_t") => c.estimator.delta_t = parse(key, value)?,
+        ("estimator", "max_trace") => c.estimator.max_trace = parse(key, value)?,
+        ("estimator", "init") => {
+            l.init = match value {
+                "zero" => EstimatorInit::Zero,
+                "plant-family" => EstimatorInit::PlantFamily,
+                _ => return Err(Error::invalid(key, value, "expected zero or plant-family")),
+            }
+        }
+        ("gpc", "n1") => c.gpc.n1 = parse(key, value)?,
+        ("gpc", "n2") => c.gpc.n2 = parse(key, value)?,
+        ("gpc", "nu") => c.gpc.nu = parse(key, value)?,
+        ("gpc", "lambda") => c.gpc.lambda = parse(key, value)?,
+        ("gpc", "n2_final") => {
+            let n2_final = parse(key, value)?;
+            let switch = c.n2_schedule.map_or(N2Switch::AfterTime { seconds: 0.5 }, |s| s.switch);
+            c.n2_schedule = if n2_final == 0 { None } else { Some(N2Schedule { n2_final, switch }) };
+        }
+        ("gpc", "n2_switch_time") => {
+            let seconds = parse(key, value)?;
+            let n2_final = c.n2_schedule.map_or(c.gpc.n2, |s| s.n2_final);
+            c.n2_schedule = Some(N2Schedule { n2_final, switch: N2Switch::AfterTime { seconds } });
+        }
+        ("gpc", "u_min") => c.u_min = parse(key, value)?,
+        ("gpc", "u_max") => c.u_max = parse(key, value)?,
+        ("gpc", "du_max") => c.du_max = parse(key, value)?,
+        ("gpc", "preview") => l.preview = parse_bool(key, value)?,
+        ("gpc", "input_scale") => l.input_scale = parse(key, value)?,
+        ("setpoint", f) => {
+            let (mut amplitude, mut period, mut offset, mut start) = match l.setpoint {
+                Setpoint::Square { amplitude, period, offset } => (amplitude, period, offset, 0.0),
+                Setpoint::Step { amplitude, start, offset } => (amplitude, 10.0, offset, start),
+            };
+            let mut square = matches!(l.setpoint, Setpoint::Square { .. });
+            match f {
+                "kind" => {
+                    square = match value {
+                        "square" => true,
+                        "step" => false,
+                        _ => return Err(Error::invalid(key, value, "expected square or step")),
+                    }
+                }
+                "amplitude" => amplitude = parse(key, value)?,
+                "period" => period = parse(key, value)?,
+                "offset" => offset = parse(key, value)?,
+                "start" => start = parse(key, value)?,
+                _ => return Err(unknown_field()),
+            }
+            l.setpoint = if square { Setpoint::Square { amplitude, period, offset } } else { Setpoint::Step { amplitude, start, offset } };
+        }
+        _ => return Err(unknown_field()),
+    }
+    Ok(())
+}

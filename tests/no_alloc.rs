@@ -1,0 +1,57 @@
+//! The adaptive step (RLS update + GPC law) allocates nothing after
+//! construction: checked with a counting global allocator.
+
+use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
+use gpcmod::gpc::GpcConfig;
+use gpcmod::rls::RlsConfig;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: forwarding the caller's valid layout to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: ptr was allocated by System with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: ptr/layout come from this allocator; forwarded unchanged.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn adaptive_step_does_not_allocate() {
+    for (order, n2, nu, schedule) in [(6usize, 20usize, 1usize, None), (10, 100, 3, Some(N2Schedule { n2_final: 150, switch: N2Switch::AfterTime { seconds: 0.2 } }))] {
+        let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
+            h: 0.01,
+            estimator: RlsConfig { order, forgetting: 0.99, ..Default::default() },
+            gpc: GpcConfig { n1: 1, n2, nu, lambda: 0.1 },
+            n2_schedule: schedule,
+            u_min: -10.0,
+            u_max: 10.0,
+            ..Default::default()
+        })
+        .unwrap();
+        let w = vec![1.0; 200];
+        let mut y = 0.0;
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        for k in 0..2000 {
+            let wk = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
+            let s = c.step(y, wk, &w).unwrap();
+            y = 0.9 * y + 0.05 * s.u + 0.001 * ((k % 7) as f64 - 3.0);
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "order {order}, N2 {n2}, Nu {nu}: {} allocations in 2000 steps", after - before);
+    }
+}

@@ -1,0 +1,96 @@
+//! Every built-in scenario shows the outcome it states (`ours`); where that
+//! differs from the thesis the scenario says why (docs/thesis-errata.md, S*).
+
+use gpcmod::closed_loop::simulate;
+use gpcmod::scenario::{builtin, find, set, Expectation};
+
+#[test]
+fn every_scenario_shows_its_stated_outcome() {
+    let mut failures = vec![];
+    for s in builtin() {
+        let o = simulate(&s.config).unwrap();
+        let m = &o.summary;
+        let ok = match s.ours {
+            Expectation::Tracks { rms_bound } => !m.diverged && m.rms_error_last_2s <= rms_bound,
+            Expectation::Diverges => m.diverged,
+            Expectation::FailsToTrack { rms_min } => !m.diverged && m.rms_error_last_2s >= rms_min,
+        };
+        if !ok {
+            failures.push(format!("{}: expected {:?}, got diverged={} rms={:e}", s.name, s.ours, m.diverged, m.rms_error_last_2s));
+        }
+        if s.ours != s.thesis {
+            assert!(!s.note.is_empty(), "{} differs from the thesis without a note", s.name);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn correct_modelling_keeps_the_estimator_cost_tiny_and_under_modelling_does_not() {
+    let j = |name: &str| simulate(&find(name).unwrap().config).unwrap().summary.loops[0].final_j;
+    assert!(j("fig5.4") < 1e-15, "correct 2-mode: J = {:e}", j("fig5.4"));
+    assert!(j("fig5.10") < 1e-15, "correct 1-mode: J = {:e}", j("fig5.10"));
+    assert!(j("fig5.6") > 1e-3, "under-modelled: J = {:e}", j("fig5.6"));
+    // Over-modelling raises J moderately (fig 5.8/5.9): between the two.
+    let over = j("fig5.9");
+    assert!(over > 1e-12 && over < 1e-3, "over-modelled: J = {over:e}");
+}
+
+#[test]
+fn correct_model_closed_loop_poles_are_inside_the_unit_circle() {
+    let o = simulate(&find("fig3.2").unwrap().config).unwrap();
+    let poles = &o.summary.loops[0].poles;
+    assert!(!poles.is_empty());
+    assert!(poles.iter().all(|p| p.modulus < 1.0), "{poles:?}");
+    // The aliased vibration pair of the plant is among them (thesis 5.3: p3/p5 = −0.6192 ± 0.7582j
+    // for its 2-mode model; ours is the physics model's).
+    assert!(poles.iter().any(|p| p.re < -0.3 && p.im.abs() > 0.3));
+}
+
+#[test]
+fn measurement_noise_is_reproducible_by_seed() {
+    let run = |seed: &str| {
+        let mut c = find("fig3.2").unwrap().config;
+        set(&mut c, "noise.std", "1e-4").unwrap();
+        set(&mut c, "noise.seed", seed).unwrap();
+        simulate(&c).unwrap().records.iter().map(|r| r[0].y).collect::<Vec<f64>>()
+    };
+    assert_eq!(run("7"), run("7"));
+    assert_ne!(run("7"), run("8"));
+}
+
+#[test]
+fn set_reaches_every_layer_and_names_bad_keys() {
+    let mut c = find("fig4.4").unwrap().config;
+    set(&mut c, "gpc2.lambda", "0.3").unwrap();
+    set(&mut c, "estimator.order", "4").unwrap();
+    set(&mut c, "plant.servo_valve", "true").unwrap();
+    assert_eq!(c.loops[1].controller.gpc.lambda, 0.3);
+    assert_eq!(c.loops[0].controller.gpc.lambda, 0.05);
+    assert!(c.loops.iter().all(|l| l.controller.estimator.order == 4));
+    let err = set(&mut c, "gpc.lamda", "1").unwrap_err().to_string();
+    assert!(err.contains("gpc.lamda") && err.contains("gpc.lambda"), "{err}");
+    let err = set(&mut c, "gpc3.n2", "5").unwrap_err().to_string();
+    assert!(err.contains("loop number"), "{err}");
+    let err = set(&mut c, "gpc.n2", "many").unwrap_err().to_string();
+    assert!(err.contains("gpc.n2"), "{err}");
+    // Range errors surface when the run starts, naming the parameter.
+    let mut c = find("fig3.2").unwrap().config;
+    set(&mut c, "gpc.nu", "40").unwrap();
+    assert!(simulate(&c).unwrap_err().to_string().contains("gpc.nu"));
+    let mut c = find("fig3.2").unwrap().config;
+    set(&mut c, "gpc.n1", "31").unwrap();
+    assert!(simulate(&c).unwrap_err().to_string().contains("gpc.n2"));
+}
+
+#[test]
+fn delayed_exchange_shifts_the_input_by_one_sample() {
+    let mut c = find("fig3.2").unwrap().config;
+    c.duration = 0.5;
+    let immediate = simulate(&c).unwrap();
+    set(&mut c, "sim.exchange", "delayed").unwrap();
+    let delayed = simulate(&c).unwrap();
+    // The first output moves one sample later.
+    let first_move = |o: &gpcmod::closed_loop::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
+    assert_eq!(first_move(&delayed), first_move(&immediate) + 1);
+}
