@@ -10,9 +10,20 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only this test's thread is counted: the harness allocates on others.
+    static ACTIVE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if ACTIVE.with(|a| a.get()) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: forwarding the caller's valid layout to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -21,7 +32,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: ptr/layout come from this allocator; forwarded unchanged.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -46,11 +57,13 @@ fn adaptive_step_does_not_allocate() {
         let w = vec![1.0; 200];
         let mut y = 0.0;
         let before = ALLOCATIONS.load(Ordering::SeqCst);
+        ACTIVE.with(|a| a.set(true));
         for k in 0..2000 {
             let wk = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
             let s = c.step(y, wk, &w).unwrap();
             y = 0.9 * y + 0.05 * s.u + 0.001 * ((k % 7) as f64 - 3.0);
         }
+        ACTIVE.with(|a| a.set(false));
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         assert_eq!(after - before, 0, "order {order}, N2 {n2}, Nu {nu}: {} allocations in 2000 steps", after - before);
     }
