@@ -129,6 +129,8 @@ pub struct ControlStep {
     pub j_dot: f64,
     /// GPC cost (eq. 2.7) of this sample's optimal plan.
     pub gpc_cost: f64,
+    /// Σ of `gpc_cost` so far (thesis 3.3.5: "GPC cost function" accumulated).
+    pub gpc_cost_total: f64,
     /// Model order in use.
     pub order: usize,
     /// N2 in use.
@@ -267,6 +269,7 @@ impl AdaptiveGpc {
             j: self.cost.j,
             j_dot: self.cost.j_dot,
             gpc_cost: plan.cost,
+            gpc_cost_total: self.gpc_cost_total,
             order: n,
             n2: self.n2_now,
         })

@@ -119,7 +119,7 @@ fn simulate_writes_trace_summary_and_plot() {
     let out = gpcmod(&["simulate", "fig4.4", "--duration", "1", "--set", "gpc2.lambda=0.1", "--out", dir.to_str().unwrap()]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    assert!(trace.starts_with("t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,order_1,N2_1,w_2,"));
+    assert!(trace.starts_with("t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,w_2,"));
     assert_eq!(trace.lines().count(), 201);
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for key in ["diverged", "rms_error_last_2s", "max_abs_error", "final_order", "steps", "loops", "stop_reason"] {

@@ -104,7 +104,7 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
         let mut csv = csv::Writer::from_writer(w);
         let mut header = vec!["t".to_string()];
         for i in 0..loops {
-            for c in ["w", "y", "u", "du", "yhat", "error", "J", "dJ", "gpc_cost", "order", "N2"] {
+            for c in ["w", "y", "u", "du", "yhat", "error", "J", "dJ", "gpc_cost", "gpc_cost_total", "order", "N2"] {
                 header.push(format!("{c}{}", suffix(i)));
             }
         }
@@ -113,7 +113,7 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
             let mut rec = vec![row[0].t.to_string()];
             for r in row {
                 let c = &r.control;
-                for v in [r.w, r.y, c.u, c.du, c.yhat, c.error, c.j, c.j_dot, c.gpc_cost] {
+                for v in [r.w, r.y, c.u, c.du, c.yhat, c.error, c.j, c.j_dot, c.gpc_cost, c.gpc_cost_total] {
                     rec.push(v.to_string());
                 }
                 rec.push(c.order.to_string());
@@ -163,16 +163,17 @@ fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
             ("J", &|r| r.control.j),
             ("dJ/dt", &|r| r.control.j_dot),
             ("order", &|r| r.control.order as f64),
+            ("GPC cost Σ", &|r| r.control.gpc_cost_total),
         ] {
             data.push(col(i, f));
             labels.push(format!("{name}{n}"));
         }
     }
-    let pick = |kinds: &[usize]| -> Vec<Series> { (0..loops).flat_map(|i| kinds.iter().map(move |k| i * 6 + k)).map(|k| Series { label: labels[k].clone(), points: &data[k] }).collect() };
+    let pick = |kinds: &[usize]| -> Vec<Series> { (0..loops).flat_map(|i| kinds.iter().map(move |k| i * 7 + k)).map(|k| Series { label: labels[k].clone(), points: &data[k] }).collect() };
     let panels = vec![
         Panel { title: "setpoint w and output y".into(), series: pick(&[0, 1]), log_y: false },
         Panel { title: "input u".into(), series: pick(&[2]), log_y: false },
-        Panel { title: "estimator cost J and slope dJ/dt (log)".into(), series: pick(&[3, 4]), log_y: true },
+        Panel { title: "estimator cost J, its slope dJ/dt and the accumulated GPC cost (log)".into(), series: pick(&[3, 4, 6]), log_y: true },
         Panel { title: "model order".into(), series: pick(&[5]), log_y: false },
     ];
     render_panels(path, &format!("{} — {} (thesis figs {})", s.name, s.description, s.figures), &panels)
