@@ -12,17 +12,43 @@ use gpcmod::rls::RlsConfig;
 use std::hint::black_box;
 
 fn adaptive_step(c: &mut Criterion) {
-    for (name, order, n2, nu, modes) in [("adaptive_step_order6_n2_20_nu1", 6usize, 20usize, 1usize, 2usize), ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4)] {
+    for (name, order, n2, nu, modes) in [
+        (
+            "adaptive_step_order6_n2_20_nu1",
+            6usize,
+            20usize,
+            1usize,
+            2usize,
+        ),
+        ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4),
+    ] {
         let cfg = AdaptiveGpcConfig {
             h: 0.01,
-            estimator: RlsConfig { order, p0: 1e3, max_trace: 1e12, ..Default::default() },
-            gpc: GpcConfig { n1: 1, n2, nu, lambda: 1e-3 },
+            estimator: RlsConfig {
+                order,
+                p0: 1e3,
+                max_trace: 1e12,
+                ..Default::default()
+            },
+            gpc: GpcConfig {
+                n1: 1,
+                n2,
+                nu,
+                lambda: 1e-3,
+            },
             u_min: -50.0,
             u_max: 50.0,
             ..Default::default()
         };
         let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
-        let mut link = FlexibleLink::new(&FlexibleLinkConfig { modes, ..Default::default() }, 0.01).unwrap();
+        let mut link = FlexibleLink::new(
+            &FlexibleLinkConfig {
+                modes,
+                ..Default::default()
+            },
+            0.01,
+        )
+        .unwrap();
         let w = vec![0.1; n2];
         let mut y = [0.0; 8];
         let mut k = 0u64;
@@ -42,7 +68,9 @@ fn adaptive_step(c: &mut Criterion) {
 
 fn scenario(c: &mut Criterion) {
     let cfg = gpcmod::scenario::find("fig3.2").unwrap().config;
-    c.bench_function("scenario_fig3.2_10s", |b| b.iter(|| simulate(black_box(&cfg)).unwrap()));
+    c.bench_function("scenario_fig3.2_10s", |b| {
+        b.iter(|| simulate(black_box(&cfg)).unwrap())
+    });
 }
 
 criterion_group!(benches, adaptive_step, scenario);

@@ -8,7 +8,10 @@ use gpcmod::plant::Plant;
 use std::hint::black_box;
 
 fn flexible_link(c: &mut Criterion) {
-    let cfg = FlexibleLinkConfig { modes: 5, ..Default::default() };
+    let cfg = FlexibleLinkConfig {
+        modes: 5,
+        ..Default::default()
+    };
     let mut link = FlexibleLink::new(&cfg, 0.01).unwrap();
     let mut k = 0u64;
     c.bench_function("flexible_link_5_modes_step", |b| {
@@ -22,8 +25,17 @@ fn flexible_link(c: &mut Criterion) {
 
 fn hydraulic_arm(c: &mut Criterion) {
     for (name, cfg) in [
-        ("hydraulic_arm_step_sqrt_valve", HydraulicArmConfig::default()),
-        ("hydraulic_arm_step_servo_valve", HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..Default::default() }),
+        (
+            "hydraulic_arm_step_sqrt_valve",
+            HydraulicArmConfig::default(),
+        ),
+        (
+            "hydraulic_arm_step_servo_valve",
+            HydraulicArmConfig {
+                servo_valve: Some(ServoValve::default()),
+                ..Default::default()
+            },
+        ),
     ] {
         let mut arm = HydraulicArm::new(cfg).unwrap();
         let mut k = 0u64;

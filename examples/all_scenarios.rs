@@ -6,14 +6,43 @@ fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
     let filter = std::env::var("ONLY").ok();
     for mut s in gpcmod::scenario::builtin() {
-        if let Some(f) = &filter { if !s.name.starts_with(f.as_str()) { continue; } }
-        for kv in &sets { let (k, v) = kv.split_once('=').unwrap(); gpcmod::scenario::set(&mut s.config, k, v).unwrap(); }
+        if let Some(f) = &filter {
+            if !s.name.starts_with(f.as_str()) {
+                continue;
+            }
+        }
+        for kv in &sets {
+            let (k, v) = kv.split_once('=').unwrap();
+            gpcmod::scenario::set(&mut s.config, k, v).unwrap();
+        }
         let t0 = std::time::Instant::now();
         let o = gpcmod::closed_loop::simulate(&s.config).unwrap();
         let m = &o.summary;
-        let rms: Vec<String> = m.loops.iter().map(|l| format!("{:.4}", l.rms_error_last_2s)).collect();
-        let os: Vec<String> = m.loops.iter().map(|l| format!("{:.2}", l.overshoot)).collect();
-        let j: Vec<String> = m.loops.iter().map(|l| format!("{:.1e}", l.final_j)).collect();
-        println!("{:10} ours={:?} | div={} at={:?} rms={:?} os={:?} J={:?} ({:.0} ms)", s.name, s.ours, m.diverged, m.diverged_at, rms, os, j, t0.elapsed().as_secs_f64() * 1e3);
+        let rms: Vec<String> = m
+            .loops
+            .iter()
+            .map(|l| format!("{:.4}", l.rms_error_last_2s))
+            .collect();
+        let os: Vec<String> = m
+            .loops
+            .iter()
+            .map(|l| format!("{:.2}", l.overshoot))
+            .collect();
+        let j: Vec<String> = m
+            .loops
+            .iter()
+            .map(|l| format!("{:.1e}", l.final_j))
+            .collect();
+        println!(
+            "{:10} ours={:?} | div={} at={:?} rms={:?} os={:?} J={:?} ({:.0} ms)",
+            s.name,
+            s.ours,
+            m.diverged,
+            m.diverged_at,
+            rms,
+            os,
+            j,
+            t0.elapsed().as_secs_f64() * 1e3
+        );
     }
 }

@@ -11,28 +11,54 @@ use gpcmod::plant::flexible_link::{FlexibleLinkModel, ModalParameters};
 
 fn printed(n: usize) -> (Vec<f64>, Vec<f64>) {
     match n {
-        2 => (vec![1.5506, -0.4874, 0.5763, -1.2837, 1.0311, -0.3870], vec![0.0534, 0.4899, 0.1043, -0.1471, 0.1764, 0.0187]),
+        2 => (
+            vec![1.5506, -0.4874, 0.5763, -1.2837, 1.0311, -0.3870],
+            vec![0.0534, 0.4899, 0.1043, -0.1471, 0.1764, 0.0187],
+        ),
         3 => (
-            vec![0.0662, 2.0013, 0.6734, -1.7043, -1.1544, 0.9074, 0.6223, -0.4120],
-            vec![0.0576, 0.5583, 0.8196, -0.1301, -0.6113, 0.0127, 0.1971, 0.0217],
+            vec![
+                0.0662, 2.0013, 0.6734, -1.7043, -1.1544, 0.9074, 0.6223, -0.4120,
+            ],
+            vec![
+                0.0576, 0.5583, 0.8196, -0.1301, -0.6113, 0.0127, 0.1971, 0.0217,
+            ],
         ),
         _ => (
-            vec![1.1390, 1.2433, -1.3167, -1.1016, 0.9544, 0.8454, -1.0645, -0.3661, 0.8878, -0.3062],
-            vec![0.0583, 0.4965, 0.2602, -0.6346, 0.0219, 0.4743, -0.2846, -0.1749, 0.1224, 0.0172],
+            vec![
+                1.1390, 1.2433, -1.3167, -1.1016, 0.9544, 0.8454, -1.0645, -0.3661, 0.8878, -0.3062,
+            ],
+            vec![
+                0.0583, 0.4965, 0.2602, -0.6346, 0.0219, 0.4743, -0.2846, -0.1749, 0.1224, 0.0172,
+            ],
         ),
     }
 }
 
 /// Largest deviation from the printed model (a₄ of eq. 3.23 excluded: misprint).
 fn deviation(x: &[f64], n: usize) -> f64 {
-    let p = ModalParameters { total_inertia: x[0], i1: x[1..1 + n].to_vec(), i2: x[1 + n..1 + 2 * n].to_vec(), i3: x[1 + 2 * n..].to_vec() };
+    let p = ModalParameters {
+        total_inertia: x[0],
+        i1: x[1..1 + n].to_vec(),
+        i2: x[1 + n..1 + 2 * n].to_vec(),
+        i3: x[1 + 2 * n..].to_vec(),
+    };
     if p.residual_hub_inertia() <= 0.0 {
         return f64::MAX;
     }
-    let Ok(arx) = FlexibleLinkModel::new(p, 0.05).and_then(|m| m.arx(0.01)) else { return f64::MAX };
+    let Ok(arx) = FlexibleLinkModel::new(p, 0.05).and_then(|m| m.arx(0.01)) else {
+        return f64::MAX;
+    };
     let (pa, pb) = printed(n);
-    let da = (1..=n * 2 + 2).filter(|&i| !(n == 4 && i == 4)).map(|i| (-arx.a[i] - pa[i - 1]).abs()).fold(0.0, f64::max);
-    let db = arx.b.iter().zip(&pb).map(|(b, p)| (b * 1e3 - p).abs()).fold(0.0, f64::max);
+    let da = (1..=n * 2 + 2)
+        .filter(|&i| !(n == 4 && i == 4))
+        .map(|i| (-arx.a[i] - pa[i - 1]).abs())
+        .fold(0.0, f64::max);
+    let db = arx
+        .b
+        .iter()
+        .zip(&pb)
+        .map(|(b, p)| (b * 1e3 - p).abs())
+        .fold(0.0, f64::max);
     da.max(db)
 }
 

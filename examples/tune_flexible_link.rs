@@ -15,7 +15,15 @@ fn matches(e: Expectation, diverged: bool, rms: f64) -> bool {
 }
 
 fn main() {
-    let scenarios: Vec<_> = builtin().into_iter().filter(|s| matches!(s.config.plant, gpcmod::closed_loop::PlantSpec::FlexibleLink { .. })).collect();
+    let scenarios: Vec<_> = builtin()
+        .into_iter()
+        .filter(|s| {
+            matches!(
+                s.config.plant,
+                gpcmod::closed_loop::PlantSpec::FlexibleLink { .. }
+            )
+        })
+        .collect();
     let mut results = vec![];
     for n2 in ["25", "30", "40"] {
         for lambda in ["1e-3", "1e-2"] {
@@ -25,7 +33,12 @@ fn main() {
                     let mut missed = vec![];
                     for s in &scenarios {
                         let mut c = s.config.clone();
-                        for (k, v) in [("gpc.n2", n2), ("gpc.lambda", lambda), ("gpc.u_max", u_max), ("estimator.p0", p0)] {
+                        for (k, v) in [
+                            ("gpc.n2", n2),
+                            ("gpc.lambda", lambda),
+                            ("gpc.u_max", u_max),
+                            ("estimator.p0", p0),
+                        ] {
                             set(&mut c, k, v).unwrap();
                         }
                         if u_max != "inf" {
@@ -38,7 +51,14 @@ fn main() {
                             missed.push(s.name);
                         }
                     }
-                    results.push((hit, format!("N2={n2} λ={lambda} |u|≤{u_max} P0={p0}: {hit}/{} (missed {})", scenarios.len(), missed.join(" "))));
+                    results.push((
+                        hit,
+                        format!(
+                            "N2={n2} λ={lambda} |u|≤{u_max} P0={p0}: {hit}/{} (missed {})",
+                            scenarios.len(),
+                            missed.join(" ")
+                        ),
+                    ));
                 }
             }
         }

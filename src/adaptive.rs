@@ -85,20 +85,39 @@ impl AdaptiveGpcConfig {
         self.estimator.validate()?;
         self.gpc.validate()?;
         if self.u_min.is_nan() || self.u_max.is_nan() || !(self.u_min < self.u_max) {
-            return Err(Error::invalid("u_min", self.u_min, format!("must be < u_max = {}", self.u_max)));
+            return Err(Error::invalid(
+                "u_min",
+                self.u_min,
+                format!("must be < u_max = {}", self.u_max),
+            ));
         }
         if !(self.du_max > 0.0) {
             return Err(Error::invalid("du_max", self.du_max, "must be > 0"));
         }
         if let Some(s) = self.n2_schedule {
-            GpcConfig { n2: s.n2_final, ..self.gpc }.validate().map_err(|_| Error::invalid("n2_final", s.n2_final, format!("must be ≥ gpc.n1 and give gpc.nu = {} room", self.gpc.nu)))?;
+            GpcConfig {
+                n2: s.n2_final,
+                ..self.gpc
+            }
+            .validate()
+            .map_err(|_| {
+                Error::invalid(
+                    "n2_final",
+                    s.n2_final,
+                    format!("must be ≥ gpc.n1 and give gpc.nu = {} room", self.gpc.nu),
+                )
+            })?;
             match s.switch {
                 N2Switch::AfterTime { seconds } => {
                     crate::error::non_negative("n2_switch.seconds", seconds)?;
                 }
                 N2Switch::TrackingError { fraction } => {
                     if !(fraction > 0.0 && fraction < 1.0) {
-                        return Err(Error::invalid("n2_switch.fraction", fraction, "must be in (0, 1)"));
+                        return Err(Error::invalid(
+                            "n2_switch.fraction",
+                            fraction,
+                            "must be in (0, 1)",
+                        ));
                     }
                 }
             }
@@ -108,7 +127,8 @@ impl AdaptiveGpcConfig {
 
     /// Largest N2 the controller may use (setpoint preview length).
     pub fn max_n2(&self) -> usize {
-        self.n2_schedule.map_or(self.gpc.n2, |s| s.n2_final.max(self.gpc.n2))
+        self.n2_schedule
+            .map_or(self.gpc.n2, |s| s.n2_final.max(self.gpc.n2))
     }
 }
 
@@ -168,7 +188,10 @@ impl AdaptiveGpc {
         let n = cfg.estimator.order;
         let rls = Rls::new(cfg.estimator.clone())?;
         let mut gpc = Gpc::new(cfg.gpc, n, n)?;
-        gpc.set_config(GpcConfig { n2: cfg.max_n2(), ..cfg.gpc })?;
+        gpc.set_config(GpcConfig {
+            n2: cfg.max_n2(),
+            ..cfg.gpc
+        })?;
         gpc.set_config(cfg.gpc)?;
         Ok(AdaptiveGpc {
             n2_now: cfg.gpc.n2,
@@ -224,7 +247,8 @@ impl AdaptiveGpc {
     pub fn set_order(&mut self, order: usize) -> Result<()> {
         self.rls.resize(order)?;
         // y_hist[0] is y(t) of the last step, already pushed into φ.
-        self.rls.set_history(&self.y_hist[..order], &self.u_hist[..order]);
+        self.rls
+            .set_history(&self.y_hist[..order], &self.u_hist[..order]);
         self.cfg.estimator.order = order;
         Ok(())
     }
@@ -239,10 +263,16 @@ impl AdaptiveGpc {
     /// [`AdaptiveGpcConfig::max_n2`] values).
     pub fn step(&mut self, y: f64, w_now: f64, w_future: &[f64]) -> Result<ControlStep> {
         if !w_now.is_finite() {
-            return Err(Error::NonFiniteInput { name: "w", value: w_now });
+            return Err(Error::NonFiniteInput {
+                name: "w",
+                value: w_now,
+            });
         }
         if let Some(v) = w_future.iter().find(|v| !v.is_finite()) {
-            return Err(Error::NonFiniteInput { name: "w", value: *v });
+            return Err(Error::NonFiniteInput {
+                name: "w",
+                value: *v,
+            });
         }
         let est = self.rls.observe(y)?;
         self.cost.push(est.error, self.cfg.h);
@@ -250,7 +280,13 @@ impl AdaptiveGpc {
         self.y_hist[0] = y;
         self.update_n2(y, w_now)?;
         let n = self.rls.order();
-        let plan = self.gpc.compute(self.rls.a(), self.rls.b(), &self.y_hist[..n + 1], &self.du_hist[..n], w_future)?;
+        let plan = self.gpc.compute(
+            self.rls.a(),
+            self.rls.b(),
+            &self.y_hist[..n + 1],
+            &self.du_hist[..n],
+            w_future,
+        )?;
         let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
         let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
         let du = u - self.u_prev;
@@ -276,7 +312,9 @@ impl AdaptiveGpc {
     }
 
     fn update_n2(&mut self, y: f64, w: f64) -> Result<()> {
-        let Some(s) = self.cfg.n2_schedule else { return Ok(()) };
+        let Some(s) = self.cfg.n2_schedule else {
+            return Ok(());
+        };
         // The first sample counts as a setpoint change from the current output.
         let changed = self.w_prev.is_none_or(|wp| wp != w);
         if changed {
@@ -293,11 +331,18 @@ impl AdaptiveGpc {
                 N2Switch::AfterTime { seconds } => self.since_change >= seconds,
                 N2Switch::TrackingError { fraction } => (w - y).abs() <= fraction * self.step_size,
             };
-            if fire { s.n2_final } else { self.n2_now }
+            if fire {
+                s.n2_final
+            } else {
+                self.n2_now
+            }
         };
         if target != self.n2_now {
             self.n2_now = target;
-            self.gpc.set_config(GpcConfig { n2: target, ..self.cfg.gpc })?;
+            self.gpc.set_config(GpcConfig {
+                n2: target,
+                ..self.cfg.gpc
+            })?;
         }
         Ok(())
     }

@@ -10,6 +10,7 @@
 
 use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::{finite, positive, Error, Result};
+use crate::mod_order::{ModConfig, ModOrder, OrderChange};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use crate::plant::hydraulic_linear::{HydraulicLinearParameters, Link};
@@ -47,31 +48,51 @@ impl Setpoint {
     /// w(t).
     pub fn at(&self, t: f64) -> f64 {
         match *self {
-            Setpoint::Square { amplitude, period, offset } => {
+            Setpoint::Square {
+                amplitude,
+                period,
+                offset,
+            } => {
                 let phase = (t / period + 1e-9).fract();
                 offset + if phase < 0.5 { amplitude } else { -amplitude }
             }
-            Setpoint::Step { amplitude, start, offset } => offset + if t + 1e-9 >= start { amplitude } else { 0.0 },
+            Setpoint::Step {
+                amplitude,
+                start,
+                offset,
+            } => offset + if t + 1e-9 >= start { amplitude } else { 0.0 },
         }
     }
 
     /// The largest |w| the profile reaches.
     pub fn peak(&self) -> f64 {
         match *self {
-            Setpoint::Square { amplitude, offset, .. } => offset.abs() + amplitude.abs(),
-            Setpoint::Step { amplitude, offset, .. } => offset.abs().max((offset + amplitude).abs()),
+            Setpoint::Square {
+                amplitude, offset, ..
+            } => offset.abs() + amplitude.abs(),
+            Setpoint::Step {
+                amplitude, offset, ..
+            } => offset.abs().max((offset + amplitude).abs()),
         }
     }
 
     /// Checks the profile.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         match *self {
-            Setpoint::Square { amplitude, period, offset } => {
+            Setpoint::Square {
+                amplitude,
+                period,
+                offset,
+            } => {
                 finite(&format!("{prefix}.amplitude"), amplitude)?;
                 positive(&format!("{prefix}.period"), period)?;
                 finite(&format!("{prefix}.offset"), offset)?;
             }
-            Setpoint::Step { amplitude, start, offset } => {
+            Setpoint::Step {
+                amplitude,
+                start,
+                offset,
+            } => {
                 finite(&format!("{prefix}.amplitude"), amplitude)?;
                 finite(&format!("{prefix}.start"), start)?;
                 finite(&format!("{prefix}.offset"), offset)?;
@@ -147,6 +168,8 @@ pub struct LoopSpec {
     /// Where the estimator's initial θ₀ comes from (unless
     /// `controller.estimator.theta0` is set).
     pub init: EstimatorInit,
+    /// On-line model order determination; `None` (or disabled) keeps the order.
+    pub mod_config: Option<ModConfig>,
     /// Plant input = controller output × `input_scale` (e.g. 0.01 when the
     /// controller works in the thesis's cm of spool and the plant in m: the
     /// thesis's λ is tied to its units). Default 1.
@@ -170,14 +193,27 @@ pub enum EstimatorInit {
 }
 
 /// θ₀ for loop `index` of `plant` under `init`, or `None` for zeros.
-pub fn initial_theta(plant: &PlantSpec, index: usize, order: usize, init: EstimatorInit, input_scale: f64) -> Result<Option<Vec<f64>>> {
+pub fn initial_theta(
+    plant: &PlantSpec,
+    index: usize,
+    order: usize,
+    init: EstimatorInit,
+    input_scale: f64,
+) -> Result<Option<Vec<f64>>> {
     if init == EstimatorInit::Zero {
         return Ok(None);
     }
     let arx = match plant {
         PlantSpec::FlexibleLink { link, h } => {
-            let modes = (order / 2).saturating_sub(1).min(crate::plant::flexible_link::MAX_MODES);
-            FlexibleLinkConfig { modes, ..link.clone() }.model()?.arx(*h)?
+            let modes = (order / 2)
+                .saturating_sub(1)
+                .min(crate::plant::flexible_link::MAX_MODES);
+            FlexibleLinkConfig {
+                modes,
+                ..link.clone()
+            }
+            .model()?
+            .arx(*h)?
         }
         PlantSpec::HydraulicArm { arm } => {
             let joint = if index == 0 { Link::One } else { Link::Two };
@@ -237,14 +273,26 @@ impl ClosedLoopConfig {
         positive("duration", self.duration)?;
         positive("divergence_factor", self.divergence_factor)?;
         if self.loops.len() != self.plant.loops() {
-            return Err(Error::invalid("loops", self.loops.len(), format!("this plant needs {}", self.plant.loops())));
+            return Err(Error::invalid(
+                "loops",
+                self.loops.len(),
+                format!("this plant needs {}", self.plant.loops()),
+            ));
         }
         for (i, l) in self.loops.iter().enumerate() {
             l.controller.validate()?;
             if (l.controller.h - self.plant.h()).abs() > 1e-12 * self.plant.h() {
-                return Err(Error::invalid("gpc.h", l.controller.h, format!("must equal the plant's sample period {}", self.plant.h())));
+                return Err(Error::invalid(
+                    "gpc.h",
+                    l.controller.h,
+                    format!("must equal the plant's sample period {}", self.plant.h()),
+                ));
             }
             l.setpoint.validate(&format!("setpoint{}", i + 1))?;
+            if let Some(m) = l.mod_config {
+                m.validate()?;
+                ModOrder::new(m, l.controller.h, l.controller.estimator.order)?;
+            }
             positive("input_scale", l.input_scale)?;
         }
         if let Some(n) = self.noise {
@@ -285,6 +333,10 @@ pub struct LoopSummary {
     pub gpc_cost_total: f64,
     /// Nominal closed-loop poles of the final model with the final GPC law.
     pub poles: Vec<Pole>,
+    /// Order changes made by MOD, in time order.
+    pub order_changes: Vec<OrderChange>,
+    /// Time of the last MOD order change \[s\], if any.
+    pub time_to_last_order_change: Option<f64>,
 }
 
 /// What a run produced.
@@ -323,12 +375,24 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
     cfg.validate()?;
     let mut plant = cfg.plant.build()?;
     let h = cfg.plant.h();
+    let mut mods: Vec<Option<ModOrder>> = cfg
+        .loops
+        .iter()
+        .map(|l| {
+            l.mod_config
+                .filter(|m| m.enabled)
+                .map(|m| ModOrder::new(m, h, l.controller.estimator.order))
+                .transpose()
+        })
+        .collect::<Result<_>>()?;
+    let mut changes: Vec<Vec<OrderChange>> = vec![vec![]; cfg.loops.len()];
     let mut ctrls = Vec::with_capacity(cfg.loops.len());
     for (i, l) in cfg.loops.iter().enumerate() {
         let mut c = l.controller.clone();
         if c.estimator.theta0.is_none() {
             // θ₀ is in the controller's input units: y = b·(input_scale·u_ctrl).
-            c.estimator.theta0 = initial_theta(&cfg.plant, i, c.estimator.order, l.init, l.input_scale)?;
+            c.estimator.theta0 =
+                initial_theta(&cfg.plant, i, c.estimator.order, l.init, l.input_scale)?;
         }
         ctrls.push(AdaptiveGpc::new(c)?);
     }
@@ -339,13 +403,18 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
     let mut u_next = vec![0.0; n_in];
     let steps = (cfg.duration / h).round() as usize;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.noise.map_or(0, |n| n.seed));
-    let normal = Normal::new(0.0, cfg.noise.map_or(0.0, |n| n.std)).map_err(|e| Error::invalid("noise.std", e, "invalid"))?;
+    let normal = Normal::new(0.0, cfg.noise.map_or(0.0, |n| n.std))
+        .map_err(|e| Error::invalid("noise.std", e, "invalid"))?;
     let previews: Vec<usize> = cfg.loops.iter().map(|l| l.controller.max_n2()).collect();
     let mut w_future: Vec<Vec<f64>> = previews.iter().map(|&n| vec![0.0; n]).collect();
     let mut records = Vec::with_capacity(steps);
     let mut diverged_at = None;
     let mut stop_reason = None;
-    let peak: Vec<f64> = cfg.loops.iter().map(|l| l.setpoint.peak().max(1e-12)).collect();
+    let peak: Vec<f64> = cfg
+        .loops
+        .iter()
+        .map(|l| l.setpoint.peak().max(1e-12))
+        .collect();
     let mut next_switch = vec![0usize; cfg.loops.len()];
     'run: for k in 0..steps {
         let t = k as f64 * h;
@@ -361,12 +430,26 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
             }
             let w = l.setpoint.at(t);
             for (j, wf) in w_future[i].iter_mut().enumerate() {
-                *wf = if l.preview { l.setpoint.at(t + (j + 1) as f64 * h) } else { w };
+                *wf = if l.preview {
+                    l.setpoint.at(t + (j + 1) as f64 * h)
+                } else {
+                    w
+                };
             }
-            let ym = y[i] + if cfg.noise.is_some() { normal.sample(&mut rng) } else { 0.0 };
+            let ym = y[i]
+                + if cfg.noise.is_some() {
+                    normal.sample(&mut rng)
+                } else {
+                    0.0
+                };
             if !ym.is_finite() || ym.abs() > cfg.divergence_factor * peak[i] {
                 diverged_at = Some(t);
-                stop_reason = Some(format!("loop {}: |y| = {ym:e} beyond {} × setpoint peak {}", i + 1, cfg.divergence_factor, peak[i]));
+                stop_reason = Some(format!(
+                    "loop {}: |y| = {ym:e} beyond {} × setpoint peak {}",
+                    i + 1,
+                    cfg.divergence_factor,
+                    peak[i]
+                ));
                 break 'run;
             }
             let step = match c.step(ym, w, &w_future[i]) {
@@ -379,7 +462,20 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 Err(e) => return Err(e),
             };
             u_next[i] = step.u * l.input_scale;
-            row.push(LoopRecord { t, w, y: ym, control: step });
+            if let Some(m) = mods[i].as_mut() {
+                if let Some(change) = m.step(t, step.error) {
+                    c.set_order(change.to)?;
+                    // The trace's J restarts at each change; MOD keeps its own epoch cost.
+                    c.reset_cost();
+                    changes[i].push(change);
+                }
+            }
+            row.push(LoopRecord {
+                t,
+                w,
+                y: ym,
+                control: step,
+            });
         }
         records.push(row);
         match cfg.exchange {
@@ -399,30 +495,50 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
         }
     }
     let mut summary = summarise(cfg, &records, &ctrls, diverged_at);
+    for (l, ch) in summary.loops.iter_mut().zip(changes) {
+        l.time_to_last_order_change = ch.last().map(|c| c.t);
+        l.order_changes = ch;
+    }
     summary.stop_reason = stop_reason;
     Ok(Outcome { records, summary })
 }
 
-fn summarise(cfg: &ClosedLoopConfig, records: &[Vec<LoopRecord>], ctrls: &[AdaptiveGpc], diverged_at: Option<f64>) -> Summary {
+fn summarise(
+    cfg: &ClosedLoopConfig,
+    records: &[Vec<LoopRecord>],
+    ctrls: &[AdaptiveGpc],
+    diverged_at: Option<f64>,
+) -> Summary {
     let h = cfg.plant.h();
     let last = ((2.0 / h).round() as usize).min(records.len());
     let loops: Vec<LoopSummary> = (0..cfg.loops.len())
         .map(|i| {
             let series: Vec<&LoopRecord> = records.iter().filter_map(|r| r.get(i)).collect();
             let tail = &series[series.len().saturating_sub(last)..];
-            let rms = if tail.is_empty() { f64::NAN } else { (tail.iter().map(|r| (r.w - r.y).powi(2)).sum::<f64>() / tail.len() as f64).sqrt() };
+            let rms = if tail.is_empty() {
+                f64::NAN
+            } else {
+                (tail.iter().map(|r| (r.w - r.y).powi(2)).sum::<f64>() / tail.len() as f64).sqrt()
+            };
             let max_abs_error = series.iter().map(|r| (r.w - r.y).abs()).fold(0.0, f64::max);
             let c = &ctrls[i];
             let est = c.estimator();
-            let poles = closed_loop_poles(est.a(), est.b(), &c.config().gpc, est.a(), est.b()).unwrap_or_default();
+            let poles = closed_loop_poles(est.a(), est.b(), &c.config().gpc, est.a(), est.b())
+                .unwrap_or_default();
             LoopSummary {
-                rms_error_last_2s: if diverged_at.is_some() { f64::INFINITY } else { rms },
+                rms_error_last_2s: if diverged_at.is_some() {
+                    f64::INFINITY
+                } else {
+                    rms
+                },
                 max_abs_error,
                 overshoot: overshoot(&series),
                 final_order: c.order(),
                 final_j: c.cost().j,
                 gpc_cost_total: c.gpc_cost_total(),
                 poles,
+                order_changes: vec![],
+                time_to_last_order_change: None,
             }
         })
         .collect();
@@ -431,7 +547,10 @@ fn summarise(cfg: &ClosedLoopConfig, records: &[Vec<LoopRecord>], ctrls: &[Adapt
         diverged_at,
         stop_reason: None,
         steps: records.len(),
-        rms_error_last_2s: loops.iter().map(|l| l.rms_error_last_2s).fold(0.0, f64::max),
+        rms_error_last_2s: loops
+            .iter()
+            .map(|l| l.rms_error_last_2s)
+            .fold(0.0, f64::max),
         max_abs_error: loops.iter().map(|l| l.max_abs_error).fold(0.0, f64::max),
         final_order: loops.first().map_or(0, |l| l.final_order),
         loops,

@@ -19,7 +19,15 @@
 pub fn a_tilde(a: &[f64], out: &mut [f64]) {
     let na = a.len();
     debug_assert_eq!(out.len(), na + 2);
-    let coef = |i: usize| if i == 0 { 1.0 } else if i <= na { a[i - 1] } else { 0.0 };
+    let coef = |i: usize| {
+        if i == 0 {
+            1.0
+        } else if i <= na {
+            a[i - 1]
+        } else {
+            0.0
+        }
+    };
     for (i, o) in out.iter_mut().enumerate() {
         *o = coef(i) - if i > 0 { coef(i - 1) } else { 0.0 };
     }
@@ -47,7 +55,14 @@ pub fn a_tilde(a: &[f64], out: &mut [f64]) {
 /// });
 /// assert!((g[3] - 1.1808).abs() < 1e-12 && (f4[0] - 3.3616).abs() < 1e-12);
 /// ```
-pub fn recurse(at: &[f64], b: &[f64], n2: usize, f: &mut [f64], h: &mut [f64], mut visit: impl FnMut(usize, f64, &[f64], &[f64])) {
+pub fn recurse(
+    at: &[f64],
+    b: &[f64],
+    n2: usize,
+    f: &mut [f64],
+    h: &mut [f64],
+    mut visit: impl FnMut(usize, f64, &[f64], &[f64]),
+) {
     let na1 = at.len() - 1; // na + 1 = length of F
     debug_assert_eq!(f.len(), na1);
     let nh = b.len().saturating_sub(1);

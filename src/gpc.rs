@@ -33,7 +33,12 @@ pub struct GpcConfig {
 
 impl Default for GpcConfig {
     fn default() -> Self {
-        GpcConfig { n1: 1, n2: 10, nu: 1, lambda: 0.1 }
+        GpcConfig {
+            n1: 1,
+            n2: 10,
+            nu: 1,
+            lambda: 0.1,
+        }
     }
 }
 
@@ -47,13 +52,25 @@ impl GpcConfig {
             return Err(Error::invalid("gpc.n1", self.n1, "must be ≥ 1"));
         }
         if self.n2 < self.n1 || self.n2 > MAX_HORIZON {
-            return Err(Error::invalid("gpc.n2", self.n2, format!("must be in gpc.n1 = {} ..= {MAX_HORIZON}", self.n1)));
+            return Err(Error::invalid(
+                "gpc.n2",
+                self.n2,
+                format!("must be in gpc.n1 = {} ..= {MAX_HORIZON}", self.n1),
+            ));
         }
         if self.nu == 0 || self.nu > self.n2 - self.n1 + 1 {
-            return Err(Error::invalid("gpc.nu", self.nu, format!("must be 1..=N2 − N1 + 1 = {}", self.n2 - self.n1 + 1)));
+            return Err(Error::invalid(
+                "gpc.nu",
+                self.nu,
+                format!("must be 1..=N2 − N1 + 1 = {}", self.n2 - self.n1 + 1),
+            ));
         }
         if !(self.lambda >= 0.0 && self.lambda.is_finite()) {
-            return Err(Error::invalid("gpc.lambda", self.lambda, "must be finite and ≥ 0"));
+            return Err(Error::invalid(
+                "gpc.lambda",
+                self.lambda,
+                "must be finite and ≥ 0",
+            ));
         }
         Ok(())
     }
@@ -85,7 +102,16 @@ impl Gpc {
     /// A controller for models of order up to (na, nb) and horizons up to `cfg.n2`.
     pub fn new(cfg: GpcConfig, na: usize, nb: usize) -> Result<Self> {
         cfg.validate()?;
-        let mut gpc = Gpc { cfg, at: vec![], f: vec![], h: vec![], g: vec![], free: vec![], m: vec![], r: vec![] };
+        let mut gpc = Gpc {
+            cfg,
+            at: vec![],
+            f: vec![],
+            h: vec![],
+            g: vec![],
+            free: vec![],
+            m: vec![],
+            r: vec![],
+        };
         gpc.reserve(na, nb, cfg.n2);
         Ok(gpc)
     }
@@ -118,23 +144,40 @@ impl Gpc {
     /// (y(t) = −Σaᵢy(t−i) + Σbᵢu(t−i)), past outputs `y_past` = [y(t), y(t−1), …]
     /// (≥ na + 1 values), past increments `du_past` = [Δu(t−1), Δu(t−2), …]
     /// (≥ nb − 1 values) and future setpoints `w` = [w(t+1), …] (≥ N2 values).
-    pub fn compute(&mut self, a: &[f64], b: &[f64], y_past: &[f64], du_past: &[f64], w: &[f64]) -> Result<GpcStep> {
+    pub fn compute(
+        &mut self,
+        a: &[f64],
+        b: &[f64],
+        y_past: &[f64],
+        du_past: &[f64],
+        w: &[f64],
+    ) -> Result<GpcStep> {
         let (na, nb) = (a.len(), b.len());
         let cfg = self.cfg;
         if nb == 0 || y_past.len() < na + 1 || du_past.len() + 1 < nb || w.len() < cfg.n2 {
-            return Err(Error::Numerical { context: "gpc", reason: "history or setpoint preview too short".into() });
+            return Err(Error::Numerical {
+                context: "gpc",
+                reason: "history or setpoint preview too short".into(),
+            });
         }
         if self.at.len() != na + 2 || self.h.len() != nb - 1 || self.g.len() < cfg.n2 {
             self.reserve(na, nb, cfg.n2);
         }
         a_tilde(a, &mut self.at);
         let (g, free) = (&mut self.g, &mut self.free);
-        recurse(&self.at, b, cfg.n2, &mut self.f, &mut self.h, |j, gj, fj, hj| {
-            g[j - 1] = gj;
-            let fy: f64 = fj.iter().zip(y_past).map(|(c, y)| c * y).sum();
-            let fu: f64 = hj.iter().zip(du_past).map(|(c, d)| c * d).sum();
-            free[j - 1] = fy + fu;
-        });
+        recurse(
+            &self.at,
+            b,
+            cfg.n2,
+            &mut self.f,
+            &mut self.h,
+            |j, gj, fj, hj| {
+                g[j - 1] = gj;
+                let fy: f64 = fj.iter().zip(y_past).map(|(c, y)| c * y).sum();
+                let fu: f64 = hj.iter().zip(du_past).map(|(c, d)| c * d).sum();
+                free[j - 1] = fy + fu;
+            },
+        );
         // Normal equations over rows j = N1..N2: G[j][k] = g[j−1−k].
         let nu = cfg.nu;
         for p in 0..nu {
@@ -169,7 +212,10 @@ impl Gpc {
         }
         cost += cfg.lambda * self.r.iter().map(|x| x * x).sum::<f64>();
         if !x0.is_finite() || !cost.is_finite() {
-            return Err(Error::Numerical { context: "gpc", reason: format!("non-finite control increment {x0}") });
+            return Err(Error::Numerical {
+                context: "gpc",
+                reason: format!("non-finite control increment {x0}"),
+            });
         }
         Ok(GpcStep { du: x0, cost })
     }

@@ -24,6 +24,7 @@ pub mod diophantine;
 pub mod discrete;
 pub mod error;
 pub mod gpc;
+pub mod mod_order;
 pub mod ode;
 pub mod plant;
 pub mod poles;

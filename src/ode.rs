@@ -14,7 +14,13 @@ pub struct Rk4 {
 impl Rk4 {
     /// Scratch space for a state of dimension `n`.
     pub fn new(n: usize) -> Self {
-        Rk4 { k1: vec![0.0; n], k2: vec![0.0; n], k3: vec![0.0; n], k4: vec![0.0; n], tmp: vec![0.0; n] }
+        Rk4 {
+            k1: vec![0.0; n],
+            k2: vec![0.0; n],
+            k3: vec![0.0; n],
+            k4: vec![0.0; n],
+            tmp: vec![0.0; n],
+        }
     }
 
     /// Advances `x` by `dt` for ẋ = f(x), `f(x, dx)` writing the derivative.

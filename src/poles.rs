@@ -35,7 +35,11 @@ pub struct Rst {
 pub fn gpc_rst(a: &[f64], b: &[f64], cfg: &GpcConfig) -> Result<Rst> {
     cfg.validate()?;
     if b.is_empty() {
-        return Err(Error::invalid("b", 0, "the model needs at least one b coefficient"));
+        return Err(Error::invalid(
+            "b",
+            0,
+            "the model needs at least one b coefficient",
+        ));
     }
     let (na, nb) = (a.len(), b.len());
     let mut at = vec![0.0; na + 2];
@@ -50,15 +54,29 @@ pub fn gpc_rst(a: &[f64], b: &[f64], cfg: &GpcConfig) -> Result<Rst> {
         hs.push(hj.to_vec());
     });
     let rows: Vec<usize> = (cfg.n1..=cfg.n2).collect();
-    let gm = Mat::from_fn(rows.len(), cfg.nu, |i, p| if rows[i] > p { g[rows[i] - 1 - p] } else { 0.0 });
+    let gm = Mat::from_fn(rows.len(), cfg.nu, |i, p| {
+        if rows[i] > p {
+            g[rows[i] - 1 - p]
+        } else {
+            0.0
+        }
+    });
     let m = Mat::from_fn(cfg.nu, cfg.nu, |p, q| {
-        (0..rows.len()).map(|i| gm[(i, p)] * gm[(i, q)]).sum::<f64>() + if p == q { cfg.lambda } else { 0.0 }
+        (0..rows.len())
+            .map(|i| gm[(i, p)] * gm[(i, q)])
+            .sum::<f64>()
+            + if p == q { cfg.lambda } else { 0.0 }
     });
     let e1 = Mat::from_fn(cfg.nu, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
     let z = m.partial_piv_lu().solve(&e1);
-    let k: Vec<f64> = (0..rows.len()).map(|i| (0..cfg.nu).map(|p| z[(p, 0)] * gm[(i, p)]).sum()).collect();
+    let k: Vec<f64> = (0..rows.len())
+        .map(|i| (0..cfg.nu).map(|p| z[(p, 0)] * gm[(i, p)]).sum())
+        .collect();
     if k.iter().any(|v| !v.is_finite()) {
-        return Err(Error::Numerical { context: "gpc_rst", reason: "GᵀG + λI is singular".into() });
+        return Err(Error::Numerical {
+            context: "gpc_rst",
+            reason: "GᵀG + λI is singular".into(),
+        });
     }
     let mut r = vec![0.0; nb];
     r[0] = 1.0;
@@ -96,7 +114,14 @@ pub fn closed_loop_polynomial(a_plant: &[f64], b_plant: &[f64], rst: &Rst) -> Ve
     let right = poly_mul(b_plant, &rst.s);
     let n = left.len().max(right.len() + 1);
     (0..n)
-        .map(|i| left.get(i).copied().unwrap_or(0.0) + if i >= 1 { right.get(i - 1).copied().unwrap_or(0.0) } else { 0.0 })
+        .map(|i| {
+            left.get(i).copied().unwrap_or(0.0)
+                + if i >= 1 {
+                    right.get(i - 1).copied().unwrap_or(0.0)
+                } else {
+                    0.0
+                }
+        })
         .collect()
 }
 
@@ -108,14 +133,29 @@ pub fn roots(p: &[f64]) -> Result<Vec<c64>> {
     let last = p.iter().rposition(|v| v.abs() > 1e-14 * scale).unwrap_or(0);
     let p = &p[..=last];
     if p.is_empty() || p[0] == 0.0 {
-        return Err(Error::invalid("polynomial", "p₀ = 0", "leading coefficient must be non-zero"));
+        return Err(Error::invalid(
+            "polynomial",
+            "p₀ = 0",
+            "leading coefficient must be non-zero",
+        ));
     }
     let n = p.len() - 1;
     if n == 0 {
         return Ok(vec![]);
     }
-    let comp = Mat::from_fn(n, n, |i, j| if i == 0 { -p[j + 1] / p[0] } else if j + 1 == i { 1.0 } else { 0.0 });
-    comp.eigenvalues().map_err(|e| Error::Numerical { context: "roots", reason: format!("{e:?}") })
+    let comp = Mat::from_fn(n, n, |i, j| {
+        if i == 0 {
+            -p[j + 1] / p[0]
+        } else if j + 1 == i {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    comp.eigenvalues().map_err(|e| Error::Numerical {
+        context: "roots",
+        reason: format!("{e:?}"),
+    })
 }
 
 /// A closed-loop pole with its modulus.
@@ -132,11 +172,21 @@ pub struct Pole {
 /// Closed-loop poles of GPC (designed on the model a, b) acting on the plant
 /// a_p, b_p, sorted by decreasing modulus. Pass the model as the plant for the
 /// nominal poles.
-pub fn closed_loop_poles(a: &[f64], b: &[f64], cfg: &GpcConfig, a_plant: &[f64], b_plant: &[f64]) -> Result<Vec<Pole>> {
+pub fn closed_loop_poles(
+    a: &[f64],
+    b: &[f64],
+    cfg: &GpcConfig,
+    a_plant: &[f64],
+    b_plant: &[f64],
+) -> Result<Vec<Pole>> {
     let rst = gpc_rst(a, b, cfg)?;
     let mut poles: Vec<Pole> = roots(&closed_loop_polynomial(a_plant, b_plant, &rst))?
         .into_iter()
-        .map(|z| Pole { re: z.re, im: z.im, modulus: z.norm() })
+        .map(|z| Pole {
+            re: z.re,
+            im: z.im,
+            modulus: z.norm(),
+        })
         .collect();
     poles.sort_by(|x, y| y.modulus.total_cmp(&x.modulus));
     Ok(poles)

@@ -55,7 +55,16 @@ pub struct RlsConfig {
 
 impl Default for RlsConfig {
     fn default() -> Self {
-        RlsConfig { order: 2, alpha: 1.0, gamma: 1.0, delta_t: 1.0, forgetting: 1.0, p0: 1000.0, max_trace: 1e8, theta0: None }
+        RlsConfig {
+            order: 2,
+            alpha: 1.0,
+            gamma: 1.0,
+            delta_t: 1.0,
+            forgetting: 1.0,
+            p0: 1000.0,
+            max_trace: 1e8,
+            theta0: None,
+        }
     }
 }
 
@@ -66,25 +75,48 @@ impl RlsConfig {
     /// Checks every parameter, naming the offending one.
     pub fn validate(&self) -> Result<()> {
         if self.order == 0 || self.order > MAX_ORDER {
-            return Err(Error::invalid("estimator.order", self.order, format!("must be 1..={MAX_ORDER}")));
+            return Err(Error::invalid(
+                "estimator.order",
+                self.order,
+                format!("must be 1..={MAX_ORDER}"),
+            ));
         }
         positive("estimator.alpha", self.alpha)?;
         positive("estimator.gamma", self.gamma)?;
         positive("estimator.delta_t", self.delta_t)?;
         if self.alpha > self.delta_t {
-            return Err(Error::invalid("estimator.alpha", self.alpha, format!("must be ≤ estimator.delta_t = {} to keep P positive semi-definite", self.delta_t)));
+            return Err(Error::invalid(
+                "estimator.alpha",
+                self.alpha,
+                format!(
+                    "must be ≤ estimator.delta_t = {} to keep P positive semi-definite",
+                    self.delta_t
+                ),
+            ));
         }
         if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
-            return Err(Error::invalid("estimator.forgetting", self.forgetting, "must be in (0, 1]"));
+            return Err(Error::invalid(
+                "estimator.forgetting",
+                self.forgetting,
+                "must be in (0, 1]",
+            ));
         }
         positive("estimator.p0", self.p0)?;
         positive("estimator.max_trace", self.max_trace)?;
         if self.max_trace < self.p0 * 2.0 * self.order as f64 {
-            return Err(Error::invalid("estimator.max_trace", self.max_trace, "must be ≥ tr P₀ = 2·order·p0"));
+            return Err(Error::invalid(
+                "estimator.max_trace",
+                self.max_trace,
+                "must be ≥ tr P₀ = 2·order·p0",
+            ));
         }
         if let Some(t) = &self.theta0 {
             if t.len() != 2 * self.order {
-                return Err(Error::invalid("estimator.theta0", t.len(), format!("needs 2·order = {} values", 2 * self.order)));
+                return Err(Error::invalid(
+                    "estimator.theta0",
+                    t.len(),
+                    format!("needs 2·order = {} values", 2 * self.order),
+                ));
             }
             if let Some(v) = t.iter().find(|v| !v.is_finite()) {
                 return Err(Error::invalid("estimator.theta0", v, "must be finite"));
@@ -128,7 +160,14 @@ impl Rls {
         for i in 0..d {
             p[i * d + i] = cfg.p0;
         }
-        Ok(Rls { n, theta, p, phi: vec![0.0; d], p_phi: vec![0.0; d], cfg })
+        Ok(Rls {
+            n,
+            theta,
+            p,
+            phi: vec![0.0; d],
+            p_phi: vec![0.0; d],
+            cfg,
+        })
     }
 
     /// Model order n.
@@ -182,7 +221,10 @@ impl Rls {
     /// [`push`](Self::push) y(t) and the input u(t) applied at t.
     pub fn update(&mut self, y: f64, u: f64) -> Result<RlsStep> {
         if !u.is_finite() {
-            return Err(Error::NonFiniteInput { name: "u", value: u });
+            return Err(Error::NonFiniteInput {
+                name: "u",
+                value: u,
+            });
         }
         let step = self.observe(y)?;
         self.push(y, u);
@@ -195,7 +237,10 @@ impl Rls {
     /// [`push`](Self::push). A non-finite `y` is rejected with no change.
     pub fn observe(&mut self, y: f64) -> Result<RlsStep> {
         if !y.is_finite() {
-            return Err(Error::NonFiniteInput { name: "y", value: y });
+            return Err(Error::NonFiniteInput {
+                name: "y",
+                value: y,
+            });
         }
         let d = 2 * self.n;
         let yhat = self.predict();
@@ -210,7 +255,10 @@ impl Rls {
         }
         let denom = self.cfg.gamma + self.cfg.delta_t * s;
         if !(denom > 0.0) || !denom.is_finite() {
-            return Err(Error::Numerical { context: "rls update", reason: format!("denominator γ + ΔT φᵀPφ = {denom:e}") });
+            return Err(Error::Numerical {
+                context: "rls update",
+                reason: format!("denominator γ + ΔT φᵀPφ = {denom:e}"),
+            });
         }
         let k = self.cfg.alpha / denom;
         let mut new_theta_ok = true;
@@ -235,9 +283,16 @@ impl Rls {
             self.p.iter_mut().for_each(|v| *v *= scale);
         }
         if !new_theta_ok || !trace.is_finite() {
-            return Err(Error::Numerical { context: "rls update", reason: "non-finite parameters or covariance".into() });
+            return Err(Error::Numerical {
+                context: "rls update",
+                reason: "non-finite parameters or covariance".into(),
+            });
         }
-        Ok(RlsStep { yhat, error, trace_limited })
+        Ok(RlsStep {
+            yhat,
+            error,
+            trace_limited,
+        })
     }
 
     /// Shifts y(t) and the applied input u(t) into the regressor.
@@ -265,7 +320,11 @@ impl Rls {
     /// start at zero.
     pub fn resize(&mut self, order: usize) -> Result<()> {
         if order == 0 || order > MAX_ORDER {
-            return Err(Error::invalid("estimator.order", order, format!("must be 1..={MAX_ORDER}")));
+            return Err(Error::invalid(
+                "estimator.order",
+                order,
+                format!("must be 1..={MAX_ORDER}"),
+            ));
         }
         let (old, new) = (self.n, order);
         let keep = old.min(new);
@@ -284,7 +343,8 @@ impl Rls {
                 phi[idx(new, block, lag)] = self.phi[idx(old, block, lag)];
                 for block2 in 0..2 {
                     for lag2 in 0..keep {
-                        p[idx(new, block, lag) * d_new + idx(new, block2, lag2)] = self.p[idx(old, block, lag) * d_old + idx(old, block2, lag2)];
+                        p[idx(new, block, lag) * d_new + idx(new, block2, lag2)] =
+                            self.p[idx(old, block, lag) * d_old + idx(old, block2, lag2)];
                     }
                 }
             }

@@ -15,9 +15,12 @@
 //! thesis's cm of spool (so that λ means what it meant there), h = 5 ms.
 
 use crate::adaptive::{AdaptiveGpcConfig, N2Schedule, N2Switch};
-use crate::closed_loop::{ClosedLoopConfig, EstimatorInit, Exchange, LoopSpec, Noise, OrderSwitch, PlantSpec, Setpoint};
+use crate::closed_loop::{
+    ClosedLoopConfig, EstimatorInit, Exchange, LoopSpec, Noise, OrderSwitch, PlantSpec, Setpoint,
+};
 use crate::error::{Error, Result};
 use crate::gpc::GpcConfig;
+use crate::mod_order::ModConfig;
 use crate::plant::flexible_link::FlexibleLinkConfig;
 use crate::plant::hydraulic_arm::{HydraulicArmConfig, ServoValve, ValveModel};
 use crate::rls::RlsConfig;
@@ -69,21 +72,42 @@ fn link_loop(order: usize) -> LoopSpec {
     LoopSpec {
         controller: AdaptiveGpcConfig {
             h: H_LINK,
-            estimator: RlsConfig { order, p0: 1e6, max_trace: 1e12, ..RlsConfig::default() },
-            gpc: GpcConfig { n1: 1, n2: 30, nu: 1, lambda: 1e-3 },
+            estimator: RlsConfig {
+                order,
+                p0: 1e6,
+                max_trace: 1e12,
+                ..RlsConfig::default()
+            },
+            gpc: GpcConfig {
+                n1: 1,
+                n2: 30,
+                nu: 1,
+                lambda: 1e-3,
+            },
             ..AdaptiveGpcConfig::default()
         },
-        setpoint: Setpoint::Square { amplitude: 1.0, period: 10.0, offset: 0.0 },
+        setpoint: Setpoint::Square {
+            amplitude: 1.0,
+            period: 10.0,
+            offset: 0.0,
+        },
         preview: false,
         order_switches: vec![],
         init: EstimatorInit::PlantFamily,
+        mod_config: None,
         input_scale: 1.0,
     }
 }
 
 fn link(modes: usize, order: usize) -> ClosedLoopConfig {
     ClosedLoopConfig {
-        plant: PlantSpec::FlexibleLink { link: FlexibleLinkConfig { modes, ..FlexibleLinkConfig::default() }, h: H_LINK },
+        plant: PlantSpec::FlexibleLink {
+            link: FlexibleLinkConfig {
+                modes,
+                ..FlexibleLinkConfig::default()
+            },
+            h: H_LINK,
+        },
         loops: vec![link_loop(order)],
         duration: 10.0,
         noise: None,
@@ -94,7 +118,9 @@ fn link(modes: usize, order: usize) -> ClosedLoopConfig {
 
 fn link_switch(modes: usize, order: usize, at: f64, to: usize) -> ClosedLoopConfig {
     let mut c = link(modes, order);
-    c.loops[0].order_switches.push(OrderSwitch { at, order: to });
+    c.loops[0]
+        .order_switches
+        .push(OrderSwitch { at, order: to });
     c
 }
 
@@ -103,25 +129,51 @@ fn arm_loop(order: usize, n2: usize, n2_final: Option<usize>, nu: usize) -> Loop
     LoopSpec {
         controller: AdaptiveGpcConfig {
             h: H_ARM,
-            estimator: RlsConfig { order, p0: 1e4, max_trace: 1e12, ..RlsConfig::default() },
-            gpc: GpcConfig { n1: 1, n2, nu, lambda: 0.05 },
-            n2_schedule: n2_final.map(|n2_final| N2Schedule { n2_final, switch: N2Switch::AfterTime { seconds: 0.5 } }),
+            estimator: RlsConfig {
+                order,
+                p0: 1e4,
+                max_trace: 1e12,
+                ..RlsConfig::default()
+            },
+            gpc: GpcConfig {
+                n1: 1,
+                n2,
+                nu,
+                lambda: 0.05,
+            },
+            n2_schedule: n2_final.map(|n2_final| N2Schedule {
+                n2_final,
+                switch: N2Switch::AfterTime { seconds: 0.5 },
+            }),
             u_min: -0.5,
             u_max: 0.5,
             ..AdaptiveGpcConfig::default()
         },
-        setpoint: Setpoint::Square { amplitude: 0.5, period: 10.0, offset: 0.0 },
+        setpoint: Setpoint::Square {
+            amplitude: 0.5,
+            period: 10.0,
+            offset: 0.0,
+        },
         preview: false,
         order_switches: vec![],
         init: EstimatorInit::PlantFamily,
+        mod_config: None,
         input_scale: 0.01,
     }
 }
 
-fn arm(arm: HydraulicArmConfig, orders: [usize; 2], n2: [(usize, Option<usize>); 2], nu: usize) -> ClosedLoopConfig {
+fn arm(
+    arm: HydraulicArmConfig,
+    orders: [usize; 2],
+    n2: [(usize, Option<usize>); 2],
+    nu: usize,
+) -> ClosedLoopConfig {
     ClosedLoopConfig {
         plant: PlantSpec::HydraulicArm { arm },
-        loops: vec![arm_loop(orders[0], n2[0].0, n2[0].1, nu), arm_loop(orders[1], n2[1].0, n2[1].1, nu)],
+        loops: vec![
+            arm_loop(orders[0], n2[0].0, n2[0].1, nu),
+            arm_loop(orders[1], n2[1].0, n2[1].1, nu),
+        ],
         duration: 10.0,
         noise: None,
         divergence_factor: 10.0,
@@ -133,9 +185,38 @@ const THESIS_N2: [(usize, Option<usize>); 2] = [(70, Some(100)), (40, Some(60))]
 
 fn step_setpoints(mut c: ClosedLoopConfig, amplitude: f64) -> ClosedLoopConfig {
     for l in &mut c.loops {
-        l.setpoint = Setpoint::Step { amplitude, start: 0.0, offset: 0.0 };
+        l.setpoint = Setpoint::Step {
+            amplitude,
+            start: 0.0,
+            offset: 0.0,
+        };
     }
     c
+}
+
+/// MOD on loop `index` with `m`.
+fn with_mod(mut c: ClosedLoopConfig, index: usize, m: ModConfig) -> ClosedLoopConfig {
+    c.loops[index].mod_config = Some(m);
+    c
+}
+
+/// The flexible link under MOD: a unit step, as in chapter 6.
+fn link_mod(modes: usize, order: usize, m: Option<ModConfig>) -> ClosedLoopConfig {
+    let mut c = step_setpoints(link(modes, order), 1.0);
+    c.loops[0].mod_config = m;
+    c
+}
+
+fn fl(f: impl FnOnce(&mut ModConfig)) -> Option<ModConfig> {
+    let mut m = ModConfig::flexible_link();
+    f(&mut m);
+    Some(m)
+}
+
+fn hy(f: impl FnOnce(&mut ModConfig)) -> ModConfig {
+    let mut m = ModConfig::hydraulic();
+    f(&mut m);
+    m
 }
 
 const TRACKS_LINK: Expectation = Expectation::Tracks { rms_bound: 0.05 };
@@ -144,9 +225,23 @@ const TRACKS_ARM: Expectation = Expectation::Tracks { rms_bound: 0.025 };
 /// Every built-in scenario.
 pub fn builtin() -> Vec<Scenario> {
     let nonlinear = HydraulicArmConfig::default();
-    let linear = HydraulicArmConfig { valve: ValveModel::Linear, ..HydraulicArmConfig::default() };
-    let servo = HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() };
-    let s = |name, figures, description, thesis, ours, note, config| Scenario { name, figures, description, thesis, ours, note, config };
+    let linear = HydraulicArmConfig {
+        valve: ValveModel::Linear,
+        ..HydraulicArmConfig::default()
+    };
+    let servo = HydraulicArmConfig {
+        servo_valve: Some(ServoValve::default()),
+        ..HydraulicArmConfig::default()
+    };
+    let s = |name, figures, description, thesis, ours, note, config| Scenario {
+        name,
+        figures,
+        description,
+        thesis,
+        ours,
+        note,
+        config,
+    };
     vec![
         s("fig3.2", "3.2–3.6", "2-mode link, 6th-order estimator (correct): tracks the ±1 square wave", TRACKS_LINK, TRACKS_LINK, "", link(2, 6)),
         s("fig3.7", "3.7", "2-mode link, 4th-order estimator (under-modelled): unstable", Expectation::Diverges, Expectation::Diverges, "", link(2, 4)),
@@ -243,27 +338,233 @@ pub fn builtin() -> Vec<Scenario> {
             step_setpoints(arm(servo, [3, 3], THESIS_N2, 1), 0.5),
         ),
     ]
+    .into_iter()
+    .chain(chapter6())
+    .collect()
+}
+
+/// Chapter 6: MOD on the flexible link (6.1.1) and the hydraulic arm (6.1.2).
+fn chapter6() -> Vec<Scenario> {
+    let s = |name, figures, description, thesis, ours, note, config| Scenario {
+        name,
+        figures,
+        description,
+        thesis,
+        ours,
+        note,
+        config,
+    };
+    let nonlinear = HydraulicArmConfig::default();
+    let arm_step =
+        |orders: [usize; 2]| step_setpoints(arm(nonlinear.clone(), orders, THESIS_N2, 1), 0.5);
+    let long = |mut c: ClosedLoopConfig, d: f64| {
+        c.duration = d;
+        c
+    };
+    vec![
+        s("fig6.2-A", "6.2, 6.3 (A)", "2-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "On a unit step the rigid-body estimator rides out the aliased modes (RMS 0.01, J ≈ 0.5; S4).", link_mod(2, 2, None)),
+        s("fig6.2-B", "6.2, 6.3 (B)", "2-mode link started at order 2, MOD on (flexible-link preset)", TRACKS_LINK,
+            TRACKS_LINK,
+            "Tracks, but MOD settles at order 4 (under the plant's 6): MOD tuning for this simulation's cost scales is open (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
+        s("fig6.2-C", "6.2, 6.3 (C)", "as B with more settling time after an increase and J_ZO = J̇_ZO = 1e-7", TRACKS_LINK,
+            TRACKS_LINK,
+            "As fig6.2-B: tracks at order 4 (docs/mod.md, status).", link_mod(2, 2, fl(|m| {
+            m.nudt = 100;
+            m.j_zo = 1e-7;
+            m.jdot_zo = 1e-7;
+        }))),
+        s("fig6.4-A", "6.4–6.7 (A)", "2-mode link started at order 4, MOD off", Expectation::Diverges, Expectation::Diverges, "", link_mod(2, 4, None)),
+        s("fig6.4-B", "6.4–6.7 (B)", "2-mode link started at order 4, MOD on, DOM = 2, J_ZO = J̇_ZO = 1e-5", TRACKS_LINK,
+            Expectation::Diverges,
+            "MOD first reads the fresh estimator's transient as over-modelling (4 → 2), then under (2 → 4), and the loop diverges at 0.65 s (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            m.dom = 2;
+            m.j_zo = 1e-5;
+            m.jdot_zo = 1e-5;
+        }))),
+        s("fig6.4-C", "6.4–6.7 (C)", "2-mode link started at order 4, MOD on, DOM = 2, DUM = 6, J_RO = J̇_RO = 1e-9", TRACKS_LINK,
+            Expectation::FailsToTrack { rms_min: 0.05 },
+            "MOD cycles 2 → 8 → 6 → 4 → 2: the rise-phase over-modelling guard fires on every fresh estimator (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            m.dom = 2;
+            m.dum = 6;
+            m.j_ro = 1e-9;
+            m.jdot_ro = 1e-9;
+        }))),
+        s("fig6.8-A", "6.8, 6.9 (A)", "2-mode link from order 4, DUM = 6, DOM = 2, long NUDT (2 s)", TRACKS_LINK,
+            Expectation::Diverges,
+            "As fig6.4-B (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            m.dum = 6;
+            m.dom = 2;
+            m.nudt = 200;
+        }))),
+        s("fig6.8-B", "6.8, 6.9 (B)", "as A with a shorter NUDT (0.5 s)", TRACKS_LINK,
+            Expectation::Diverges,
+            "As fig6.4-B (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            m.dum = 6;
+            m.dom = 2;
+        }))),
+        s("fig6.8-C", "6.8, 6.9 (C)", "2-mode link from order 4, DUM = 2, DOM = 2", TRACKS_LINK,
+            Expectation::Diverges,
+            "As fig6.4-B (docs/mod.md, status).", link_mod(2, 4, fl(|m| m.dom = 2))),
+        s("fig6.10-A", "6.10, 6.11 (A)", "1-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "As fig5.11 (S4).", link_mod(1, 2, None)),
+        s("fig6.10-B", "6.10, 6.11 (B)", "1-mode link started at order 2, MOD on, DUM = 6 (to 8, then down)", TRACKS_LINK,
+            TRACKS_LINK,
+            "The rigid-body estimator already tracks here (S4): MOD sees no mis-modelling and keeps order 2.", link_mod(1, 2, fl(|m| m.dum = 6))),
+        s("fig6.10-C", "6.10, 6.11 (C)", "1-mode link started at order 2, MOD on, DUM = 4", TRACKS_LINK,
+            TRACKS_LINK,
+            "As fig6.10-B.", link_mod(1, 2, fl(|m| m.dum = 4))),
+        s("fig6.12-A", "6.12, 6.13 (A)", "1-mode link started at order 10, MOD on, DOM = 4", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| m.dom = 4))),
+        s("fig6.12-B", "6.12, 6.13 (B)", "1-mode link from order 10, DOM = 2, T_Cmax = 2.5 s, J_RO = J̇_RO = 1e-6", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| {
+            m.dom = 2;
+            m.t_c_max = 2.5;
+            m.j_ro = 1e-6;
+            m.jdot_ro = 1e-6;
+        }))),
+        s("fig6.12-C", "6.12, 6.13 (C)", "1-mode link from order 10, T_Cmax = 1.5 s, J_RO = J̇_RO = 1e-9", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| {
+            m.t_c_max = 1.5;
+            m.j_ro = 1e-9;
+            m.jdot_ro = 1e-9;
+        }))),
+        s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
+        s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
+            Expectation::Diverges,
+            "With the hydraulic preset MOD does not act before link 1 diverges at 0.9 s (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+        s(
+            "fig6.14-C",
+            "6.14–6.17 (C)",
+            "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 2 (to 4, then down)",
+            TRACKS_ARM,
+            Expectation::Diverges,
+            "As fig6.14-B.",
+            with_mod(arm_step([2, 3]), 0, hy(|m| {
+                m.dum = 2;
+                m.dom = 2;
+            })),
+        ),
+        s("fig6.18-A", "6.18, 6.19 (A)", "hydraulic arm, link 2 over-modelled (order 5), MOD off", Expectation::FailsToTrack { rms_min: 0.05 },
+            TRACKS_ARM,
+            "Here the order-5 estimator on link 2 tracks; the thesis's θ₁ does not (coupling).", arm_step([3, 5])),
+        s(
+            "fig6.18-B",
+            "6.18, 6.19 (B)",
+            "hydraulic arm, link 2 from order 2, MOD on, DUM = 3 (to 5, then down)",
+            TRACKS_ARM,
+            Expectation::Diverges,
+            "MOD does not recover link 2 from order 2 before it diverges at 2.8 s (docs/mod.md, status).",
+            with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)),
+        ),
+        s("fig6.18-C", "6.18, 6.19 (C)", "hydraulic arm, link 2 from order 5, MOD on", TRACKS_ARM, TRACKS_ARM, "", with_mod(arm_step([3, 5]), 1, hy(|_| {}))),
+        s("fig6.20", "6.20", "as fig6.18-B over 30 s: the corrected order persists", TRACKS_ARM,
+            Expectation::Diverges,
+            "As fig6.18-B.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
+        s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
+            TRACKS_LINK,
+            "Tracks (RMS 0.027) but MOD ends at order 5, below the plant's 8 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
+        s(
+            "servo-from-3",
+            "beyond the thesis",
+            "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
+            TRACKS_ARM,
+            Expectation::Diverges,
+            "Diverges at 1.1 s with MOD on both loops (docs/mod.md, status).",
+            with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
+        ),
+    ]
 }
 
 /// The scenario called `name`.
 pub fn find(name: &str) -> Result<Scenario> {
-    builtin().into_iter().find(|s| s.name == name).ok_or_else(|| {
-        Error::invalid("scenario", name, format!("unknown; built-ins: {}", builtin().iter().map(|s| s.name).collect::<Vec<_>>().join(", ")))
-    })
+    builtin()
+        .into_iter()
+        .find(|s| s.name == name)
+        .ok_or_else(|| {
+            Error::invalid(
+                "scenario",
+                name,
+                format!(
+                    "unknown; built-ins: {}",
+                    builtin()
+                        .iter()
+                        .map(|s| s.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })
 }
 
 /// Every parameter path accepted by [`set`], for help texts.
 pub const KEYS: &[&str] = &[
-    "plant.modes", "plant.source", "plant.damping", "plant.hub_inertia",
-    "plant.supply_pressure", "plant.linear_valve", "plant.servo_valve", "plant.delay_steps", "plant.gravity", "plant.substeps", "plant.relief_valves",
-    "estimator.order", "estimator.p0", "estimator.forgetting", "estimator.alpha", "estimator.gamma", "estimator.delta_t", "estimator.max_trace", "estimator.init",
-    "gpc.n1", "gpc.n2", "gpc.nu", "gpc.lambda", "gpc.n2_final", "gpc.n2_switch_time", "gpc.u_min", "gpc.u_max", "gpc.du_max", "gpc.preview", "gpc.input_scale",
-    "setpoint.kind", "setpoint.amplitude", "setpoint.period", "setpoint.offset", "setpoint.start",
-    "noise.std", "noise.seed", "sim.duration", "sim.divergence_factor", "sim.exchange",
+    "plant.modes",
+    "plant.source",
+    "plant.damping",
+    "plant.hub_inertia",
+    "plant.supply_pressure",
+    "plant.linear_valve",
+    "plant.servo_valve",
+    "plant.delay_steps",
+    "plant.gravity",
+    "plant.substeps",
+    "plant.relief_valves",
+    "estimator.order",
+    "estimator.p0",
+    "estimator.forgetting",
+    "estimator.alpha",
+    "estimator.gamma",
+    "estimator.delta_t",
+    "estimator.max_trace",
+    "estimator.init",
+    "gpc.n1",
+    "gpc.n2",
+    "gpc.nu",
+    "gpc.lambda",
+    "gpc.n2_final",
+    "gpc.n2_switch_time",
+    "gpc.u_min",
+    "gpc.u_max",
+    "gpc.du_max",
+    "gpc.preview",
+    "gpc.input_scale",
+    "setpoint.kind",
+    "setpoint.amplitude",
+    "setpoint.period",
+    "setpoint.offset",
+    "setpoint.start",
+    "noise.std",
+    "noise.seed",
+    "sim.duration",
+    "sim.divergence_factor",
+    "sim.exchange",
+    "mod.enabled",
+    "mod.preset",
+    "mod.n_min",
+    "mod.n_max",
+    "mod.t_c_min",
+    "mod.t_c_max",
+    "mod.t_u",
+    "mod.k_wait",
+    "mod.nudt",
+    "mod.nodt",
+    "mod.j_rm",
+    "mod.jdot_rm",
+    "mod.j_zm",
+    "mod.jdot_zm",
+    "mod.j_znl",
+    "mod.jdot_znl",
+    "mod.j_ru",
+    "mod.jdot_ru",
+    "mod.j_ro",
+    "mod.jdot_ro",
+    "mod.j_zo",
+    "mod.jdot_zo",
+    "mod.dum",
+    "mod.dom",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
-    value.trim().parse().map_err(|_| Error::invalid(key, value, "cannot parse the value"))
+    value
+        .trim()
+        .parse()
+        .map_err(|_| Error::invalid(key, value, "cannot parse the value"))
 }
 
 fn parse_bool(key: &str, value: &str) -> Result<bool> {
@@ -280,21 +581,41 @@ fn parse_bool(key: &str, value: &str) -> Result<bool> {
 /// u in cm, see `gpc.input_scale`). Validation of ranges happens when the run
 /// starts, naming the parameter.
 pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
-    let (group, field) = key.split_once('.').ok_or_else(|| Error::invalid(key, value, "expected group.field, e.g. gpc.lambda"))?;
-    let digits = group.trim_start_matches(|c: char| c.is_ascii_alphabetic()).to_string();
+    let (group, field) = key
+        .split_once('.')
+        .ok_or_else(|| Error::invalid(key, value, "expected group.field, e.g. gpc.lambda"))?;
+    let digits = group
+        .trim_start_matches(|c: char| c.is_ascii_alphabetic())
+        .to_string();
     let base = &group[..group.len() - digits.len()];
     let loops: Vec<usize> = if digits.is_empty() {
         (0..cfg.loops.len()).collect()
     } else {
         let i: usize = parse(key, &digits)?;
         if i == 0 || i > cfg.loops.len() {
-            return Err(Error::invalid(key, value, format!("loop number must be 1..={}", cfg.loops.len())));
+            return Err(Error::invalid(
+                key,
+                value,
+                format!("loop number must be 1..={}", cfg.loops.len()),
+            ));
         }
         vec![i - 1]
     };
-    let unknown = || Error::invalid(key, value, format!("unknown parameter; known: {}", KEYS.join(", ")));
+    let unknown = || {
+        Error::invalid(
+            key,
+            value,
+            format!("unknown parameter; known: {}", KEYS.join(", ")),
+        )
+    };
     match base {
-        "plant" => set_plant(&mut cfg.plant, key, field, value).map_err(|e| if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") { unknown() } else { e }),
+        "plant" => set_plant(&mut cfg.plant, key, field, value).map_err(|e| {
+            if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") {
+                unknown()
+            } else {
+                e
+            }
+        }),
         "sim" => {
             match field {
                 "duration" => cfg.duration = parse(key, value)?,
@@ -303,7 +624,9 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
                     cfg.exchange = match value {
                         "immediate" => Exchange::Immediate,
                         "delayed" => Exchange::Delayed,
-                        _ => return Err(Error::invalid(key, value, "expected immediate or delayed")),
+                        _ => {
+                            return Err(Error::invalid(key, value, "expected immediate or delayed"))
+                        }
                     }
                 }
                 _ => return Err(unknown()),
@@ -319,7 +642,7 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
             }
             Ok(())
         }
-        "estimator" | "gpc" | "setpoint" => {
+        "estimator" | "gpc" | "setpoint" | "mod" => {
             for i in loops {
                 set_loop(&mut cfg.loops[i], base, field, key, value).map_err(|e| if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") { unknown() } else { e })?;
             }
@@ -337,7 +660,11 @@ fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Resu
     match plant {
         PlantSpec::FlexibleLink { link, h } => match field {
             "modes" => link.modes = parse(key, value)?,
-            "source" => link.source = value.parse().map_err(|_| Error::invalid(key, value, "expected physics or thesis"))?,
+            "source" => {
+                link.source = value
+                    .parse()
+                    .map_err(|_| Error::invalid(key, value, "expected physics or thesis"))?
+            }
             "damping" => link.damping = parse(key, value)?,
             "hub_inertia" => link.hub_inertia = parse(key, value)?,
             "h" => *h = parse(key, value)?,
@@ -345,7 +672,13 @@ fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Resu
         },
         PlantSpec::HydraulicArm { arm } => match field {
             "supply_pressure" => arm.supply_pressure = parse(key, value)?,
-            "linear_valve" => arm.valve = if parse_bool(key, value)? { ValveModel::Linear } else { ValveModel::SquareRoot },
+            "linear_valve" => {
+                arm.valve = if parse_bool(key, value)? {
+                    ValveModel::Linear
+                } else {
+                    ValveModel::SquareRoot
+                }
+            }
             "servo_valve" => arm.servo_valve = parse_bool(key, value)?.then(ServoValve::default),
             "delay_steps" => arm.delay_steps = parse(key, value)?,
             "gravity" => arm.gravity = parse(key, value)?,
@@ -357,7 +690,56 @@ fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Resu
     Ok(())
 }
 
+fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> {
+    // The preset follows the loop's sample period: 5 ms is the hydraulic arm's.
+    let default = if l.controller.h < 0.008 {
+        ModConfig::hydraulic()
+    } else {
+        ModConfig::flexible_link()
+    };
+    let m = l.mod_config.get_or_insert(ModConfig {
+        enabled: false,
+        ..default
+    });
+    match field {
+        "enabled" => m.enabled = parse_bool(key, value)?,
+        "preset" => {
+            *m = ModConfig {
+                enabled: m.enabled,
+                ..ModConfig::preset(value)?
+            }
+        }
+        "n_min" => m.n_min = parse(key, value)?,
+        "n_max" => m.n_max = parse(key, value)?,
+        "t_c_min" => m.t_c_min = parse(key, value)?,
+        "t_c_max" => m.t_c_max = parse(key, value)?,
+        "t_u" => m.t_u = parse(key, value)?,
+        "k_wait" => m.k_wait = parse(key, value)?,
+        "nudt" => m.nudt = parse(key, value)?,
+        "nodt" => m.nodt = parse(key, value)?,
+        "j_rm" => m.j_rm = parse(key, value)?,
+        "jdot_rm" => m.jdot_rm = parse(key, value)?,
+        "j_zm" => m.j_zm = parse(key, value)?,
+        "jdot_zm" => m.jdot_zm = parse(key, value)?,
+        "j_znl" => m.j_znl = parse(key, value)?,
+        "jdot_znl" => m.jdot_znl = parse(key, value)?,
+        "j_ru" => m.j_ru = parse(key, value)?,
+        "jdot_ru" => m.jdot_ru = parse(key, value)?,
+        "j_ro" => m.j_ro = parse(key, value)?,
+        "jdot_ro" => m.jdot_ro = parse(key, value)?,
+        "j_zo" => m.j_zo = parse(key, value)?,
+        "jdot_zo" => m.jdot_zo = parse(key, value)?,
+        "dum" => m.dum = parse(key, value)?,
+        "dom" => m.dom = parse(key, value)?,
+        _ => return Err(unknown_field()),
+    }
+    Ok(())
+}
+
 fn set_loop(l: &mut LoopSpec, group: &str, field: &str, key: &str, value: &str) -> Result<()> {
+    if group == "mod" {
+        return set_mod(l, field, key, value);
+    }
     let c = &mut l.controller;
     match (group, field) {
         ("estimator", "order") => c.estimator.order = parse(key, value)?,
@@ -380,13 +762,22 @@ fn set_loop(l: &mut LoopSpec, group: &str, field: &str, key: &str, value: &str) 
         ("gpc", "lambda") => c.gpc.lambda = parse(key, value)?,
         ("gpc", "n2_final") => {
             let n2_final = parse(key, value)?;
-            let switch = c.n2_schedule.map_or(N2Switch::AfterTime { seconds: 0.5 }, |s| s.switch);
-            c.n2_schedule = if n2_final == 0 { None } else { Some(N2Schedule { n2_final, switch }) };
+            let switch = c
+                .n2_schedule
+                .map_or(N2Switch::AfterTime { seconds: 0.5 }, |s| s.switch);
+            c.n2_schedule = if n2_final == 0 {
+                None
+            } else {
+                Some(N2Schedule { n2_final, switch })
+            };
         }
         ("gpc", "n2_switch_time") => {
             let seconds = parse(key, value)?;
             let n2_final = c.n2_schedule.map_or(c.gpc.n2, |s| s.n2_final);
-            c.n2_schedule = Some(N2Schedule { n2_final, switch: N2Switch::AfterTime { seconds } });
+            c.n2_schedule = Some(N2Schedule {
+                n2_final,
+                switch: N2Switch::AfterTime { seconds },
+            });
         }
         ("gpc", "u_min") => c.u_min = parse(key, value)?,
         ("gpc", "u_max") => c.u_max = parse(key, value)?,
@@ -395,8 +786,16 @@ fn set_loop(l: &mut LoopSpec, group: &str, field: &str, key: &str, value: &str) 
         ("gpc", "input_scale") => l.input_scale = parse(key, value)?,
         ("setpoint", f) => {
             let (mut amplitude, mut period, mut offset, mut start) = match l.setpoint {
-                Setpoint::Square { amplitude, period, offset } => (amplitude, period, offset, 0.0),
-                Setpoint::Step { amplitude, start, offset } => (amplitude, 10.0, offset, start),
+                Setpoint::Square {
+                    amplitude,
+                    period,
+                    offset,
+                } => (amplitude, period, offset, 0.0),
+                Setpoint::Step {
+                    amplitude,
+                    start,
+                    offset,
+                } => (amplitude, 10.0, offset, start),
             };
             let mut square = matches!(l.setpoint, Setpoint::Square { .. });
             match f {
@@ -413,7 +812,19 @@ fn set_loop(l: &mut LoopSpec, group: &str, field: &str, key: &str, value: &str) 
                 "start" => start = parse(key, value)?,
                 _ => return Err(unknown_field()),
             }
-            l.setpoint = if square { Setpoint::Square { amplitude, period, offset } } else { Setpoint::Step { amplitude, start, offset } };
+            l.setpoint = if square {
+                Setpoint::Square {
+                    amplitude,
+                    period,
+                    offset,
+                }
+            } else {
+                Setpoint::Step {
+                    amplitude,
+                    start,
+                    offset,
+                }
+            };
         }
         _ => return Err(unknown_field()),
     }

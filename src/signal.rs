@@ -52,17 +52,28 @@ impl Signal {
                 finite("amplitude", amplitude)?;
                 positive("period", period)?;
             }
-            Signal::Sine { amplitude, frequency } => {
+            Signal::Sine {
+                amplitude,
+                frequency,
+            } => {
                 finite("amplitude", amplitude)?;
                 positive("frequency", frequency)?;
             }
-            Signal::Prbs { amplitude, hold, seed } => {
+            Signal::Prbs {
+                amplitude,
+                hold,
+                seed,
+            } => {
                 finite("amplitude", amplitude)?;
                 if hold == 0 {
                     return Err(Error::invalid("hold", hold, "must be ≥ 1"));
                 }
                 if seed & 0x7fff == 0 {
-                    return Err(Error::invalid("seed", seed, "low 15 bits must not all be zero"));
+                    return Err(Error::invalid(
+                        "seed",
+                        seed,
+                        "low 15 bits must not all be zero",
+                    ));
                 }
             }
         }
@@ -77,7 +88,13 @@ impl Signal {
             Signal::Prbs { seed, .. } => seed & 0x7fff,
             _ => 0,
         };
-        Ok(SignalSampler { signal: *self, h, k: 0, lfsr: state, bit: 0.0 })
+        Ok(SignalSampler {
+            signal: *self,
+            h,
+            k: 0,
+            lfsr: state,
+            bit: 0.0,
+        })
     }
 }
 
@@ -97,15 +114,28 @@ impl Iterator for SignalSampler {
         let t = self.k as f64 * self.h;
         let v = match self.signal {
             Signal::Step { amplitude, start } => {
-                if t + 1e-9 * self.h >= start { amplitude } else { 0.0 }
+                if t + 1e-9 * self.h >= start {
+                    amplitude
+                } else {
+                    0.0
+                }
             }
             Signal::Square { amplitude, period } => {
                 // Sample index arithmetic avoids drift of t/period over long runs.
                 let phase = (t / period).fract();
-                if phase < 0.5 - 1e-12 { amplitude } else { -amplitude }
+                if phase < 0.5 - 1e-12 {
+                    amplitude
+                } else {
+                    -amplitude
+                }
             }
-            Signal::Sine { amplitude, frequency } => amplitude * (2.0 * std::f64::consts::PI * frequency * t).sin(),
-            Signal::Prbs { amplitude, hold, .. } => {
+            Signal::Sine {
+                amplitude,
+                frequency,
+            } => amplitude * (2.0 * std::f64::consts::PI * frequency * t).sin(),
+            Signal::Prbs {
+                amplitude, hold, ..
+            } => {
                 if self.k % hold as u64 == 0 {
                     let new = ((self.lfsr >> 14) ^ (self.lfsr >> 13)) & 1;
                     self.lfsr = ((self.lfsr << 1) | new) & 0x7fff;

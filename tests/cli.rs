@@ -4,12 +4,19 @@
 use std::process::Command;
 
 fn gpcmod(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gpcmod")).args(args).output().expect("run gpcmod")
+    Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .args(args)
+        .output()
+        .expect("run gpcmod")
 }
 
 fn json(args: &[&str]) -> serde_json::Value {
     let out = gpcmod(args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
@@ -17,7 +24,10 @@ fn fails_naming(args: &[&str], needle: &str) {
     let out = gpcmod(args);
     assert!(!out.status.success(), "{args:?} should fail");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(needle), "{args:?}: stderr does not name `{needle}`: {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr does not name `{needle}`: {err}"
+    );
 }
 
 #[test]
@@ -30,17 +40,35 @@ fn plant_modes_json_has_the_table_b1_fields() {
     }
     assert!((rows[0]["bl"].as_f64().unwrap() - 1.8751).abs() < 1e-4);
     // The printed table, blanks as null.
-    let v = json(&["plant", "modes", "--count", "3", "--source", "thesis", "--json"]);
+    let v = json(&[
+        "plant", "modes", "--count", "3", "--source", "thesis", "--json",
+    ]);
     assert!(v[2]["i2"].is_null());
     assert_eq!(v[2]["i1"].as_f64().unwrap(), 0.00138);
 }
 
 #[test]
 fn plant_arx_flexible_link_reproduces_eq_3_20() {
-    let v = json(&["plant", "arx", "flexible-link", "--modes", "1", "--h", "0.01", "--source", "thesis", "--json"]);
+    let v = json(&[
+        "plant",
+        "arx",
+        "flexible-link",
+        "--modes",
+        "1",
+        "--h",
+        "0.01",
+        "--source",
+        "thesis",
+        "--json",
+    ]);
     assert_eq!(v["order"], 4);
     assert_eq!(v["h"].as_f64().unwrap(), 0.01);
-    let a: Vec<f64> = v["a"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let a: Vec<f64> = v["a"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert_eq!(a[0], 1.0);
     // A = 1 + a₁q⁻¹ + …: the printed y-coefficients with the opposite sign.
     for (a, printed) in a[1..].iter().zip([3.1423, -4.1531, 2.8781, -0.8673]) {
@@ -51,11 +79,29 @@ fn plant_arx_flexible_link_reproduces_eq_3_20() {
 
 #[test]
 fn plant_arx_hydraulic_linear_reproduces_eq_4_21() {
-    let v = json(&["plant", "arx", "hydraulic-linear", "--h", "0.005", "--source", "thesis", "--json"]);
+    let v = json(&[
+        "plant",
+        "arx",
+        "hydraulic-linear",
+        "--h",
+        "0.005",
+        "--source",
+        "thesis",
+        "--json",
+    ]);
     assert_eq!(v["order"], 3);
     let a1 = v["a"][1].as_f64().unwrap();
     assert!((a1 + 2.9326).abs() <= 0.5e-4);
-    let phys = json(&["plant", "arx", "hydraulic-linear", "--h", "0.005", "--link", "1", "--json"]);
+    let phys = json(&[
+        "plant",
+        "arx",
+        "hydraulic-linear",
+        "--h",
+        "0.005",
+        "--link",
+        "1",
+        "--json",
+    ]);
     assert_eq!(phys["source"], "physics");
 }
 
@@ -63,14 +109,45 @@ fn plant_arx_hydraulic_linear_reproduces_eq_4_21() {
 fn plant_simulate_writes_a_trace() {
     let dir = std::env::temp_dir().join(format!("gpcmod-cli-sim-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = gpcmod(&["plant", "simulate", "flexible-link", "--input", "square", "--duration", "1", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = gpcmod(&[
+        "plant",
+        "simulate",
+        "flexible-link",
+        "--input",
+        "square",
+        "--duration",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), "t,tau,y_tip,theta,q1,q2");
     assert_eq!(lines.count(), 100);
-    let out = gpcmod(&["plant", "simulate", "hydraulic-arm", "--input", "prbs", "--joint", "both", "--servo-valve", "--duration", "0.5", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = gpcmod(&[
+        "plant",
+        "simulate",
+        "hydraulic-arm",
+        "--input",
+        "prbs",
+        "--joint",
+        "both",
+        "--servo-valve",
+        "--duration",
+        "0.5",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     assert!(text.starts_with("t,xv1,xv2,theta1,theta2,p1_in,p1_out,p2_in,p2_out,omega1,omega2\n"));
     assert_eq!(text.lines().count(), 101);
@@ -81,10 +158,22 @@ fn plant_simulate_writes_a_trace() {
 fn bad_input_is_named_and_fails() {
     fails_naming(&["plant", "arx", "flexible-link", "--h", "-0.01"], "`h`");
     fails_naming(&["plant", "arx", "flexible-link", "--h", "NaN"], "`h`");
-    fails_naming(&["plant", "arx", "flexible-link", "--modes", "6"], "`modes`");
-    fails_naming(&["plant", "arx", "flexible-link", "--source", "bogus"], "--source");
-    fails_naming(&["plant", "arx", "flexible-link", "--damping", "-1"], "`damping`");
-    fails_naming(&["plant", "arx", "hydraulic-linear", "--link", "3"], "--link");
+    fails_naming(
+        &["plant", "arx", "flexible-link", "--modes", "6"],
+        "`modes`",
+    );
+    fails_naming(
+        &["plant", "arx", "flexible-link", "--source", "bogus"],
+        "--source",
+    );
+    fails_naming(
+        &["plant", "arx", "flexible-link", "--damping", "-1"],
+        "`damping`",
+    );
+    fails_naming(
+        &["plant", "arx", "hydraulic-linear", "--link", "3"],
+        "--link",
+    );
     fails_naming(&["plant", "modes", "--count", "6"], "--count");
 }
 
@@ -92,13 +181,61 @@ fn bad_input_is_named_and_fails() {
 fn a_failed_simulation_writes_nothing() {
     let dir = std::env::temp_dir().join(format!("gpcmod-cli-bad-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    fails_naming(&["plant", "simulate", "flexible-link", "--modes", "9", "--out", dir.to_str().unwrap()], "`modes`");
-    fails_naming(&["plant", "simulate", "flexible-link", "--amplitude", "inf", "--out", dir.to_str().unwrap()], "`amplitude`");
-    fails_naming(&["plant", "simulate", "hydraulic-arm", "--supply-pressure", "-5", "--out", dir.to_str().unwrap()], "supply_pressure");
-    fails_naming(&["plant", "simulate", "flexible-link", "--duration", "0", "--out", dir.to_str().unwrap()], "--duration");
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "flexible-link",
+            "--modes",
+            "9",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "`modes`",
+    );
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "flexible-link",
+            "--amplitude",
+            "inf",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "`amplitude`",
+    );
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "hydraulic-arm",
+            "--supply-pressure",
+            "-5",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "supply_pressure",
+    );
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "flexible-link",
+            "--duration",
+            "0",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "--duration",
+    );
     assert!(!dir.join("trace.csv").exists());
     if dir.exists() {
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "no stray temporary files");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            0,
+            "no stray temporary files"
+        );
     }
 }
 
@@ -108,7 +245,10 @@ fn scenarios_lists_the_figures() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     for name in ["fig3.2", "fig3.7", "fig4.4", "fig5.22"] {
-        assert!(text.lines().any(|l| l.starts_with(name)), "{name} missing:\n{text}");
+        assert!(
+            text.lines().any(|l| l.starts_with(name)),
+            "{name} missing:\n{text}"
+        );
     }
 }
 
@@ -116,18 +256,45 @@ fn scenarios_lists_the_figures() {
 fn simulate_writes_trace_summary_and_plot() {
     let dir = std::env::temp_dir().join(format!("gpcmod-cli-closed-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = gpcmod(&["simulate", "fig4.4", "--duration", "1", "--set", "gpc2.lambda=0.1", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = gpcmod(&[
+        "simulate",
+        "fig4.4",
+        "--duration",
+        "1",
+        "--set",
+        "gpc2.lambda=0.1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
-    assert!(trace.starts_with("t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,w_2,"));
+    assert!(trace.starts_with(
+        "t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,w_2,"
+    ));
     assert_eq!(trace.lines().count(), 201);
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    for key in ["diverged", "rms_error_last_2s", "max_abs_error", "final_order", "steps", "loops", "stop_reason"] {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "diverged",
+        "rms_error_last_2s",
+        "max_abs_error",
+        "final_order",
+        "steps",
+        "loops",
+        "stop_reason",
+    ] {
         assert!(summary.get(key).is_some(), "summary lacks {key}");
     }
     assert_eq!(summary["steps"], 200);
     assert_eq!(summary["loops"].as_array().unwrap().len(), 2);
-    assert_eq!(summary["config"]["loops"][1]["controller"]["gpc"]["lambda"], 0.1);
+    assert_eq!(
+        summary["config"]["loops"][1]["controller"]["gpc"]["lambda"],
+        0.1
+    );
     let svg = std::fs::read_to_string(dir.join("plot.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("model order"));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -139,11 +306,40 @@ fn simulate_rejects_bad_input_and_writes_nothing() {
     let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_str().unwrap();
     fails_naming(&["simulate", "fig9.9", "--out", d], "fig3.2");
-    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lamda=1", "--out", d], "gpc.lamda");
-    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lambda", "--out", d], "key=value");
-    fails_naming(&["simulate", "fig3.2", "--set", "gpc.nu=50", "--out", d], "gpc.nu");
-    fails_naming(&["simulate", "fig3.2", "--set", "estimator.order=0", "--out", d], "estimator.order");
-    fails_naming(&["simulate", "fig3.2", "--set", "gpc.lambda=-1", "--out", d], "gpc.lambda");
-    fails_naming(&["simulate", "fig3.2", "--duration", "-1", "--out", d], "duration");
-    assert!(!dir.join("trace.csv").exists() && !dir.join("summary.json").exists() && !dir.join("plot.svg").exists());
+    fails_naming(
+        &["simulate", "fig3.2", "--set", "gpc.lamda=1", "--out", d],
+        "gpc.lamda",
+    );
+    fails_naming(
+        &["simulate", "fig3.2", "--set", "gpc.lambda", "--out", d],
+        "key=value",
+    );
+    fails_naming(
+        &["simulate", "fig3.2", "--set", "gpc.nu=50", "--out", d],
+        "gpc.nu",
+    );
+    fails_naming(
+        &[
+            "simulate",
+            "fig3.2",
+            "--set",
+            "estimator.order=0",
+            "--out",
+            d,
+        ],
+        "estimator.order",
+    );
+    fails_naming(
+        &["simulate", "fig3.2", "--set", "gpc.lambda=-1", "--out", d],
+        "gpc.lambda",
+    );
+    fails_naming(
+        &["simulate", "fig3.2", "--duration", "-1", "--out", d],
+        "duration",
+    );
+    assert!(
+        !dir.join("trace.csv").exists()
+            && !dir.join("summary.json").exists()
+            && !dir.join("plot.svg").exists()
+    );
 }

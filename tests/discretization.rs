@@ -63,7 +63,10 @@ fn cases() -> Vec<Case> {
                 let e = (-s * h).exp();
                 let (sn, cs) = (w * h).sin_cos();
                 let d = s * s + w * w;
-                vec![(s - e * (s * cs - w * sn)) / d, -(w - e * (s * sn + w * cs)) / d]
+                vec![
+                    (s - e * (s * cs - w * sn)) / d,
+                    -(w - e * (s * sn + w * cs)) / d,
+                ]
             }),
         },
     ]
@@ -84,9 +87,19 @@ fn zoh_matches_closed_forms_for_every_case() {
             let (phi, gamma) = ((case.phi)(h), (case.gamma)(h));
             for r in 0..n {
                 for col in 0..n {
-                    assert_relative_eq!(d.phi[(r, col)], phi[r][col], epsilon = 1e-13, max_relative = 1e-12);
+                    assert_relative_eq!(
+                        d.phi[(r, col)],
+                        phi[r][col],
+                        epsilon = 1e-13,
+                        max_relative = 1e-12
+                    );
                 }
-                assert_relative_eq!(d.gamma[(r, 0)], gamma[r], epsilon = 1e-13, max_relative = 1e-12);
+                assert_relative_eq!(
+                    d.gamma[(r, 0)],
+                    gamma[r],
+                    epsilon = 1e-13,
+                    max_relative = 1e-12
+                );
             }
             let _ = case.name;
         }
@@ -119,7 +132,11 @@ fn expm_rejects_non_finite_and_non_square_input() {
 
 #[test]
 fn discretize_rejects_bad_periods() {
-    let sys = ContinuousStateSpace { a: Mat::zeros(1, 1), b: Mat::from_fn(1, 1, |_, _| 1.0), c: Mat::from_fn(1, 1, |_, _| 1.0) };
+    let sys = ContinuousStateSpace {
+        a: Mat::zeros(1, 1),
+        b: Mat::from_fn(1, 1, |_, _| 1.0),
+        c: Mat::from_fn(1, 1, |_, _| 1.0),
+    };
     for h in [0.0, -0.01, f64::NAN, f64::INFINITY] {
         let err = sys.discretize(h).unwrap_err().to_string();
         assert!(err.contains("`h`"), "{err}");

@@ -3,13 +3,23 @@
 
 use approx::assert_relative_eq;
 use gpcmod::discrete::Arx;
-use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig, FlexibleLinkModel, ModalParameters};
+use gpcmod::plant::flexible_link::{
+    FlexibleLink, FlexibleLinkConfig, FlexibleLinkModel, ModalParameters,
+};
 use gpcmod::plant::{open_loop, ParameterSource, Plant};
 
 const H: f64 = 0.01;
 
 fn thesis_arx(modes: usize) -> Arx {
-    FlexibleLinkConfig { modes, source: ParameterSource::Thesis, ..Default::default() }.model().unwrap().arx(H).unwrap()
+    FlexibleLinkConfig {
+        modes,
+        source: ParameterSource::Thesis,
+        ..Default::default()
+    }
+    .model()
+    .unwrap()
+    .arx(H)
+    .unwrap()
 }
 
 /// Printed coefficients: y-coefficients as printed (right-hand side, so
@@ -19,26 +29,45 @@ struct Printed {
     b_e3: &'static [f64],
 }
 
-const EQ_3_20: Printed = Printed { y: &[3.1423, -4.1531, 2.8781, -0.8673], b_e3: &[0.1458, 0.0173, -0.0405, 0.1344] };
+const EQ_3_20: Printed = Printed {
+    y: &[3.1423, -4.1531, 2.8781, -0.8673],
+    b_e3: &[0.1458, 0.0173, -0.0405, 0.1344],
+};
 const EQ_3_21: Printed = Printed {
     y: &[1.5506, -0.4874, 0.5763, -1.2837, 1.0311, -0.3870],
     b_e3: &[0.0534, 0.4899, 0.1043, -0.1471, 0.1764, 0.0187],
 };
 const EQ_3_22: Printed = Printed {
-    y: &[0.0662, 2.0013, 0.6734, -1.7043, -1.1544, 0.9074, 0.6223, -0.4120],
-    b_e3: &[0.0576, 0.5583, 0.8196, -0.1301, -0.6113, 0.0127, 0.1971, 0.0217],
+    y: &[
+        0.0662, 2.0013, 0.6734, -1.7043, -1.1544, 0.9074, 0.6223, -0.4120,
+    ],
+    b_e3: &[
+        0.0576, 0.5583, 0.8196, -0.1301, -0.6113, 0.0127, 0.1971, 0.0217,
+    ],
 };
 const EQ_3_23: Printed = Printed {
-    y: &[1.1390, 1.2433, -1.3167, -1.1016, 0.9544, 0.8454, -1.0645, -0.3661, 0.8878, -0.3062],
-    b_e3: &[0.0583, 0.4965, 0.2602, -0.6346, 0.0219, 0.4743, -0.2846, -0.1749, 0.1224, 0.0172],
+    y: &[
+        1.1390, 1.2433, -1.3167, -1.1016, 0.9544, 0.8454, -1.0645, -0.3661, 0.8878, -0.3062,
+    ],
+    b_e3: &[
+        0.0583, 0.4965, 0.2602, -0.6346, 0.0219, 0.4743, -0.2846, -0.1749, 0.1224, 0.0172,
+    ],
 };
 
 /// Largest |ours − printed| over the a's (skipping index `skip_a`, 1-based)
 /// and over the b's in units of 1e-3.
 fn deviation(arx: &Arx, p: &Printed, skip_a: Option<usize>) -> (f64, f64) {
     assert_eq!(arx.order(), p.y.len());
-    let da = (1..=p.y.len()).filter(|i| Some(*i) != skip_a).map(|i| (-arx.a[i] - p.y[i - 1]).abs()).fold(0.0, f64::max);
-    let db = arx.b.iter().zip(p.b_e3).map(|(b, pb)| (b * 1e3 - pb).abs()).fold(0.0, f64::max);
+    let da = (1..=p.y.len())
+        .filter(|i| Some(*i) != skip_a)
+        .map(|i| (-arx.a[i] - p.y[i - 1]).abs())
+        .fold(0.0, f64::max);
+    let db = arx
+        .b
+        .iter()
+        .zip(p.b_e3)
+        .map(|(b, pb)| (b * 1e3 - pb).abs())
+        .fold(0.0, f64::max);
     (da, db)
 }
 
@@ -73,7 +102,10 @@ fn eq_3_21_two_modes_within_the_sensitivity_of_the_rounded_inputs() {
     let (da, db) = deviation(&thesis_arx(2), &EQ_3_21, None);
     assert!(da <= 2e-3, "a deviates by {da}");
     assert!(db <= 7e-4, "b deviates by {db}e-3");
-    assert!(da > 0.5e-4, "now reproduces 3.21 to the digit: update docs/thesis-errata.md");
+    assert!(
+        da > 0.5e-4,
+        "now reproduces 3.21 to the digit: update docs/thesis-errata.md"
+    );
 }
 
 #[test]
@@ -81,11 +113,34 @@ fn eq_3_22_three_modes_needs_a_total_inertia_of_0_2818() {
     // With the printed I_T = 0.2817 the 3-mode model is nowhere near 3.22;
     // with I_T = 0.2818 (all else as printed, mode 3's blanks filled) it is
     // within 1e-3.
-    let printed = FlexibleLinkConfig { modes: 3, source: ParameterSource::Thesis, ..Default::default() }.modal_parameters().unwrap();
-    let (da, _) = deviation(&FlexibleLinkModel::new(printed.clone(), 0.05).unwrap().arx(H).unwrap(), &EQ_3_22, None);
+    let printed = FlexibleLinkConfig {
+        modes: 3,
+        source: ParameterSource::Thesis,
+        ..Default::default()
+    }
+    .modal_parameters()
+    .unwrap();
+    let (da, _) = deviation(
+        &FlexibleLinkModel::new(printed.clone(), 0.05)
+            .unwrap()
+            .arx(H)
+            .unwrap(),
+        &EQ_3_22,
+        None,
+    );
     assert!(da > 1.0, "a deviates by only {da}");
-    let shifted = ModalParameters { total_inertia: 0.2818, ..printed };
-    let (da, db) = deviation(&FlexibleLinkModel::new(shifted, 0.05).unwrap().arx(H).unwrap(), &EQ_3_22, None);
+    let shifted = ModalParameters {
+        total_inertia: 0.2818,
+        ..printed
+    };
+    let (da, db) = deviation(
+        &FlexibleLinkModel::new(shifted, 0.05)
+            .unwrap()
+            .arx(H)
+            .unwrap(),
+        &EQ_3_22,
+        None,
+    );
     assert!(da <= 1e-3, "a deviates by {da}");
     assert!(db <= 1e-3, "b deviates by {db}e-3");
 }
@@ -99,7 +154,10 @@ fn eq_3_23_four_modes() {
     assert!(db <= 3e-4, "b deviates by {db}e-3");
     assert!((-arx.a[4] - (-1.0173)).abs() <= 0.5e-4);
     let printed_sum: f64 = 1.0 - EQ_3_23.y.iter().sum::<f64>();
-    assert!(printed_sum.abs() > 0.05, "printed 3.23 sums to {printed_sum}");
+    assert!(
+        printed_sum.abs() > 0.05,
+        "printed 3.23 sums to {printed_sum}"
+    );
 
     // Consistency witness: inputs inside the rounding of every printed Table
     // B.1 cell (and of the blank mode-3 cells) that reproduce all of 3.23
@@ -108,20 +166,51 @@ fn eq_3_23_four_modes() {
         total_inertia: 0.2817,
         i1: vec![0.2404, -0.03835, 0.001_380_141_139_654_91, -0.00699],
         i2: vec![0.2113, 0.2113, 0.211_324_939_918_136_6, 0.2113],
-        i3: vec![1_774.416_887_869_717, 69_681.416_426_756_8, 544_992.566_8, 2_097_707.489_043_111],
+        i3: vec![
+            1_774.416_887_869_717,
+            69_681.416_426_756_8,
+            544_992.566_8,
+            2_097_707.489_043_111,
+        ],
     };
-    for (v, printed, half) in [(witness.i1[2], 0.00138, 0.5e-5), (witness.i3[0], 1774.4, 0.05), (witness.i3[1], 69681.4, 0.05), (witness.i3[3], 2097707.0, 0.5)] {
-        assert!((v - printed).abs() <= half, "{v} is outside the rounding of {printed}");
+    for (v, printed, half) in [
+        (witness.i1[2], 0.00138, 0.5e-5),
+        (witness.i3[0], 1774.4, 0.05),
+        (witness.i3[1], 69681.4, 0.05),
+        (witness.i3[3], 2097707.0, 0.5),
+    ] {
+        assert!(
+            (v - printed).abs() <= half,
+            "{v} is outside the rounding of {printed}"
+        );
     }
-    let (da, db) = deviation(&FlexibleLinkModel::new(witness, 0.05).unwrap().arx(H).unwrap(), &EQ_3_23, Some(4));
-    assert!(da <= 0.6e-4 && db <= 0.6e-4, "witness deviates by {da}, {db}e-3");
+    let (da, db) = deviation(
+        &FlexibleLinkModel::new(witness, 0.05)
+            .unwrap()
+            .arx(H)
+            .unwrap(),
+        &EQ_3_23,
+        Some(4),
+    );
+    assert!(
+        da <= 0.6e-4 && db <= 0.6e-4,
+        "witness deviates by {da}, {db}e-3"
+    );
 }
 
 #[test]
 fn every_model_integrates_and_has_order_2n_plus_2() {
     for source in [ParameterSource::Physics, ParameterSource::Thesis] {
         for modes in 0..=5 {
-            let arx = FlexibleLinkConfig { modes, source, ..Default::default() }.model().unwrap().arx(H).unwrap();
+            let arx = FlexibleLinkConfig {
+                modes,
+                source,
+                ..Default::default()
+            }
+            .model()
+            .unwrap()
+            .arx(H)
+            .unwrap();
             assert_eq!(arx.order(), 2 * modes + 2);
             let sum: f64 = arx.a.iter().sum();
             assert!(sum.abs() < 1e-11, "{source} {modes} modes: A(1) = {sum}");
@@ -132,7 +221,10 @@ fn every_model_integrates_and_has_order_2n_plus_2() {
 #[test]
 fn rigid_body_follows_its_closed_form() {
     // I θ̈ + c θ̇ = τ from rest: θ(t) = (τ/c)(t − T(1 − e^{−t/T})), T = I/c.
-    let cfg = FlexibleLinkConfig { modes: 0, ..Default::default() };
+    let cfg = FlexibleLinkConfig {
+        modes: 0,
+        ..Default::default()
+    };
     let mut link = FlexibleLink::new(&cfg, H).unwrap();
     let (tau, i, c) = (0.3, cfg.beam.rigid_inertia(), cfg.damping);
     let t_c = i / c;
@@ -151,7 +243,10 @@ fn rigid_body_follows_its_closed_form() {
 #[test]
 fn arx_difference_equation_reproduces_the_state_space_plant() {
     for modes in 0..=5 {
-        let cfg = FlexibleLinkConfig { modes, ..Default::default() };
+        let cfg = FlexibleLinkConfig {
+            modes,
+            ..Default::default()
+        };
         let mut link = FlexibleLink::new(&cfg, H).unwrap();
         let arx = link.model().arx(H).unwrap();
         let n = arx.order();
@@ -176,7 +271,10 @@ fn sampled_plant_agrees_with_continuous_simulation() {
     // Thesis 3.2.5's remark: discrete and continuous models behave the same.
     // The continuous reference is RK4 on ẋ = Ax + Bu with 4000 sub-steps per
     // sample (ω·dt ≤ 5e-3 for the fastest 2-mode pole), u held.
-    let cfg = FlexibleLinkConfig { modes: 2, ..Default::default() };
+    let cfg = FlexibleLinkConfig {
+        modes: 2,
+        ..Default::default()
+    };
     let mut link = FlexibleLink::new(&cfg, H).unwrap();
     let ss = link.model().state_space.clone();
     let n = ss.order();
@@ -200,17 +298,36 @@ fn hub_coupled_modes_alias_at_h_0_01() {
     let nyquist = std::f64::consts::PI / H;
     for source in [ParameterSource::Physics, ParameterSource::Thesis] {
         for modes in 1..=5 {
-            let model = FlexibleLinkConfig { modes, source, ..Default::default() }.model().unwrap();
+            let model = FlexibleLinkConfig {
+                modes,
+                source,
+                ..Default::default()
+            }
+            .model()
+            .unwrap();
             let w = model.coupled_frequencies().unwrap();
             assert_eq!(w.len(), modes);
-            assert!(w[0] > nyquist, "{source} {modes}: lowest coupled mode {} rad/s", w[0]);
+            assert!(
+                w[0] > nyquist,
+                "{source} {modes}: lowest coupled mode {} rad/s",
+                w[0]
+            );
         }
     }
     // With one mode the coupled frequency is ω₁ √(I_T / (I_T − I1²/I2)).
-    let p = FlexibleLinkConfig { modes: 1, ..Default::default() }.modal_parameters().unwrap();
+    let p = FlexibleLinkConfig {
+        modes: 1,
+        ..Default::default()
+    }
+    .modal_parameters()
+    .unwrap();
     let w1 = (p.i3[0] / p.i2[0]).sqrt() * (p.total_inertia / p.residual_hub_inertia()).sqrt();
     let model = FlexibleLinkModel::new(p, 0.0).unwrap();
-    assert_relative_eq!(model.coupled_frequencies().unwrap()[0], w1, max_relative = 1e-10);
+    assert_relative_eq!(
+        model.coupled_frequencies().unwrap()[0],
+        w1,
+        max_relative = 1e-10
+    );
 }
 
 #[test]
@@ -224,10 +341,25 @@ fn positive_torque_turns_the_tip_positive() {
 #[test]
 fn bad_configuration_is_rejected_by_name() {
     let err = |cfg: FlexibleLinkConfig| FlexibleLink::new(&cfg, H).unwrap_err().to_string();
-    assert!(err(FlexibleLinkConfig { modes: 6, ..Default::default() }).contains("`modes`"));
-    assert!(err(FlexibleLinkConfig { damping: -0.1, ..Default::default() }).contains("`damping`"));
-    assert!(err(FlexibleLinkConfig { damping: f64::NAN, ..Default::default() }).contains("`damping`"));
-    assert!(FlexibleLink::new(&FlexibleLinkConfig::default(), -0.01).unwrap_err().to_string().contains("`h`"));
+    assert!(err(FlexibleLinkConfig {
+        modes: 6,
+        ..Default::default()
+    })
+    .contains("`modes`"));
+    assert!(err(FlexibleLinkConfig {
+        damping: -0.1,
+        ..Default::default()
+    })
+    .contains("`damping`"));
+    assert!(err(FlexibleLinkConfig {
+        damping: f64::NAN,
+        ..Default::default()
+    })
+    .contains("`damping`"));
+    assert!(FlexibleLink::new(&FlexibleLinkConfig::default(), -0.01)
+        .unwrap_err()
+        .to_string()
+        .contains("`h`"));
     let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), H).unwrap();
     let before = link.state().to_vec();
     assert!(link.step(&[f64::NAN]).is_err());

@@ -31,7 +31,12 @@ fn first_order_example_by_hand() {
     for (gj, e) in g.iter().zip([0.4, 0.72, 0.976, 1.1808]) {
         assert_relative_eq!(*gj, e, epsilon = 1e-12);
     }
-    for (fj, e) in fs.iter().zip([[1.8, -0.8], [2.44, -1.44], [2.952, -1.952], [3.3616, -2.3616]]) {
+    for (fj, e) in fs.iter().zip([
+        [1.8, -0.8],
+        [2.44, -1.44],
+        [2.952, -1.952],
+        [3.3616, -2.3616],
+    ]) {
         assert_relative_eq!(fj[0], e[0], epsilon = 1e-12);
         assert_relative_eq!(fj[1], e[1], epsilon = 1e-12);
     }
@@ -61,7 +66,12 @@ fn recursion_satisfies_the_diophantine_identity() {
         let e = e_poly(&at, j);
         let ea = poly_mul(&e, &at);
         for (i, c) in ea.iter().enumerate() {
-            let rhs = if i == 0 { 1.0 } else { 0.0 } - if i >= j && i - j < fs[j - 1].len() { fs[j - 1][i - j] } else { 0.0 };
+            let rhs = if i == 0 { 1.0 } else { 0.0 }
+                - if i >= j && i - j < fs[j - 1].len() {
+                    fs[j - 1][i - j]
+                } else {
+                    0.0
+                };
             assert_relative_eq!(*c, rhs, epsilon = 1e-12);
         }
         let gj = poly_mul(&e, &b);
@@ -76,14 +86,25 @@ fn recursion_satisfies_the_diophantine_identity() {
 
 /// Builds G and f explicitly by simulating the model, then solves
 /// (GᵀG + λI) Δu = Gᵀ(w − f) with faer.
-fn brute_force(a: &[f64], b: &[f64], cfg: GpcConfig, y_past: &[f64], du_past: &[f64], w: &[f64]) -> (f64, Vec<f64>) {
+fn brute_force(
+    a: &[f64],
+    b: &[f64],
+    cfg: GpcConfig,
+    y_past: &[f64],
+    du_past: &[f64],
+    w: &[f64],
+) -> (f64, Vec<f64>) {
     let (na, nb) = (a.len(), b.len());
     // Simulate Ã y = B Δu(t−1) forward from the past with a given future Δu plan.
     let predict = |plan: &[f64]| -> Vec<f64> {
         let mut at = vec![0.0; na + 2];
         a_tilde(a, &mut at);
         let mut ys: Vec<f64> = y_past[..na + 1].iter().rev().cloned().collect(); // oldest first
-        let mut dus: Vec<f64> = du_past[..nb.saturating_sub(1)].iter().rev().cloned().collect();
+        let mut dus: Vec<f64> = du_past[..nb.saturating_sub(1)]
+            .iter()
+            .rev()
+            .cloned()
+            .collect();
         dus.extend(plan.iter());
         let mut out = vec![];
         let base = nb.saturating_sub(1);
@@ -95,7 +116,12 @@ fn brute_force(a: &[f64], b: &[f64], cfg: GpcConfig, y_past: &[f64], du_past: &[
             for (i, bi) in b.iter().enumerate() {
                 // Δu(t + j − 1 − i)
                 let idx = base as isize + j as isize - 1 - i as isize;
-                yj += bi * if idx >= 0 && (idx as usize) < dus.len() { dus[idx as usize] } else { 0.0 };
+                yj += bi
+                    * if idx >= 0 && (idx as usize) < dus.len() {
+                        dus[idx as usize]
+                    } else {
+                        0.0
+                    };
             }
             ys.push(yj);
             out.push(yj);
@@ -110,8 +136,17 @@ fn brute_force(a: &[f64], b: &[f64], cfg: GpcConfig, y_past: &[f64], du_past: &[
         plan[k] = 1.0;
         predict(&plan)[rows[i] - 1] - f[rows[i] - 1]
     });
-    let m = Mat::from_fn(cfg.nu, cfg.nu, |p, q| (0..rows.len()).map(|i| gm[(i, p)] * gm[(i, q)]).sum::<f64>() + if p == q { cfg.lambda } else { 0.0 });
-    let r = Mat::from_fn(cfg.nu, 1, |p, _| (0..rows.len()).map(|i| gm[(i, p)] * (w[rows[i] - 1] - f[rows[i] - 1])).sum::<f64>());
+    let m = Mat::from_fn(cfg.nu, cfg.nu, |p, q| {
+        (0..rows.len())
+            .map(|i| gm[(i, p)] * gm[(i, q)])
+            .sum::<f64>()
+            + if p == q { cfg.lambda } else { 0.0 }
+    });
+    let r = Mat::from_fn(cfg.nu, 1, |p, _| {
+        (0..rows.len())
+            .map(|i| gm[(i, p)] * (w[rows[i] - 1] - f[rows[i] - 1]))
+            .sum::<f64>()
+    });
     let x = m.partial_piv_lu().solve(&r);
     (x[(0, 0)], f)
 }
@@ -122,7 +157,12 @@ fn control_law_equals_a_brute_force_least_squares_solve() {
     let y_past = [0.3, 0.25, 0.1, -0.05];
     let du_past = [0.4, -0.2, 0.1];
     let w: Vec<f64> = (0..40).map(|j| 1.0 + 0.01 * j as f64).collect();
-    for (n1, n2, nu, lambda) in [(1, 10, 1, 0.1), (1, 20, 3, 0.01), (3, 15, 2, 1.0), (2, 30, 10, 0.5)] {
+    for (n1, n2, nu, lambda) in [
+        (1, 10, 1, 0.1),
+        (1, 20, 3, 0.01),
+        (3, 15, 2, 1.0),
+        (2, 30, 10, 0.5),
+    ] {
         let cfg = GpcConfig { n1, n2, nu, lambda };
         let mut gpc = Gpc::new(cfg, 3, 3).unwrap();
         let step = gpc.compute(&a, &b, &y_past, &du_past, &w).unwrap();
@@ -138,24 +178,44 @@ fn control_law_equals_a_brute_force_least_squares_solve() {
 fn rst_form_reproduces_the_control_law() {
     // R Δu(t) = Σ k_j w(t+j) − S y(t) must give the same Δu as compute().
     let (a, b) = ([-1.7, 0.72], [0.1, 0.04]);
-    let cfg = GpcConfig { n1: 1, n2: 12, nu: 2, lambda: 0.2 };
+    let cfg = GpcConfig {
+        n1: 1,
+        n2: 12,
+        nu: 2,
+        lambda: 0.2,
+    };
     let y_past = [0.5, 0.45, 0.3];
     let du_past = [0.2];
     let w = vec![1.0; 12];
     let mut gpc = Gpc::new(cfg, 2, 2).unwrap();
     let du = gpc.compute(&a, &b, &y_past, &du_past, &w).unwrap().du;
     let rst = gpc_rst(&a, &b, &cfg).unwrap();
-    let rhs: f64 = rst.k.iter().sum::<f64>() * 1.0 - rst.s.iter().zip(&y_past).map(|(s, y)| s * y).sum::<f64>() - rst.r[1..].iter().zip(&du_past).map(|(r, d)| r * d).sum::<f64>();
+    let rhs: f64 = rst.k.iter().sum::<f64>() * 1.0
+        - rst.s.iter().zip(&y_past).map(|(s, y)| s * y).sum::<f64>()
+        - rst.r[1..]
+            .iter()
+            .zip(&du_past)
+            .map(|(r, d)| r * d)
+            .sum::<f64>();
     assert_relative_eq!(du, rhs, max_relative = 1e-10);
     // No offset: S(1) = Σ k_j.
-    assert_relative_eq!(rst.s.iter().sum::<f64>(), rst.k.iter().sum::<f64>(), max_relative = 1e-10);
+    assert_relative_eq!(
+        rst.s.iter().sum::<f64>(),
+        rst.k.iter().sum::<f64>(),
+        max_relative = 1e-10
+    );
 }
 
 #[test]
 fn closed_loop_poles_of_a_first_order_mean_level_loop() {
     // A = 1 − 0.8q⁻¹, B = 0.4, N2 = 1, Nu = 1, λ = 0: one-step deadbeat → P_cl = 1
     // (all poles at the origin): GPC with N2 = 1 and λ = 0 is minimum variance.
-    let cfg = GpcConfig { n1: 1, n2: 1, nu: 1, lambda: 0.0 };
+    let cfg = GpcConfig {
+        n1: 1,
+        n2: 1,
+        nu: 1,
+        lambda: 0.0,
+    };
     let rst = gpc_rst(&[-0.8], &[0.4], &cfg).unwrap();
     let p = closed_loop_polynomial(&[-0.8], &[0.4], &rst);
     assert_relative_eq!(p[0], 1.0, epsilon = 1e-12);
@@ -163,7 +223,14 @@ fn closed_loop_poles_of_a_first_order_mean_level_loop() {
         assert!(c.abs() < 1e-12, "{p:?}");
     }
     // With λ > 0 the pole moves inside the unit circle, away from the origin.
-    let poles = closed_loop_poles(&[-0.8], &[0.4], &GpcConfig { lambda: 0.1, ..cfg }, &[-0.8], &[0.4]).unwrap();
+    let poles = closed_loop_poles(
+        &[-0.8],
+        &[0.4],
+        &GpcConfig { lambda: 0.1, ..cfg },
+        &[-0.8],
+        &[0.4],
+    )
+    .unwrap();
     assert!(poles.iter().all(|p| p.modulus < 1.0) && poles[0].modulus > 0.01);
 }
 
@@ -181,9 +248,31 @@ fn roots_of_a_known_polynomial() {
 #[test]
 fn bad_configuration_is_rejected_by_name() {
     let err = |c: GpcConfig| c.validate().unwrap_err().to_string();
-    assert!(err(GpcConfig { n1: 5, n2: 4, ..Default::default() }).contains("gpc.n2"));
-    assert!(err(GpcConfig { n1: 0, ..Default::default() }).contains("gpc.n1"));
-    assert!(err(GpcConfig { nu: 11, n2: 10, ..Default::default() }).contains("gpc.nu"));
-    assert!(err(GpcConfig { lambda: -1.0, ..Default::default() }).contains("gpc.lambda"));
-    assert!(err(GpcConfig { lambda: f64::NAN, ..Default::default() }).contains("gpc.lambda"));
+    assert!(err(GpcConfig {
+        n1: 5,
+        n2: 4,
+        ..Default::default()
+    })
+    .contains("gpc.n2"));
+    assert!(err(GpcConfig {
+        n1: 0,
+        ..Default::default()
+    })
+    .contains("gpc.n1"));
+    assert!(err(GpcConfig {
+        nu: 11,
+        n2: 10,
+        ..Default::default()
+    })
+    .contains("gpc.nu"));
+    assert!(err(GpcConfig {
+        lambda: -1.0,
+        ..Default::default()
+    })
+    .contains("gpc.lambda"));
+    assert!(err(GpcConfig {
+        lambda: f64::NAN,
+        ..Default::default()
+    })
+    .contains("gpc.lambda"));
 }

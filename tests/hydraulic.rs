@@ -4,7 +4,9 @@
 
 use approx::assert_relative_eq;
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig, ServoValve, ValveModel};
-use gpcmod::plant::hydraulic_linear::{HydraulicLinearParameters, Link, THESIS_B_FIT_INERTIA, THESIS_INERTIA};
+use gpcmod::plant::hydraulic_linear::{
+    HydraulicLinearParameters, Link, THESIS_B_FIT_INERTIA, THESIS_INERTIA,
+};
 use gpcmod::plant::{open_loop, Plant};
 
 #[test]
@@ -24,7 +26,10 @@ const PRINTED_B: [f64; 3] = [0.000000554, 0.000002177, 5.348e-7];
 
 #[test]
 fn printed_b_fit_best_at_j_2522_which_misses_a2() {
-    let p = HydraulicLinearParameters { inertia: THESIS_B_FIT_INERTIA, ..HydraulicLinearParameters::thesis() };
+    let p = HydraulicLinearParameters {
+        inertia: THESIS_B_FIT_INERTIA,
+        ..HydraulicLinearParameters::thesis()
+    };
     assert_eq!(HydraulicLinearParameters::thesis().inertia, THESIS_INERTIA);
     let arx = p.arx(0.005).unwrap();
     for (b, printed) in arx.b.iter().zip(PRINTED_B) {
@@ -46,24 +51,40 @@ fn printed_a_polynomial_needs_a_very_large_inertia() {
     assert!(slow > 0.9999 && slow < 1.0, "slow pole {slow}");
     assert!((slow * fast - 0.9326).abs() <= 0.5e-4);
     // With the 1/g restored (J = 2500 kg·cm² = 2.549 kgf·cm·s²) the printed A breaks.
-    let small = HydraulicLinearParameters { inertia: THESIS_INERTIA / 980.665, ..p }.arx(0.005).unwrap();
+    let small = HydraulicLinearParameters {
+        inertia: THESIS_INERTIA / 980.665,
+        ..p
+    }
+    .arx(0.005)
+    .unwrap();
     assert!((small.a[1] + 2.9326).abs() > 1e-3);
     // In consistent units (1/g restored) the same arm is a lightly damped
     // oscillator instead: complex poles.
-    let phys = HydraulicLinearParameters::physics(Link::Two).poles().unwrap();
+    let phys = HydraulicLinearParameters::physics(Link::Two)
+        .poles()
+        .unwrap();
     assert!(phys[1].im.abs() > 1.0);
 }
 
 /// A two-link arm whose first joint cannot move (huge first link mass):
 /// joint 2 then is exactly the linear single-joint model with J = m₂l₂².
 fn locked_first_joint(valve: ValveModel) -> HydraulicArmConfig {
-    HydraulicArmConfig { link_mass: [1e12, 1.0], gravity: 0.0, valve, relief_valves: false, substeps: 20, ..Default::default() }
+    HydraulicArmConfig {
+        link_mass: [1e12, 1.0],
+        gravity: 0.0,
+        valve,
+        relief_valves: false,
+        substeps: 20,
+        ..Default::default()
+    }
 }
 
 #[test]
 fn nonlinear_arm_with_linear_valve_matches_the_linear_model() {
     let mut arm = HydraulicArm::new(locked_first_joint(ValveModel::Linear)).unwrap();
-    let arx = HydraulicLinearParameters::physics(Link::Two).arx(0.005).unwrap();
+    let arx = HydraulicLinearParameters::physics(Link::Two)
+        .arx(0.005)
+        .unwrap();
     let (mut ys, mut us) = ([0.0; 3], [0.0; 3]);
     let mut out = [0.0; 8];
     for k in 0..400 {
@@ -100,13 +121,19 @@ fn opening_the_valve_drives_the_joint_the_right_way() {
         }
         let p = arm.pressures();
         assert!(sign * arm.angles()[0] > 1e-3, "θ1 = {}", arm.angles()[0]);
-        assert!(sign * (p[0] - p[1]) > sign * (p0[0] - p0[1]), "load pressure follows the spool");
+        assert!(
+            sign * (p[0] - p[1]) > sign * (p0[0] - p0[1]),
+            "load pressure follows the spool"
+        );
     }
 }
 
 #[test]
 fn pressures_stay_within_return_and_supply_without_relief_valves() {
-    let cfg = HydraulicArmConfig { relief_valves: false, ..Default::default() };
+    let cfg = HydraulicArmConfig {
+        relief_valves: false,
+        ..Default::default()
+    };
     let (pr, ps) = (cfg.return_pressure, cfg.supply_pressure);
     let mut arm = HydraulicArm::new(cfg).unwrap();
     let mut seen = (f64::MAX, f64::MIN);
@@ -114,7 +141,13 @@ fn pressures_stay_within_return_and_supply_without_relief_valves() {
         &mut arm,
         400,
         |k, u| {
-            u[0] = if k < 60 { 2e-4 } else if k < 120 { -2e-4 } else { 0.0 };
+            u[0] = if k < 60 {
+                2e-4
+            } else if k < 120 {
+                -2e-4
+            } else {
+                0.0
+            };
             u[1] = if (k / 40) % 2 == 0 { 1e-4 } else { -1e-4 };
         },
         |row| {
@@ -124,13 +157,25 @@ fn pressures_stay_within_return_and_supply_without_relief_valves() {
         },
     )
     .unwrap();
-    assert!(seen.0 >= pr && seen.1 <= ps, "pressures ranged over [{}, {}]", seen.0, seen.1);
-    assert!(seen.1 - seen.0 > 0.1 * (ps - pr), "the test exercised the pressures");
+    assert!(
+        seen.0 >= pr && seen.1 <= ps,
+        "pressures ranged over [{}, {}]",
+        seen.0,
+        seen.1
+    );
+    assert!(
+        seen.1 - seen.0 > 0.1 * (ps - pr),
+        "the test exercised the pressures"
+    );
 }
 
 #[test]
 fn energy_is_conserved_with_the_valves_closed() {
-    let cfg = HydraulicArmConfig { relief_valves: false, substeps: 40, ..Default::default() };
+    let cfg = HydraulicArmConfig {
+        relief_valves: false,
+        substeps: 40,
+        ..Default::default()
+    };
     let mut arm = HydraulicArm::new(cfg).unwrap();
     for _ in 0..40 {
         arm.step(&[1e-4, -1e-4]).unwrap();
@@ -147,13 +192,19 @@ fn energy_is_conserved_with_the_valves_closed() {
 
 #[test]
 fn initial_pressures_hold_the_arm_against_gravity() {
-    let cfg = HydraulicArmConfig { initial_angles: [0.3, -0.2], ..Default::default() };
+    let cfg = HydraulicArmConfig {
+        initial_angles: [0.3, -0.2],
+        ..Default::default()
+    };
     let mut arm = HydraulicArm::new(cfg).unwrap();
     for _ in 0..200 {
         arm.step(&[0.0, 0.0]).unwrap();
     }
     let [t1, t2] = arm.angles();
-    assert!((t1 - 0.3).abs() < 1e-9 && (t2 + 0.2).abs() < 1e-9, "drifted to {t1}, {t2}");
+    assert!(
+        (t1 - 0.3).abs() < 1e-9 && (t2 + 0.2).abs() < 1e-9,
+        "drifted to {t1}, {t2}"
+    );
 }
 
 #[test]
@@ -172,9 +223,19 @@ fn spool_saturates_at_half_a_centimetre() {
 #[test]
 fn transport_delay_shifts_the_response_by_whole_samples() {
     let trace = |delay_steps: usize| {
-        let mut arm = HydraulicArm::new(HydraulicArmConfig { delay_steps, ..Default::default() }).unwrap();
+        let mut arm = HydraulicArm::new(HydraulicArmConfig {
+            delay_steps,
+            ..Default::default()
+        })
+        .unwrap();
         let mut out = Vec::new();
-        open_loop(&mut arm, 60, |k, u| u[0] = if k >= 5 { 1e-4 } else { 0.0 }, |row| out.push(row[3])).unwrap();
+        open_loop(
+            &mut arm,
+            60,
+            |k, u| u[0] = if k >= 5 { 1e-4 } else { 0.0 },
+            |row| out.push(row[3]),
+        )
+        .unwrap();
         out
     };
     let (plain, delayed) = (trace(0), trace(3));
@@ -184,7 +245,11 @@ fn transport_delay_shifts_the_response_by_whole_samples() {
 
 #[test]
 fn servovalve_is_a_20_hz_second_order_lag() {
-    let cfg = HydraulicArmConfig { servo_valve: Some(ServoValve::default()), substeps: 20, ..Default::default() };
+    let cfg = HydraulicArmConfig {
+        servo_valve: Some(ServoValve::default()),
+        substeps: 20,
+        ..Default::default()
+    };
     let mut arm = HydraulicArm::new(cfg).unwrap();
     let cmd = 1e-4;
     let mut peak = 0.0f64;
@@ -201,7 +266,10 @@ fn servovalve_is_a_20_hz_second_order_lag() {
 #[test]
 fn higher_supply_pressure_moves_the_joint_faster() {
     let angle = |bar_kgf: f64| {
-        let cfg = HydraulicArmConfig { supply_pressure: bar_kgf * gpcmod::units::KGF_PER_CM2, ..Default::default() };
+        let cfg = HydraulicArmConfig {
+            supply_pressure: bar_kgf * gpcmod::units::KGF_PER_CM2,
+            ..Default::default()
+        };
         let mut arm = HydraulicArm::new(cfg).unwrap();
         for _ in 0..40 {
             arm.step(&[1e-4, 0.0]).unwrap();
@@ -214,9 +282,21 @@ fn higher_supply_pressure_moves_the_joint_faster() {
 #[test]
 fn bad_configuration_and_inputs_are_rejected_by_name() {
     let err = |cfg: HydraulicArmConfig| HydraulicArm::new(cfg).unwrap_err().to_string();
-    assert!(err(HydraulicArmConfig { supply_pressure: -1.0, ..Default::default() }).contains("supply_pressure"));
-    assert!(err(HydraulicArmConfig { substeps: 0, ..Default::default() }).contains("substeps"));
-    assert!(err(HydraulicArmConfig { h: f64::NAN, ..Default::default() }).contains("`h`"));
+    assert!(err(HydraulicArmConfig {
+        supply_pressure: -1.0,
+        ..Default::default()
+    })
+    .contains("supply_pressure"));
+    assert!(err(HydraulicArmConfig {
+        substeps: 0,
+        ..Default::default()
+    })
+    .contains("substeps"));
+    assert!(err(HydraulicArmConfig {
+        h: f64::NAN,
+        ..Default::default()
+    })
+    .contains("`h`"));
     let mut arm = HydraulicArm::new(HydraulicArmConfig::default()).unwrap();
     let e = arm.step(&[0.0, f64::INFINITY]).unwrap_err().to_string();
     assert!(e.contains("xv2"), "{e}");

@@ -43,11 +43,31 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn adaptive_step_does_not_allocate() {
-    for (order, n2, nu, schedule) in [(6usize, 20usize, 1usize, None), (10, 100, 3, Some(N2Schedule { n2_final: 150, switch: N2Switch::AfterTime { seconds: 0.2 } }))] {
+    for (order, n2, nu, schedule) in [
+        (6usize, 20usize, 1usize, None),
+        (
+            10,
+            100,
+            3,
+            Some(N2Schedule {
+                n2_final: 150,
+                switch: N2Switch::AfterTime { seconds: 0.2 },
+            }),
+        ),
+    ] {
         let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
             h: 0.01,
-            estimator: RlsConfig { order, forgetting: 0.99, ..Default::default() },
-            gpc: GpcConfig { n1: 1, n2, nu, lambda: 0.1 },
+            estimator: RlsConfig {
+                order,
+                forgetting: 0.99,
+                ..Default::default()
+            },
+            gpc: GpcConfig {
+                n1: 1,
+                n2,
+                nu,
+                lambda: 0.1,
+            },
             n2_schedule: schedule,
             u_min: -10.0,
             u_max: 10.0,
@@ -65,6 +85,11 @@ fn adaptive_step_does_not_allocate() {
         }
         ACTIVE.with(|a| a.set(false));
         let after = ALLOCATIONS.load(Ordering::SeqCst);
-        assert_eq!(after - before, 0, "order {order}, N2 {n2}, Nu {nu}: {} allocations in 2000 steps", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "order {order}, N2 {n2}, Nu {nu}: {} allocations in 2000 steps",
+            after - before
+        );
     }
 }

@@ -12,7 +12,13 @@ const TRUE: [f64; 4] = [-1.5, 0.7, 1.0, 0.5];
 
 fn identify(cfg: RlsConfig, steps: usize) -> Rls {
     let mut rls = Rls::new(cfg).unwrap();
-    let mut u = Signal::Prbs { amplitude: 1.0, hold: 3, seed: 7 }.sampler(1.0).unwrap();
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 3,
+        seed: 7,
+    }
+    .sampler(1.0)
+    .unwrap();
     let (mut y1, mut y2, mut u1, mut u2) = (0.0, 0.0, 0.0, 0.0);
     for _ in 0..steps {
         let y = -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u1 + TRUE[3] * u2;
@@ -25,7 +31,15 @@ fn identify(cfg: RlsConfig, steps: usize) -> Rls {
 
 #[test]
 fn converges_to_the_true_parameters_on_exciting_data() {
-    let rls = identify(RlsConfig { order: 2, p0: 1e6, max_trace: 1e9, ..Default::default() }, 300);
+    let rls = identify(
+        RlsConfig {
+            order: 2,
+            p0: 1e6,
+            max_trace: 1e9,
+            ..Default::default()
+        },
+        300,
+    );
     for (t, e) in rls.theta().iter().zip(TRUE) {
         assert_relative_eq!(*t, e, epsilon = 1e-6);
     }
@@ -34,20 +48,48 @@ fn converges_to_the_true_parameters_on_exciting_data() {
 #[test]
 fn thesis_gain_form_with_alpha_equal_delta_t_is_rls_with_scaled_gamma() {
     // α P φ e / (γ + ΔT φᵀPφ) with α = ΔT equals P φ e / (γ/ΔT + φᵀPφ).
-    let thesis = identify(RlsConfig { order: 2, alpha: 0.01, delta_t: 0.01, gamma: 0.02, ..Default::default() }, 50);
-    let classic = identify(RlsConfig { order: 2, gamma: 2.0, ..Default::default() }, 50);
+    let thesis = identify(
+        RlsConfig {
+            order: 2,
+            alpha: 0.01,
+            delta_t: 0.01,
+            gamma: 0.02,
+            ..Default::default()
+        },
+        50,
+    );
+    let classic = identify(
+        RlsConfig {
+            order: 2,
+            gamma: 2.0,
+            ..Default::default()
+        },
+        50,
+    );
     for (a, b) in thesis.theta().iter().zip(classic.theta()) {
         assert_relative_eq!(a, b, max_relative = 1e-9);
     }
     // α > ΔT could make P indefinite: rejected, naming the parameter.
-    let err = Rls::new(RlsConfig { alpha: 1.0, delta_t: 0.01, ..Default::default() }).unwrap_err().to_string();
+    let err = Rls::new(RlsConfig {
+        alpha: 1.0,
+        delta_t: 0.01,
+        ..Default::default()
+    })
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("estimator.alpha"), "{err}");
 }
 
 #[test]
 fn windup_guard_keeps_p_bounded_on_all_zero_data() {
     // With forgetting and no excitation, P would grow as 0.95^{−t}: 1e2227 after 1e5 steps.
-    let cfg = RlsConfig { order: 3, forgetting: 0.95, p0: 100.0, max_trace: 1e6, ..Default::default() };
+    let cfg = RlsConfig {
+        order: 3,
+        forgetting: 0.95,
+        p0: 100.0,
+        max_trace: 1e6,
+        ..Default::default()
+    };
     let mut rls = Rls::new(cfg).unwrap();
     let mut limited = 0;
     for _ in 0..100_000 {
@@ -58,7 +100,13 @@ fn windup_guard_keeps_p_bounded_on_all_zero_data() {
     assert!(limited > 0);
     assert!(rls.theta().iter().all(|t| *t == 0.0));
     // Excitation afterwards still identifies the system, without blowing up.
-    let mut u = Signal::Prbs { amplitude: 1.0, hold: 2, seed: 3 }.sampler(1.0).unwrap();
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 2,
+        seed: 3,
+    }
+    .sampler(1.0)
+    .unwrap();
     let (mut y1, mut y2, mut y3, mut u1) = (0.0, 0.0, 0.0, 0.0);
     for _ in 0..400 {
         let y = 0.5 * y1 + 0.2 * y2 - 0.1 * y3 + 2.0 * u1;
@@ -72,19 +120,43 @@ fn windup_guard_keeps_p_bounded_on_all_zero_data() {
 
 #[test]
 fn non_finite_measurements_are_rejected_without_change() {
-    let mut rls = identify(RlsConfig { order: 2, ..Default::default() }, 20);
+    let mut rls = identify(
+        RlsConfig {
+            order: 2,
+            ..Default::default()
+        },
+        20,
+    );
     let before = rls.theta().to_vec();
-    assert!(rls.update(f64::NAN, 0.0).unwrap_err().to_string().contains("`y`"));
-    assert!(rls.update(0.0, f64::INFINITY).unwrap_err().to_string().contains("`u`"));
+    assert!(rls
+        .update(f64::NAN, 0.0)
+        .unwrap_err()
+        .to_string()
+        .contains("`y`"));
+    assert!(rls
+        .update(0.0, f64::INFINITY)
+        .unwrap_err()
+        .to_string()
+        .contains("`u`"));
     assert_eq!(rls.theta(), &before[..]);
 }
 
 #[test]
 fn resize_keeps_shared_coefficients_and_their_covariance() {
-    let mut rls = identify(RlsConfig { order: 2, p0: 50.0, ..Default::default() }, 100);
+    let mut rls = identify(
+        RlsConfig {
+            order: 2,
+            p0: 50.0,
+            ..Default::default()
+        },
+        100,
+    );
     let (theta, p) = (rls.theta().to_vec(), rls.covariance().to_vec());
     rls.resize(3).unwrap();
-    assert_eq!(rls.theta(), &[theta[0], theta[1], 0.0, theta[2], theta[3], 0.0]);
+    assert_eq!(
+        rls.theta(),
+        &[theta[0], theta[1], 0.0, theta[2], theta[3], 0.0]
+    );
     let p3 = rls.covariance();
     // Old index (block, lag) → new index block·3 + lag.
     let map = [0usize, 1, 3, 4];
@@ -107,8 +179,21 @@ fn resize_keeps_shared_coefficients_and_their_covariance() {
 fn controller(order: usize) -> AdaptiveGpc {
     AdaptiveGpc::new(AdaptiveGpcConfig {
         h: 1.0,
-        estimator: RlsConfig { order, theta0: Some(if order == 1 { vec![-0.8, 0.4] } else { vec![-0.8, 0.0, 0.4, 0.0] }), ..Default::default() },
-        gpc: GpcConfig { n1: 1, n2: 5, nu: 1, lambda: 0.1 },
+        estimator: RlsConfig {
+            order,
+            theta0: Some(if order == 1 {
+                vec![-0.8, 0.4]
+            } else {
+                vec![-0.8, 0.0, 0.4, 0.0]
+            }),
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n1: 1,
+            n2: 5,
+            nu: 1,
+            lambda: 0.1,
+        },
         ..Default::default()
     })
     .unwrap()
@@ -132,8 +217,17 @@ fn adaptive_loop_tracks_a_first_order_plant() {
 fn input_and_rate_limits_hold_and_do_not_wind_up() {
     let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
         h: 1.0,
-        estimator: RlsConfig { order: 1, theta0: Some(vec![-0.8, 0.4]), ..Default::default() },
-        gpc: GpcConfig { n1: 1, n2: 5, nu: 1, lambda: 0.01 },
+        estimator: RlsConfig {
+            order: 1,
+            theta0: Some(vec![-0.8, 0.4]),
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n1: 1,
+            n2: 5,
+            nu: 1,
+            lambda: 0.01,
+        },
         u_min: -0.3,
         u_max: 0.3,
         du_max: 0.05,
@@ -165,9 +259,21 @@ fn input_and_rate_limits_hold_and_do_not_wind_up() {
 fn n2_schedule_switches_after_the_set_time_and_resets_on_a_setpoint_change() {
     let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
         h: 0.1,
-        estimator: RlsConfig { order: 1, theta0: Some(vec![-0.8, 0.4]), ..Default::default() },
-        gpc: GpcConfig { n1: 1, n2: 3, nu: 1, lambda: 0.1 },
-        n2_schedule: Some(N2Schedule { n2_final: 8, switch: N2Switch::AfterTime { seconds: 0.5 } }),
+        estimator: RlsConfig {
+            order: 1,
+            theta0: Some(vec![-0.8, 0.4]),
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n1: 1,
+            n2: 3,
+            nu: 1,
+            lambda: 0.1,
+        },
+        n2_schedule: Some(N2Schedule {
+            n2_final: 8,
+            switch: N2Switch::AfterTime { seconds: 0.5 },
+        }),
         ..Default::default()
     })
     .unwrap();
@@ -178,7 +284,10 @@ fn n2_schedule_switches_after_the_set_time_and_resets_on_a_setpoint_change() {
     }
     assert_eq!(&n2s[..5], &[3, 3, 3, 3, 3]);
     assert_eq!(n2s[6], 8);
-    assert_eq!(n2s[10], 3, "back to the short horizon at the setpoint change");
+    assert_eq!(
+        n2s[10], 3,
+        "back to the short horizon at the setpoint change"
+    );
     assert_eq!(n2s[16], 8);
 }
 
@@ -198,18 +307,60 @@ fn order_change_is_bumpless_in_u() {
     y = 0.8 * y + 0.4 * u;
     let s = c.step(y, 1.0, &[1.0; 5]).unwrap();
     assert!(s.error.abs() < 1e-9, "prediction error {}", s.error);
-    assert!((s.u - before).abs() < 1e-6, "u jumped from {before} to {}", s.u);
+    assert!(
+        (s.u - before).abs() < 1e-6,
+        "u jumped from {before} to {}",
+        s.u
+    );
 }
 
 #[test]
 fn bad_controller_configuration_is_rejected_by_name() {
     let err = |c: AdaptiveGpcConfig| AdaptiveGpc::new(c).unwrap_err().to_string();
-    assert!(err(AdaptiveGpcConfig { estimator: RlsConfig { order: 0, ..Default::default() }, ..Default::default() }).contains("estimator.order"));
-    assert!(err(AdaptiveGpcConfig { gpc: GpcConfig { n1: 3, n2: 2, ..Default::default() }, ..Default::default() }).contains("gpc.n2"));
-    assert!(err(AdaptiveGpcConfig { gpc: GpcConfig { lambda: -0.1, ..Default::default() }, ..Default::default() }).contains("gpc.lambda"));
-    assert!(err(AdaptiveGpcConfig { u_min: 1.0, u_max: 0.0, ..Default::default() }).contains("u_min"));
-    assert!(err(AdaptiveGpcConfig { h: f64::NAN, ..Default::default() }).contains("`h`"));
-    assert!(err(AdaptiveGpcConfig { estimator: RlsConfig { forgetting: 1.5, ..Default::default() }, ..Default::default() }).contains("estimator.forgetting"));
+    assert!(err(AdaptiveGpcConfig {
+        estimator: RlsConfig {
+            order: 0,
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+    .contains("estimator.order"));
+    assert!(err(AdaptiveGpcConfig {
+        gpc: GpcConfig {
+            n1: 3,
+            n2: 2,
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+    .contains("gpc.n2"));
+    assert!(err(AdaptiveGpcConfig {
+        gpc: GpcConfig {
+            lambda: -0.1,
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+    .contains("gpc.lambda"));
+    assert!(err(AdaptiveGpcConfig {
+        u_min: 1.0,
+        u_max: 0.0,
+        ..Default::default()
+    })
+    .contains("u_min"));
+    assert!(err(AdaptiveGpcConfig {
+        h: f64::NAN,
+        ..Default::default()
+    })
+    .contains("`h`"));
+    assert!(err(AdaptiveGpcConfig {
+        estimator: RlsConfig {
+            forgetting: 1.5,
+            ..Default::default()
+        },
+        ..Default::default()
+    })
+    .contains("estimator.forgetting"));
     let mut c = controller(1);
     assert!(c.step(f64::NAN, 0.0, &[0.0; 5]).is_err());
     assert!(c.step(0.0, f64::INFINITY, &[0.0; 5]).is_err());

@@ -16,10 +16,17 @@ fn every_scenario_shows_its_stated_outcome() {
             Expectation::FailsToTrack { rms_min } => !m.diverged && m.rms_error_last_2s >= rms_min,
         };
         if !ok {
-            failures.push(format!("{}: expected {:?}, got diverged={} rms={:e}", s.name, s.ours, m.diverged, m.rms_error_last_2s));
+            failures.push(format!(
+                "{}: expected {:?}, got diverged={} rms={:e}",
+                s.name, s.ours, m.diverged, m.rms_error_last_2s
+            ));
         }
         if s.ours != s.thesis {
-            assert!(!s.note.is_empty(), "{} differs from the thesis without a note", s.name);
+            assert!(
+                !s.note.is_empty(),
+                "{} differs from the thesis without a note",
+                s.name
+            );
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -29,7 +36,11 @@ fn every_scenario_shows_its_stated_outcome() {
 fn correct_modelling_keeps_the_estimator_cost_tiny_and_under_modelling_does_not() {
     let j = |name: &str| simulate(&find(name).unwrap().config).unwrap().summary.loops[0].final_j;
     assert!(j("fig5.4") < 1e-15, "correct 2-mode: J = {:e}", j("fig5.4"));
-    assert!(j("fig5.10") < 1e-15, "correct 1-mode: J = {:e}", j("fig5.10"));
+    assert!(
+        j("fig5.10") < 1e-15,
+        "correct 1-mode: J = {:e}",
+        j("fig5.10")
+    );
     assert!(j("fig5.6") > 1e-3, "under-modelled: J = {:e}", j("fig5.6"));
     // Over-modelling raises J moderately (fig 5.8/5.9): between the two.
     let over = j("fig5.9");
@@ -53,7 +64,12 @@ fn measurement_noise_is_reproducible_by_seed() {
         let mut c = find("fig3.2").unwrap().config;
         set(&mut c, "noise.std", "1e-4").unwrap();
         set(&mut c, "noise.seed", seed).unwrap();
-        simulate(&c).unwrap().records.iter().map(|r| r[0].y).collect::<Vec<f64>>()
+        simulate(&c)
+            .unwrap()
+            .records
+            .iter()
+            .map(|r| r[0].y)
+            .collect::<Vec<f64>>()
     };
     assert_eq!(run("7"), run("7"));
     assert_ne!(run("7"), run("8"));
@@ -69,7 +85,10 @@ fn set_reaches_every_layer_and_names_bad_keys() {
     assert_eq!(c.loops[0].controller.gpc.lambda, 0.05);
     assert!(c.loops.iter().all(|l| l.controller.estimator.order == 4));
     let err = set(&mut c, "gpc.lamda", "1").unwrap_err().to_string();
-    assert!(err.contains("gpc.lamda") && err.contains("gpc.lambda"), "{err}");
+    assert!(
+        err.contains("gpc.lamda") && err.contains("gpc.lambda"),
+        "{err}"
+    );
     let err = set(&mut c, "gpc3.n2", "5").unwrap_err().to_string();
     assert!(err.contains("loop number"), "{err}");
     let err = set(&mut c, "gpc.n2", "many").unwrap_err().to_string();
@@ -91,6 +110,7 @@ fn delayed_exchange_shifts_the_input_by_one_sample() {
     set(&mut c, "sim.exchange", "delayed").unwrap();
     let delayed = simulate(&c).unwrap();
     // The first output moves one sample later.
-    let first_move = |o: &gpcmod::closed_loop::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
+    let first_move =
+        |o: &gpcmod::closed_loop::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
     assert_eq!(first_move(&delayed), first_move(&immediate) + 1);
 }

@@ -99,15 +99,25 @@ fn balance(a: &Mat<f64>) -> (Mat<f64>, Vec<f64>) {
 pub fn expm(a: &Mat<f64>) -> Result<Mat<f64>> {
     let n = a.nrows();
     if n != a.ncols() {
-        return Err(Error::Numerical { context: "expm", reason: format!("matrix is {}x{}, not square", n, a.ncols()) });
+        return Err(Error::Numerical {
+            context: "expm",
+            reason: format!("matrix is {}x{}, not square", n, a.ncols()),
+        });
     }
     if a.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
-        return Err(Error::Numerical { context: "expm", reason: "matrix has non-finite entries".into() });
+        return Err(Error::Numerical {
+            context: "expm",
+            reason: "matrix has non-finite entries".into(),
+        });
     }
     let (a, d) = balance(a);
     let a = &a;
     let norm = norm1(a);
-    let squarings = if norm > THETA13 { (norm / THETA13).log2().ceil() as i32 } else { 0 };
+    let squarings = if norm > THETA13 {
+        (norm / THETA13).log2().ceil() as i32
+    } else {
+        0
+    };
     let scale = 0.5f64.powi(squarings);
     let a = lincomb(&[(scale, a)]);
     let b = &PADE13;
@@ -116,10 +126,22 @@ pub fn expm(a: &Mat<f64>) -> Result<Mat<f64>> {
     let a4 = &a2 * &a2;
     let a6 = &a4 * &a2;
     let u_inner = &a6 * lincomb(&[(b[13], &a6), (b[11], &a4), (b[9], &a2)]);
-    let u_inner = lincomb(&[(1.0, &u_inner), (b[7], &a6), (b[5], &a4), (b[3], &a2), (b[1], &id)]);
+    let u_inner = lincomb(&[
+        (1.0, &u_inner),
+        (b[7], &a6),
+        (b[5], &a4),
+        (b[3], &a2),
+        (b[1], &id),
+    ]);
     let u = &a * &u_inner;
     let v_inner = &a6 * lincomb(&[(b[12], &a6), (b[10], &a4), (b[8], &a2)]);
-    let v = lincomb(&[(1.0, &v_inner), (b[6], &a6), (b[4], &a4), (b[2], &a2), (b[0], &id)]);
+    let v = lincomb(&[
+        (1.0, &v_inner),
+        (b[6], &a6),
+        (b[4], &a4),
+        (b[2], &a2),
+        (b[0], &id),
+    ]);
     let p = lincomb(&[(1.0, &v), (1.0, &u)]);
     let q = lincomb(&[(1.0, &v), (-1.0, &u)]);
     let mut r = q.partial_piv_lu().solve(&p);
@@ -128,7 +150,10 @@ pub fn expm(a: &Mat<f64>) -> Result<Mat<f64>> {
     }
     let r = Mat::from_fn(n, n, |i, j| r[(i, j)] * d[i] / d[j]);
     if r.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
-        return Err(Error::Numerical { context: "expm", reason: format!("result is not finite (1-norm of input {norm:e})") });
+        return Err(Error::Numerical {
+            context: "expm",
+            reason: format!("result is not finite (1-norm of input {norm:e})"),
+        });
     }
     Ok(r)
 }

@@ -69,7 +69,10 @@ impl ContinuousStateSpace {
         positive("h", h)?;
         let (n, m) = (self.a.nrows(), self.b.ncols());
         if self.a.ncols() != n || self.b.nrows() != n || self.c.ncols() != n {
-            return Err(Error::Numerical { context: "discretize", reason: "inconsistent A, B, C dimensions".into() });
+            return Err(Error::Numerical {
+                context: "discretize",
+                reason: "inconsistent A, B, C dimensions".into(),
+            });
         }
         let aug = Mat::from_fn(n + m, n + m, |i, j| match (i < n, j < n) {
             (true, true) => self.a[(i, j)] * h,
@@ -121,9 +124,14 @@ impl DiscreteStateSpace {
         })?;
         let a = super::poly_from_roots(&eig);
         let h = self.markov(input, output, n);
-        let b: Vec<f64> = (1..=n).map(|j| (0..j).map(|i| a[i] * h[j - 1 - i]).sum()).collect();
+        let b: Vec<f64> = (1..=n)
+            .map(|j| (0..j).map(|i| a[i] * h[j - 1 - i]).sum())
+            .collect();
         if a.iter().chain(&b).any(|v| !v.is_finite()) {
-            return Err(Error::Numerical { context: "to_arx", reason: "non-finite polynomial coefficient".into() });
+            return Err(Error::Numerical {
+                context: "to_arx",
+                reason: "non-finite polynomial coefficient".into(),
+            });
         }
         Ok(Arx { h: self.h, a, b })
     }

@@ -27,7 +27,11 @@ pub struct Beam {
 
 impl Default for Beam {
     fn default() -> Self {
-        Beam { ei: 574.024, mass_per_length: 0.8451, length: 1.0 }
+        Beam {
+            ei: 574.024,
+            mass_per_length: 0.8451,
+            length: 1.0,
+        }
     }
 }
 
@@ -83,7 +87,10 @@ pub fn frequency_root(k: usize) -> f64 {
     // cos x + sech x has exactly one root in ((k−1)π, kπ) and, unlike
     // cos·cosh + 1, stays O(1) for large x.
     let f = |x: f64| x.cos() + 1.0 / x.cosh();
-    let (mut lo, mut hi) = ((k - 1) as f64 * std::f64::consts::PI, k as f64 * std::f64::consts::PI);
+    let (mut lo, mut hi) = (
+        (k - 1) as f64 * std::f64::consts::PI,
+        k as f64 * std::f64::consts::PI,
+    );
     let flo = f(lo);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
@@ -114,7 +121,17 @@ impl CantileverMode {
         let delta = (s - bl.sinh()) / (c + bl.cosh());
         let one_plus_delta = (c + s + (-bl).exp()) / (c + bl.cosh());
         let d = (c + bl.cosh()) / (2.0 * bl.sinh() * s);
-        let mut mode = CantileverMode { bl, omega, delta, d, i1: 0.0, i2: 0.0, i3: 0.0, b, one_plus_delta };
+        let mut mode = CantileverMode {
+            bl,
+            omega,
+            delta,
+            d,
+            i1: 0.0,
+            i2: 0.0,
+            i3: 0.0,
+            b,
+            one_plus_delta,
+        };
         let m = beam.mass_per_length;
         mode.i1 = m * simpson(l, |x| x * mode.shape(x));
         mode.i2 = m * simpson(l, |x| mode.shape(x).powi(2));
@@ -179,11 +196,51 @@ pub struct PrintedModeRow {
 
 /// Table B.1 exactly as printed, misprints and blank cells included.
 pub const THESIS_TABLE_B1: [PrintedModeRow; 5] = [
-    PrintedModeRow { bl: 1.8752, omega: 91.644, delta: Some(-0.7266), d: Some(0.5), i1: 0.2404, i2: Some(0.2113), i3: Some(1774.4) },
-    PrintedModeRow { bl: 4.6942, omega: 574.294, delta: Some(-0.9805), d: Some(-0.5), i1: -0.03835, i2: Some(0.2113), i3: Some(69681.4) },
-    PrintedModeRow { bl: 7.854, omega: 1606.0, delta: None, d: None, i1: 0.00138, i2: None, i3: None },
-    PrintedModeRow { bl: 10.9956, omega: 3151.0, delta: Some(-0.99998), d: Some(-0.5), i1: -0.00699, i2: Some(0.2113), i3: Some(2_097_707.0) },
-    PrintedModeRow { bl: 14.137, omega: 5208.77, delta: Some(-0.9999), d: Some(0.5), i1: 0.00423, i2: Some(0.2113), i3: Some(5_732_162.0) },
+    PrintedModeRow {
+        bl: 1.8752,
+        omega: 91.644,
+        delta: Some(-0.7266),
+        d: Some(0.5),
+        i1: 0.2404,
+        i2: Some(0.2113),
+        i3: Some(1774.4),
+    },
+    PrintedModeRow {
+        bl: 4.6942,
+        omega: 574.294,
+        delta: Some(-0.9805),
+        d: Some(-0.5),
+        i1: -0.03835,
+        i2: Some(0.2113),
+        i3: Some(69681.4),
+    },
+    PrintedModeRow {
+        bl: 7.854,
+        omega: 1606.0,
+        delta: None,
+        d: None,
+        i1: 0.00138,
+        i2: None,
+        i3: None,
+    },
+    PrintedModeRow {
+        bl: 10.9956,
+        omega: 3151.0,
+        delta: Some(-0.99998),
+        d: Some(-0.5),
+        i1: -0.00699,
+        i2: Some(0.2113),
+        i3: Some(2_097_707.0),
+    },
+    PrintedModeRow {
+        bl: 14.137,
+        omega: 5208.77,
+        delta: Some(-0.9999),
+        d: Some(0.5),
+        i1: 0.00423,
+        i2: Some(0.2113),
+        i3: Some(5_732_162.0),
+    },
 ];
 
 /// The thesis's printed total inertia I_T \[kg·m²\] (= m L³/3 to the digits).

@@ -50,7 +50,13 @@ pub struct FlexibleLinkConfig {
 
 impl Default for FlexibleLinkConfig {
     fn default() -> Self {
-        FlexibleLinkConfig { modes: 2, source: ParameterSource::Physics, damping: 0.05, hub_inertia: 0.0, beam: Beam::default() }
+        FlexibleLinkConfig {
+            modes: 2,
+            source: ParameterSource::Physics,
+            damping: 0.05,
+            hub_inertia: 0.0,
+            beam: Beam::default(),
+        }
     }
 }
 
@@ -72,7 +78,13 @@ impl ModalParameters {
     /// inertia the hub rotation keeps once the modes move with it. It must be
     /// positive for a physical (positive definite) mass matrix.
     pub fn residual_hub_inertia(&self) -> f64 {
-        self.total_inertia - self.i1.iter().zip(&self.i2).map(|(a, b)| a * a / b).sum::<f64>()
+        self.total_inertia
+            - self
+                .i1
+                .iter()
+                .zip(&self.i2)
+                .map(|(a, b)| a * a / b)
+                .sum::<f64>()
     }
 }
 
@@ -80,7 +92,11 @@ impl FlexibleLinkConfig {
     /// Checks ranges: modes ≤ 5, damping ≥ 0, hub inertia ≥ 0.
     pub fn validate(&self) -> Result<()> {
         if self.modes > MAX_MODES {
-            return Err(Error::invalid("modes", self.modes, format!("must be 0..={MAX_MODES}")));
+            return Err(Error::invalid(
+                "modes",
+                self.modes,
+                format!("must be 0..={MAX_MODES}"),
+            ));
         }
         non_negative("damping", self.damping)?;
         non_negative("hub_inertia", self.hub_inertia)?;
@@ -113,7 +129,10 @@ impl FlexibleLinkConfig {
                     total_inertia: THESIS_TOTAL_INERTIA,
                     i1: rows.iter().map(|r| r.i1).collect(),
                     i2: rows.iter().map(|r| r.i2.unwrap_or(i2_fill)).collect(),
-                    i3: rows.iter().map(|r| r.i3.unwrap_or(r.omega * r.omega * i2_fill)).collect(),
+                    i3: rows
+                        .iter()
+                        .map(|r| r.i3.unwrap_or(r.omega * r.omega * i2_fill))
+                        .collect(),
                 })
             }
         }
@@ -161,7 +180,8 @@ impl FlexibleLinkModel {
             context: "flexible link mass matrix",
             reason: format!("SVD failed: {e:?}"),
         })?;
-        let cond = sv.iter().cloned().fold(0.0, f64::max) / sv.iter().cloned().fold(f64::INFINITY, f64::min);
+        let cond = sv.iter().cloned().fold(0.0, f64::max)
+            / sv.iter().cloned().fold(f64::INFINITY, f64::min);
         if !(cond < MAX_MASS_CONDITION) {
             return Err(Error::Numerical {
                 context: "flexible link mass matrix",
@@ -171,9 +191,17 @@ impl FlexibleLinkModel {
         // Right-hand sides [K | D | b] solved at once.
         let rhs = Mat::from_fn(dof, 2 * dof + 1, |i, j| {
             if j < dof {
-                if i == j && i > 0 { parameters.i3[i - 1] } else { 0.0 }
+                if i == j && i > 0 {
+                    parameters.i3[i - 1]
+                } else {
+                    0.0
+                }
             } else if j < 2 * dof {
-                if i == j - dof { damping } else { 0.0 }
+                if i == j - dof {
+                    damping
+                } else {
+                    0.0
+                }
             } else if i == 0 {
                 1.0
             } else {
@@ -184,20 +212,51 @@ impl FlexibleLinkModel {
         let ns = 2 * dof;
         let a = Mat::from_fn(ns, ns, |i, j| {
             if i < dof {
-                if j == i + dof { 1.0 } else { 0.0 }
+                if j == i + dof {
+                    1.0
+                } else {
+                    0.0
+                }
             } else {
                 -sol[(i - dof, j)]
             }
         });
-        let b = Mat::from_fn(ns, 1, |i, _| if i < dof { 0.0 } else { sol[(i - dof, 2 * dof)] });
-        let c = Mat::from_fn(2, ns, |r, j| match r {
-            0 => if j < dof { 1.0 } else { 0.0 },
-            _ => if j == 0 { 1.0 } else { 0.0 },
+        let b = Mat::from_fn(ns, 1, |i, _| {
+            if i < dof {
+                0.0
+            } else {
+                sol[(i - dof, 2 * dof)]
+            }
         });
-        if a.col_iter().chain(b.col_iter()).any(|col| col.iter().any(|v| !v.is_finite())) {
-            return Err(Error::Numerical { context: "flexible link state space", reason: "non-finite entries".into() });
+        let c = Mat::from_fn(2, ns, |r, j| match r {
+            0 => {
+                if j < dof {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            _ => {
+                if j == 0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        });
+        if a.col_iter()
+            .chain(b.col_iter())
+            .any(|col| col.iter().any(|v| !v.is_finite()))
+        {
+            return Err(Error::Numerical {
+                context: "flexible link state space",
+                reason: "non-finite entries".into(),
+            });
         }
-        Ok(FlexibleLinkModel { parameters, state_space: ContinuousStateSpace { a, b, c } })
+        Ok(FlexibleLinkModel {
+            parameters,
+            state_space: ContinuousStateSpace { a, b, c },
+        })
     }
 
     /// Number of vibration modes.
@@ -214,11 +273,19 @@ impl FlexibleLinkModel {
     /// modes (moduli of the complex eigenvalues of A, one per pair),
     /// ascending. Compare with the Nyquist frequency π/h.
     pub fn coupled_frequencies(&self) -> Result<Vec<f64>> {
-        let eig = self.state_space.a.eigenvalues().map_err(|e| Error::Numerical {
-            context: "flexible link eigenvalues",
-            reason: format!("{e:?}"),
-        })?;
-        let mut w: Vec<f64> = eig.iter().filter(|z| z.im > 0.0).map(|z| z.norm()).collect();
+        let eig = self
+            .state_space
+            .a
+            .eigenvalues()
+            .map_err(|e| Error::Numerical {
+                context: "flexible link eigenvalues",
+                reason: format!("{e:?}"),
+            })?;
+        let mut w: Vec<f64> = eig
+            .iter()
+            .filter(|z| z.im > 0.0)
+            .map(|z| z.norm())
+            .collect();
         w.sort_by(f64::total_cmp);
         Ok(w)
     }
@@ -266,7 +333,15 @@ impl FlexibleLink {
         let n = d.order();
         let phi = (0..n * n).map(|k| d.phi[(k / n, k % n)]).collect();
         let gamma = (0..n).map(|i| d.gamma[(i, 0)]).collect();
-        Ok(FlexibleLink { model, h, n, phi, gamma, x: vec![0.0; n], next: vec![0.0; n] })
+        Ok(FlexibleLink {
+            model,
+            h,
+            n,
+            phi,
+            gamma,
+            x: vec![0.0; n],
+            next: vec![0.0; n],
+        })
     }
 
     /// The continuous model behind the plant.

@@ -54,7 +54,10 @@ pub struct ServoValve {
 
 impl Default for ServoValve {
     fn default() -> Self {
-        ServoValve { frequency_hz: 20.0, damping_ratio: 0.6 }
+        ServoValve {
+            frequency_hz: 20.0,
+            damping_ratio: 0.6,
+        }
     }
 }
 
@@ -149,7 +152,11 @@ impl HydraulicArmConfig {
         non_negative("return_pressure", self.return_pressure)?;
         positive("supply_pressure", self.supply_pressure)?;
         if self.supply_pressure <= self.return_pressure {
-            return Err(Error::invalid("supply_pressure", self.supply_pressure, "must exceed return_pressure"));
+            return Err(Error::invalid(
+                "supply_pressure",
+                self.supply_pressure,
+                "must exceed return_pressure",
+            ));
         }
         positive("kx", self.kx)?;
         non_negative("kp", self.kp)?;
@@ -159,10 +166,18 @@ impl HydraulicArmConfig {
         positive("transition_pressure", self.transition_pressure)?;
         positive("h", self.h)?;
         if self.substeps == 0 || self.substeps > 10_000 {
-            return Err(Error::invalid("substeps", self.substeps, "must be 1..=10000"));
+            return Err(Error::invalid(
+                "substeps",
+                self.substeps,
+                "must be 1..=10000",
+            ));
         }
         if self.delay_steps > 10_000 {
-            return Err(Error::invalid("delay_steps", self.delay_steps, "must be 0..=10000"));
+            return Err(Error::invalid(
+                "delay_steps",
+                self.delay_steps,
+                "must be 0..=10000",
+            ));
         }
         if let Some(s) = self.servo_valve {
             positive("servo_valve.frequency_hz", s.frequency_hz)?;
@@ -173,7 +188,11 @@ impl HydraulicArmConfig {
 
     /// Number of continuous states: 8, or 12 with the servovalve.
     pub fn state_dim(&self) -> usize {
-        if self.servo_valve.is_some() { 12 } else { 8 }
+        if self.servo_valve.is_some() {
+            12
+        } else {
+            8
+        }
     }
 
     /// Gravity torques g(θ) at joints 1 and 2 (from eq. 4.4).
@@ -250,7 +269,12 @@ impl HydraulicArm {
 
     /// Line pressures [P1_in, P1_out, P2_in, P2_out].
     pub fn pressures(&self) -> [f64; 4] {
-        [self.x[P_IN], self.x[P_OUT], self.x[4 + P_IN], self.x[4 + P_OUT]]
+        [
+            self.x[P_IN],
+            self.x[P_OUT],
+            self.x[4 + P_IN],
+            self.x[4 + P_OUT],
+        ]
     }
 
     /// Total energy \[J\]: kinetic ½ θ̇ᵀ(M(θ) + j_m I)θ̇, gravity potential
@@ -261,15 +285,26 @@ impl HydraulicArm {
         let c = &self.cfg;
         let [m1, m2] = c.link_mass;
         let [l1, l2] = c.link_length;
-        let (t1, w1, t2, w2) = (self.x[THETA], self.x[OMEGA], self.x[4 + THETA], self.x[4 + OMEGA]);
+        let (t1, w1, t2, w2) = (
+            self.x[THETA],
+            self.x[OMEGA],
+            self.x[4 + THETA],
+            self.x[4 + OMEGA],
+        );
         let k = m2 * l1 * l2;
         let m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * k * t2.cos() + c.motor_inertia;
         let m12 = m2 * l2 * l2 + k * t2.cos();
         let m22 = m2 * l2 * l2 + c.motor_inertia;
         let kinetic = 0.5 * (m11 * w1 * w1 + 2.0 * m12 * w1 * w2 + m22 * w2 * w2);
-        let potential = -(m1 + m2) * c.gravity * l1 * t1.cos() - m2 * c.gravity * l2 * (t1 + t2).cos();
+        let potential =
+            -(m1 + m2) * c.gravity * l1 * t1.cos() - m2 * c.gravity * l2 * (t1 + t2).cos();
         let p0 = 0.5 * (c.supply_pressure + c.return_pressure);
-        let oil: f64 = self.pressures().iter().map(|p| (p - p0).powi(2)).sum::<f64>() / (2.0 * c.beta_over_v);
+        let oil: f64 = self
+            .pressures()
+            .iter()
+            .map(|p| (p - p0).powi(2))
+            .sum::<f64>()
+            / (2.0 * c.beta_over_v);
         kinetic + potential + oil
     }
 
@@ -304,7 +339,8 @@ fn derivative(cfg: &HydraulicArmConfig, sqrt_tr: f64, cmd: [f64; 2], x: &[f64], 
             let (xv, vv) = (x[8 + 2 * i], x[9 + 2 * i]);
             spool[i] = xv.clamp(-lim, lim);
             dx[8 + 2 * i] = vv;
-            dx[9 + 2 * i] = w * w * (cmd[i].clamp(-lim, lim) - xv) - 2.0 * sv.damping_ratio * w * vv;
+            dx[9 + 2 * i] =
+                w * w * (cmd[i].clamp(-lim, lim) - xv) - 2.0 * sv.damping_ratio * w * vv;
         }
     }
     let mut drive = [0.0; 2];
@@ -314,14 +350,27 @@ fn derivative(cfg: &HydraulicArmConfig, sqrt_tr: f64, cmd: [f64; 2], x: &[f64], 
         let (q_in, q_out) = match cfg.valve {
             ValveModel::SquareRoot => {
                 let kx = cfg.valve_coefficient * xv;
-                let (pt, sp, pr) = (cfg.transition_pressure, cfg.supply_pressure, cfg.return_pressure);
+                let (pt, sp, pr) = (
+                    cfg.transition_pressure,
+                    cfg.supply_pressure,
+                    cfg.return_pressure,
+                );
                 if xv >= 0.0 {
-                    (orifice(kx, sp - s[P_IN], pt, sqrt_tr), orifice(kx, s[P_OUT] - pr, pt, sqrt_tr))
+                    (
+                        orifice(kx, sp - s[P_IN], pt, sqrt_tr),
+                        orifice(kx, s[P_OUT] - pr, pt, sqrt_tr),
+                    )
                 } else {
-                    (orifice(kx, s[P_IN] - pr, pt, sqrt_tr), orifice(kx, sp - s[P_OUT], pt, sqrt_tr))
+                    (
+                        orifice(kx, s[P_IN] - pr, pt, sqrt_tr),
+                        orifice(kx, sp - s[P_OUT], pt, sqrt_tr),
+                    )
                 }
             }
-            ValveModel::Linear => (cfg.kx * xv - cfg.kp * (s[P_IN] - p0), cfg.kx * xv + cfg.kp * (s[P_OUT] - p0)),
+            ValveModel::Linear => (
+                cfg.kx * xv - cfg.kp * (s[P_IN] - p0),
+                cfg.kx * xv + cfg.kp * (s[P_OUT] - p0),
+            ),
         };
         let motor_flow = cfg.motor_displacement * s[OMEGA];
         dx[4 * i + P_IN] = cfg.beta_over_v * (q_in - motor_flow);
@@ -359,7 +408,12 @@ impl Plant for HydraulicArm {
     }
 
     fn output_names(&self) -> Vec<String> {
-        ["theta1", "theta2", "p1_in", "p1_out", "p2_in", "p2_out", "omega1", "omega2"].iter().map(|s| s.to_string()).collect()
+        [
+            "theta1", "theta2", "p1_in", "p1_out", "p2_in", "p2_out", "omega1", "omega2",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     }
 
     fn step(&mut self, u: &[f64]) -> Result<()> {
@@ -373,7 +427,9 @@ impl Plant for HydraulicArm {
         let (cfg, sqrt_tr) = (&self.cfg, self.sqrt_transition);
         let lim = cfg.spool_limit;
         for _ in 0..cfg.substeps {
-            self.rk.step(&mut self.x, dt, |x, dx| derivative(cfg, sqrt_tr, cmd, x, dx));
+            self.rk.step(&mut self.x, dt, |x, dx| {
+                derivative(cfg, sqrt_tr, cmd, x, dx)
+            });
             if cfg.relief_valves {
                 for i in 0..2 {
                     for p in [P_IN, P_OUT] {
@@ -395,7 +451,10 @@ impl Plant for HydraulicArm {
             }
         }
         if self.x.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Numerical { context: "hydraulic arm", reason: "state became non-finite".into() });
+            return Err(Error::Numerical {
+                context: "hydraulic arm",
+                reason: "state became non-finite".into(),
+            });
         }
         Ok(())
     }

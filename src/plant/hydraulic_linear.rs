@@ -108,7 +108,11 @@ impl HydraulicLinearParameters {
     pub fn state_space(&self) -> Result<ContinuousStateSpace> {
         self.validate()?;
         let bv = self.beta_over_v;
-        let rows = [[-bv * self.kp, 0.0, -2.0 * bv * self.dm], [0.0, 0.0, 1.0], [self.dm / self.inertia, 0.0, 0.0]];
+        let rows = [
+            [-bv * self.kp, 0.0, -2.0 * bv * self.dm],
+            [0.0, 0.0, 1.0],
+            [self.dm / self.inertia, 0.0, 0.0],
+        ];
         Ok(ContinuousStateSpace {
             a: Mat::from_fn(3, 3, |i, j| rows[i][j]),
             b: Mat::from_fn(3, 1, |i, _| if i == 0 { 2.0 * bv * self.kx } else { 0.0 }),
@@ -119,7 +123,11 @@ impl HydraulicLinearParameters {
     /// Continuous poles: 0 and the roots of J s² + J(β/V)K_p s + 2(β/V)D_m² (eq. 4.20).
     pub fn poles(&self) -> Result<[faer::c64; 3]> {
         self.validate()?;
-        let (a, b, c) = (1.0, self.beta_over_v * self.kp, 2.0 * self.beta_over_v * self.dm * self.dm / self.inertia);
+        let (a, b, c) = (
+            1.0,
+            self.beta_over_v * self.kp,
+            2.0 * self.beta_over_v * self.dm * self.dm / self.inertia,
+        );
         let disc = b * b - 4.0 * a * c;
         let (p1, p2) = if disc >= 0.0 {
             // Numerically stable real roots.
@@ -137,7 +145,10 @@ impl HydraulicLinearParameters {
     pub fn arx(&self, h: f64) -> Result<Arx> {
         let arx = self.state_space()?.discretize(h)?.to_arx(0, 0)?;
         if arx.order() != 3 {
-            return Err(Error::Numerical { context: "hydraulic linear ARX", reason: format!("order {} ≠ 3", arx.order()) });
+            return Err(Error::Numerical {
+                context: "hydraulic linear ARX",
+                reason: format!("order {} ≠ 3", arx.order()),
+            });
         }
         Ok(arx)
     }

@@ -32,7 +32,11 @@ impl std::str::FromStr for ParameterSource {
         match s {
             "physics" => Ok(ParameterSource::Physics),
             "thesis" => Ok(ParameterSource::Thesis),
-            other => Err(Error::invalid("source", other, "expected `physics` or `thesis`")),
+            other => Err(Error::invalid(
+                "source",
+                other,
+                "expected `physics` or `thesis`",
+            )),
         }
     }
 }
@@ -66,7 +70,11 @@ pub trait Plant {
 /// Rejects non-finite entries of `u` and a wrong input count.
 pub(crate) fn check_inputs(u: &[f64], names: &[&'static str]) -> Result<()> {
     if u.len() != names.len() {
-        return Err(Error::invalid("inputs", u.len(), format!("expected {} inputs ({})", names.len(), names.join(", "))));
+        return Err(Error::invalid(
+            "inputs",
+            u.len(),
+            format!("expected {} inputs ({})", names.len(), names.join(", ")),
+        ));
     }
     for (v, n) in u.iter().zip(names) {
         if !v.is_finite() {

@@ -4,8 +4,8 @@ use crate::cli_error::Result;
 use crate::output::write_atomic;
 use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, ArxPlant};
 use crate::sim_cmd;
-use gpcmod::closed_loop::simulate;
 use clap::Args;
+use gpcmod::closed_loop::simulate;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use gpcmod::plant::hydraulic_linear::Link;
@@ -27,10 +27,22 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 
 /// fig3.2 (correct order) and fig3.7 (under-modelled) side by side.
 fn closed_loop(args: &DemoArgs) -> Result<()> {
-    println!("\n== Adaptive GPC on the 2-mode flexible link: correct vs under-modelled estimator ==");
+    println!(
+        "\n== Adaptive GPC on the 2-mode flexible link: correct vs under-modelled estimator =="
+    );
     let names = ["fig3.2", "fig3.7"];
     let mut rows: Vec<(String, Vec<String>)> = vec![];
-    let labels = ["estimator order", "diverged", "diverged at [s]", "RMS error, last 2 s", "max |error|", "overshoot", "final J", "largest closed-loop |pole|", "plot"];
+    let labels = [
+        "estimator order",
+        "diverged",
+        "diverged at [s]",
+        "RMS error, last 2 s",
+        "max |error|",
+        "overshoot",
+        "final J",
+        "largest closed-loop |pole|",
+        "plot",
+    ];
     for l in labels {
         rows.push((l.to_string(), vec![]));
     }
@@ -49,7 +61,9 @@ fn closed_loop(args: &DemoArgs) -> Result<()> {
             format!("{:.3}", m.max_abs_error),
             format!("{:.1} %", 100.0 * l.overshoot),
             format!("{:.2e}", l.final_j),
-            l.poles.first().map_or("-".into(), |p| format!("{:.4}", p.modulus)),
+            l.poles
+                .first()
+                .map_or("-".into(), |p| format!("{:.4}", p.modulus)),
             dir.join("plot.svg").display().to_string(),
         ];
         for (row, v) in rows.iter_mut().zip(vals) {
@@ -71,9 +85,20 @@ fn plants(args: &DemoArgs) -> Result<()> {
     let h = 0.01;
     for modes in 0..=2 {
         for source in [ParameterSource::Thesis, ParameterSource::Physics] {
-            print_arx(&arx_model(ArxPlant::FlexibleLink, source, modes, h, 0.05, Link::Two)?);
+            print_arx(&arx_model(
+                ArxPlant::FlexibleLink,
+                source,
+                modes,
+                h,
+                0.05,
+                Link::Two,
+            )?);
         }
-        let model = FlexibleLinkConfig { modes, ..Default::default() }.model()?;
+        let model = FlexibleLinkConfig {
+            modes,
+            ..Default::default()
+        }
+        .model()?;
         let w = model.coupled_frequencies()?;
         if !w.is_empty() {
             let nyquist = std::f64::consts::PI / h;
@@ -83,14 +108,38 @@ fn plants(args: &DemoArgs) -> Result<()> {
     }
 
     println!("\n== Linearised hydraulic joint, h = 0.005 s (eq. 4.21) ==");
-    print_arx(&arx_model(ArxPlant::HydraulicLinear, ParameterSource::Thesis, 0, 0.005, 0.0, Link::Two)?);
-    print_arx(&arx_model(ArxPlant::HydraulicLinear, ParameterSource::Physics, 0, 0.005, 0.0, Link::Two)?);
+    print_arx(&arx_model(
+        ArxPlant::HydraulicLinear,
+        ParameterSource::Thesis,
+        0,
+        0.005,
+        0.0,
+        Link::Two,
+    )?);
+    print_arx(&arx_model(
+        ArxPlant::HydraulicLinear,
+        ParameterSource::Physics,
+        0,
+        0.005,
+        0.0,
+        Link::Two,
+    )?);
 
     println!("\n== Open loop, 2 s ==");
     let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), h)?;
-    run_trace(&mut link, 200, |k, u| u[0] = if k < 50 { 0.1 } else { 0.0 }, &args.out.join("open-loop").join("flexible_link.csv"))?;
+    run_trace(
+        &mut link,
+        200,
+        |k, u| u[0] = if k < 50 { 0.1 } else { 0.0 },
+        &args.out.join("open-loop").join("flexible_link.csv"),
+    )?;
     let mut arm = HydraulicArm::new(HydraulicArmConfig::default())?;
-    run_trace(&mut arm, 400, |k, u| u[0] = if k < 50 { 0.0001 } else { 0.0 }, &args.out.join("open-loop").join("hydraulic_arm.csv"))?;
+    run_trace(
+        &mut arm,
+        400,
+        |k, u| u[0] = if k < 50 { 0.0001 } else { 0.0 },
+        &args.out.join("open-loop").join("hydraulic_arm.csv"),
+    )?;
     let p = arm.pressures();
     println!(
         "  hydraulic arm after a 0.25 s, 0.01 cm spool pulse on joint 1: θ1 = {:.4} rad, θ2 = {:.4} rad, P1 in/out = {:.1}/{:.1} kgf/cm²",
@@ -102,7 +151,12 @@ fn plants(args: &DemoArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_trace(plant: &mut dyn Plant, steps: usize, input: impl FnMut(usize, &mut [f64]), path: &std::path::Path) -> Result<()> {
+fn run_trace(
+    plant: &mut dyn Plant,
+    steps: usize,
+    input: impl FnMut(usize, &mut [f64]),
+    path: &std::path::Path,
+) -> Result<()> {
     let mut header = vec!["t".to_string()];
     header.extend(plant.input_names());
     header.extend(plant.output_names());
@@ -117,7 +171,15 @@ fn run_trace(plant: &mut dyn Plant, steps: usize, input: impl FnMut(usize, &mut 
         csv.flush()?;
         Ok(())
     })?;
-    let last = rows.last().map(|r| r[1 + plant.input_names().len()]).unwrap_or(0.0);
-    println!("  wrote {} ({} samples; final {} = {last:.5})", path.display(), steps, header[1 + plant.input_names().len()]);
+    let last = rows
+        .last()
+        .map(|r| r[1 + plant.input_names().len()])
+        .unwrap_or(0.0);
+    println!(
+        "  wrote {} ({} samples; final {} = {last:.5})",
+        path.display(),
+        steps,
+        header[1 + plant.input_names().len()]
+    );
     Ok(())
 }

@@ -198,13 +198,24 @@ pub struct ModeRow {
 
 fn modes(a: &ModesArgs) -> Result<()> {
     if !(1..=5).contains(&a.count) {
-        return Err(CliError(format!("invalid --count {}: must be 1..=5", a.count)));
+        return Err(CliError(format!(
+            "invalid --count {}: must be 1..=5",
+            a.count
+        )));
     }
     let rows: Vec<ModeRow> = match a.source {
         Source::Physics => physics_mode_rows(a.count)?,
         Source::Thesis => THESIS_TABLE_B1[..a.count]
             .iter()
-            .map(|r| ModeRow { bl: r.bl, omega: r.omega, delta: r.delta, d: r.d, i1: r.i1, i2: r.i2, i3: r.i3 })
+            .map(|r| ModeRow {
+                bl: r.bl,
+                omega: r.omega,
+                delta: r.delta,
+                d: r.d,
+                i1: r.i1,
+                i2: r.i2,
+                i3: r.i3,
+            })
             .collect(),
     };
     if a.json {
@@ -217,7 +228,10 @@ fn modes(a: &ModesArgs) -> Result<()> {
 
 pub fn print_modes(rows: &[ModeRow]) {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
-    println!("{:>4} {:>9} {:>10} {:>10} {:>6} {:>10} {:>8} {:>12}", "mode", "bL", "ω [rad/s]", "Δ", "D", "I1", "I2", "I3");
+    println!(
+        "{:>4} {:>9} {:>10} {:>10} {:>6} {:>10} {:>8} {:>12}",
+        "mode", "bL", "ω [rad/s]", "Δ", "D", "I1", "I2", "I3"
+    );
     for (k, r) in rows.iter().enumerate() {
         println!(
             "{:>4} {:>9.5} {:>10.3} {:>10} {:>6} {:>10.5} {:>8} {:>12}",
@@ -237,7 +251,15 @@ pub fn print_modes(rows: &[ModeRow]) {
 pub fn physics_mode_rows(count: usize) -> Result<Vec<ModeRow>> {
     Ok(cantilever::modes(&Beam::default(), count)?
         .iter()
-        .map(|m| ModeRow { bl: m.bl, omega: m.omega, delta: Some(m.delta), d: Some(m.d), i1: m.i1, i2: Some(m.i2), i3: Some(m.i3) })
+        .map(|m| ModeRow {
+            bl: m.bl,
+            omega: m.omega,
+            delta: Some(m.delta),
+            d: Some(m.d),
+            i1: m.i1,
+            i2: Some(m.i2),
+            i3: Some(m.i3),
+        })
         .collect())
 }
 
@@ -259,10 +281,22 @@ fn parse_link(link: Option<u8>) -> Result<Link> {
     }
 }
 
-pub fn arx_model(plant: ArxPlant, source: ParameterSource, modes: usize, h: f64, damping: f64, link: Link) -> Result<ArxJson> {
+pub fn arx_model(
+    plant: ArxPlant,
+    source: ParameterSource,
+    modes: usize,
+    h: f64,
+    damping: f64,
+    link: Link,
+) -> Result<ArxJson> {
     let arx = match plant {
         ArxPlant::FlexibleLink => {
-            let cfg = FlexibleLinkConfig { modes, source, damping, ..Default::default() };
+            let cfg = FlexibleLinkConfig {
+                modes,
+                source,
+                damping,
+                ..Default::default()
+            };
             cfg.model()?.arx(h)?
         }
         ArxPlant::HydraulicLinear => {
@@ -277,7 +311,14 @@ pub fn arx_model(plant: ArxPlant, source: ParameterSource, modes: usize, h: f64,
         ArxPlant::FlexibleLink => "flexible-link",
         ArxPlant::HydraulicLinear => "hydraulic-linear",
     };
-    Ok(ArxJson { plant: name, source: source.to_string(), h: arx.h, order: arx.order(), a: arx.a, b: arx.b })
+    Ok(ArxJson {
+        plant: name,
+        source: source.to_string(),
+        h: arx.h,
+        order: arx.order(),
+        a: arx.a,
+        b: arx.b,
+    })
 }
 
 fn arx(a: &ArxArgs) -> Result<()> {
@@ -287,14 +328,23 @@ fn arx(a: &ArxArgs) -> Result<()> {
             if a.link.is_some() {
                 return Err(CliError("--link applies to hydraulic-linear only".into()));
             }
-            (a.h.unwrap_or(0.01), a.modes.unwrap_or(2), a.damping.unwrap_or(0.05), Link::Two)
+            (
+                a.h.unwrap_or(0.01),
+                a.modes.unwrap_or(2),
+                a.damping.unwrap_or(0.05),
+                Link::Two,
+            )
         }
         ArxPlant::HydraulicLinear => {
             if a.modes.is_some() || a.damping.is_some() {
-                return Err(CliError("--modes and --damping apply to flexible-link only".into()));
+                return Err(CliError(
+                    "--modes and --damping apply to flexible-link only".into(),
+                ));
             }
             if a.link.is_some() && source == ParameterSource::Thesis {
-                return Err(CliError("--link applies to --source physics only (the thesis prints one model)".into()));
+                return Err(CliError(
+                    "--link applies to --source physics only (the thesis prints one model)".into(),
+                ));
             }
             (a.h.unwrap_or(0.005), 0, 0.0, parse_link(a.link)?)
         }
@@ -309,8 +359,16 @@ fn arx(a: &ArxArgs) -> Result<()> {
 }
 
 pub fn print_arx(m: &ArxJson) {
-    println!("{} ({}), h = {} s, order {}", m.plant, m.source, m.h, m.order);
-    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:+.6e}")).collect::<Vec<_>>().join(" ");
+    println!(
+        "{} ({}), h = {} s, order {}",
+        m.plant, m.source, m.h, m.order
+    );
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:+.6e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     println!("  a = [{}]", fmt(&m.a));
     println!("  b = [{}]", fmt(&m.b));
 }
@@ -318,24 +376,54 @@ pub fn print_arx(m: &ArxJson) {
 fn signal(a: &SimulateArgs, default_amplitude: f64) -> Signal {
     let amplitude = a.amplitude.unwrap_or(default_amplitude);
     match a.input {
-        InputKind::Step => Signal::Step { amplitude, start: a.start },
-        InputKind::Square => Signal::Square { amplitude, period: a.period },
-        InputKind::Sine => Signal::Sine { amplitude, frequency: a.frequency },
-        InputKind::Prbs => Signal::Prbs { amplitude, hold: a.hold, seed: a.seed },
+        InputKind::Step => Signal::Step {
+            amplitude,
+            start: a.start,
+        },
+        InputKind::Square => Signal::Square {
+            amplitude,
+            period: a.period,
+        },
+        InputKind::Sine => Signal::Sine {
+            amplitude,
+            frequency: a.frequency,
+        },
+        InputKind::Prbs => Signal::Prbs {
+            amplitude,
+            hold: a.hold,
+            seed: a.seed,
+        },
     }
 }
 
 fn simulate(a: &SimulateArgs) -> Result<()> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(CliError(format!("invalid --duration {}: must be finite and > 0", a.duration)));
+        return Err(CliError(format!(
+            "invalid --duration {}: must be finite and > 0",
+            a.duration
+        )));
     }
     let (mut plant, sig, joint): (Box<dyn Plant>, Signal, Joint) = match a.plant {
         SimPlant::FlexibleLink => {
-            let cfg = FlexibleLinkConfig { modes: a.modes, source: a.source.into(), damping: a.damping, ..Default::default() };
-            (Box::new(FlexibleLink::new(&cfg, a.h.unwrap_or(0.01))?), signal(a, 0.1), Joint::One)
+            let cfg = FlexibleLinkConfig {
+                modes: a.modes,
+                source: a.source.into(),
+                damping: a.damping,
+                ..Default::default()
+            };
+            (
+                Box::new(FlexibleLink::new(&cfg, a.h.unwrap_or(0.01))?),
+                signal(a, 0.1),
+                Joint::One,
+            )
         }
         SimPlant::HydraulicArm => {
-            let mut cfg = HydraulicArmConfig { h: a.h.unwrap_or(0.005), substeps: a.substeps, delay_steps: a.delay_steps, ..Default::default() };
+            let mut cfg = HydraulicArmConfig {
+                h: a.h.unwrap_or(0.005),
+                substeps: a.substeps,
+                delay_steps: a.delay_steps,
+                ..Default::default()
+            };
             if let Some(p) = a.supply_pressure {
                 cfg.supply_pressure = p;
             }
@@ -391,7 +479,17 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
         csv.flush()?;
         Ok(())
     })?;
-    let summary: Vec<String> = header.iter().zip(&last).skip(1).map(|(n, v)| format!("{n}={v:.6e}")).collect();
-    println!("wrote {} ({} samples, h = {h} s); last sample: {}", path.display(), steps, summary.join(" "));
+    let summary: Vec<String> = header
+        .iter()
+        .zip(&last)
+        .skip(1)
+        .map(|(n, v)| format!("{n}={v:.6e}"))
+        .collect();
+    println!(
+        "wrote {} ({} samples, h = {h} s); last sample: {}",
+        path.display(),
+        steps,
+        summary.join(" ")
+    );
     Ok(())
 }

@@ -17,7 +17,14 @@ pub struct Panel<'a> {
     pub log_y: bool,
 }
 
-const COLORS: [RGBColor; 6] = [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(23, 190, 207)];
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
 
 fn bounds(panel: &Panel) -> (f64, f64, f64, f64) {
     let mut b = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -55,36 +62,75 @@ pub fn render_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Strin
         let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
         let err = |e: &dyn std::fmt::Display| CliError(format!("plot {}: {e}", path.display()));
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let root = root.titled(title, ("sans-serif", 18)).map_err(|e| err(&e))?;
+        let root = root
+            .titled(title, ("sans-serif", 18))
+            .map_err(|e| err(&e))?;
         let areas = root.split_evenly((panels.len(), 1));
         for (area, panel) in areas.iter().zip(panels) {
             let (x0, x1, y0, y1) = bounds(panel);
             let mut builder = ChartBuilder::on(area);
-            builder.margin(8).x_label_area_size(28).y_label_area_size(70).caption(&panel.title, ("sans-serif", 14));
+            builder
+                .margin(8)
+                .x_label_area_size(28)
+                .y_label_area_size(70)
+                .caption(&panel.title, ("sans-serif", 14));
             if panel.log_y {
-                let mut chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(|e| err(&e))?;
-                chart.configure_mesh().x_desc("t [s]").y_labels(8).y_label_formatter(&|v| format!("{v:.0e}")).draw().map_err(|e| err(&e))?;
+                let mut chart = builder
+                    .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                    .map_err(|e| err(&e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc("t [s]")
+                    .y_labels(8)
+                    .y_label_formatter(&|v| format!("{v:.0e}"))
+                    .draw()
+                    .map_err(|e| err(&e))?;
                 for (i, s) in panel.series.iter().enumerate() {
                     let c = COLORS[i % COLORS.len()];
                     chart
-                        .draw_series(LineSeries::new(s.points.iter().filter(|p| p.1 > 0.0 && p.1.is_finite()).cloned(), c.stroke_width(1)))
+                        .draw_series(LineSeries::new(
+                            s.points
+                                .iter()
+                                .filter(|p| p.1 > 0.0 && p.1.is_finite())
+                                .cloned(),
+                            c.stroke_width(1),
+                        ))
                         .map_err(|e| err(&e))?
                         .label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
                 }
-                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|e| err(&e))?;
             } else {
-                let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| err(&e))?;
-                chart.configure_mesh().x_desc("t [s]").draw().map_err(|e| err(&e))?;
+                let mut chart = builder
+                    .build_cartesian_2d(x0..x1, y0..y1)
+                    .map_err(|e| err(&e))?;
+                chart
+                    .configure_mesh()
+                    .x_desc("t [s]")
+                    .draw()
+                    .map_err(|e| err(&e))?;
                 for (i, s) in panel.series.iter().enumerate() {
                     let c = COLORS[i % COLORS.len()];
                     chart
-                        .draw_series(LineSeries::new(s.points.iter().filter(|p| p.1.is_finite()).cloned(), c.stroke_width(1)))
+                        .draw_series(LineSeries::new(
+                            s.points.iter().filter(|p| p.1.is_finite()).cloned(),
+                            c.stroke_width(1),
+                        ))
                         .map_err(|e| err(&e))?
                         .label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
                 }
-                chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| err(&e))?;
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(|e| err(&e))?;
             }
         }
         root.present().map_err(|e| err(&e))?;

@@ -10,7 +10,9 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 #[derive(Args)]
-#[command(after_help = "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):\n  plant.modes plant.source plant.damping plant.hub_inertia plant.supply_pressure plant.linear_valve plant.servo_valve\n  plant.delay_steps plant.gravity plant.substeps plant.relief_valves\n  estimator.order estimator.p0 estimator.forgetting estimator.alpha estimator.gamma estimator.delta_t estimator.max_trace estimator.init\n  gpc.n1 gpc.n2 gpc.nu gpc.lambda gpc.n2_final gpc.n2_switch_time gpc.u_min gpc.u_max gpc.du_max gpc.preview gpc.input_scale\n  setpoint.kind setpoint.amplitude setpoint.period setpoint.offset setpoint.start\n  noise.std noise.seed sim.duration sim.divergence_factor sim.exchange")]
+#[command(
+    after_help = "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):\n  plant.modes plant.source plant.damping plant.hub_inertia plant.supply_pressure plant.linear_valve plant.servo_valve\n  plant.delay_steps plant.gravity plant.substeps plant.relief_valves\n  estimator.order estimator.p0 estimator.forgetting estimator.alpha estimator.gamma estimator.delta_t estimator.max_trace estimator.init\n  gpc.n1 gpc.n2 gpc.nu gpc.lambda gpc.n2_final gpc.n2_switch_time gpc.u_min gpc.u_max gpc.du_max gpc.preview gpc.input_scale\n  setpoint.kind setpoint.amplitude setpoint.period setpoint.offset setpoint.start\n  noise.std noise.seed sim.duration sim.divergence_factor sim.exchange\n  mod.enabled mod.preset mod.n_min mod.n_max mod.t_c_min mod.t_c_max mod.t_u mod.k_wait mod.nudt mod.nodt mod.j_rm mod.jdot_rm\n  mod.j_zm mod.jdot_zm mod.j_znl mod.jdot_znl mod.j_ru mod.jdot_ru mod.j_ro mod.jdot_ro mod.j_zo mod.jdot_zo mod.dum mod.dom"
+)]
 pub struct SimulateArgs {
     /// Scenario name (see `gpcmod scenarios`).
     name: String,
@@ -29,7 +31,9 @@ pub struct SimulateArgs {
 pub fn configure(name: &str, sets: &[String], duration: Option<f64>) -> Result<Scenario> {
     let mut s = scenario::find(name)?;
     for kv in sets {
-        let (k, v) = kv.split_once('=').ok_or_else(|| CliError(format!("invalid --set `{kv}`: expected key=value")))?;
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| CliError(format!("invalid --set `{kv}`: expected key=value")))?;
         scenario::set(&mut s.config, k.trim(), v.trim())?;
     }
     if let Some(d) = duration {
@@ -47,8 +51,19 @@ pub fn list() -> Result<()> {
             Expectation::Diverges => "diverges",
             Expectation::FailsToTrack { .. } => "fails to track",
         };
-        let differs = if outcome(&s.thesis) != outcome(&s.ours) { format!(" [thesis: {}; here: {}]", outcome(&s.thesis), outcome(&s.ours)) } else { String::new() };
-        println!("{:width$}  figs {:16} {}{}", s.name, s.figures, s.description, differs);
+        let differs = if outcome(&s.thesis) != outcome(&s.ours) {
+            format!(
+                " [thesis: {}; here: {}]",
+                outcome(&s.thesis),
+                outcome(&s.ours)
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "{:width$}  figs {:16} {}{}",
+            s.name, s.figures, s.description, differs
+        );
     }
     Ok(())
 }
@@ -98,13 +113,32 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
 /// Writes trace.csv, summary.json and plot.svg of a run into `dir`, all or nothing.
 pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
     let loops = s.config.loops.len();
-    let suffix = |i: usize| if loops == 1 { String::new() } else { format!("_{}", i + 1) };
+    let suffix = |i: usize| {
+        if loops == 1 {
+            String::new()
+        } else {
+            format!("_{}", i + 1)
+        }
+    };
     let mut staged = Staged::default();
     staged.write(&dir.join("trace.csv"), |w| {
         let mut csv = csv::Writer::from_writer(w);
         let mut header = vec!["t".to_string()];
         for i in 0..loops {
-            for c in ["w", "y", "u", "du", "yhat", "error", "J", "dJ", "gpc_cost", "gpc_cost_total", "order", "N2"] {
+            for c in [
+                "w",
+                "y",
+                "u",
+                "du",
+                "yhat",
+                "error",
+                "J",
+                "dJ",
+                "gpc_cost",
+                "gpc_cost_total",
+                "order",
+                "N2",
+            ] {
                 header.push(format!("{c}{}", suffix(i)));
             }
         }
@@ -113,7 +147,18 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
             let mut rec = vec![row[0].t.to_string()];
             for r in row {
                 let c = &r.control;
-                for v in [r.w, r.y, c.u, c.du, c.yhat, c.error, c.j, c.j_dot, c.gpc_cost, c.gpc_cost_total] {
+                for v in [
+                    r.w,
+                    r.y,
+                    c.u,
+                    c.du,
+                    c.yhat,
+                    c.error,
+                    c.j,
+                    c.j_dot,
+                    c.gpc_cost,
+                    c.gpc_cost_total,
+                ] {
                     rec.push(v.to_string());
                 }
                 rec.push(c.order.to_string());
@@ -151,13 +196,27 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
 
 fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
     let loops = s.config.loops.len();
-    let col = |i: usize, f: &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64| -> Vec<(f64, f64)> { o.records.iter().filter_map(|r| r.get(i)).map(|r| (r.t, f(r))).collect() };
+    let col = |i: usize, f: &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64| -> Vec<(f64, f64)> {
+        o.records
+            .iter()
+            .filter_map(|r| r.get(i))
+            .map(|r| (r.t, f(r)))
+            .collect()
+    };
     let mut data: Vec<Vec<(f64, f64)>> = vec![];
     let mut labels = vec![];
     for i in 0..loops {
-        let n = if loops == 1 { String::new() } else { format!(" {}", i + 1) };
+        let n = if loops == 1 {
+            String::new()
+        } else {
+            format!(" {}", i + 1)
+        };
         for (name, f) in [
-            ("w", &(|r: &gpcmod::closed_loop::LoopRecord| r.w) as &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64),
+            (
+                "w",
+                &(|r: &gpcmod::closed_loop::LoopRecord| r.w)
+                    as &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64,
+            ),
             ("y", &|r| r.y),
             ("u", &|r| r.control.u),
             ("J", &|r| r.control.j),
@@ -169,12 +228,40 @@ fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
             labels.push(format!("{name}{n}"));
         }
     }
-    let pick = |kinds: &[usize]| -> Vec<Series> { (0..loops).flat_map(|i| kinds.iter().map(move |k| i * 7 + k)).map(|k| Series { label: labels[k].clone(), points: &data[k] }).collect() };
+    let pick = |kinds: &[usize]| -> Vec<Series> {
+        (0..loops)
+            .flat_map(|i| kinds.iter().map(move |k| i * 7 + k))
+            .map(|k| Series {
+                label: labels[k].clone(),
+                points: &data[k],
+            })
+            .collect()
+    };
     let panels = vec![
-        Panel { title: "setpoint w and output y".into(), series: pick(&[0, 1]), log_y: false },
-        Panel { title: "input u".into(), series: pick(&[2]), log_y: false },
-        Panel { title: "estimator cost J, its slope dJ/dt and the accumulated GPC cost (log)".into(), series: pick(&[3, 4, 6]), log_y: true },
-        Panel { title: "model order".into(), series: pick(&[5]), log_y: false },
+        Panel {
+            title: "setpoint w and output y".into(),
+            series: pick(&[0, 1]),
+            log_y: false,
+        },
+        Panel {
+            title: "input u".into(),
+            series: pick(&[2]),
+            log_y: false,
+        },
+        Panel {
+            title: "estimator cost J, its slope dJ/dt and the accumulated GPC cost (log)".into(),
+            series: pick(&[3, 4, 6]),
+            log_y: true,
+        },
+        Panel {
+            title: "model order".into(),
+            series: pick(&[5]),
+            log_y: false,
+        },
     ];
-    render_panels(path, &format!("{} — {} (thesis figs {})", s.name, s.description, s.figures), &panels)
+    render_panels(
+        path,
+        &format!("{} — {} (thesis figs {})", s.name, s.description, s.figures),
+        &panels,
+    )
 }

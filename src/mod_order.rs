@@ -1,0 +1,529 @@
+//! MOD — on-line Model Order Determination (thesis 5.4, 6.1):
+//! N(t) = N(t−1) + ΔN(J, J̇, t_order, T_U, T_C, NDT) (eq. 5.28).
+//!
+//! The thesis's ΔN table did not survive; this is the decision logic
+//! reconstructed from 5.4, 6.1 step 2 and the narrated cases of 6.1.1/6.1.2
+//! as a small explicit state machine (diagram and rationale in
+//! `docs/mod.md`):
+//!
+//! ```text
+//!            order change                    K_wait consecutive indications
+//!   ┌──────────────────────────┐        ┌──────────────────────────────┐
+//!   ▼                          │        │                              ▼
+//! Settling ──NUDT/NODT──▶ Watching ──indication──▶ Pending(kind, k) ──accept──▶ ΔN = +DUM / −DOM
+//!                           │   ▲                       │ indication changes/stops
+//!                           │   └───────────────────────┘
+//!                           └──correct at t ≥ T_C──▶ Converged ──indication──▶ Pending
+//! ```
+//!
+//! Guards, with t = t_order and J, J̇ the estimator cost accumulated over the
+//! current epoch (eq. 5.1, 5.29). An epoch starts at the beginning and at
+//! the end of each post-change wait (NUDT/NODT): t_order and J restart there,
+//! so the transient of the change itself does not count against the new
+//! order (the thesis restarts t_order "in every change" and waits NDT steps
+//! "for convergence"; where exactly J restarts it does not say).
+//!
+//! - **under-modelling** (t ≤ T_U, or any t once converged): J ≥ J_RU and J̇ ≥ J̇_RU;
+//! - **over-modelling**, rise phase (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO;
+//!   zero-slope phase (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO;
+//! - **correct**, t ≥ T_C: J ≤ max(J_Zm, J_Znl) and J̇ ≤ max(J̇_Zm, J̇_Znl) → Converged.
+//!
+//! T_C, the change time to zero slope, is the first t at which J̇ ≤ J̇_Zm,
+//! clamped into [T_Cmin, T_Cmax]. Under-modelling is tested before
+//! over-modelling (it is the faster, more dangerous failure, 5.2). An
+//! indication is accepted after K_wait consecutive samples; the order moves
+//! by +DUM (under) or −DOM (over) within [n_min, n_max], t_order and J
+//! restart, and evaluation waits NUDT (after an increase) or NODT (after a
+//! decrease) samples for the estimator to converge.
+
+use crate::error::{non_negative, positive, Error, Result};
+use serde::Serialize;
+
+/// MOD parameters (thesis 6.1, step 1). `Default` is the `flexible-link`
+/// preset.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModConfig {
+    /// Whether MOD acts. Default true.
+    pub enabled: bool,
+    /// Smallest order MOD may choose. Default 2.
+    pub n_min: usize,
+    /// Largest order MOD may choose. Default 12.
+    pub n_max: usize,
+    /// T_Cmin \[s\].
+    pub t_c_min: f64,
+    /// T_Cmax \[s\].
+    pub t_c_max: f64,
+    /// T_U \[s\] (≤ T_Cmin).
+    pub t_u: f64,
+    /// K_wait: samples an indication must persist before it is accepted.
+    pub k_wait: usize,
+    /// NUDT: samples to wait after an increase (under-modelling change).
+    pub nudt: usize,
+    /// NODT: samples to wait after a decrease (over-modelling change).
+    pub nodt: usize,
+    /// J_Rm: maximum J for correct modelling, t ≤ T_C.
+    pub j_rm: f64,
+    /// J̇_Rm: maximum J̇ for correct modelling, t ≤ T_C.
+    pub jdot_rm: f64,
+    /// J_Zm: maximum J for correct modelling, t ≥ T_C.
+    pub j_zm: f64,
+    /// J̇_Zm: maximum J̇ (zero slope) for correct modelling, t ≥ T_C.
+    pub jdot_zm: f64,
+    /// J_Znl ≥ J_Zm: allowance for nonlinearities.
+    pub j_znl: f64,
+    /// J̇_Znl ≥ J̇_Zm: allowance for nonlinearities.
+    pub jdot_znl: f64,
+    /// J_RU: minimum J for under-modelling, t ≤ T_U.
+    pub j_ru: f64,
+    /// J̇_RU: minimum J̇ for under-modelling, t ≤ T_U.
+    pub jdot_ru: f64,
+    /// J_RO: minimum J for over-modelling, t ≤ T_C.
+    pub j_ro: f64,
+    /// J̇_RO: minimum J̇ for over-modelling, t ≤ T_C.
+    pub jdot_ro: f64,
+    /// J_ZO: minimum J for over-modelling, t ≥ T_C.
+    pub j_zo: f64,
+    /// J̇_ZO: minimum J̇ for over-modelling, t ≥ T_C.
+    pub jdot_zo: f64,
+    /// DUM: order added at an under-modelling change.
+    pub dum: usize,
+    /// DOM: order removed at an over-modelling change.
+    pub dom: usize,
+}
+
+impl Default for ModConfig {
+    fn default() -> Self {
+        ModConfig::flexible_link()
+    }
+}
+
+impl ModConfig {
+    /// Thesis 6.1.1 (flexible link). K_wait, NUDT, NODT are not printed:
+    /// 10, 50 and 50 samples (0.1 s, 0.5 s, 0.5 s at h = 0.01 s) here.
+    pub fn flexible_link() -> Self {
+        ModConfig {
+            enabled: true,
+            n_min: 2,
+            n_max: 12,
+            t_c_min: 1.4,
+            t_c_max: 2.5,
+            t_u: 0.5,
+            k_wait: 3,
+            nudt: 50,
+            nodt: 50,
+            j_rm: 5e-9,
+            jdot_rm: 5e-9,
+            j_zm: 1e-9,
+            jdot_zm: 1e-12,
+            j_znl: 1e-9,
+            jdot_znl: 1e-12,
+            j_ru: 1e-4,
+            jdot_ru: 1e-3,
+            j_ro: 1e-6,
+            jdot_ro: 1e-5,
+            j_zo: 1e-8,
+            jdot_zo: 1e-8,
+            dum: 2,
+            dom: 1,
+        }
+    }
+
+    /// Thesis 6.1.2 (hydraulic arm). K_wait, NUDT, NODT are not printed:
+    /// 20, 100 and 100 samples (0.1 s, 0.5 s, 0.5 s at h = 5 ms) here.
+    pub fn hydraulic() -> Self {
+        ModConfig {
+            enabled: true,
+            n_min: 1,
+            n_max: 8,
+            t_c_min: 2.0,
+            t_c_max: 3.5,
+            t_u: 1.0,
+            k_wait: 20,
+            nudt: 100,
+            nodt: 100,
+            j_rm: 5e-9,
+            jdot_rm: 5e-9,
+            j_zm: 5e-9,
+            jdot_zm: 1e-14,
+            j_znl: 1e-8,
+            jdot_znl: 1e-8,
+            j_ru: 1e-2,
+            jdot_ru: 1e-2,
+            j_ro: 1e-8,
+            jdot_ro: 1e-4,
+            j_zo: 1.0,
+            jdot_zo: 1.0,
+            dum: 1,
+            dom: 1,
+        }
+    }
+
+    /// The preset called `name` (`flexible-link` or `hydraulic`).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "flexible-link" => Ok(Self::flexible_link()),
+            "hydraulic" => Ok(Self::hydraulic()),
+            _ => Err(Error::invalid(
+                "mod.preset",
+                name,
+                "expected flexible-link or hydraulic",
+            )),
+        }
+    }
+
+    /// Checks every parameter, naming the offending one.
+    pub fn validate(&self) -> Result<()> {
+        if self.n_min == 0 || self.n_min > self.n_max {
+            return Err(Error::invalid(
+                "mod.n_min",
+                self.n_min,
+                format!("must be 1..=mod.n_max = {}", self.n_max),
+            ));
+        }
+        if self.n_max > crate::rls::MAX_ORDER {
+            return Err(Error::invalid(
+                "mod.n_max",
+                self.n_max,
+                format!("must be ≤ {}", crate::rls::MAX_ORDER),
+            ));
+        }
+        positive("mod.t_c_min", self.t_c_min)?;
+        if !(self.t_c_max >= self.t_c_min) {
+            return Err(Error::invalid(
+                "mod.t_c_max",
+                self.t_c_max,
+                format!("must be ≥ mod.t_c_min = {}", self.t_c_min),
+            ));
+        }
+        non_negative("mod.t_u", self.t_u)?;
+        if self.t_u > self.t_c_min {
+            return Err(Error::invalid(
+                "mod.t_u",
+                self.t_u,
+                format!("must be ≤ mod.t_c_min = {} (thesis 6.1)", self.t_c_min),
+            ));
+        }
+        for (name, v) in [
+            ("mod.j_rm", self.j_rm),
+            ("mod.jdot_rm", self.jdot_rm),
+            ("mod.j_zm", self.j_zm),
+            ("mod.jdot_zm", self.jdot_zm),
+            ("mod.j_znl", self.j_znl),
+            ("mod.jdot_znl", self.jdot_znl),
+            ("mod.j_ru", self.j_ru),
+            ("mod.jdot_ru", self.jdot_ru),
+            ("mod.j_ro", self.j_ro),
+            ("mod.jdot_ro", self.jdot_ro),
+            ("mod.j_zo", self.j_zo),
+            ("mod.jdot_zo", self.jdot_zo),
+        ] {
+            non_negative(name, v)?;
+        }
+        if self.j_znl < self.j_zm {
+            return Err(Error::invalid(
+                "mod.j_znl",
+                self.j_znl,
+                "must be ≥ mod.j_zm",
+            ));
+        }
+        if self.jdot_znl < self.jdot_zm {
+            return Err(Error::invalid(
+                "mod.jdot_znl",
+                self.jdot_znl,
+                "must be ≥ mod.jdot_zm",
+            ));
+        }
+        if self.dum == 0 {
+            return Err(Error::invalid("mod.dum", self.dum, "must be ≥ 1"));
+        }
+        if self.dom == 0 {
+            return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+
+/// What the cost function indicates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Modelling {
+    /// Nothing decided yet, or correct.
+    Undecided,
+    /// Under-modelling: the order should grow.
+    Under,
+    /// Over-modelling: the order should shrink.
+    Over,
+    /// Verified correct at t ≥ T_C.
+    Correct,
+}
+
+/// The MOD state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "lowercase")]
+pub enum ModState {
+    /// Waiting for the estimator to converge after a change.
+    Settling {
+        /// Samples left.
+        remaining: usize,
+    },
+    /// Evaluating the guards.
+    Watching,
+    /// An indication seen for `count` consecutive samples.
+    Pending {
+        /// Under or over.
+        kind: Modelling,
+        /// Consecutive samples so far.
+        count: usize,
+    },
+    /// Correct modelling verified; still watching for a new mismatch.
+    Converged,
+}
+
+/// An executed order change.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OrderChange {
+    /// Time of the change \[s\].
+    pub t: f64,
+    /// Order before.
+    pub from: usize,
+    /// Order after.
+    pub to: usize,
+    /// The guard that fired, with the values that fired it.
+    pub reason: String,
+}
+
+/// The MOD state machine.
+#[derive(Debug, Clone)]
+pub struct ModOrder {
+    cfg: ModConfig,
+    h: f64,
+    state: ModState,
+    order: usize,
+    /// Samples in the current epoch (t_order = steps·h).
+    steps: usize,
+    /// J and J̇ of the current epoch.
+    cost: crate::cost::EstimatorCost,
+    /// T_C of the current epoch, once detected.
+    t_c: Option<f64>,
+    modelling: Modelling,
+}
+
+impl ModOrder {
+    /// MOD for a loop sampled at `h` whose estimator starts at `order`.
+    pub fn new(cfg: ModConfig, h: f64, order: usize) -> Result<Self> {
+        cfg.validate()?;
+        positive("h", h)?;
+        if order < cfg.n_min || order > cfg.n_max {
+            return Err(Error::invalid(
+                "estimator.order",
+                order,
+                format!(
+                    "N₀ must lie in [mod.n_min, mod.n_max] = [{}, {}]",
+                    cfg.n_min, cfg.n_max
+                ),
+            ));
+        }
+        Ok(ModOrder {
+            cfg,
+            h,
+            state: ModState::Watching,
+            order,
+            steps: 0,
+            cost: Default::default(),
+            t_c: None,
+            modelling: Modelling::Undecided,
+        })
+    }
+
+    /// Current state.
+    pub fn state(&self) -> ModState {
+        self.state
+    }
+
+    /// The order MOD currently wants.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// What the last evaluation indicated.
+    pub fn modelling(&self) -> Modelling {
+        self.modelling
+    }
+
+    /// t_order \[s\].
+    pub fn t_order(&self) -> f64 {
+        self.steps as f64 * self.h
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ModConfig {
+        &self.cfg
+    }
+
+    /// Changes parameters between samples (thresholds, steps, bounds).
+    pub fn set_config(&mut self, cfg: ModConfig) -> Result<()> {
+        cfg.validate()?;
+        self.cfg = cfg;
+        Ok(())
+    }
+
+    /// J and J̇ of the current epoch.
+    pub fn cost(&self) -> crate::cost::EstimatorCost {
+        self.cost
+    }
+
+    /// One sample with the estimator's prediction error y − ŷ; `t` is the
+    /// absolute time (for the log). Returns the order change to execute, if
+    /// any; the caller resizes the estimator.
+    pub fn step(&mut self, t: f64, error: f64) -> Option<OrderChange> {
+        if !self.cfg.enabled {
+            return None;
+        }
+        if let ModState::Settling { remaining } = self.state {
+            if remaining > 1 {
+                self.state = ModState::Settling {
+                    remaining: remaining - 1,
+                };
+            } else {
+                self.new_epoch();
+                self.state = ModState::Watching;
+            }
+            return None;
+        }
+        self.cost.push(error, self.h);
+        self.steps += 1;
+        let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        self.evaluate(t, j, j_dot)
+    }
+
+    fn new_epoch(&mut self) {
+        self.steps = 0;
+        self.cost.reset();
+        self.t_c = None;
+    }
+
+    /// The guards and transitions for one sample with the epoch's J, J̇.
+    fn evaluate(&mut self, t: f64, j: f64, j_dot: f64) -> Option<OrderChange> {
+        let tt = self.t_order();
+        let c = self.cfg;
+        if self.t_c.is_none() && ((tt >= c.t_c_min && j_dot <= c.jdot_zm) || tt >= c.t_c_max) {
+            self.t_c = Some(tt.clamp(c.t_c_min, c.t_c_max));
+        }
+        let converged = matches!(self.state, ModState::Converged);
+        let (indication, guard) = self.indication(tt, j, j_dot, converged);
+        self.modelling = indication;
+        match (indication, self.state) {
+            (Modelling::Under | Modelling::Over, ModState::Pending { kind, count })
+                if kind == indication =>
+            {
+                if count + 1 >= c.k_wait.max(1) {
+                    return self.change(t, indication, guard, j, j_dot);
+                }
+                self.state = ModState::Pending {
+                    kind,
+                    count: count + 1,
+                };
+            }
+            (Modelling::Under | Modelling::Over, _) => {
+                if c.k_wait <= 1 {
+                    return self.change(t, indication, guard, j, j_dot);
+                }
+                self.state = ModState::Pending {
+                    kind: indication,
+                    count: 1,
+                };
+            }
+            (Modelling::Correct, _) => self.state = ModState::Converged,
+            (Modelling::Undecided, ModState::Pending { .. }) => {
+                self.state = if converged {
+                    ModState::Converged
+                } else {
+                    ModState::Watching
+                }
+            }
+            (Modelling::Undecided, _) => {}
+        }
+        None
+    }
+
+    fn indication(
+        &self,
+        tt: f64,
+        j: f64,
+        j_dot: f64,
+        converged: bool,
+    ) -> (Modelling, &'static str) {
+        let c = &self.cfg;
+        let zero_phase = self.t_c.is_some_and(|t_c| tt >= t_c);
+        if (tt <= c.t_u
+            || converged
+            || matches!(
+                self.state,
+                ModState::Pending {
+                    kind: Modelling::Under,
+                    ..
+                }
+            ))
+            && j >= c.j_ru
+            && j_dot >= c.jdot_ru
+        {
+            return (Modelling::Under, "under: J ≥ J_RU and J̇ ≥ J̇_RU");
+        }
+        if !zero_phase && j >= c.j_ro && j_dot >= c.jdot_ro {
+            return (Modelling::Over, "over (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO");
+        }
+        if zero_phase && j >= c.j_zo && j_dot >= c.jdot_zo {
+            return (Modelling::Over, "over (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO");
+        }
+        if zero_phase && j <= c.j_zm.max(c.j_znl) && j_dot <= c.jdot_zm.max(c.jdot_znl) {
+            return (
+                Modelling::Correct,
+                "correct (t ≥ T_C): J ≤ J_Zm and J̇ ≤ J̇_Zm",
+            );
+        }
+        (Modelling::Undecided, "")
+    }
+
+    fn change(
+        &mut self,
+        t: f64,
+        kind: Modelling,
+        guard: &str,
+        j: f64,
+        j_dot: f64,
+    ) -> Option<OrderChange> {
+        let c = self.cfg;
+        let from = self.order;
+        let to = match kind {
+            Modelling::Under => (from + c.dum).min(c.n_max),
+            _ => from.saturating_sub(c.dom).max(c.n_min),
+        };
+        if to == from {
+            // At a bound there is nothing to execute: keep watching the same epoch.
+            self.state = ModState::Watching;
+            return None;
+        }
+        let reason = format!(
+            "{guard} (J = {j:.3e}, J̇ = {j_dot:.3e}, t_order = {:.3} s)",
+            self.t_order()
+        );
+        self.order = to;
+        self.new_epoch();
+        let wait = if kind == Modelling::Under {
+            c.nudt
+        } else {
+            c.nodt
+        };
+        self.state = if wait == 0 {
+            ModState::Watching
+        } else {
+            ModState::Settling { remaining: wait }
+        };
+        Some(OrderChange {
+            t,
+            from,
+            to,
+            reason,
+        })
+    }
+}

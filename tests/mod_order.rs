@@ -1,0 +1,219 @@
+//! Each transition of the MOD state machine (docs/mod.md), driven with
+//! synthetic prediction errors so that J and J̇ are known exactly.
+
+use gpcmod::mod_order::{ModConfig, ModOrder, ModState, Modelling};
+
+const H: f64 = 0.01;
+
+/// A config with simple numbers: T_U = 0.5 s, T_C ∈ [1, 2] s, K_wait = 3,
+/// NUDT = 5, NODT = 4, orders 2..=10.
+fn cfg() -> ModConfig {
+    ModConfig {
+        t_u: 0.5,
+        t_c_min: 1.0,
+        t_c_max: 2.0,
+        k_wait: 3,
+        nudt: 5,
+        nodt: 4,
+        n_min: 2,
+        n_max: 10,
+        dum: 2,
+        dom: 1,
+        ..ModConfig::flexible_link()
+    }
+}
+
+/// An error whose square over one sample gives J̇ = jdot (J̇ = e²/h).
+fn err_for(jdot: f64) -> f64 {
+    (jdot * H).sqrt()
+}
+
+#[test]
+fn under_modelling_is_accepted_after_k_wait_samples_and_grows_the_order() {
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let e = err_for(1.0); // J̇ = 1 ≥ J̇_RU = 1e-3; J reaches 1e-2 ≥ J_RU = 1e-4 at once
+    assert!(m.step(0.00, e).is_none());
+    assert_eq!(
+        m.state(),
+        ModState::Pending {
+            kind: Modelling::Under,
+            count: 1
+        }
+    );
+    assert!(m.step(0.01, e).is_none());
+    let change = m
+        .step(0.02, e)
+        .expect("accepted at the third consecutive indication");
+    assert_eq!((change.from, change.to), (4, 6));
+    assert!(change.reason.starts_with("under"), "{}", change.reason);
+    assert!(change.reason.contains("J = "), "{}", change.reason);
+    assert_eq!(m.state(), ModState::Settling { remaining: 5 });
+    assert_eq!(m.t_order(), 0.0);
+}
+
+#[test]
+fn an_indication_that_stops_resets_the_count() {
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    m.step(0.00, err_for(1.0));
+    m.step(0.01, err_for(1.0));
+    // J stays ≥ J_RU but J̇ falls below J̇_RU: no indication.
+    m.step(0.02, 0.0);
+    assert_eq!(m.state(), ModState::Watching);
+    assert!(m.step(0.03, err_for(1.0)).is_none());
+    assert_eq!(
+        m.state(),
+        ModState::Pending {
+            kind: Modelling::Under,
+            count: 1
+        }
+    );
+}
+
+#[test]
+fn settling_blocks_evaluation_then_a_new_epoch_starts() {
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    for k in 0..3 {
+        m.step(k as f64 * H, err_for(1.0));
+    }
+    // NUDT = 5 samples of waiting: even huge errors change nothing.
+    for k in 0..5 {
+        assert!(m.step(0.1 + k as f64 * H, err_for(100.0)).is_none());
+    }
+    assert_eq!(m.state(), ModState::Watching);
+    assert_eq!(m.cost().j, 0.0, "the epoch's J restarts after the wait");
+    assert_eq!(m.order(), 6);
+}
+
+#[test]
+fn over_modelling_in_the_rise_phase_shrinks_the_order() {
+    let mut m = ModOrder::new(cfg(), H, 8).unwrap();
+    // Past T_U (so not under), before T_C: J ≥ J_RO = 1e-6 and J̇ ≥ J̇_RO = 1e-5,
+    // but J̇ < J̇_RU = 1e-3.
+    let mut change = None;
+    for k in 0..100 {
+        let e = if k < 60 { 0.0 } else { err_for(1e-4) };
+        if let Some(c) = m.step(k as f64 * H, e) {
+            change = Some((k, c));
+            break;
+        }
+    }
+    let (k, c) = change.expect("over-modelling detected");
+    assert!(k >= 60 + 2, "needs K_wait samples: fired at {k}");
+    assert_eq!((c.from, c.to), (8, 7));
+    assert!(c.reason.starts_with("over (t < T_C)"), "{}", c.reason);
+    assert_eq!(m.state(), ModState::Settling { remaining: 4 });
+}
+
+#[test]
+fn correct_modelling_at_t_c_converges_and_over_modelling_after_t_c_uses_the_zero_slope_bounds() {
+    let mut m = ModOrder::new(cfg(), H, 6).unwrap();
+    // Tiny errors: J ≪ J_Zm; at t = T_Cmin the slope is zero → Converged.
+    for k in 0..=100 {
+        assert!(m.step(k as f64 * H, 1e-9).is_none());
+    }
+    assert_eq!(m.state(), ModState::Converged);
+    assert_eq!(m.modelling(), Modelling::Correct);
+    // After T_C: J ≥ J_ZO = 1e-8 and J̇ ≥ J̇_ZO = 1e-8 (but far below J̇_RU) → over.
+    let e = err_for(1e-6);
+    let mut fired = None;
+    for k in 0..50 {
+        if let Some(c) = m.step(1.01 + k as f64 * H, e) {
+            fired = Some(c);
+            break;
+        }
+    }
+    let c = fired.expect("zero-slope over-modelling");
+    assert!(c.reason.starts_with("over (t ≥ T_C)"), "{}", c.reason);
+    assert_eq!((c.from, c.to), (6, 5));
+}
+
+#[test]
+fn a_converged_loop_still_detects_a_new_under_modelling() {
+    // A mode that appears late: under-modelling is watched at any t once converged.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    for k in 0..=150 {
+        m.step(k as f64 * H, 1e-9);
+    }
+    assert_eq!(m.state(), ModState::Converged);
+    let mut fired = None;
+    for k in 0..10 {
+        if let Some(c) = m.step(1.6 + k as f64 * H, err_for(10.0)) {
+            fired = Some(c);
+            break;
+        }
+    }
+    assert_eq!(fired.map(|c| (c.from, c.to)), Some((4, 6)));
+}
+
+#[test]
+fn order_bounds_clamp_the_steps_and_a_change_at_a_bound_is_not_made() {
+    let mut m = ModOrder::new(ModConfig { dum: 6, ..cfg() }, H, 8).unwrap();
+    let mut c = None;
+    for k in 0..3 {
+        c = m.step(k as f64 * H, err_for(1.0));
+    }
+    assert_eq!(c.map(|c| c.to), Some(10), "8 + 6 clamped to n_max = 10");
+    let mut m = ModOrder::new(cfg(), H, 10).unwrap();
+    for k in 0..10 {
+        assert!(
+            m.step(k as f64 * H, err_for(1.0)).is_none(),
+            "already at n_max"
+        );
+    }
+    assert_eq!(m.order(), 10);
+}
+
+#[test]
+fn disabled_mod_never_changes_anything() {
+    let mut m = ModOrder::new(
+        ModConfig {
+            enabled: false,
+            ..cfg()
+        },
+        H,
+        4,
+    )
+    .unwrap();
+    for k in 0..500 {
+        assert!(m.step(k as f64 * H, err_for(1.0)).is_none());
+    }
+    assert_eq!(m.order(), 4);
+}
+
+#[test]
+fn bad_parameters_are_rejected_by_name() {
+    let err = |c: ModConfig, n0: usize| ModOrder::new(c, H, n0).unwrap_err().to_string();
+    assert!(err(
+        ModConfig {
+            n_min: 5,
+            n_max: 4,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.n_min"));
+    assert!(err(
+        ModConfig {
+            t_c_max: 0.5,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.t_c_max"));
+    assert!(err(ModConfig { t_u: 1.5, ..cfg() }, 4).contains("mod.t_u"));
+    assert!(err(
+        ModConfig {
+            j_ru: f64::NAN,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.j_ru"));
+    assert!(err(ModConfig { dum: 0, ..cfg() }, 4).contains("mod.dum"));
+    assert!(err(cfg(), 12).contains("estimator.order"));
+    assert!(ModConfig::preset("hydraulic").is_ok());
+    assert!(ModConfig::preset("excavator")
+        .unwrap_err()
+        .to_string()
+        .contains("mod.preset"));
+}
