@@ -66,6 +66,34 @@ fn adaptive_step(c: &mut Criterion) {
     }
 }
 
+fn mod_overhead(c: &mut Criterion) {
+    // The same order-6 step with MOD evaluating every sample.
+    let cfg = AdaptiveGpcConfig {
+        h: 0.01,
+        estimator: RlsConfig { order: 6, p0: 1e3, max_trace: 1e12, ..Default::default() },
+        gpc: GpcConfig { n1: 1, n2: 20, nu: 1, lambda: 1e-3 },
+        u_min: -50.0,
+        u_max: 50.0,
+        ..Default::default()
+    };
+    let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
+    let mut mod_order = gpcmod::mod_order::ModOrder::new(gpcmod::mod_order::ModConfig { n_min: 6, n_max: 6, ..Default::default() }, 0.01, 6).unwrap();
+    let mut link = FlexibleLink::new(&FlexibleLinkConfig { modes: 2, ..Default::default() }, 0.01).unwrap();
+    let w = vec![0.1; 20];
+    let mut y = [0.0; 8];
+    let mut k = 0u64;
+    c.bench_function("adaptive_step_order6_n2_20_nu1_with_mod", |b| {
+        b.iter(|| {
+            k += 1;
+            link.outputs(&mut y);
+            let wk = if (k / 300) % 2 == 0 { 0.1 } else { -0.1 };
+            let s = ctrl.step(black_box(y[0]), wk, &w).unwrap();
+            black_box(mod_order.step(k as f64 * 0.01, s.error));
+            link.step(&[s.u]).unwrap();
+        })
+    });
+}
+
 fn scenario(c: &mut Criterion) {
     let cfg = gpcmod::scenario::find("fig3.2").unwrap().config;
     c.bench_function("scenario_fig3.2_10s", |b| {
@@ -73,5 +101,5 @@ fn scenario(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, adaptive_step, scenario);
+criterion_group!(benches, adaptive_step, mod_overhead, scenario);
 criterion_main!(benches);

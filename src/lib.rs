@@ -18,6 +18,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 pub mod adaptive;
+pub mod aud;
 pub mod closed_loop;
 pub mod cost;
 pub mod diophantine;
@@ -26,6 +27,7 @@ pub mod error;
 pub mod gpc;
 pub mod mod_order;
 pub mod ode;
+pub mod order_criteria;
 pub mod plant;
 pub mod poles;
 pub mod rls;

@@ -23,6 +23,12 @@
 //! directions the data do not excite instead of inflating them. P is kept
 //! exactly symmetric (only the upper triangle is computed).
 //!
+//! **Loss of positive definiteness.** Over long runs on collinear data
+//! (slowly varying signals make past outputs nearly equal) P becomes so
+//! ill-conditioned that rounding makes it indefinite: φᵀPφ < 0 or a
+//! non-positive diagonal. The update then resets P to P₀ (θ kept) and says so
+//! in [`RlsStep::covariance_reset`], instead of failing or diverging.
+//!
 //! **Resizing** ([`Rls::resize`]): to order n′, the coefficients a_i, b_i with
 //! i ≤ min(n, n′) keep their values, new ones start at 0; the block of P for
 //! the kept coefficients (with its cross terms) is kept, new rows and columns
@@ -135,6 +141,10 @@ pub struct RlsStep {
     pub error: f64,
     /// Whether the windup guard rescaled P in this step.
     pub trace_limited: bool,
+    /// Whether P had lost positive definiteness to rounding and was reset to P₀.
+    pub covariance_reset: bool,
+    /// φᵀP(t−1)φ of this update (for exact loss recursions).
+    pub phi_p_phi: f64,
 }
 
 /// The RLS estimator with its regressor history.
@@ -245,13 +255,14 @@ impl Rls {
         let d = 2 * self.n;
         let yhat = self.predict();
         let error = y - yhat;
-        // Pφ and φᵀPφ.
-        let mut s = 0.0;
-        for i in 0..d {
-            let row = &self.p[i * d..(i + 1) * d];
-            let v: f64 = row.iter().zip(&self.phi).map(|(a, b)| a * b).sum();
-            self.p_phi[i] = v;
-            s += self.phi[i] * v;
+        let mut s = self.p_times_phi();
+        // P is positive semi-definite in exact arithmetic; φᵀPφ < 0 means
+        // rounding has destroyed that (P ill-conditioned by collinear data).
+        // Reset P to P₀ (θ kept) rather than let the update diverge.
+        let reset = s < 0.0 || !s.is_finite();
+        if reset {
+            self.reset_covariance();
+            s = self.p_times_phi();
         }
         let denom = self.cfg.gamma + self.cfg.delta_t * s;
         if !(denom > 0.0) || !denom.is_finite() {
@@ -282,6 +293,11 @@ impl Rls {
             let scale = self.cfg.max_trace / trace;
             self.p.iter_mut().for_each(|v| *v *= scale);
         }
+        let mut reset = reset;
+        if (0..d).any(|i| !(self.p[i * d + i] > 0.0)) {
+            self.reset_covariance();
+            reset = true;
+        }
         if !new_theta_ok || !trace.is_finite() {
             return Err(Error::Numerical {
                 context: "rls update",
@@ -292,7 +308,31 @@ impl Rls {
             yhat,
             error,
             trace_limited,
+            covariance_reset: reset,
+            phi_p_phi: s,
         })
+    }
+
+    /// Pφ into the scratch vector; returns φᵀPφ.
+    fn p_times_phi(&mut self) -> f64 {
+        let d = 2 * self.n;
+        let mut s = 0.0;
+        for i in 0..d {
+            let row = &self.p[i * d..(i + 1) * d];
+            let v: f64 = row.iter().zip(&self.phi).map(|(a, b)| a * b).sum();
+            self.p_phi[i] = v;
+            s += self.phi[i] * v;
+        }
+        s
+    }
+
+    /// P ← P₀ (θ and the regressor are kept).
+    pub fn reset_covariance(&mut self) {
+        let d = 2 * self.n;
+        self.p.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..d {
+            self.p[i * d + i] = self.cfg.p0;
+        }
     }
 
     /// Shifts y(t) and the applied input u(t) into the regressor.

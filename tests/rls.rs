@@ -365,3 +365,23 @@ fn bad_controller_configuration_is_rejected_by_name() {
     assert!(c.step(f64::NAN, 0.0, &[0.0; 5]).is_err());
     assert!(c.step(0.0, f64::INFINITY, &[0.0; 5]).is_err());
 }
+
+#[test]
+fn rounding_loss_of_positive_definiteness_is_caught_and_reset() {
+    // Slowly varying, collinear regressors with forgetting: P becomes
+    // ill-conditioned enough that rounding makes it indefinite.
+    let mut rls = Rls::new(RlsConfig { order: 12, forgetting: 0.999, gamma: 0.999, max_trace: 1e12, ..Default::default() }).unwrap();
+    let mut resets = 0;
+    for k in 0u64..50_000 {
+        let u = if (k * 2654435761) % 7 < 3 { 1.0 } else { -1.0 };
+        let y = (0.01 * k as f64).sin() + 0.3 * u;
+        let s = rls.update(y, u).unwrap();
+        if s.covariance_reset {
+            resets += 1;
+        }
+        assert!(rls.theta().iter().all(|t| t.is_finite()));
+    }
+    assert!(resets > 0, "the data did not provoke a loss of definiteness");
+    let d = 24;
+    assert!((0..d).all(|i| rls.covariance()[i * d + i] > 0.0));
+}

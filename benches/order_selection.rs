@@ -1,0 +1,58 @@
+//! AUD against the RLS bank (issue target: AUD over orders 1..12 ≤ 1.5× one
+//! RLS step of dimension 25; report both for n_max = 4, 8, 12, 16, 20).
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use gpcmod::aud::Aud;
+use gpcmod::order_criteria::RlsBank;
+use gpcmod::rls::{Rls, RlsConfig};
+use std::hint::black_box;
+
+/// A bounded, persistently exciting test signal pair.
+fn sample(k: u64) -> (f64, f64) {
+    let u = if (k * 2654435761) % 7 < 3 { 1.0 } else { -1.0 };
+    let y = (0.01 * k as f64).sin() + 0.3 * u;
+    (y, u)
+}
+
+fn one_rls_step(c: &mut Criterion) {
+    // Order 12 has 24 parameters; order 12.5 does not exist, so dimension 25
+    // is bracketed by orders 12 (24) and 13 (26).
+    for order in [12usize, 13] {
+        let mut rls = Rls::new(RlsConfig { order, forgetting: 0.999, gamma: 0.999, max_trace: 1e12, ..Default::default() }).unwrap();
+        let mut k = 0;
+        c.bench_function(&format!("rls_step_dim{}", 2 * order), |b| {
+            b.iter(|| {
+                k += 1;
+                let (y, u) = sample(k);
+                rls.update(black_box(y), u).unwrap()
+            })
+        });
+    }
+}
+
+fn aud_vs_bank(c: &mut Criterion) {
+    let mut g = c.benchmark_group("order_selection");
+    for n in [4usize, 8, 12, 16, 20] {
+        let mut aud = Aud::new(n, 0.999, 100.0).unwrap();
+        let mut bank = RlsBank::new(1, n, 0.999, 100.0).unwrap();
+        let mut k = 0;
+        g.bench_with_input(BenchmarkId::new("aud", n), &n, |b, _| {
+            b.iter(|| {
+                k += 1;
+                let (y, u) = sample(k);
+                aud.update(black_box(y), u).unwrap()
+            })
+        });
+        g.bench_with_input(BenchmarkId::new("rls_bank", n), &n, |b, _| {
+            b.iter(|| {
+                k += 1;
+                let (y, u) = sample(k);
+                bank.update(black_box(y), u).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, one_rls_step, aud_vs_bank);
+criterion_main!(benches);

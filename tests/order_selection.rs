@@ -1,0 +1,120 @@
+//! AUD against separate RLS estimators, and the order criteria on data of
+//! known order.
+
+use approx::assert_relative_eq;
+use gpcmod::aud::Aud;
+use gpcmod::order_criteria::{Criterion, RlsBank};
+use gpcmod::rls::{Rls, RlsConfig};
+use gpcmod::signal::Signal;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+/// 2000 samples of a 3rd-order ARX under PRBS excitation, with noise.
+fn data(noise: f64) -> Vec<(f64, f64)> {
+    let (a, b) = ([-1.5, 0.7, -0.1], [1.0, 0.5, 0.2]);
+    let mut u = Signal::Prbs { amplitude: 1.0, hold: 2, seed: 11 }.sampler(1.0).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let normal = Normal::new(0.0, noise.max(1e-300)).unwrap();
+    let (mut ys, mut us) = (vec![0.0; 3], vec![0.0; 3]);
+    let mut out = vec![];
+    for _ in 0..2000 {
+        let y: f64 = (0..3).map(|i| -a[i] * ys[i] + b[i] * us[i]).sum::<f64>() + if noise > 0.0 { normal.sample(&mut rng) } else { 0.0 };
+        let ut = u.next().unwrap();
+        out.push((y, ut));
+        ys.rotate_right(1);
+        ys[0] = y;
+        us.rotate_right(1);
+        us[0] = ut;
+    }
+    out
+}
+
+#[test]
+fn aud_equals_a_separate_rls_of_each_order_shifted_by_n_minus_k_samples() {
+    let (n, p0) = (6usize, 100.0);
+    for (lambda, t) in [(1.0, 400usize), (0.95, 2000)] {
+        let samples = data(0.05);
+        let mut aud = Aud::new(n, lambda, p0).unwrap();
+        for &(y, u) in &samples[..t] {
+            aud.update(y, u).unwrap();
+        }
+        for k in 1..=n {
+            // Classical exponentially weighted LS: γ = λ.
+            let mut rls = Rls::new(RlsConfig { order: k, p0, forgetting: lambda, gamma: lambda, max_trace: f64::MAX, ..Default::default() }).unwrap();
+            for &(y, u) in &samples[..t - (n - k)] {
+                rls.update(y, u).unwrap();
+            }
+            let theta = aud.parameters(k).unwrap();
+            for (x, y) in theta.iter().zip(rls.theta()) {
+                assert_relative_eq!(*x, *y, epsilon = 1e-9, max_relative = 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn aud_loss_drops_until_the_true_order_then_plateaus() {
+    let mut aud = Aud::new(6, 1.0, 100.0).unwrap();
+    for (y, u) in data(0.05) {
+        aud.update(y, u).unwrap();
+    }
+    let v: Vec<f64> = (1..=6).map(|k| aud.loss(k).unwrap()).collect();
+    assert!(v[0] > 10.0 * v[2] && v[1] > 2.0 * v[2], "{v:?}");
+    // Beyond the true order only the noise is left: within 2 %.
+    for k in 3..6 {
+        assert!((v[k] - v[2]).abs() < 0.02 * v[2], "{v:?}");
+    }
+    // σ² of the true order ≈ the noise variance 0.0025.
+    assert_relative_eq!(v[2] / 2000.0, 0.0025, max_relative = 0.1);
+}
+
+#[test]
+fn criteria_pick_the_true_order_on_noisy_data() {
+    let mut bank = RlsBank::new(1, 8, 1.0, 100.0).unwrap();
+    for (y, u) in data(0.05) {
+        bank.update(y, u).unwrap();
+    }
+    assert_eq!(bank.best(Criterion::Bic), 3);
+    assert_eq!(bank.best(Criterion::Pls), 3);
+    // AIC and FPE penalise less: never below the true order.
+    assert!(bank.best(Criterion::Aic) >= 3 && bank.best(Criterion::Fpe) >= 3);
+    let c = bank.criteria();
+    assert_relative_eq!(c[2].sigma2, 0.0025, max_relative = 0.1);
+    // The bank's loss equals the AUD's up to the prior and the time shift.
+    let mut aud = Aud::new(8, 1.0, 100.0).unwrap();
+    for (y, u) in data(0.05) {
+        aud.update(y, u).unwrap();
+    }
+    assert_relative_eq!(aud.loss(3).unwrap(), c[2].loss, max_relative = 0.02);
+}
+
+#[test]
+fn bad_input_is_rejected() {
+    assert!(Aud::new(0, 1.0, 1.0).unwrap_err().to_string().contains("aud.n_max"));
+    assert!(Aud::new(3, 1.5, 1.0).unwrap_err().to_string().contains("aud.forgetting"));
+    let mut aud = Aud::new(3, 1.0, 1.0).unwrap();
+    assert!(aud.update(f64::NAN, 0.0).is_err());
+    assert!(aud.parameters(4).is_err());
+    assert!(RlsBank::new(3, 2, 1.0, 1.0).is_err());
+}
+
+#[test]
+fn aud_windup_guard_holds_on_all_zero_data() {
+    let mut aud = Aud::new(4, 0.95, 10.0).unwrap();
+    for _ in 0..100_000 {
+        aud.update(0.0, 0.0).unwrap();
+    }
+    assert!((1..=4).all(|k| aud.loss(k).unwrap().is_finite() && aud.loss(k).unwrap() > 0.0));
+    // Excitation afterwards still identifies a first-order system.
+    let (mut y, mut u1) = (0.0, 0.0);
+    let mut u = Signal::Prbs { amplitude: 1.0, hold: 1, seed: 9 }.sampler(1.0).unwrap();
+    for _ in 0..500 {
+        y = 0.5 * y + 2.0 * u1;
+        let ut = u.next().unwrap();
+        aud.update(y, ut).unwrap();
+        u1 = ut;
+    }
+    let th = aud.parameters(1).unwrap();
+    assert_relative_eq!(th[0], -0.5, epsilon = 1e-6);
+    assert_relative_eq!(th[1], 2.0, epsilon = 1e-6);
+}
