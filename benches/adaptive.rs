@@ -70,15 +70,41 @@ fn mod_overhead(c: &mut Criterion) {
     // The same order-6 step with MOD evaluating every sample.
     let cfg = AdaptiveGpcConfig {
         h: 0.01,
-        estimator: RlsConfig { order: 6, p0: 1e3, max_trace: 1e12, ..Default::default() },
-        gpc: GpcConfig { n1: 1, n2: 20, nu: 1, lambda: 1e-3 },
+        estimator: RlsConfig {
+            order: 6,
+            p0: 1e3,
+            max_trace: 1e12,
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n1: 1,
+            n2: 20,
+            nu: 1,
+            lambda: 1e-3,
+        },
         u_min: -50.0,
         u_max: 50.0,
         ..Default::default()
     };
     let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
-    let mut mod_order = gpcmod::mod_order::ModOrder::new(gpcmod::mod_order::ModConfig { n_min: 6, n_max: 6, ..Default::default() }, 0.01, 6).unwrap();
-    let mut link = FlexibleLink::new(&FlexibleLinkConfig { modes: 2, ..Default::default() }, 0.01).unwrap();
+    let mut mod_order = gpcmod::mod_order::ModOrder::new(
+        gpcmod::mod_order::ModConfig {
+            n_min: 6,
+            n_max: 6,
+            ..Default::default()
+        },
+        0.01,
+        6,
+    )
+    .unwrap();
+    let mut link = FlexibleLink::new(
+        &FlexibleLinkConfig {
+            modes: 2,
+            ..Default::default()
+        },
+        0.01,
+    )
+    .unwrap();
     let w = vec![0.1; 20];
     let mut y = [0.0; 8];
     let mut k = 0u64;

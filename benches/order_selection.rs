@@ -18,7 +18,14 @@ fn one_rls_step(c: &mut Criterion) {
     // Order 12 has 24 parameters; order 12.5 does not exist, so dimension 25
     // is bracketed by orders 12 (24) and 13 (26).
     for order in [12usize, 13] {
-        let mut rls = Rls::new(RlsConfig { order, forgetting: 0.999, gamma: 0.999, max_trace: 1e12, ..Default::default() }).unwrap();
+        let mut rls = Rls::new(RlsConfig {
+            order,
+            forgetting: 0.999,
+            gamma: 0.999,
+            max_trace: 1e12,
+            ..Default::default()
+        })
+        .unwrap();
         let mut k = 0;
         c.bench_function(&format!("rls_step_dim{}", 2 * order), |b| {
             b.iter(|| {

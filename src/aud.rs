@@ -52,10 +52,18 @@ impl Aud {
     /// Orders 1..=`n_max`, forgetting λ ∈ (0, 1], initial C = p₀ I.
     pub fn new(n_max: usize, forgetting: f64, p0: f64) -> Result<Self> {
         if n_max == 0 || n_max > crate::rls::MAX_ORDER {
-            return Err(Error::invalid("aud.n_max", n_max, format!("must be 1..={}", crate::rls::MAX_ORDER)));
+            return Err(Error::invalid(
+                "aud.n_max",
+                n_max,
+                format!("must be 1..={}", crate::rls::MAX_ORDER),
+            ));
         }
         if !(forgetting > 0.0 && forgetting <= 1.0) {
-            return Err(Error::invalid("aud.forgetting", forgetting, "must be in (0, 1]"));
+            return Err(Error::invalid(
+                "aud.forgetting",
+                forgetting,
+                "must be in (0, 1]",
+            ));
         }
         positive("aud.p0", p0)?;
         let m = 2 * n_max + 1;
@@ -63,7 +71,18 @@ impl Aud {
         for i in 0..m {
             u[i * m + i] = 1.0;
         }
-        Ok(Aud { n: n_max, m, forgetting, u, d: vec![p0; m], phi: vec![0.0; m], f: vec![0.0; m], v: vec![0.0; m], k: vec![0.0; m], samples: 0 })
+        Ok(Aud {
+            n: n_max,
+            m,
+            forgetting,
+            u,
+            d: vec![p0; m],
+            phi: vec![0.0; m],
+            f: vec![0.0; m],
+            v: vec![0.0; m],
+            k: vec![0.0; m],
+            samples: 0,
+        })
     }
 
     /// Largest order.
@@ -80,10 +99,16 @@ impl Aud {
     /// calls forms the regressor. Non-finite data are rejected with no change.
     pub fn update(&mut self, y: f64, u: f64) -> Result<()> {
         if !y.is_finite() {
-            return Err(Error::NonFiniteInput { name: "y", value: y });
+            return Err(Error::NonFiniteInput {
+                name: "y",
+                value: y,
+            });
         }
         if !u.is_finite() {
-            return Err(Error::NonFiniteInput { name: "u", value: u });
+            return Err(Error::NonFiniteInput {
+                name: "u",
+                value: u,
+            });
         }
         let m = self.m;
         self.phi[m - 1] = -y;
@@ -94,7 +119,10 @@ impl Aud {
         self.phi[m - 2] = u;
         self.samples += 1;
         if self.d.iter().any(|d| !d.is_finite() || *d <= 0.0) {
-            return Err(Error::Numerical { context: "aud", reason: "D lost positivity or finiteness".into() });
+            return Err(Error::Numerical {
+                context: "aud",
+                reason: "D lost positivity or finiteness".into(),
+            });
         }
         Ok(())
     }
@@ -151,7 +179,11 @@ impl Aud {
 
     fn check(&self, k: usize) -> Result<()> {
         if k == 0 || k > self.n {
-            return Err(Error::invalid("order", k, format!("must be 1..={}", self.n)));
+            return Err(Error::invalid(
+                "order",
+                k,
+                format!("must be 1..={}", self.n),
+            ));
         }
         Ok(())
     }

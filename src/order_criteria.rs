@@ -79,13 +79,33 @@ impl RlsBank {
     /// Orders `n_min..=n_max` with forgetting λ and P₀ = p0·I.
     pub fn new(n_min: usize, n_max: usize, forgetting: f64, p0: f64) -> Result<Self> {
         if n_min == 0 || n_min > n_max {
-            return Err(Error::invalid("orders", format!("{n_min}..{n_max}"), "need 1 ≤ n_min ≤ n_max"));
+            return Err(Error::invalid(
+                "orders",
+                format!("{n_min}..{n_max}"),
+                "need 1 ≤ n_min ≤ n_max",
+            ));
         }
         let estimators = (n_min..=n_max)
-            .map(|order| Rls::new(RlsConfig { order, gamma: forgetting, forgetting, p0, max_trace: f64::MAX, ..RlsConfig::default() }))
+            .map(|order| {
+                Rls::new(RlsConfig {
+                    order,
+                    gamma: forgetting,
+                    forgetting,
+                    p0,
+                    max_trace: f64::MAX,
+                    ..RlsConfig::default()
+                })
+            })
             .collect::<Result<Vec<_>>>()?;
         let count = estimators.len();
-        Ok(RlsBank { n_min, forgetting, estimators, pls: vec![0.0; count], loss: vec![0.0; count], n_eff: 0.0 })
+        Ok(RlsBank {
+            n_min,
+            forgetting,
+            estimators,
+            pls: vec![0.0; count],
+            loss: vec![0.0; count],
+            n_eff: 0.0,
+        })
     }
 
     /// Candidate orders.
@@ -95,7 +115,8 @@ impl RlsBank {
 
     /// The estimator of order `k`.
     pub fn estimator(&self, k: usize) -> Option<&Rls> {
-        k.checked_sub(self.n_min).and_then(|i| self.estimators.get(i))
+        k.checked_sub(self.n_min)
+            .and_then(|i| self.estimators.get(i))
     }
 
     /// Feeds y(t) and the input u(t) applied at t to every order.
@@ -104,7 +125,8 @@ impl RlsBank {
         for (i, est) in self.estimators.iter_mut().enumerate() {
             let s = est.update(y, u)?;
             self.pls[i] = lambda * self.pls[i] + s.error * s.error;
-            self.loss[i] = lambda * self.loss[i] + lambda * s.error * s.error / (lambda + s.phi_p_phi);
+            self.loss[i] =
+                lambda * self.loss[i] + lambda * s.error * s.error / (lambda + s.phi_p_phi);
         }
         self.n_eff = lambda * self.n_eff + 1.0;
         Ok(())
@@ -126,7 +148,11 @@ impl RlsBank {
                     sigma2,
                     aic: n * ln + 2.0 * d,
                     bic: n * ln + d * n.max(1.0).ln(),
-                    fpe: if n > d { sigma2 * (n + d) / (n - d) } else { f64::INFINITY },
+                    fpe: if n > d {
+                        sigma2 * (n + d) / (n - d)
+                    } else {
+                        f64::INFINITY
+                    },
                 }
             })
             .collect()

@@ -12,13 +12,24 @@ use rand_distr::{Distribution, Normal};
 /// 2000 samples of a 3rd-order ARX under PRBS excitation, with noise.
 fn data(noise: f64) -> Vec<(f64, f64)> {
     let (a, b) = ([-1.5, 0.7, -0.1], [1.0, 0.5, 0.2]);
-    let mut u = Signal::Prbs { amplitude: 1.0, hold: 2, seed: 11 }.sampler(1.0).unwrap();
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 2,
+        seed: 11,
+    }
+    .sampler(1.0)
+    .unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let normal = Normal::new(0.0, noise.max(1e-300)).unwrap();
     let (mut ys, mut us) = (vec![0.0; 3], vec![0.0; 3]);
     let mut out = vec![];
     for _ in 0..2000 {
-        let y: f64 = (0..3).map(|i| -a[i] * ys[i] + b[i] * us[i]).sum::<f64>() + if noise > 0.0 { normal.sample(&mut rng) } else { 0.0 };
+        let y: f64 = (0..3).map(|i| -a[i] * ys[i] + b[i] * us[i]).sum::<f64>()
+            + if noise > 0.0 {
+                normal.sample(&mut rng)
+            } else {
+                0.0
+            };
         let ut = u.next().unwrap();
         out.push((y, ut));
         ys.rotate_right(1);
@@ -40,7 +51,15 @@ fn aud_equals_a_separate_rls_of_each_order_shifted_by_n_minus_k_samples() {
         }
         for k in 1..=n {
             // Classical exponentially weighted LS: γ = λ.
-            let mut rls = Rls::new(RlsConfig { order: k, p0, forgetting: lambda, gamma: lambda, max_trace: f64::MAX, ..Default::default() }).unwrap();
+            let mut rls = Rls::new(RlsConfig {
+                order: k,
+                p0,
+                forgetting: lambda,
+                gamma: lambda,
+                max_trace: f64::MAX,
+                ..Default::default()
+            })
+            .unwrap();
             for &(y, u) in &samples[..t - (n - k)] {
                 rls.update(y, u).unwrap();
             }
@@ -90,8 +109,14 @@ fn criteria_pick_the_true_order_on_noisy_data() {
 
 #[test]
 fn bad_input_is_rejected() {
-    assert!(Aud::new(0, 1.0, 1.0).unwrap_err().to_string().contains("aud.n_max"));
-    assert!(Aud::new(3, 1.5, 1.0).unwrap_err().to_string().contains("aud.forgetting"));
+    assert!(Aud::new(0, 1.0, 1.0)
+        .unwrap_err()
+        .to_string()
+        .contains("aud.n_max"));
+    assert!(Aud::new(3, 1.5, 1.0)
+        .unwrap_err()
+        .to_string()
+        .contains("aud.forgetting"));
     let mut aud = Aud::new(3, 1.0, 1.0).unwrap();
     assert!(aud.update(f64::NAN, 0.0).is_err());
     assert!(aud.parameters(4).is_err());
@@ -107,7 +132,13 @@ fn aud_windup_guard_holds_on_all_zero_data() {
     assert!((1..=4).all(|k| aud.loss(k).unwrap().is_finite() && aud.loss(k).unwrap() > 0.0));
     // Excitation afterwards still identifies a first-order system.
     let (mut y, mut u1) = (0.0, 0.0);
-    let mut u = Signal::Prbs { amplitude: 1.0, hold: 1, seed: 9 }.sampler(1.0).unwrap();
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 1,
+        seed: 9,
+    }
+    .sampler(1.0)
+    .unwrap();
     for _ in 0..500 {
         y = 0.5 * y + 2.0 * u1;
         let ut = u.next().unwrap();

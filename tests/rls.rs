@@ -370,7 +370,14 @@ fn bad_controller_configuration_is_rejected_by_name() {
 fn rounding_loss_of_positive_definiteness_is_caught_and_reset() {
     // Slowly varying, collinear regressors with forgetting: P becomes
     // ill-conditioned enough that rounding makes it indefinite.
-    let mut rls = Rls::new(RlsConfig { order: 12, forgetting: 0.999, gamma: 0.999, max_trace: 1e12, ..Default::default() }).unwrap();
+    let mut rls = Rls::new(RlsConfig {
+        order: 12,
+        forgetting: 0.999,
+        gamma: 0.999,
+        max_trace: 1e12,
+        ..Default::default()
+    })
+    .unwrap();
     let mut resets = 0;
     for k in 0u64..50_000 {
         let u = if (k * 2654435761) % 7 < 3 { 1.0 } else { -1.0 };
@@ -381,7 +388,10 @@ fn rounding_loss_of_positive_definiteness_is_caught_and_reset() {
         }
         assert!(rls.theta().iter().all(|t| t.is_finite()));
     }
-    assert!(resets > 0, "the data did not provoke a loss of definiteness");
+    assert!(
+        resets > 0,
+        "the data did not provoke a loss of definiteness"
+    );
     let d = 24;
     assert!((0..d).all(|i| rls.covariance()[i * d + i] > 0.0));
 }

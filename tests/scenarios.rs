@@ -33,6 +33,45 @@ fn every_scenario_shows_its_stated_outcome() {
 }
 
 #[test]
+fn mod_logs_every_order_change_consistently() {
+    for s in builtin()
+        .into_iter()
+        .filter(|s| s.config.loops.iter().any(|l| l.mod_config.is_some()))
+    {
+        let o = simulate(&s.config).unwrap();
+        for (i, l) in o.summary.loops.iter().enumerate() {
+            let start = s.config.loops[i].controller.estimator.order;
+            let mut order = start;
+            for c in &l.order_changes {
+                assert_eq!(c.from, order, "{}: changes must chain", s.name);
+                assert_ne!(c.to, c.from);
+                assert!(!c.reason.is_empty());
+                order = c.to;
+            }
+            assert_eq!(
+                l.final_order, order,
+                "{}: final order is the last change's",
+                s.name
+            );
+            assert_eq!(
+                l.time_to_last_order_change,
+                l.order_changes.last().map(|c| c.t)
+            );
+            // The trace's order column follows the log.
+            let last = o.records.last().unwrap()[i].control.order;
+            assert!(
+                last == order
+                    || l.order_changes
+                        .last()
+                        .is_some_and(|c| c.t >= o.records.last().unwrap()[i].t),
+                "{}",
+                s.name
+            );
+        }
+    }
+}
+
+#[test]
 fn correct_modelling_keeps_the_estimator_cost_tiny_and_under_modelling_does_not() {
     let j = |name: &str| simulate(&find(name).unwrap().config).unwrap().summary.loops[0].final_j;
     assert!(j("fig5.4") < 1e-15, "correct 2-mode: J = {:e}", j("fig5.4"));
