@@ -28,6 +28,7 @@ pub mod gpc;
 pub mod mod_order;
 pub mod ode;
 pub mod order_criteria;
+pub mod order_study;
 pub mod plant;
 pub mod poles;
 pub mod rls;

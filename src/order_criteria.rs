@@ -39,6 +39,29 @@ pub struct Criteria {
     pub fpe: f64,
 }
 
+impl Criteria {
+    /// The criteria of order `order` from its PLS, its LS loss and the
+    /// effective sample count `n` (definitions in the module docs).
+    pub fn new(order: usize, pls: f64, loss: f64, n: f64) -> Self {
+        let d = 2.0 * order as f64;
+        let sigma2 = if n > 0.0 { loss / n } else { f64::NAN };
+        let ln = sigma2.max(f64::MIN_POSITIVE).ln();
+        Criteria {
+            order,
+            pls,
+            loss,
+            sigma2,
+            aic: n * ln + 2.0 * d,
+            bic: n * ln + d * n.max(1.0).ln(),
+            fpe: if n > d {
+                sigma2 * (n + d) / (n - d)
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+}
+
 /// Which criterion to minimise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -137,24 +160,7 @@ impl RlsBank {
         let n = self.n_eff;
         self.orders()
             .zip(self.pls.iter().zip(&self.loss))
-            .map(|(order, (&pls, &loss))| {
-                let d = 2.0 * order as f64;
-                let sigma2 = if n > 0.0 { loss / n } else { f64::NAN };
-                let ln = sigma2.max(f64::MIN_POSITIVE).ln();
-                Criteria {
-                    order,
-                    pls,
-                    loss,
-                    sigma2,
-                    aic: n * ln + 2.0 * d,
-                    bic: n * ln + d * n.max(1.0).ln(),
-                    fpe: if n > d {
-                        sigma2 * (n + d) / (n - d)
-                    } else {
-                        f64::INFINITY
-                    },
-                }
-            })
+            .map(|(order, (&pls, &loss))| Criteria::new(order, pls, loss, n))
             .collect()
     }
 

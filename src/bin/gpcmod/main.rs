@@ -2,9 +2,11 @@
 
 mod cli_error;
 mod demo;
+mod log_reader;
 mod output;
 mod plant_cmd;
 mod plot;
+mod replay_cmd;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -29,6 +31,8 @@ enum Command {
     Scenarios,
     /// Run a closed-loop scenario; writes DIR/trace.csv, DIR/summary.json, DIR/plot.svg.
     Simulate(sim_cmd::SimulateArgs),
+    /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
+    Replay(replay_cmd::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +42,7 @@ fn main() -> ExitCode {
         Command::Plant(cmd) => plant_cmd::run(cmd),
         Command::Scenarios => sim_cmd::list(),
         Command::Simulate(args) => sim_cmd::run(&args),
+        Command::Replay(args) => replay_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

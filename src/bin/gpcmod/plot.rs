@@ -13,6 +13,8 @@ pub struct Series<'a> {
 /// A panel: a title, a y label, curves, log scale or not.
 pub struct Panel<'a> {
     pub title: String,
+    /// x-axis label.
+    pub x_label: &'static str,
     pub series: Vec<Series<'a>>,
     pub log_y: bool,
 }
@@ -80,7 +82,7 @@ pub fn render_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Strin
                     .map_err(|e| err(&e))?;
                 chart
                     .configure_mesh()
-                    .x_desc("t [s]")
+                    .x_desc(panel.x_label)
                     .y_labels(8)
                     .y_label_formatter(&|v| format!("{v:.0e}"))
                     .draw()
@@ -111,7 +113,7 @@ pub fn render_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Strin
                     .map_err(|e| err(&e))?;
                 chart
                     .configure_mesh()
-                    .x_desc("t [s]")
+                    .x_desc(panel.x_label)
                     .draw()
                     .map_err(|e| err(&e))?;
                 for (i, s) in panel.series.iter().enumerate() {

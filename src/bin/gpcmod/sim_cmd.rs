@@ -239,21 +239,25 @@ fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
     };
     let panels = vec![
         Panel {
+            x_label: "t [s]",
             title: "setpoint w and output y".into(),
             series: pick(&[0, 1]),
             log_y: false,
         },
         Panel {
+            x_label: "t [s]",
             title: "input u".into(),
             series: pick(&[2]),
             log_y: false,
         },
         Panel {
+            x_label: "t [s]",
             title: "estimator cost J, its slope dJ/dt and the accumulated GPC cost (log)".into(),
             series: pick(&[3, 4, 6]),
             log_y: true,
         },
         Panel {
+            x_label: "t [s]",
             title: "model order".into(),
             series: pick(&[5]),
             log_y: false,

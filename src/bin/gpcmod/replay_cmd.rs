@@ -1,0 +1,372 @@
+//! `gpcmod replay`: RLS order studies on logged machine data (thesis
+//! Appendix A, Fig. 5.1). The study itself is `gpcmod::order_study`; this
+//! shell streams the log, checks it and writes the results.
+
+use crate::cli_error::{CliError, Result};
+use crate::log_reader::LogReader;
+use crate::output::Staged;
+use crate::plot::{render_panels, Panel, Series};
+use clap::{Args, ValueEnum};
+use gpcmod::order_study::{OpenLoopStudy, StudyConfig, StudyMethod, StudyResult};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum Method {
+    /// One RLS per order.
+    Bank,
+    /// One Niu–Fisher augmented-UD recursion for all orders.
+    Aud,
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a --w column marks the data as closed-loop: the study runs and says so"
+)]
+pub struct ReplayArgs {
+    /// The log (CSV with a header row).
+    log: PathBuf,
+    /// Input column(s), comma-separated (paired with --y in order).
+    #[arg(long, default_value = "u")]
+    u: String,
+    /// Output column(s), comma-separated.
+    #[arg(long, default_value = "y")]
+    y: String,
+    /// Setpoint column: marks the log as closed-loop data.
+    #[arg(long)]
+    w: Option<String>,
+    /// Time column (used unless --ts is given).
+    #[arg(long, default_value = "t")]
+    t: String,
+    /// Sampling time [s]; without it, taken from the time column.
+    #[arg(long)]
+    ts: Option<f64>,
+    /// Allowed deviation of each time step from Ts, as a fraction of Ts.
+    #[arg(long, default_value_t = 0.01)]
+    time_tolerance: f64,
+    /// Field delimiter (one character, e.g. ';').
+    #[arg(long, default_value = ",")]
+    delimiter: char,
+    /// Candidate orders, FIRST..LAST (inclusive).
+    #[arg(long, default_value = "1..12")]
+    orders: String,
+    /// Extra input delay in samples.
+    #[arg(long, default_value_t = 0)]
+    delay: usize,
+    /// Report J after this many samples (the thesis: 2000).
+    #[arg(long, default_value_t = 2000)]
+    at: usize,
+    /// Forgetting factor λ in (0, 1].
+    #[arg(long, default_value_t = 1.0)]
+    forgetting: f64,
+    /// Initial covariance P₀ = p0·I.
+    #[arg(long, default_value_t = 1000.0)]
+    p0: f64,
+    /// Estimator.
+    #[arg(long, value_enum, default_value = "bank")]
+    method: Method,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also print the study as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_orders(s: &str) -> Result<(usize, usize)> {
+    let bad = || {
+        CliError(format!(
+            "invalid --orders `{s}`: expected FIRST..LAST, e.g. 1..12"
+        ))
+    };
+    let (a, b) = s.split_once("..").ok_or_else(bad)?;
+    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let b: usize = b
+        .trim_start_matches('=')
+        .trim()
+        .parse()
+        .map_err(|_| bad())?;
+    if a == 0 || a > b {
+        return Err(bad());
+    }
+    Ok((a, b))
+}
+
+#[derive(Serialize)]
+struct StudyJson<'a> {
+    log: String,
+    input: &'a str,
+    output: &'a str,
+    data: &'static str,
+    ts: f64,
+    method: &'static str,
+    orders: (usize, usize),
+    delay: usize,
+    at: usize,
+    forgetting: f64,
+    #[serde(flatten)]
+    result: &'a StudyResult,
+}
+
+pub fn run(a: &ReplayArgs) -> Result<()> {
+    let (n_min, n_max) = parse_orders(&a.orders)?;
+    if !(a.forgetting > 0.0 && a.forgetting <= 1.0) {
+        return Err(CliError(format!(
+            "invalid --forgetting {}: must be in (0, 1]",
+            a.forgetting
+        )));
+    }
+    if let Some(ts) = a.ts {
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(CliError(format!(
+                "invalid --ts {ts}: must be finite and > 0"
+            )));
+        }
+    }
+    if !a.delimiter.is_ascii() {
+        return Err(CliError(format!(
+            "invalid --delimiter `{}`: must be one ASCII character",
+            a.delimiter
+        )));
+    }
+    let us: Vec<String> = a.u.split(',').map(|s| s.trim().to_string()).collect();
+    let ys: Vec<String> = a.y.split(',').map(|s| s.trim().to_string()).collect();
+    if us.len() != ys.len() {
+        return Err(CliError(format!(
+            "--u has {} columns and --y {}: they are paired in order",
+            us.len(),
+            ys.len()
+        )));
+    }
+    let mut columns: Vec<String> = vec![];
+    let use_t = a.ts.is_none();
+    if use_t {
+        columns.push(a.t.clone());
+    }
+    for (u, y) in us.iter().zip(&ys) {
+        columns.push(u.clone());
+        columns.push(y.clone());
+    }
+    if let Some(w) = &a.w {
+        columns.push(w.clone());
+    }
+    let mut reader = LogReader::open(&a.log, a.delimiter as u8, &columns)?;
+    let cfg = StudyConfig {
+        n_min,
+        n_max,
+        delay: a.delay,
+        at: a.at,
+        forgetting: a.forgetting,
+        p0: a.p0,
+        method: if a.method == Method::Aud {
+            StudyMethod::Aud
+        } else {
+            StudyMethod::Bank
+        },
+        ..StudyConfig::default()
+    };
+    let mut studies: Vec<OpenLoopStudy> = us
+        .iter()
+        .map(|_| OpenLoopStudy::new(cfg, None))
+        .collect::<std::result::Result<_, _>>()?;
+    let mut row = vec![0.0; columns.len()];
+    let (mut t_prev, mut ts) = (None::<f64>, a.ts);
+    let off = usize::from(use_t);
+    while let Some(line) = reader.next_row(&mut row)? {
+        if use_t {
+            let t = row[0];
+            if let Some(tp) = t_prev {
+                let dt = t - tp;
+                if dt <= 0.0 {
+                    return Err(CliError(format!(
+                        "{}:{line}: time `{}` does not increase ({t} after {tp})",
+                        reader.path().display(),
+                        a.t
+                    )));
+                }
+                match ts {
+                    None => ts = Some(dt),
+                    Some(h) if (dt - h).abs() > a.time_tolerance * h => {
+                        let what = if dt > h { "gap" } else { "irregular step" };
+                        return Err(CliError(format!("{}:{line}: {what} in `{}`: Δt = {dt} where Ts = {h} (tolerance {} × Ts)", reader.path().display(), a.t, a.time_tolerance)));
+                    }
+                    Some(_) => {}
+                }
+            }
+            t_prev = Some(t);
+        }
+        for (i, s) in studies.iter_mut().enumerate() {
+            s.push(row[off + 2 * i + 1], row[off + 2 * i])?;
+        }
+        if !a.quiet && reader_progress(line) {
+            eprint!("\r{} rows", line - 1);
+        }
+    }
+    if !a.quiet {
+        eprintln!();
+    }
+    let ts = ts.unwrap_or(1.0);
+    let data = if a.w.is_some() {
+        "closed-loop"
+    } else {
+        "open-loop"
+    };
+    let mut staged = Staged::default();
+    let mut jsons = vec![];
+    for (i, s) in studies.into_iter().enumerate() {
+        let result = s
+            .finish()
+            .map_err(|e| CliError(format!("{}: {e}", a.log.display())))?;
+        let dir = if us.len() == 1 {
+            a.out.clone()
+        } else {
+            a.out.join(format!("{}__{}", us[i], ys[i]))
+        };
+        let json = StudyJson {
+            log: a.log.display().to_string(),
+            input: &us[i],
+            output: &ys[i],
+            data,
+            ts,
+            method: if cfg.method == StudyMethod::Aud {
+                "aud"
+            } else {
+                "bank"
+            },
+            orders: (n_min, n_max),
+            delay: a.delay,
+            at: a.at,
+            forgetting: a.forgetting,
+            result: &result,
+        };
+        write_study(&mut staged, &dir, &json, ts)?;
+        print_summary(&json);
+        jsons.push(serde_json::to_value(&json)?);
+    }
+    staged.commit()?;
+    if a.json {
+        let out = if jsons.len() == 1 {
+            jsons.remove(0)
+        } else {
+            serde_json::Value::Array(jsons)
+        };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
+
+/// Progress every 100 000 rows (only when stderr is a terminal).
+fn reader_progress(line: u64) -> bool {
+    use std::io::IsTerminal;
+    line % 100_000 == 0 && std::io::stderr().is_terminal()
+}
+
+fn print_summary(j: &StudyJson) {
+    let r = j.result;
+    println!(
+        "{} ({} → {}, {} data, {} samples, Ts = {} s): J at {} picks order {} (separation {:.3}); PLS {}, AIC {}, BIC {}, FPE {}",
+        j.log, j.input, j.output, j.data, r.samples, j.ts, j.at, r.picks.j_at, r.separation, r.picks.pls, r.picks.aic, r.picks.bic, r.picks.fpe
+    );
+}
+
+fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Result<()> {
+    let r = j.result;
+    staged.write(&dir.join("study.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record([
+            "order",
+            "J_at",
+            "J_final",
+            "loss",
+            "sigma2",
+            "aic",
+            "bic",
+            "fpe",
+            "pls",
+            "parameters",
+        ])?;
+        for o in &r.orders {
+            let c = &o.criteria;
+            let params = o
+                .parameters
+                .iter()
+                .map(|p| p.to_string())
+                .collect::<Vec<_>>()
+                .join(" ");
+            csv.write_record([
+                o.order.to_string(),
+                o.j_at.to_string(),
+                o.j_final.to_string(),
+                c.loss.to_string(),
+                c.sigma2.to_string(),
+                c.aic.to_string(),
+                c.bic.to_string(),
+                c.fpe.to_string(),
+                c.pls.to_string(),
+                params,
+            ])?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    staged.write(&dir.join("study.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, j)?;
+        w.write_all(b"\n")?;
+        Ok(())
+    })?;
+    let by_order: Vec<(f64, f64)> = r.orders.iter().map(|o| (o.order as f64, o.j_at)).collect();
+    let svg = render_panels(
+        &dir.join("cost_vs_order.svg"),
+        &format!(
+            "{}: J after {} samples vs model order ({} data; Fig. A.8/A.9 view)",
+            j.log, j.at, j.data
+        ),
+        &[Panel {
+            title: "J (log)".into(),
+            x_label: "model order",
+            series: vec![Series {
+                label: "J".into(),
+                points: &by_order,
+            }],
+            log_y: true,
+        }],
+    )?;
+    staged.write(&dir.join("cost_vs_order.svg"), |w| {
+        w.write_all(svg.as_bytes())?;
+        Ok(())
+    })?;
+    let curves: Vec<Vec<(f64, f64)>> = (0..r.orders.len())
+        .map(|i| {
+            r.history
+                .iter()
+                .map(|(k, js)| (*k as f64 * ts, js[i]))
+                .collect()
+        })
+        .collect();
+    let series = r
+        .orders
+        .iter()
+        .zip(&curves)
+        .map(|(o, c)| Series {
+            label: format!("order {}", o.order),
+            points: c,
+        })
+        .collect();
+    let svg = render_panels(
+        &dir.join("cost_vs_time.svg"),
+        &format!("{}: J(t) per order (Fig. 5.4–5.15 view)", j.log),
+        &[Panel {
+            title: "J (log)".into(),
+            x_label: "t [s]",
+            series,
+            log_y: true,
+        }],
+    )?;
+    staged.write(&dir.join("cost_vs_time.svg"), |w| {
+        w.write_all(svg.as_bytes())?;
+        Ok(())
+    })
+}

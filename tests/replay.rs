@@ -1,0 +1,282 @@
+//! `gpcmod replay`: the open-loop order study on logs, and every bad-log case
+//! failing with file, line and column named and nothing written.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn gpcmod(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .args(args)
+        .output()
+        .expect("run gpcmod")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gpcmod-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 3rd-order ARX under a PRBS-like input with small noise, as CSV text.
+fn arx_log(rows: usize, sep: &str, eol: &str) -> String {
+    let (a, b) = ([-1.5, 0.7, -0.1], [1.0, 0.5, 0.2]);
+    let (mut ys, mut us) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut state: u64 = 12345;
+    let mut s = format!("t{sep}u{sep}y{eol}");
+    for k in 0..rows {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
+        let u = if (state >> 60) & 1 == 1 { 1.0 } else { -1.0 };
+        let y: f64 = (0..3).map(|i| -a[i] * ys[i] + b[i] * us[i]).sum::<f64>() + noise;
+        s += &format!("{}{sep}{u}{sep}{y}{eol}", k as f64 * 0.01);
+        ys = [y, ys[0], ys[1]];
+        us = [u, us[0], us[1]];
+    }
+    s
+}
+
+fn json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
+    let d = tmp("good");
+    let log = d.join("log.csv");
+    std::fs::write(&log, arx_log(2500, ",", "\n")).unwrap();
+    let out = d.join("out");
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..8",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in [
+        "study.csv",
+        "study.json",
+        "cost_vs_order.svg",
+        "cost_vs_time.svg",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let j = json(&out);
+    assert_eq!(j["picks"]["bic"], 3);
+    assert_eq!(j["samples"], 2500);
+    assert_eq!(j["data"], "open-loop");
+    assert!((j["ts"].as_f64().unwrap() - 0.01).abs() < 1e-12);
+    assert_eq!(
+        std::fs::read_to_string(out.join("study.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        9
+    );
+    // AUD gives the same BIC pick.
+    let out2 = d.join("aud");
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..8",
+        "--method",
+        "aud",
+        "--out",
+        out2.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json(&out2)["picks"]["bic"], 3);
+}
+
+#[test]
+fn crlf_bom_quotes_and_semicolons_are_read() {
+    let d = tmp("dialect");
+    let log = d.join("log.csv");
+    let text = arx_log(2100, ";", "\r\n").replacen("t;u;y", "\u{feff}\"t\";\"u\";\"y\"", 1);
+    std::fs::write(&log, text).unwrap();
+    let out = d.join("out");
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--delimiter",
+        ";",
+        "--orders",
+        "1..6",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json(&out)["picks"]["bic"], 3);
+}
+
+#[test]
+fn several_channels_give_one_study_each() {
+    let d = tmp("channels");
+    let base = arx_log(2100, ",", "\n");
+    let mut text = String::from("t,u1,y1,u2,y2\n");
+    for line in base.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        text += &format!("{},{},{},{},{}\n", f[0], f[1], f[2], f[1], f[2]);
+    }
+    let log = d.join("log.csv");
+    std::fs::write(&log, text).unwrap();
+    let out = d.join("out");
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--u",
+        "u1,u2",
+        "--y",
+        "y1,y2",
+        "--orders",
+        "1..5",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(out.join("u1__y1/study.json").exists() && out.join("u2__y2/study.json").exists());
+}
+
+fn fails(name: &str, log_text: &str, extra: &[&str], needles: &[&str]) {
+    let d = tmp(name);
+    let log = d.join("bad.csv");
+    std::fs::write(&log, log_text).unwrap();
+    let out = d.join("out");
+    let mut args = vec![
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..4",
+        "--at",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let r = gpcmod(&args);
+    assert!(!r.status.success(), "{name}: should fail");
+    let err = String::from_utf8_lossy(&r.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{name}: `{n}` not in: {err}");
+    }
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().count() == 0,
+        "{name}: wrote output"
+    );
+}
+
+#[test]
+fn every_bad_log_fails_naming_where() {
+    let good = arx_log(300, ",", "\n");
+    let lines: Vec<String> = good.lines().map(String::from).collect();
+    let with = |i: usize, l: &str, lines: &[String]| {
+        let mut v = lines.to_vec();
+        v[i] = l.to_string();
+        v.join("\n") + "\n"
+    };
+    fails(
+        "missing",
+        &good.replacen("t,u,y", "t,v,y", 1),
+        &[],
+        &["bad.csv:1", "no column `u`"],
+    );
+    fails(
+        "duplicate",
+        &good.replacen("t,u,y", "t,u,u", 1),
+        &[],
+        &["bad.csv:1", "duplicate column `u`"],
+    );
+    fails(
+        "nonnumeric",
+        &with(10, "0.09,abc,0.5", &lines),
+        &[],
+        &["bad.csv:11:2", "`abc` is not a number"],
+    );
+    fails(
+        "empty",
+        &with(10, "0.09,,0.5", &lines),
+        &[],
+        &["bad.csv:11:2", "empty"],
+    );
+    fails(
+        "nan",
+        &with(10, "0.09,1,NaN", &lines),
+        &[],
+        &["bad.csv:11:3", "not finite"],
+    );
+    fails(
+        "ragged",
+        &with(10, "0.09,1", &lines),
+        &[],
+        &["bad.csv:11", "ragged"],
+    );
+    fails(
+        "backwards",
+        &with(10, "0.05,1,0.5", &lines),
+        &[],
+        &["bad.csv:11", "does not increase"],
+    );
+    fails(
+        "gap",
+        &with(10, "0.5,1,0.5", &lines),
+        &[],
+        &["bad.csv:11", "gap"],
+    );
+    fails("short", &lines[..50].join("\n"), &[], &["too few", "100"]);
+    let constant: String = std::iter::once("t,u,y".to_string())
+        .chain((0..300).map(|k| format!("{},1,{}", k as f64 * 0.01, k)))
+        .collect::<Vec<_>>()
+        .join("\n");
+    fails("flat", &constant, &[], &["no excitation"]);
+    fails("orders", &good, &["--orders", "5..2"], &["--orders"]);
+}
+
+#[test]
+fn the_public_logs_run_when_present() {
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/datasets");
+    let motor = shared.join("hydraulic_motor/motor_rotation.csv");
+    if !motor.exists() {
+        eprintln!("skipped: {} not present", motor.display());
+        return;
+    }
+    let d = tmp("public");
+    let r = gpcmod(&[
+        "replay",
+        motor.to_str().unwrap(),
+        "--orders",
+        "1..12",
+        "--out",
+        d.join("motor").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j = json(&d.join("motor"));
+    assert_eq!(j["samples"], 15246);
+    assert!((j["ts"].as_f64().unwrap() - 0.02).abs() < 1e-9);
+    let arm = shared.join("robot_arm_daisy/robot_arm.csv");
+    let r = gpcmod(&[
+        "replay",
+        arm.to_str().unwrap(),
+        "--ts",
+        "1",
+        "--at",
+        "1000",
+        "--orders",
+        "1..12",
+        "--out",
+        d.join("arm").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json(&d.join("arm"))["samples"], 1024);
+}
