@@ -61,5 +61,23 @@ fn aud_vs_bank(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, one_rls_step, aud_vs_bank);
+fn open_loop_study(c: &mut Criterion) {
+    use gpcmod::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
+    // The case: orders 1..20, 2000 samples (targets: 10 ms bank, 3 ms AUD).
+    let data: Vec<(f64, f64)> = (0..2000u64).map(sample).collect();
+    for (name, method) in [("open_loop_study_2000x20_bank", StudyMethod::Bank), ("open_loop_study_2000x20_aud", StudyMethod::Aud)] {
+        let cfg = StudyConfig { n_min: 1, n_max: 20, at: 2000, forgetting: 0.999, method, ..StudyConfig::default() };
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let mut s = OpenLoopStudy::new(cfg, Some(data.len())).unwrap();
+                for &(y, u) in &data {
+                    s.push(y, u).unwrap();
+                }
+                black_box(s.finish().unwrap())
+            })
+        });
+    }
+}
+
+criterion_group!(benches, one_rls_step, aud_vs_bank, open_loop_study);
 criterion_main!(benches);

@@ -280,13 +280,20 @@ impl Rls {
         }
         let inv_lambda = 1.0 / self.cfg.forgetting;
         let mut trace = 0.0;
+        // Upper triangle row by row (contiguous, vectorisable), then mirrored,
+        // so that P stays exactly symmetric.
         for i in 0..d {
-            for j in i..d {
-                let v = (self.p[i * d + j] - k * self.p_phi[i] * self.p_phi[j]) * inv_lambda;
-                self.p[i * d + j] = v;
-                self.p[j * d + i] = v;
+            let ki = k * self.p_phi[i];
+            let row = &mut self.p[i * d + i..(i + 1) * d];
+            for (pij, phj) in row.iter_mut().zip(&self.p_phi[i..]) {
+                *pij = (*pij - ki * phj) * inv_lambda;
             }
             trace += self.p[i * d + i];
+        }
+        for i in 1..d {
+            for j in 0..i {
+                self.p[i * d + j] = self.p[j * d + i];
+            }
         }
         let trace_limited = trace > self.cfg.max_trace;
         if trace_limited {
