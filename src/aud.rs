@@ -37,7 +37,9 @@ pub struct Aud {
     n: usize,
     m: usize,
     forgetting: f64,
-    /// U, row-major m × m (unit upper triangular; only i < j is used).
+    /// U, column-major m × m (unit upper triangular; only i < j is used):
+    /// U(i, j) at `j * m + i`, so that each column — one order's model — is
+    /// contiguous and the update loops vectorise.
     u: Vec<f64>,
     /// D.
     d: Vec<f64>,
@@ -133,10 +135,8 @@ impl Aud {
         let lambda = self.forgetting;
         // f = Uᵀφ, v = D f.
         for j in 0..m {
-            let mut s = self.phi[j];
-            for i in 0..j {
-                s += self.u[i * m + j] * self.phi[i];
-            }
+            let col = &self.u[j * m..j * m + j];
+            let s = self.phi[j] + col.iter().zip(&self.phi[..j]).map(|(a, b)| a * b).sum::<f64>();
             self.f[j] = s;
             self.v[j] = self.d[j] * s;
         }
@@ -149,10 +149,12 @@ impl Aud {
             self.d[j] = (self.d[j] * prev / alpha / lambda).min(MAX_D);
             let p = -self.f[j] / prev;
             self.k[j] = self.v[j];
-            for i in 0..j {
-                let uij = self.u[i * m + j];
-                self.u[i * m + j] = uij + self.k[i] * p;
-                self.k[i] += uij * self.v[j];
+            let vj = self.v[j];
+            let col = &mut self.u[j * m..j * m + j];
+            for (uij, ki) in col.iter_mut().zip(&mut self.k[..j]) {
+                let old = *uij;
+                *uij = old + *ki * p;
+                *ki += old * vj;
             }
         }
     }
@@ -165,8 +167,8 @@ impl Aud {
         let mut theta = vec![0.0; 2 * k];
         // Element at position col − 2l is −y(·−l), col − 2l + 1 is u(·−l).
         for l in 1..=k {
-            theta[l - 1] = self.u[(col - 2 * l) * m + col];
-            theta[k + l - 1] = self.u[(col - 2 * l + 1) * m + col];
+            theta[l - 1] = self.u[col * m + (col - 2 * l)];
+            theta[k + l - 1] = self.u[col * m + (col - 2 * l + 1)];
         }
         Ok(theta)
     }
