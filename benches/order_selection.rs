@@ -65,8 +65,18 @@ fn open_loop_study(c: &mut Criterion) {
     use gpcmod::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
     // The case: orders 1..20, 2000 samples (targets: 10 ms bank, 3 ms AUD).
     let data: Vec<(f64, f64)> = (0..2000u64).map(sample).collect();
-    for (name, method) in [("open_loop_study_2000x20_bank", StudyMethod::Bank), ("open_loop_study_2000x20_aud", StudyMethod::Aud)] {
-        let cfg = StudyConfig { n_min: 1, n_max: 20, at: 2000, forgetting: 0.999, method, ..StudyConfig::default() };
+    for (name, method) in [
+        ("open_loop_study_2000x20_bank", StudyMethod::Bank),
+        ("open_loop_study_2000x20_aud", StudyMethod::Aud),
+    ] {
+        let cfg = StudyConfig {
+            n_min: 1,
+            n_max: 20,
+            at: 2000,
+            forgetting: 0.999,
+            method,
+            ..StudyConfig::default()
+        };
         c.bench_function(name, |b| {
             b.iter(|| {
                 let mut s = OpenLoopStudy::new(cfg, Some(data.len())).unwrap();

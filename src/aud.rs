@@ -136,7 +136,12 @@ impl Aud {
         // f = Uᵀφ, v = D f.
         for j in 0..m {
             let col = &self.u[j * m..j * m + j];
-            let s = self.phi[j] + col.iter().zip(&self.phi[..j]).map(|(a, b)| a * b).sum::<f64>();
+            let s = self.phi[j]
+                + col
+                    .iter()
+                    .zip(&self.phi[..j])
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>();
             self.f[j] = s;
             self.v[j] = self.d[j] * s;
         }

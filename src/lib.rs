@@ -21,6 +21,7 @@ pub mod adaptive;
 pub mod aud;
 pub mod closed_loop;
 pub mod cost;
+pub mod datasets;
 pub mod diophantine;
 pub mod discrete;
 pub mod error;

@@ -280,3 +280,44 @@ fn the_public_logs_run_when_present() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&d.join("arm"))["samples"], 1024);
 }
+
+#[test]
+fn committed_datasets_regenerate_bit_for_bit() {
+    let d = tmp("datasets");
+    let r = gpcmod(&["datasets", "generate", "--out", d.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets");
+    for f in [
+        "S1f.csv",
+        "S2f.csv",
+        "S3f.csv",
+        "S4f.csv",
+        "R1f.csv",
+        "R2f.csv",
+        "closed_loop_boom.csv",
+    ] {
+        let a = std::fs::read(d.join(f)).unwrap();
+        let b = std::fs::read(repo.join(f)).unwrap_or_else(|_| panic!("datasets/{f} missing"));
+        assert!(a == b, "datasets/{f} differs from a fresh generation");
+        assert_eq!(String::from_utf8(a).unwrap().lines().count(), 2001);
+    }
+}
+
+#[test]
+fn closed_loop_logs_are_studied_as_such() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/closed_loop_boom.csv");
+    let d = tmp("closed");
+    let r = gpcmod(&[
+        "replay",
+        repo.to_str().unwrap(),
+        "--w",
+        "w",
+        "--orders",
+        "1..6",
+        "--out",
+        d.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json(&d)["data"], "closed-loop");
+}

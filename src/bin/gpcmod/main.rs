@@ -1,6 +1,7 @@
 //! `gpcmod`: the command-line shell around the library.
 
 mod cli_error;
+mod datasets_cmd;
 mod demo;
 mod log_reader;
 mod output;
@@ -31,6 +32,9 @@ enum Command {
     Scenarios,
     /// Run a closed-loop scenario; writes DIR/trace.csv, DIR/summary.json, DIR/plot.svg.
     Simulate(sim_cmd::SimulateArgs),
+    /// Project datasets: simulated 215B-style boom logs.
+    #[command(subcommand)]
+    Datasets(datasets_cmd::DatasetsCommand),
     /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
     Replay(replay_cmd::ReplayArgs),
 }
@@ -43,6 +47,7 @@ fn main() -> ExitCode {
         Command::Scenarios => sim_cmd::list(),
         Command::Simulate(args) => sim_cmd::run(&args),
         Command::Replay(args) => replay_cmd::run(&args),
+        Command::Datasets(cmd) => datasets_cmd::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
