@@ -118,6 +118,11 @@ pub enum PlantSpec {
         /// Arm configuration (its `h` is the sample period).
         arm: HydraulicArmConfig,
     },
+    /// An ARX model with a replayed disturbance: a logged machine's twin.
+    ArxTwin {
+        /// The twin.
+        twin: crate::plant::arx_twin::ArxTwinConfig,
+    },
 }
 
 impl PlantSpec {
@@ -126,6 +131,7 @@ impl PlantSpec {
         match self {
             PlantSpec::FlexibleLink { h, .. } => *h,
             PlantSpec::HydraulicArm { arm } => arm.h,
+            PlantSpec::ArxTwin { twin } => twin.model.h,
         }
     }
 
@@ -134,6 +140,7 @@ impl PlantSpec {
         match self {
             PlantSpec::FlexibleLink { .. } => 1,
             PlantSpec::HydraulicArm { .. } => 2,
+            PlantSpec::ArxTwin { .. } => 1,
         }
     }
 
@@ -141,6 +148,9 @@ impl PlantSpec {
         Ok(match self {
             PlantSpec::FlexibleLink { link, h } => Box::new(FlexibleLink::new(link, *h)?),
             PlantSpec::HydraulicArm { arm } => Box::new(HydraulicArm::new(arm.clone())?),
+            PlantSpec::ArxTwin { twin } => {
+                Box::new(crate::plant::arx_twin::ArxTwin::new(twin.clone())?)
+            }
         })
     }
 }
@@ -219,6 +229,7 @@ pub fn initial_theta(
             let joint = if index == 0 { Link::One } else { Link::Two };
             HydraulicLinearParameters::physics(joint).arx(arm.h)?
         }
+        PlantSpec::ArxTwin { twin } => twin.model.clone(),
     };
     let mut theta = vec![0.0; 2 * order];
     for i in 0..arx.order().min(order) {

@@ -48,6 +48,8 @@ pub struct StudyConfig {
     pub method: StudyMethod,
     /// How many J(t) instants to keep per order (evenly spaced; memory stays bounded).
     pub history_points: usize,
+    /// Also identify an ARX twin of this order (for the closed-loop contrast).
+    pub twin_order: Option<usize>,
 }
 
 impl Default for StudyConfig {
@@ -61,6 +63,7 @@ impl Default for StudyConfig {
             p0: 1000.0,
             method: StudyMethod::Bank,
             history_points: 500,
+            twin_order: None,
         }
     }
 }
@@ -127,6 +130,21 @@ pub struct OpenLoopStudy {
     every: usize,
     u_min: f64,
     u_max: f64,
+    twin: Option<TwinId>,
+}
+
+/// Identification of the ARX twin alongside the study.
+struct TwinId {
+    rls: crate::rls::Rls,
+    /// The last `at` a-priori errors (ring).
+    residuals: Vec<f64>,
+    head: usize,
+    /// Welford sums for y and u.
+    n: f64,
+    y_mean: f64,
+    y_m2: f64,
+    u_mean: f64,
+    u_m2: f64,
 }
 
 impl OpenLoopStudy {
@@ -149,7 +167,26 @@ impl OpenLoopStudy {
             StudyMethod::Aud => Engine::Aud(Aud::new(cfg.n_max, cfg.forgetting, cfg.p0)?),
         };
         let every = expected_samples.map_or(10, |n| (n / cfg.history_points.max(1)).max(1));
+        let twin = match cfg.twin_order {
+            Some(order) => Some(TwinId {
+                rls: crate::rls::Rls::new(crate::rls::RlsConfig {
+                    order,
+                    p0: cfg.p0,
+                    max_trace: f64::MAX,
+                    ..Default::default()
+                })?,
+                residuals: Vec::with_capacity(cfg.at),
+                head: 0,
+                n: 0.0,
+                y_mean: 0.0,
+                y_m2: 0.0,
+                u_mean: 0.0,
+                u_m2: 0.0,
+            }),
+            None => None,
+        };
         Ok(OpenLoopStudy {
+            twin,
             cfg,
             engine,
             delay_line: vec![0.0; cfg.delay],
@@ -180,6 +217,22 @@ impl OpenLoopStudy {
             Engine::Bank(b) => b.update(y, u)?,
             Engine::Aud(a) => a.update(y, u)?,
         }
+        if let Some(t) = self.twin.as_mut() {
+            let e = t.rls.update(y, u)?.error;
+            if t.residuals.len() < self.cfg.at {
+                t.residuals.push(e);
+            } else {
+                t.residuals[t.head] = e;
+                t.head = (t.head + 1) % self.cfg.at;
+            }
+            t.n += 1.0;
+            let dy = y - t.y_mean;
+            t.y_mean += dy / t.n;
+            t.y_m2 += dy * (y - t.y_mean);
+            let du = u - t.u_mean;
+            t.u_mean += du / t.n;
+            t.u_m2 += du * (u - t.u_mean);
+        }
         self.samples += 1;
         if self.samples == self.cfg.at {
             self.j_at = Some(self.j_now());
@@ -194,6 +247,28 @@ impl OpenLoopStudy {
             }
         }
         Ok(())
+    }
+
+    /// The ARX twin identified so far (with `twin_order` set): its model at
+    /// sample period `h`, the last `at` a-priori residuals in time order, and
+    /// the log's output mean and spreads.
+    pub fn arx_twin(&self, h: f64) -> Option<ContrastTwin> {
+        let t = self.twin.as_ref()?;
+        let mut a = vec![1.0];
+        a.extend_from_slice(t.rls.a());
+        let mut residuals = t.residuals[t.head..].to_vec();
+        residuals.extend_from_slice(&t.residuals[..t.head]);
+        Some(ContrastTwin::Arx {
+            model: crate::discrete::Arx {
+                h,
+                a,
+                b: t.rls.b().to_vec(),
+            },
+            residuals,
+            y_mean: t.y_mean,
+            y_std: (t.y_m2 / t.n.max(1.0)).sqrt(),
+            u_std: (t.u_m2 / t.n.max(1.0)).sqrt(),
+        })
     }
 
     fn j_now(&self) -> Vec<f64> {
@@ -293,4 +368,167 @@ impl OpenLoopStudy {
             history: self.history,
         })
     }
+}
+
+/// The plant a closed-loop contrast runs against (thesis Fig. 5.2 vs 5.1).
+#[derive(Debug, Clone)]
+pub enum ContrastTwin {
+    /// The hydraulic boom the generated 215B-style trials come from: scenario
+    /// `fig4.4` (the thesis's hydraulic tuning), loop 1 at each candidate order,
+    /// a ±0.3 rad square wave of period 5 s, the stick held at 0.05 rad.
+    HydraulicBoom,
+    /// An ARX model identified from the log, well above the candidate orders,
+    /// with the log's residuals replayed as an output disturbance.
+    Arx {
+        /// The twin.
+        model: crate::discrete::Arx,
+        /// Its residuals on the log (the last `at` a-priori errors).
+        residuals: Vec<f64>,
+        /// Mean and standard deviation of y and u on the log.
+        y_mean: f64,
+        /// σ_y.
+        y_std: f64,
+        /// σ_u.
+        u_std: f64,
+    },
+}
+
+/// One order in the closed loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ContrastOrder {
+    /// Order.
+    pub order: usize,
+    /// Estimator cost J after `at` samples of closed loop (∞ if it diverged).
+    pub j_at: f64,
+    /// Whether the loop diverged.
+    pub diverged: bool,
+}
+
+/// The closed-loop side of the contrast.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContrastResult {
+    /// Which twin.
+    pub twin: &'static str,
+    /// Per order.
+    pub orders: Vec<ContrastOrder>,
+    /// The order with the lowest closed-loop J.
+    pub pick: usize,
+    /// J(best)/J(next best) in closed loop.
+    pub separation: f64,
+}
+
+/// Runs the adaptive GPC (MOD off, fixed order) for each order `n_min..=n_max`
+/// for `at` samples against `twin`, starting each estimator from the
+/// open-loop study's final parameters of that order (ARX twin) or from the
+/// plant family (hydraulic boom), and reports J at `at`.
+pub fn closed_loop_contrast(
+    twin: &ContrastTwin,
+    n_min: usize,
+    n_max: usize,
+    at: usize,
+    open_loop: &StudyResult,
+) -> Result<ContrastResult> {
+    use crate::closed_loop::{
+        simulate, ClosedLoopConfig, EstimatorInit, Exchange, LoopSpec, PlantSpec, Setpoint,
+    };
+    let mut orders = vec![];
+    for k in n_min..=n_max {
+        let cfg = match twin {
+            ContrastTwin::HydraulicBoom => {
+                let mut s = crate::scenario::find("fig4.4")?;
+                crate::scenario::set(&mut s.config, "estimator1.order", &k.to_string())?;
+                crate::scenario::set(&mut s.config, "setpoint1.amplitude", "0.3")?;
+                crate::scenario::set(&mut s.config, "setpoint1.period", "5")?;
+                crate::scenario::set(&mut s.config, "setpoint2.kind", "step")?;
+                crate::scenario::set(&mut s.config, "setpoint2.amplitude", "0.05")?;
+                s.config.duration = at as f64 * s.config.plant.h();
+                s.config
+            }
+            ContrastTwin::Arx {
+                model,
+                residuals,
+                y_mean,
+                y_std,
+                u_std,
+            } => {
+                let theta = open_loop
+                    .orders
+                    .iter()
+                    .find(|o| o.order == k)
+                    .map(|o| o.parameters.clone());
+                let lambda = 0.1 * (y_std / u_std.max(1e-300)).powi(2);
+                ClosedLoopConfig {
+                    plant: PlantSpec::ArxTwin {
+                        twin: crate::plant::arx_twin::ArxTwinConfig {
+                            model: model.clone(),
+                            disturbance: residuals.clone(),
+                        },
+                    },
+                    loops: vec![LoopSpec {
+                        controller: crate::adaptive::AdaptiveGpcConfig {
+                            h: model.h,
+                            estimator: crate::rls::RlsConfig {
+                                order: k,
+                                p0: 1.0,
+                                max_trace: 1e12,
+                                theta0: theta,
+                                ..Default::default()
+                            },
+                            gpc: crate::gpc::GpcConfig {
+                                n1: 1,
+                                n2: 15,
+                                nu: 1,
+                                lambda,
+                            },
+                            ..Default::default()
+                        },
+                        setpoint: Setpoint::Square {
+                            amplitude: *y_std,
+                            period: 200.0 * model.h,
+                            offset: *y_mean,
+                        },
+                        preview: false,
+                        order_switches: vec![],
+                        init: EstimatorInit::Zero,
+                        mod_config: None,
+                        input_scale: 1.0,
+                    }],
+                    duration: at as f64 * model.h,
+                    noise: None,
+                    divergence_factor: 100.0,
+                    exchange: Exchange::Immediate,
+                }
+            }
+        };
+        let o = simulate(&cfg)?;
+        let diverged = o.summary.diverged;
+        let j = o.records.last().map_or(f64::INFINITY, |r| r[0].control.j);
+        orders.push(ContrastOrder {
+            order: k,
+            j_at: if diverged { f64::INFINITY } else { j },
+            diverged,
+        });
+    }
+    let mut js: Vec<f64> = orders.iter().map(|o| o.j_at).collect();
+    let pick = orders
+        .iter()
+        .min_by(|a, b| a.j_at.total_cmp(&b.j_at))
+        .map_or(n_min, |o| o.order);
+    js.sort_by(f64::total_cmp);
+    let separation = if js.len() > 1 && js[1].is_finite() && js[1] > 0.0 {
+        js[0] / js[1]
+    } else if js.len() > 1 && js[0].is_finite() {
+        0.0
+    } else {
+        1.0
+    };
+    Ok(ContrastResult {
+        twin: match twin {
+            ContrastTwin::HydraulicBoom => "hydraulic-boom",
+            ContrastTwin::Arx { .. } => "arx-twin",
+        },
+        orders,
+        pick,
+        separation,
+    })
 }

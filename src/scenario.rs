@@ -709,6 +709,7 @@ fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Resu
             "relief_valves" => arm.relief_valves = parse_bool(key, value)?,
             _ => return Err(unknown_field()),
         },
+        PlantSpec::ArxTwin { .. } => return Err(unknown_field()),
     }
     Ok(())
 }

@@ -321,3 +321,56 @@ fn closed_loop_logs_are_studied_as_such() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&d)["data"], "closed-loop");
 }
+
+#[test]
+fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/S2f.csv");
+    let d = tmp("contrast");
+    let r = gpcmod(&[
+        "replay",
+        repo.to_str().unwrap(),
+        "--orders",
+        "2..5",
+        "--closed-loop",
+        "hydraulic-boom",
+        "--out",
+        d.join("boom").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j = json(&d.join("boom"));
+    let c = &j["closed_loop"];
+    assert_eq!(c["twin"], "hydraulic-boom");
+    assert_eq!(c["orders"].as_array().unwrap().len(), 4);
+    // A diverged order reports J = null (∞) and diverged = true; the pick is finite.
+    for o in c["orders"].as_array().unwrap() {
+        assert_eq!(o["j_at"].is_null(), o["diverged"].as_bool().unwrap());
+    }
+    assert!(c["pick"].as_u64().unwrap() >= 2);
+    let csv = std::fs::read_to_string(d.join("boom/study.csv")).unwrap();
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .contains("J_cl_at,J_ol_rel,J_cl_rel"));
+    // ARX twin of a known 3rd-order log: the correct order survives in closed loop.
+    let log = d.join("arx.csv");
+    std::fs::write(&log, arx_log(2500, ",", "\n")).unwrap();
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..5",
+        "--closed-loop",
+        "arx-twin",
+        "--out",
+        d.join("twin").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let c = &json(&d.join("twin"))["closed_loop"];
+    assert_eq!(c["twin"], "arx-twin");
+    let o3 = &c["orders"][2];
+    assert_eq!(o3["order"], 3);
+    assert_eq!(o3["diverged"], false);
+}

@@ -5,6 +5,7 @@
 //! - [`hydraulic_arm`]: rigid two-link arm on hydraulic motors (ch. 4), nonlinear.
 //! - [`hydraulic_linear`]: the linearised single-joint model of eqs 4.17–4.21.
 
+pub mod arx_twin;
 pub mod cantilever;
 pub mod flexible_link;
 pub mod hydraulic_arm;

@@ -129,6 +129,11 @@ impl LogReader {
         Ok(Some(self.line))
     }
 
+    /// Bytes consumed so far (for progress reporting).
+    pub fn bytes_read(&self) -> u64 {
+        self.reader.position().byte()
+    }
+
     /// The file.
     pub fn path(&self) -> &Path {
         &self.path

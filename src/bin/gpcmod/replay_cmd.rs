@@ -7,7 +7,10 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Panel, Series};
 use clap::{Args, ValueEnum};
-use gpcmod::order_study::{OpenLoopStudy, StudyConfig, StudyMethod, StudyResult};
+use gpcmod::order_study::{
+    closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
+    StudyResult,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -17,6 +20,14 @@ pub enum Method {
     Bank,
     /// One Niu–Fisher augmented-UD recursion for all orders.
     Aud,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum ClosedLoop {
+    /// The hydraulic boom model the generated 215B-style trials come from.
+    HydraulicBoom,
+    /// An ARX twin identified from the log (order --twin-order), its residuals replayed.
+    ArxTwin,
 }
 
 #[derive(Args)]
@@ -65,6 +76,12 @@ pub struct ReplayArgs {
     /// Estimator.
     #[arg(long, value_enum, default_value = "bank")]
     method: Method,
+    /// Also run each order in the adaptive GPC loop (MOD off) against this plant and contrast J.
+    #[arg(long, value_enum)]
+    closed_loop: Option<ClosedLoop>,
+    /// Order of the ARX twin [default: largest candidate order + 8].
+    #[arg(long)]
+    twin_order: Option<usize>,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
@@ -109,6 +126,8 @@ struct StudyJson<'a> {
     forgetting: f64,
     #[serde(flatten)]
     result: &'a StudyResult,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closed_loop: Option<&'a ContrastResult>,
 }
 
 pub fn run(a: &ReplayArgs) -> Result<()> {
@@ -166,12 +185,15 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         } else {
             StudyMethod::Bank
         },
+        twin_order: (a.closed_loop == Some(ClosedLoop::ArxTwin))
+            .then(|| a.twin_order.unwrap_or(n_max + 8)),
         ..StudyConfig::default()
     };
     let mut studies: Vec<OpenLoopStudy> = us
         .iter()
         .map(|_| OpenLoopStudy::new(cfg, None))
         .collect::<std::result::Result<_, _>>()?;
+    let progress = progress_bar(&a.log, a.quiet);
     let mut row = vec![0.0; columns.len()];
     let (mut t_prev, mut ts) = (None::<f64>, a.ts);
     let off = usize::from(use_t);
@@ -201,13 +223,11 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         for (i, s) in studies.iter_mut().enumerate() {
             s.push(row[off + 2 * i + 1], row[off + 2 * i])?;
         }
-        if !a.quiet && reader_progress(line) {
-            eprint!("\r{} rows", line - 1);
+        if line % 4096 == 0 {
+            progress.set_position(reader.bytes_read());
         }
     }
-    if !a.quiet {
-        eprintln!();
-    }
+    progress.finish_and_clear();
     let ts = ts.unwrap_or(1.0);
     let data = if a.w.is_some() {
         "closed-loop"
@@ -217,9 +237,22 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     let mut staged = Staged::default();
     let mut jsons = vec![];
     for (i, s) in studies.into_iter().enumerate() {
+        let twin = match a.closed_loop {
+            Some(ClosedLoop::HydraulicBoom) => Some(ContrastTwin::HydraulicBoom),
+            Some(ClosedLoop::ArxTwin) => s.arx_twin(ts),
+            None => None,
+        };
         let result = s
             .finish()
             .map_err(|e| CliError(format!("{}: {e}", a.log.display())))?;
+        let contrast = match &twin {
+            Some(t) => Some(
+                closed_loop_contrast(t, n_min, n_max, a.at, &result).map_err(|e| {
+                    CliError(format!("{}: closed-loop contrast: {e}", a.log.display()))
+                })?,
+            ),
+            None => None,
+        };
         let dir = if us.len() == 1 {
             a.out.clone()
         } else {
@@ -241,6 +274,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             at: a.at,
             forgetting: a.forgetting,
             result: &result,
+            closed_loop: contrast.as_ref(),
         };
         write_study(&mut staged, &dir, &json, ts)?;
         print_summary(&json);
@@ -258,10 +292,21 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     Ok(())
 }
 
-/// Progress every 100 000 rows (only when stderr is a terminal).
-fn reader_progress(line: u64) -> bool {
+/// A byte-based progress bar on stderr, hidden when stderr is not a
+/// terminal or with --quiet.
+fn progress_bar(path: &Path, quiet: bool) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
-    line % 100_000 == 0 && std::io::stderr().is_terminal()
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let len = std::fs::metadata(path).map_or(0, |m| m.len());
+    let bar = indicatif::ProgressBar::new(len);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{bar:40} {percent:>3}% {bytes}/{total_bytes} {eta}",
+    ) {
+        bar.set_style(style);
+    }
+    bar
 }
 
 fn print_summary(j: &StudyJson) {
@@ -286,9 +331,27 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             "bic",
             "fpe",
             "pls",
+            "J_cl_at",
+            "J_ol_rel",
+            "J_cl_rel",
             "parameters",
         ])?;
+        let ol_min = r
+            .orders
+            .iter()
+            .map(|o| o.j_at)
+            .fold(f64::INFINITY, f64::min);
+        let cl_min = j.closed_loop.map_or(f64::NAN, |c| {
+            c.orders
+                .iter()
+                .map(|o| o.j_at)
+                .fold(f64::INFINITY, f64::min)
+        });
         for o in &r.orders {
+            let cl = j
+                .closed_loop
+                .and_then(|c| c.orders.iter().find(|x| x.order == o.order))
+                .map_or(f64::NAN, |x| x.j_at);
             let c = &o.criteria;
             let params = o
                 .parameters
@@ -306,6 +369,9 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
                 c.bic.to_string(),
                 c.fpe.to_string(),
                 c.pls.to_string(),
+                cl.to_string(),
+                (o.j_at / ol_min).to_string(),
+                (cl / cl_min).to_string(),
                 params,
             ])?;
         }
@@ -317,7 +383,43 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
         w.write_all(b"\n")?;
         Ok(())
     })?;
-    let by_order: Vec<(f64, f64)> = r.orders.iter().map(|o| (o.order as f64, o.j_at)).collect();
+    let ol_min = r
+        .orders
+        .iter()
+        .map(|o| o.j_at)
+        .fold(f64::INFINITY, f64::min);
+    let by_order: Vec<(f64, f64)> = r
+        .orders
+        .iter()
+        .map(|o| (o.order as f64, o.j_at / ol_min))
+        .collect();
+    let closed: Vec<(f64, f64)> = j.closed_loop.map_or(vec![], |c| {
+        let m = c
+            .orders
+            .iter()
+            .map(|o| o.j_at)
+            .fold(f64::INFINITY, f64::min);
+        // A diverged order has J = ∞: drawn at 1e6 × the minimum, off the top.
+        c.orders
+            .iter()
+            .map(|o| {
+                (
+                    o.order as f64,
+                    if o.j_at.is_finite() { o.j_at / m } else { 1e6 },
+                )
+            })
+            .collect()
+    });
+    let mut series = vec![Series {
+        label: "open loop: J / min J".into(),
+        points: &by_order,
+    }];
+    if j.closed_loop.is_some() {
+        series.push(Series {
+            label: "closed loop (GPC): J / min J".into(),
+            points: &closed,
+        });
+    }
     let svg = render_panels(
         &dir.join("cost_vs_order.svg"),
         &format!(
@@ -325,12 +427,9 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             j.log, j.at, j.data
         ),
         &[Panel {
-            title: "J (log)".into(),
+            title: "J / min J over the orders (log)".into(),
             x_label: "model order",
-            series: vec![Series {
-                label: "J".into(),
-                points: &by_order,
-            }],
+            series,
             log_y: true,
         }],
     )?;
