@@ -386,7 +386,7 @@ fn chapter6() -> Vec<Scenario> {
         ),
         s("fig6.4-B", "6.4–6.7 (B)", "2-mode link started at order 4, MOD on, DOM = 2, J_ZO = J̇_ZO = 1e-5", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD reaches the correct order 6 and the loop tracks, after an overshoot far larger than the thesis's 27 % (the under-modelled loop here goes unstable within 0.14 s).", link_mod(2, 4, fl(|m| {
+            "MOD ends at the correct order 6 and the loop tracks, after an overshoot far larger than the thesis's 27 %; on the way MOD chatters through 2, 4, 6 and 8 (15 changes; docs/mod.md, status).", link_mod(2, 4, fl(|m| {
             m.dom = 2;
             m.j_zo = 1e-5;
             m.jdot_zo = 1e-5;

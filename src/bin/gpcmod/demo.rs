@@ -22,7 +22,56 @@ pub struct DemoArgs {
 
 pub fn run(args: &DemoArgs) -> Result<()> {
     plants(args)?;
-    closed_loop(args)
+    closed_loop(args)?;
+    mod_headline(args)?;
+    open_vs_closed()
+}
+
+/// The 2-mode link started under-modelled (order 4), without and with MOD.
+fn mod_headline(args: &DemoArgs) -> Result<()> {
+    println!("\n== MOD: 2-mode link started at order 4 (plant order 6), without and with MOD ==");
+    for name in ["fig6.4-A", "fig6.4-B"] {
+        let s = sim_cmd::configure(name, &[], None)?;
+        let o = simulate(&s.config)?;
+        sim_cmd::write_outputs(&s, &o, &args.out.join(name))?;
+        let l = &o.summary.loops[0];
+        let changes: Vec<String> = l.order_changes.iter().map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t)).collect();
+        println!(
+            "  {name} (MOD {}): final order {:2}, diverged {}, RMS error (last 2 s) {:.1e}, max |error| {:.1}, order changes: {}",
+            if s.config.loops[0].mod_config.is_some() { "on" } else { "off" },
+            l.final_order,
+            o.summary.diverged,
+            l.rms_error_last_2s,
+            l.max_abs_error,
+            if changes.is_empty() { "none".to_string() } else { changes.join(", ") }
+        );
+    }
+    println!("  (MOD's status and its open problems: docs/mod.md)");
+    Ok(())
+}
+
+/// Open- against closed-loop order study on the simulated 215B-style trials.
+fn open_vs_closed() -> Result<()> {
+    use gpcmod::order_study::{closed_loop_contrast, ContrastTwin, OpenLoopStudy, StudyConfig};
+    println!("\n== Open loop vs closed loop: J after 2000 samples, orders 1..8, simulated 215B-style boom trials ==");
+    println!("  {:5} {:>18} {:>12} {:>22} {:>12}", "trial", "open-loop pick", "separation", "closed-loop pick", "separation");
+    let cfg = StudyConfig { n_min: 1, n_max: 8, at: 2000, ..StudyConfig::default() };
+    let mut closed = None;
+    for trial in &gpcmod::datasets::TRIALS {
+        let mut study = OpenLoopStudy::new(cfg, Some(gpcmod::datasets::SAMPLES))?;
+        for r in gpcmod::datasets::open_loop_trial(trial)? {
+            study.push(r[2], r[1])?;
+        }
+        let result = study.finish()?;
+        // The closed-loop side depends only on the boom model: run it once.
+        if closed.is_none() {
+            closed = Some(closed_loop_contrast(&ContrastTwin::HydraulicBoom, 1, 8, 2000, &result)?);
+        }
+        let c = closed.as_ref().expect("set above");
+        println!("  {:5} {:>18} {:>12.3} {:>22} {:>12.3}", trial.name, result.picks.j_at, result.separation, c.pick, c.separation);
+    }
+    println!("  (separation = J(best)/J(next best): near 1, the orders are not told apart; docs/replay.md)");
+    Ok(())
 }
 
 /// fig3.2 (correct order) and fig3.7 (under-modelled) side by side.
