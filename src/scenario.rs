@@ -222,6 +222,27 @@ fn hy(f: impl FnOnce(&mut ModConfig)) -> ModConfig {
 const TRACKS_LINK: Expectation = Expectation::Tracks { rms_bound: 0.05 };
 const TRACKS_ARM: Expectation = Expectation::Tracks { rms_bound: 0.025 };
 
+/// A scenario from its parts (shorthand for the tables below).
+fn scenario(
+    name: &'static str,
+    figures: &'static str,
+    description: &'static str,
+    thesis: Expectation,
+    ours: Expectation,
+    note: &'static str,
+    config: ClosedLoopConfig,
+) -> Scenario {
+    Scenario {
+        name,
+        figures,
+        description,
+        thesis,
+        ours,
+        note,
+        config,
+    }
+}
+
 /// Every built-in scenario.
 pub fn builtin() -> Vec<Scenario> {
     let nonlinear = HydraulicArmConfig::default();
@@ -233,15 +254,7 @@ pub fn builtin() -> Vec<Scenario> {
         servo_valve: Some(ServoValve::default()),
         ..HydraulicArmConfig::default()
     };
-    let s = |name, figures, description, thesis, ours, note, config| Scenario {
-        name,
-        figures,
-        description,
-        thesis,
-        ours,
-        note,
-        config,
-    };
+    let s = scenario;
     vec![
         s("fig3.2", "3.2–3.6", "2-mode link, 6th-order estimator (correct): tracks the ±1 square wave", TRACKS_LINK, TRACKS_LINK, "", link(2, 6)),
         s("fig3.7", "3.7", "2-mode link, 4th-order estimator (under-modelled): unstable", Expectation::Diverges, Expectation::Diverges, "", link(2, 4)),
@@ -345,15 +358,7 @@ pub fn builtin() -> Vec<Scenario> {
 
 /// Chapter 6: MOD on the flexible link (6.1.1) and the hydraulic arm (6.1.2).
 fn chapter6() -> Vec<Scenario> {
-    let s = |name, figures, description, thesis, ours, note, config| Scenario {
-        name,
-        figures,
-        description,
-        thesis,
-        ours,
-        note,
-        config,
-    };
+    let s = scenario;
     let nonlinear = HydraulicArmConfig::default();
     let arm_step =
         |orders: [usize; 2]| step_setpoints(arm(nonlinear.clone(), orders, THESIS_N2, 1), 0.5);

@@ -35,7 +35,11 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
         let o = simulate(&s.config)?;
         sim_cmd::write_outputs(&s, &o, &args.out.join(name))?;
         let l = &o.summary.loops[0];
-        let changes: Vec<String> = l.order_changes.iter().map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t)).collect();
+        let changes: Vec<String> = l
+            .order_changes
+            .iter()
+            .map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t))
+            .collect();
         println!(
             "  {name} (MOD {}): final order {:2}, diverged {}, RMS error (last 2 s) {:.1e}, max |error| {:.1}, order changes: {}",
             if s.config.loops[0].mod_config.is_some() { "on" } else { "off" },
@@ -54,8 +58,16 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
 fn open_vs_closed() -> Result<()> {
     use gpcmod::order_study::{closed_loop_contrast, ContrastTwin, OpenLoopStudy, StudyConfig};
     println!("\n== Open loop vs closed loop: J after 2000 samples, orders 1..8, simulated 215B-style boom trials ==");
-    println!("  {:5} {:>18} {:>12} {:>22} {:>12}", "trial", "open-loop pick", "separation", "closed-loop pick", "separation");
-    let cfg = StudyConfig { n_min: 1, n_max: 8, at: 2000, ..StudyConfig::default() };
+    println!(
+        "  {:5} {:>18} {:>12} {:>22} {:>12}",
+        "trial", "open-loop pick", "separation", "closed-loop pick", "separation"
+    );
+    let cfg = StudyConfig {
+        n_min: 1,
+        n_max: 8,
+        at: 2000,
+        ..StudyConfig::default()
+    };
     let mut closed = None;
     for trial in &gpcmod::datasets::TRIALS {
         let mut study = OpenLoopStudy::new(cfg, Some(gpcmod::datasets::SAMPLES))?;
@@ -65,10 +77,19 @@ fn open_vs_closed() -> Result<()> {
         let result = study.finish()?;
         // The closed-loop side depends only on the boom model: run it once.
         if closed.is_none() {
-            closed = Some(closed_loop_contrast(&ContrastTwin::HydraulicBoom, 1, 8, 2000, &result)?);
+            closed = Some(closed_loop_contrast(
+                &ContrastTwin::HydraulicBoom,
+                1,
+                8,
+                2000,
+                &result,
+            )?);
         }
         let c = closed.as_ref().expect("set above");
-        println!("  {:5} {:>18} {:>12.3} {:>22} {:>12.3}", trial.name, result.picks.j_at, result.separation, c.pick, c.separation);
+        println!(
+            "  {:5} {:>18} {:>12.3} {:>22} {:>12.3}",
+            trial.name, result.picks.j_at, result.separation, c.pick, c.separation
+        );
     }
     println!("  (separation = J(best)/J(next best): near 1, the orders are not told apart; docs/replay.md)");
     Ok(())
