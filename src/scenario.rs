@@ -637,13 +637,42 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
         )
     };
     match base {
-        "plant" => set_plant(&mut cfg.plant, key, field, value).map_err(|e| {
-            if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") {
-                unknown()
-            } else {
-                e
-            }
-        }),
+        "plant" => {
+            let (kind, fields): (&str, &[&str]) = match cfg.plant {
+                PlantSpec::FlexibleLink { .. } => (
+                    "flexible-link",
+                    &["modes", "source", "damping", "hub_inertia", "h"],
+                ),
+                PlantSpec::HydraulicArm { .. } => (
+                    "hydraulic-arm",
+                    &[
+                        "supply_pressure",
+                        "linear_valve",
+                        "servo_valve",
+                        "delay_steps",
+                        "gravity",
+                        "substeps",
+                        "relief_valves",
+                    ],
+                ),
+                PlantSpec::ArxTwin { .. } => ("arx-twin", &[]),
+            };
+            set_plant(&mut cfg.plant, key, field, value).map_err(|e| {
+                if matches!(e, Error::InvalidParameter { ref reason, .. } if reason == "unknown") {
+                    let list: Vec<String> = fields.iter().map(|f| format!("plant.{f}")).collect();
+                    Error::invalid(
+                        key,
+                        value,
+                        format!(
+                            "not a parameter of this scenario's {kind} plant; it has: {}",
+                            list.join(", ")
+                        ),
+                    )
+                } else {
+                    e
+                }
+            })
+        }
         "sim" => {
             match field {
                 "duration" => cfg.duration = parse(key, value)?,

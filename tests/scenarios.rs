@@ -128,6 +128,8 @@ fn set_reaches_every_layer_and_names_bad_keys() {
         err.contains("gpc.lamda") && err.contains("gpc.lambda"),
         "{err}"
     );
+    let err = set(&mut c, "plant.modes", "2").unwrap_err().to_string();
+    assert!(err.contains("hydraulic-arm") && err.contains("plant.supply_pressure"), "{err}");
     let err = set(&mut c, "gpc3.n2", "5").unwrap_err().to_string();
     assert!(err.contains("loop number"), "{err}");
     let err = set(&mut c, "gpc.n2", "many").unwrap_err().to_string();
