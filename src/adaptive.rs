@@ -253,6 +253,14 @@ impl AdaptiveGpc {
         Ok(())
     }
 
+    /// Replaces the estimator by `rls` (e.g. the member of an RLS bank that an
+    /// order selector picked; it has seen the same data). u and Δu are
+    /// untouched.
+    pub fn replace_estimator(&mut self, rls: Rls) {
+        self.cfg.estimator.order = rls.order();
+        self.rls = rls;
+    }
+
     /// Restarts the accumulated cost functions (e.g. at an order change).
     pub fn reset_cost(&mut self) {
         self.cost.reset();

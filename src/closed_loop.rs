@@ -180,10 +180,28 @@ pub struct LoopSpec {
     pub init: EstimatorInit,
     /// On-line model order determination; `None` (or disabled) keeps the order.
     pub mod_config: Option<ModConfig>,
+    /// A criterion-based order selector over an RLS bank of orders
+    /// `[n_min, n_max]` (thesis 2.5/6.2 comparison methods): each sample the
+    /// controller uses the bank member minimising the criterion. Exclusive
+    /// with `mod_config`.
+    pub selector: Option<OrderSelector>,
     /// Plant input = controller output × `input_scale` (e.g. 0.01 when the
     /// controller works in the thesis's cm of spool and the plant in m: the
     /// thesis's λ is tied to its units). Default 1.
     pub input_scale: f64,
+}
+
+/// A criterion-based order selector (the methods MOD is compared with).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OrderSelector {
+    /// PLS, AIC, BIC or FPE.
+    pub criterion: crate::order_criteria::Criterion,
+    /// Smallest candidate order.
+    pub n_min: usize,
+    /// Largest candidate order.
+    pub n_max: usize,
+    /// Samples between two evaluations of the criterion (≥ 1).
+    pub every: usize,
 }
 
 /// Initial parameter estimate θ₀ of a loop's estimator.
@@ -300,6 +318,22 @@ impl ClosedLoopConfig {
                 ));
             }
             l.setpoint.validate(&format!("setpoint{}", i + 1))?;
+            if l.selector.is_some() && l.mod_config.is_some() {
+                return Err(Error::invalid(
+                    "selector",
+                    "mod + criterion",
+                    "a loop has either MOD or a criterion selector",
+                ));
+            }
+            if let Some(sel) = l.selector {
+                if sel.n_min == 0 || sel.n_min > sel.n_max || sel.every == 0 {
+                    return Err(Error::invalid(
+                        "selector",
+                        format!("{}..{} every {}", sel.n_min, sel.n_max, sel.every),
+                        "need 1 ≤ n_min ≤ n_max and every ≥ 1",
+                    ));
+                }
+            }
             if let Some(m) = l.mod_config {
                 m.validate()?;
                 ModOrder::new(m, l.controller.h, l.controller.estimator.order)?;
@@ -348,6 +382,8 @@ pub struct LoopSummary {
     pub order_changes: Vec<OrderChange>,
     /// Time of the last MOD order change \[s\], if any.
     pub time_to_last_order_change: Option<f64>,
+    /// Wall time of the criterion selector per sample \[µs\] (0 without one).
+    pub selector_us_per_step: f64,
 }
 
 /// What a run produced.
@@ -397,6 +433,32 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
         })
         .collect::<Result<_>>()?;
     let mut changes: Vec<Vec<OrderChange>> = vec![vec![]; cfg.loops.len()];
+    let mut banks: Vec<Option<crate::order_criteria::RlsBank>> =
+        Vec::with_capacity(cfg.loops.len());
+    for (i, l) in cfg.loops.iter().enumerate() {
+        banks.push(match l.selector {
+            Some(sel) => {
+                // Every member starts from its own order's initial model, like the controller.
+                let members = (sel.n_min..=sel.n_max)
+                    .map(|order| {
+                        let theta0 = initial_theta(&cfg.plant, i, order, l.init, l.input_scale)?;
+                        crate::rls::Rls::new(crate::rls::RlsConfig {
+                            order,
+                            theta0,
+                            ..l.controller.estimator.clone()
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                Some(crate::order_criteria::RlsBank::from_estimators(
+                    sel.n_min,
+                    l.controller.estimator.forgetting,
+                    members,
+                )?)
+            }
+            None => None,
+        });
+    }
+    let mut selector_time = vec![std::time::Duration::ZERO; cfg.loops.len()];
     let mut ctrls = Vec::with_capacity(cfg.loops.len());
     for (i, l) in cfg.loops.iter().enumerate() {
         let mut c = l.controller.clone();
@@ -473,6 +535,24 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 Err(e) => return Err(e),
             };
             u_next[i] = step.u * l.input_scale;
+            if let (Some(bank), Some(sel)) = (banks[i].as_mut(), l.selector) {
+                let t0 = std::time::Instant::now();
+                bank.update(ym, step.u)?;
+                if k % sel.every == 0 {
+                    let best = bank.best(sel.criterion);
+                    if best != c.order() {
+                        let est = bank.estimator(best).cloned().expect("order in the bank");
+                        changes[i].push(OrderChange {
+                            t,
+                            from: c.order(),
+                            to: best,
+                            reason: format!("{:?} minimum", sel.criterion),
+                        });
+                        c.replace_estimator(est);
+                    }
+                }
+                selector_time[i] += t0.elapsed();
+            }
             if let Some(m) = mods[i].as_mut() {
                 if let Some(change) = m.step(t, step.error) {
                     c.set_order(change.to)?;
@@ -506,9 +586,14 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
         }
     }
     let mut summary = summarise(cfg, &records, &ctrls, diverged_at);
-    for (l, ch) in summary.loops.iter_mut().zip(changes) {
+    for ((l, ch), st) in summary.loops.iter_mut().zip(changes).zip(selector_time) {
         l.time_to_last_order_change = ch.last().map(|c| c.t);
         l.order_changes = ch;
+        l.selector_us_per_step = if records.is_empty() {
+            0.0
+        } else {
+            st.as_secs_f64() * 1e6 / records.len() as f64
+        };
     }
     summary.stop_reason = stop_reason;
     Ok(Outcome { records, summary })
@@ -550,6 +635,7 @@ fn summarise(
                 poles,
                 order_changes: vec![],
                 time_to_last_order_change: None,
+                selector_us_per_step: 0.0,
             }
         })
         .collect();

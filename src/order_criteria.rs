@@ -131,6 +131,32 @@ impl RlsBank {
         })
     }
 
+    /// A bank of the given estimators, of consecutive orders from `n_min`
+    /// (e.g. each started from its own initial model).
+    pub fn from_estimators(n_min: usize, forgetting: f64, estimators: Vec<Rls>) -> Result<Self> {
+        if estimators.is_empty()
+            || estimators
+                .iter()
+                .enumerate()
+                .any(|(i, e)| e.order() != n_min + i)
+        {
+            return Err(Error::invalid(
+                "orders",
+                n_min,
+                "the estimators must have consecutive orders from n_min",
+            ));
+        }
+        let count = estimators.len();
+        Ok(RlsBank {
+            n_min,
+            forgetting,
+            estimators,
+            pls: vec![0.0; count],
+            loss: vec![0.0; count],
+            n_eff: 0.0,
+        })
+    }
+
     /// Candidate orders.
     pub fn orders(&self) -> std::ops::RangeInclusive<usize> {
         self.n_min..=self.n_min + self.estimators.len() - 1

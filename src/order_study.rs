@@ -491,6 +491,7 @@ pub fn closed_loop_contrast(
                         order_switches: vec![],
                         init: EstimatorInit::Zero,
                         mod_config: None,
+                        selector: None,
                         input_scale: 1.0,
                     }],
                     duration: at as f64 * model.h,

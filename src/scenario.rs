@@ -95,6 +95,7 @@ fn link_loop(order: usize) -> LoopSpec {
         order_switches: vec![],
         init: EstimatorInit::PlantFamily,
         mod_config: None,
+        selector: None,
         input_scale: 1.0,
     }
 }
@@ -158,6 +159,7 @@ fn arm_loop(order: usize, n2: usize, n2_final: Option<usize>, nu: usize) -> Loop
         order_switches: vec![],
         init: EstimatorInit::PlantFamily,
         mod_config: None,
+        selector: None,
         input_scale: 0.01,
     }
 }

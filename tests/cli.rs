@@ -343,3 +343,37 @@ fn simulate_rejects_bad_input_and_writes_nothing() {
             && !dir.join("plot.svg").exists()
     );
 }
+
+#[test]
+fn compare_runs_every_method_and_reports_the_table() {
+    let v = json(&[
+        "compare",
+        "fig6.4-B",
+        "--methods",
+        "mod,pls,bic",
+        "--set",
+        "sim.duration=3",
+        "--json",
+    ]);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 3);
+    for (row, m) in rows.iter().zip(["mod", "pls", "bic"]) {
+        assert_eq!(row["method"], m);
+        for key in [
+            "final_order",
+            "settle_time",
+            "overshoot",
+            "rms_error_last_2s",
+            "diverged",
+            "order_changes",
+            "selector_us_per_step",
+        ] {
+            assert!(row.get(key).is_some(), "{m}: {key}");
+        }
+    }
+    // The criterion selectors measure their own cost; MOD's is not timed.
+    assert!(rows[0]["selector_us_per_step"].is_null());
+    assert!(rows[1]["selector_us_per_step"].as_f64().unwrap() > 0.0);
+    fails_naming(&["compare", "fig6.4-B", "--methods", "mod,magic"], "magic");
+    fails_naming(&["compare", "fig6.4-B", "--methods", "aud"], "aud");
+}

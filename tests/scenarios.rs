@@ -129,7 +129,10 @@ fn set_reaches_every_layer_and_names_bad_keys() {
         "{err}"
     );
     let err = set(&mut c, "plant.modes", "2").unwrap_err().to_string();
-    assert!(err.contains("hydraulic-arm") && err.contains("plant.supply_pressure"), "{err}");
+    assert!(
+        err.contains("hydraulic-arm") && err.contains("plant.supply_pressure"),
+        "{err}"
+    );
     let err = set(&mut c, "gpc3.n2", "5").unwrap_err().to_string();
     assert!(err.contains("loop number"), "{err}");
     let err = set(&mut c, "gpc.n2", "many").unwrap_err().to_string();
@@ -154,4 +157,34 @@ fn delayed_exchange_shifts_the_input_by_one_sample() {
     let first_move =
         |o: &gpcmod::closed_loop::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
     assert_eq!(first_move(&delayed), first_move(&immediate) + 1);
+}
+
+#[test]
+fn pls_selector_switches_to_the_bank_member_it_picks() {
+    use gpcmod::closed_loop::OrderSelector;
+    use gpcmod::order_criteria::Criterion;
+    let mut c = find("fig6.4-B").unwrap().config;
+    c.loops[0].mod_config = None;
+    c.loops[0].selector = Some(OrderSelector {
+        criterion: Criterion::Pls,
+        n_min: 2,
+        n_max: 10,
+        every: 1,
+    });
+    let o = simulate(&c).unwrap();
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged);
+    // Started under-modelled at 4 on a 6th-order plant: PLS moves up and ends at ≥ 6.
+    assert!(l.final_order >= 6, "final order {}", l.final_order);
+    assert!(!l.order_changes.is_empty() && l.order_changes[0].from == 4);
+    assert_eq!(o.records.last().unwrap()[0].control.order, l.final_order);
+    // Both MOD and a selector on one loop is rejected.
+    let mut bad = find("fig6.4-B").unwrap().config;
+    bad.loops[0].selector = Some(OrderSelector {
+        criterion: Criterion::Bic,
+        n_min: 2,
+        n_max: 10,
+        every: 1,
+    });
+    assert!(simulate(&bad).unwrap_err().to_string().contains("selector"));
 }

@@ -50,6 +50,8 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
             if changes.is_empty() { "none".to_string() } else { changes.join(", ") }
         );
     }
+    println!("  The same case with the comparison methods (gpcmod compare fig6.4-B):");
+    crate::compare_cmd::print_table("fig6.4-B", "mod,pls,aic,bic,fpe")?;
     println!("  (MOD's status and its open problems: docs/mod.md)");
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `gpcmod`: the command-line shell around the library.
 
 mod cli_error;
+mod compare_cmd;
 mod datasets_cmd;
 mod demo;
 mod log_reader;
@@ -32,6 +33,8 @@ enum Command {
     Scenarios,
     /// Run a closed-loop scenario; writes DIR/trace.csv, DIR/summary.json, DIR/plot.svg.
     Simulate(sim_cmd::SimulateArgs),
+    /// Run a scenario once per order-determination method (MOD, PLS, AIC, BIC, FPE) and compare.
+    Compare(compare_cmd::CompareArgs),
     /// Project datasets: simulated 215B-style boom logs.
     #[command(subcommand)]
     Datasets(datasets_cmd::DatasetsCommand),
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => sim_cmd::run(&args),
         Command::Replay(args) => replay_cmd::run(&args),
         Command::Datasets(cmd) => datasets_cmd::run(cmd),
+        Command::Compare(args) => compare_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,150 @@
+//! `gpcmod compare`: one scenario, once per order-determination method, side by side.
+
+use crate::cli_error::{CliError, Result};
+use crate::sim_cmd;
+use clap::Args;
+use gpcmod::closed_loop::{simulate, OrderSelector};
+use gpcmod::mod_order::ModConfig;
+use gpcmod::order_criteria::Criterion;
+use serde::Serialize;
+
+#[derive(Args)]
+pub struct CompareArgs {
+    /// Scenario name (see `gpcmod scenarios`).
+    name: String,
+    /// Methods, comma-separated: mod, pls, aic, bic, fpe.
+    #[arg(long, default_value = "mod,pls,aic,bic,fpe")]
+    methods: String,
+    /// Override a parameter: --set key=value (repeatable), applied before each method.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct Row {
+    method: String,
+    final_order: usize,
+    settle_time: Option<f64>,
+    overshoot: f64,
+    rms_error_last_2s: f64,
+    diverged: bool,
+    order_changes: usize,
+    selector_us_per_step: Option<f64>,
+}
+
+/// The comparison table of `name` with the given methods, printed.
+pub fn print_table(name: &str, methods: &str) -> Result<()> {
+    run(&CompareArgs {
+        name: name.into(),
+        methods: methods.into(),
+        sets: vec![],
+        json: false,
+    })
+}
+
+pub fn run(a: &CompareArgs) -> Result<()> {
+    let base = sim_cmd::configure(&a.name, &a.sets, None)?;
+    let mut rows = vec![];
+    for method in a.methods.split(',').map(str::trim) {
+        let mut s = base.clone();
+        for l in &mut s.config.loops {
+            // Candidate range: the scenario's MOD bounds, else the preset for this sample period.
+            let preset = if l.controller.h < 0.008 {
+                ModConfig::hydraulic()
+            } else {
+                ModConfig::flexible_link()
+            };
+            let m = l.mod_config.unwrap_or(preset);
+            let criterion = match method {
+                "mod" => None,
+                "pls" => Some(Criterion::Pls),
+                "aic" => Some(Criterion::Aic),
+                "bic" => Some(Criterion::Bic),
+                "fpe" => Some(Criterion::Fpe),
+                "aud" => return Err(CliError("method `aud` is not yet available as a closed-loop selector (it is in `gpcmod replay --method aud`)".into())),
+                other => return Err(CliError(format!("unknown method `{other}`: expected mod, pls, aic, bic, fpe"))),
+            };
+            match criterion {
+                None => {
+                    l.mod_config = Some(ModConfig { enabled: true, ..m });
+                    l.selector = None;
+                }
+                Some(criterion) => {
+                    l.mod_config = None;
+                    l.selector = Some(OrderSelector {
+                        criterion,
+                        n_min: m.n_min,
+                        n_max: m.n_max,
+                        every: 1,
+                    });
+                }
+            }
+            let n0 = l.controller.estimator.order;
+            if n0 < m.n_min || n0 > m.n_max {
+                return Err(CliError(format!(
+                    "{}: initial order {n0} outside the candidate range {}..{}",
+                    s.name, m.n_min, m.n_max
+                )));
+            }
+        }
+        let o = simulate(&s.config)?;
+        let l = &o.summary.loops[0];
+        let h = s.config.plant.h();
+        let peak = s.config.loops[0].setpoint.peak().max(1e-12);
+        let last_out = o
+            .records
+            .iter()
+            .rposition(|r| (r[0].w - r[0].y).abs() > 0.05 * peak);
+        rows.push(Row {
+            method: method.to_string(),
+            final_order: l.final_order,
+            settle_time: if o.summary.diverged {
+                None
+            } else {
+                Some(last_out.map_or(0.0, |k| (k + 1) as f64 * h))
+            },
+            overshoot: l.overshoot,
+            rms_error_last_2s: o.summary.rms_error_last_2s,
+            diverged: o.summary.diverged,
+            order_changes: l.order_changes.len(),
+            selector_us_per_step: (method != "mod").then_some(l.selector_us_per_step),
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{} — {} (loop 1; settle = last time |w − y| > 5 % of the setpoint peak)",
+        base.name, base.description
+    );
+    println!(
+        "{:6} {:>6} {:>10} {:>10} {:>12} {:>9} {:>8} {:>14}",
+        "method",
+        "order",
+        "settle [s]",
+        "overshoot",
+        "RMS last 2s",
+        "diverged",
+        "changes",
+        "selector µs/step"
+    );
+    for r in &rows {
+        println!(
+            "{:6} {:>6} {:>10} {:>9.0}% {:>12.2e} {:>9} {:>8} {:>14}",
+            r.method,
+            r.final_order,
+            r.settle_time.map_or("-".into(), |t| format!("{t:.2}")),
+            100.0 * r.overshoot,
+            r.rms_error_last_2s,
+            r.diverged,
+            r.order_changes,
+            r.selector_us_per_step
+                .map_or("(MOD)".into(), |v| format!("{v:.2}"))
+        );
+    }
+    Ok(())
+}
