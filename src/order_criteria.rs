@@ -120,15 +120,7 @@ impl RlsBank {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
-        let count = estimators.len();
-        Ok(RlsBank {
-            n_min,
-            forgetting,
-            estimators,
-            pls: vec![0.0; count],
-            loss: vec![0.0; count],
-            n_eff: 0.0,
-        })
+        Self::from_estimators(n_min, forgetting, estimators)
     }
 
     /// A bank of the given estimators, of consecutive orders from `n_min`
