@@ -121,7 +121,7 @@ impl Iterator for SignalSampler {
                 }
             }
             Signal::Square { amplitude, period } => {
-                // Sample index arithmetic avoids drift of t/period over long runs.
+                // t = k·h from the sample index (not accumulated), so the phase does not drift.
                 let phase = (t / period).fract();
                 if phase < 0.5 - 1e-12 {
                     amplitude
