@@ -261,6 +261,35 @@ impl AdaptiveGpc {
         self.rls = rls;
     }
 
+    /// Changes the tuning between samples: GPC horizons and λ, the N2
+    /// schedule, the input limits and the estimator's tuning. The sample
+    /// period and the current model order are kept (`cfg.h` must equal
+    /// the current one; `cfg.estimator.order` is ignored). A schedule in
+    /// its final phase stays there with the new `n2_final`.
+    pub fn retune(&mut self, cfg: AdaptiveGpcConfig) -> Result<()> {
+        let mut cfg = cfg;
+        cfg.estimator.order = self.order();
+        cfg.estimator.theta0 = None;
+        cfg.validate()?;
+        if cfg.h != self.cfg.h {
+            return Err(Error::invalid(
+                "h",
+                cfg.h,
+                format!("the sample period is fixed at {}", self.cfg.h),
+            ));
+        }
+        let in_final_phase = self.cfg.n2_schedule.is_some() && self.n2_now != self.cfg.gpc.n2;
+        let n2 = match cfg.n2_schedule {
+            Some(s) if in_final_phase => s.n2_final,
+            _ => cfg.gpc.n2,
+        };
+        self.gpc.set_config(GpcConfig { n2, ..cfg.gpc })?;
+        self.rls.retune(cfg.estimator.clone())?;
+        self.n2_now = n2;
+        self.cfg = cfg;
+        Ok(())
+    }
+
     /// Restarts the accumulated cost functions (e.g. at an order change).
     pub fn reset_cost(&mut self) {
         self.cost.reset();
@@ -352,6 +381,42 @@ impl AdaptiveGpc {
                 ..self.cfg.gpc
             })?;
         }
+        Ok(())
+    }
+}
+
+impl crate::snapshot::Save for AdaptiveGpc {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        self.rls.save(w);
+        w.f64s(&self.y_hist);
+        w.f64s(&self.u_hist);
+        w.f64s(&self.du_hist);
+        w.f64(self.u_prev);
+        self.cost.save(w);
+        w.f64(self.gpc_cost_total);
+        w.opt_f64(self.w_prev);
+        w.f64(self.step_size);
+        w.f64(self.since_change);
+        w.usize(self.n2_now);
+    }
+}
+
+impl crate::snapshot::Restore for AdaptiveGpc {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        self.rls.restore(r)?;
+        self.cfg.estimator.order = self.rls.order();
+        r.f64s_into("controller.y_history", &mut self.y_hist)?;
+        r.f64s_into("controller.u_history", &mut self.u_hist)?;
+        r.f64s_into("controller.du_history", &mut self.du_hist)?;
+        self.u_prev = r.f64()?;
+        self.cost.restore(r)?;
+        self.gpc_cost_total = r.f64()?;
+        self.w_prev = r.opt_f64()?;
+        self.step_size = r.f64()?;
+        self.since_change = r.f64()?;
+        let n2 = r.usize()?;
+        self.gpc.set_config(GpcConfig { n2, ..self.cfg.gpc })?;
+        self.n2_now = n2;
         Ok(())
     }
 }

@@ -8,8 +8,9 @@
 //! sample earlier — the semantics of a co-simulation master that steps every
 //! FMU and only then exchanges values.
 
-use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
+use crate::adaptive::{AdaptiveGpcConfig, ControlStep};
 use crate::error::{finite, positive, Error, Result};
+use crate::mod_gpc::ModGpc;
 use crate::mod_order::{ModConfig, ModOrder, OrderChange};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
@@ -422,16 +423,6 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
     cfg.validate()?;
     let mut plant = cfg.plant.build()?;
     let h = cfg.plant.h();
-    let mut mods: Vec<Option<ModOrder>> = cfg
-        .loops
-        .iter()
-        .map(|l| {
-            l.mod_config
-                .filter(|m| m.enabled)
-                .map(|m| ModOrder::new(m, h, l.controller.estimator.order))
-                .transpose()
-        })
-        .collect::<Result<_>>()?;
     let mut changes: Vec<Vec<OrderChange>> = vec![vec![]; cfg.loops.len()];
     let mut banks: Vec<Option<crate::order_criteria::RlsBank>> =
         Vec::with_capacity(cfg.loops.len());
@@ -467,7 +458,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
             c.estimator.theta0 =
                 initial_theta(&cfg.plant, i, c.estimator.order, l.init, l.input_scale)?;
         }
-        ctrls.push(AdaptiveGpc::new(c)?);
+        ctrls.push(ModGpc::new(c, l.mod_config)?);
     }
     let n_out = plant.output_names().len();
     let n_in = plant.input_names().len();
@@ -498,7 +489,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 if t + 1e-9 * h < sw.at {
                     break;
                 }
-                c.set_order(sw.order)?;
+                c.controller_mut().set_order(sw.order)?;
                 next_switch[i] += 1;
             }
             let w = l.setpoint.at(t);
@@ -525,7 +516,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 ));
                 break 'run;
             }
-            let step = match c.step(ym, w, &w_future[i]) {
+            let sample = match c.step(t, ym, w, &w_future[i]) {
                 Ok(s) => s,
                 Err(e @ Error::Numerical { .. }) => {
                     diverged_at = Some(t);
@@ -534,32 +525,28 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 }
                 Err(e) => return Err(e),
             };
+            let step = sample.control;
+            if let Some(change) = sample.change {
+                changes[i].push(change);
+            }
             u_next[i] = step.u * l.input_scale;
             if let (Some(bank), Some(sel)) = (banks[i].as_mut(), l.selector) {
                 let t0 = std::time::Instant::now();
                 bank.update(ym, step.u)?;
                 if k % sel.every == 0 {
                     let best = bank.best(sel.criterion);
-                    if best != c.order() {
+                    if best != c.controller().order() {
                         let est = bank.estimator(best).cloned().expect("order in the bank");
                         changes[i].push(OrderChange {
                             t,
-                            from: c.order(),
+                            from: c.controller().order(),
                             to: best,
                             reason: format!("{:?} minimum", sel.criterion),
                         });
-                        c.replace_estimator(est);
+                        c.controller_mut().replace_estimator(est);
                     }
                 }
                 selector_time[i] += t0.elapsed();
-            }
-            if let Some(m) = mods[i].as_mut() {
-                if let Some(change) = m.step(t, step.error) {
-                    c.set_order(change.to)?;
-                    // The trace's J restarts at each change; MOD keeps its own epoch cost.
-                    c.reset_cost();
-                    changes[i].push(change);
-                }
             }
             row.push(LoopRecord {
                 t,
@@ -602,7 +589,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
 fn summarise(
     cfg: &ClosedLoopConfig,
     records: &[Vec<LoopRecord>],
-    ctrls: &[AdaptiveGpc],
+    ctrls: &[ModGpc],
     diverged_at: Option<f64>,
 ) -> Summary {
     let h = cfg.plant.h();
@@ -617,7 +604,7 @@ fn summarise(
                 (tail.iter().map(|r| (r.w - r.y).powi(2)).sum::<f64>() / tail.len() as f64).sqrt()
             };
             let max_abs_error = series.iter().map(|r| (r.w - r.y).abs()).fold(0.0, f64::max);
-            let c = &ctrls[i];
+            let c = ctrls[i].controller();
             let est = c.estimator();
             let poles = closed_loop_poles(est.a(), est.b(), &c.config().gpc, est.a(), est.b())
                 .unwrap_or_default();

@@ -35,3 +35,20 @@ impl EstimatorCost {
         *self = EstimatorCost::default();
     }
 }
+
+impl crate::snapshot::Save for EstimatorCost {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        w.f64(self.j);
+        w.f64(self.j_dot);
+        w.usize(self.samples as usize);
+    }
+}
+
+impl crate::snapshot::Restore for EstimatorCost {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> crate::error::Result<()> {
+        self.j = r.f64()?;
+        self.j_dot = r.f64()?;
+        self.samples = r.usize()? as u64;
+        Ok(())
+    }
+}

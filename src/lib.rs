@@ -25,7 +25,9 @@ pub mod datasets;
 pub mod diophantine;
 pub mod discrete;
 pub mod error;
+pub mod fmi;
 pub mod gpc;
+pub mod mod_gpc;
 pub mod mod_order;
 pub mod ode;
 pub mod order_criteria;
@@ -35,6 +37,7 @@ pub mod poles;
 pub mod rls;
 pub mod scenario;
 pub mod signal;
+pub mod snapshot;
 pub mod units;
 
 pub use error::{Error, Result};

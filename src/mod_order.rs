@@ -527,3 +527,68 @@ impl ModOrder {
         })
     }
 }
+
+impl crate::snapshot::Save for ModOrder {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        match self.state {
+            ModState::Settling { remaining } => {
+                w.usize(0);
+                w.usize(remaining);
+            }
+            ModState::Watching => w.usize(1),
+            ModState::Pending { kind, count } => {
+                w.usize(2);
+                w.usize(modelling_code(kind));
+                w.usize(count);
+            }
+            ModState::Converged => w.usize(3),
+        }
+        w.usize(self.order);
+        w.usize(self.steps);
+        self.cost.save(w);
+        w.opt_f64(self.t_c);
+        w.usize(modelling_code(self.modelling));
+    }
+}
+
+fn modelling_code(m: Modelling) -> usize {
+    match m {
+        Modelling::Undecided => 0,
+        Modelling::Under => 1,
+        Modelling::Over => 2,
+        Modelling::Correct => 3,
+    }
+}
+
+fn modelling_from(code: usize) -> Result<Modelling> {
+    Ok(match code {
+        0 => Modelling::Undecided,
+        1 => Modelling::Under,
+        2 => Modelling::Over,
+        3 => Modelling::Correct,
+        v => return Err(Error::invalid("snapshot.mod.modelling", v, "unknown code")),
+    })
+}
+
+impl crate::snapshot::Restore for ModOrder {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        self.state = match r.usize()? {
+            0 => ModState::Settling {
+                remaining: r.usize()?,
+            },
+            1 => ModState::Watching,
+            2 => ModState::Pending {
+                kind: modelling_from(r.usize()?)?,
+                count: r.usize()?,
+            },
+            3 => ModState::Converged,
+            v => return Err(Error::invalid("snapshot.mod.state", v, "unknown state")),
+        };
+        self.order = r.usize()?;
+        self.steps = r.usize()?;
+        self.cost.restore(r)?;
+        self.t_c = r.opt_f64()?;
+        self.modelling = modelling_from(r.usize()?)?;
+        Ok(())
+    }
+}

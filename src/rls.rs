@@ -333,6 +333,20 @@ impl Rls {
         s
     }
 
+    /// Changes the tuning (α, γ, ΔT, forgetting, P₀, tr P bound) between
+    /// samples; θ, P and the regressor are kept. The order and θ₀ of `cfg`
+    /// are ignored (the order changes through [`resize`](Self::resize)).
+    pub fn retune(&mut self, cfg: RlsConfig) -> Result<()> {
+        let cfg = RlsConfig {
+            order: self.n,
+            theta0: None,
+            ..cfg
+        };
+        cfg.validate()?;
+        self.cfg = cfg;
+        Ok(())
+    }
+
     /// P ← P₀ (θ and the regressor are kept).
     pub fn reset_covariance(&mut self) {
         let d = 2 * self.n;
@@ -403,6 +417,28 @@ impl Rls {
         self.p_phi = vec![0.0; d_new];
         self.cfg.order = new;
         self.cfg.theta0 = None;
+        Ok(())
+    }
+}
+
+impl crate::snapshot::Save for Rls {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        w.usize(self.n);
+        w.f64s(&self.theta);
+        w.f64s(&self.p);
+        w.f64s(&self.phi);
+    }
+}
+
+impl crate::snapshot::Restore for Rls {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        let n = r.usize()?;
+        if n != self.n {
+            self.resize(n)?;
+        }
+        r.f64s_into("estimator.theta", &mut self.theta)?;
+        r.f64s_into("estimator.covariance", &mut self.p)?;
+        r.f64s_into("estimator.regressor", &mut self.phi)?;
         Ok(())
     }
 }

@@ -406,3 +406,15 @@ impl Plant for FlexibleLink {
         self.x.iter_mut().for_each(|v| *v = 0.0);
     }
 }
+
+impl crate::snapshot::Save for FlexibleLink {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        w.f64s(&self.x);
+    }
+}
+
+impl crate::snapshot::Restore for FlexibleLink {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        r.f64s_into("link.state", &mut self.x)
+    }
+}

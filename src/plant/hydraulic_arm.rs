@@ -481,3 +481,33 @@ impl Plant for HydraulicArm {
         self.delay_head = 0;
     }
 }
+
+impl crate::snapshot::Save for HydraulicArm {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        w.f64s(&self.x);
+        let flat: Vec<f64> = self.delay.iter().flatten().copied().collect();
+        w.f64s(&flat);
+        w.usize(self.delay_head);
+    }
+}
+
+impl crate::snapshot::Restore for HydraulicArm {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        r.f64s_into("arm.state", &mut self.x)?;
+        let mut flat = vec![0.0; 2 * self.delay.len()];
+        r.f64s_into("arm.delay_line", &mut flat)?;
+        for (d, v) in self.delay.iter_mut().zip(flat.chunks_exact(2)) {
+            *d = [v[0], v[1]];
+        }
+        let head = r.usize()?;
+        if head >= self.delay.len().max(1) {
+            return Err(Error::invalid(
+                "arm.delay_head",
+                head,
+                "beyond the delay line",
+            ));
+        }
+        self.delay_head = head;
+        Ok(())
+    }
+}

@@ -4,6 +4,7 @@ mod cli_error;
 mod compare_cmd;
 mod datasets_cmd;
 mod demo;
+mod fmu_cmd;
 mod log_reader;
 mod output;
 mod plant_cmd;
@@ -38,6 +39,9 @@ enum Command {
     /// Project datasets: simulated 215B-style boom logs.
     #[command(subcommand)]
     Datasets(datasets_cmd::DatasetsCommand),
+    /// FMI 2.0 Co-Simulation FMUs: build them, print a scenario's co-simulation set-up, run it through them.
+    #[command(subcommand)]
+    Fmu(fmu_cmd::FmuCommand),
     /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
     Replay(replay_cmd::ReplayArgs),
 }
@@ -52,6 +56,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => replay_cmd::run(&args),
         Command::Datasets(cmd) => datasets_cmd::run(cmd),
         Command::Compare(args) => compare_cmd::run(&args),
+        Command::Fmu(cmd) => fmu_cmd::run(cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

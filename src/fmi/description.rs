@@ -1,0 +1,268 @@
+//! `modelDescription.xml` and `documentation/index.html`, generated from a
+//! [`ModelSpec`] — the same table the runtime checks every call against.
+
+use super::variables::{Causality, ModelSpec, VarType, Variability, LOG_CATEGORIES, UNITS};
+use std::fmt::Write;
+
+/// A number as `xs:double` text that parses back to the same value.
+pub fn xml_number(v: f64) -> String {
+    if v.is_infinite() {
+        return if v > 0.0 { "INF".into() } else { "-INF".into() };
+    }
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        format!("{}", v as i64)
+    } else {
+        format!("{v:e}")
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+/// The FMI 2.0 model description of `spec` (with `spec.guid`).
+pub fn model_description(spec: &ModelSpec) -> String {
+    let mut x = String::new();
+    let de = spec.default_experiment;
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="{id}" guid="{guid}" description="{desc}" generationTool="gpcmod {ver}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
+        id = spec.identifier,
+        guid = spec.guid,
+        desc = escape(spec.description),
+        ver = env!("CARGO_PKG_VERSION"),
+    );
+    let _ = writeln!(
+        x,
+        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#,
+        spec.identifier
+    );
+    let used: Vec<_> = UNITS
+        .iter()
+        .filter(|u| spec.variables.iter().any(|v| v.unit == Some(u.name)))
+        .collect();
+    if !used.is_empty() {
+        x.push_str("  <UnitDefinitions>\n");
+        for u in used {
+            let names = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
+            let attrs: String = names
+                .iter()
+                .zip(u.exponents)
+                .filter(|(_, e)| *e != 0)
+                .map(|(n, e)| format!(r#" {n}="{e}""#))
+                .collect();
+            let _ = writeln!(
+                x,
+                r#"    <Unit name="{}"><BaseUnit{attrs}/></Unit>"#,
+                u.name
+            );
+        }
+        x.push_str("  </UnitDefinitions>\n");
+    }
+    if !spec.enums.is_empty() {
+        x.push_str("  <TypeDefinitions>\n");
+        for e in &spec.enums {
+            let _ = writeln!(x, r#"    <SimpleType name="{}">"#, e.name);
+            x.push_str("      <Enumeration>\n");
+            for (i, (name, desc)) in e.items.iter().enumerate() {
+                let _ = writeln!(
+                    x,
+                    r#"        <Item name="{name}" value="{}" description="{}"/>"#,
+                    i + 1,
+                    escape(desc)
+                );
+            }
+            x.push_str("      </Enumeration>\n    </SimpleType>\n");
+        }
+        x.push_str("  </TypeDefinitions>\n");
+    }
+    x.push_str("  <LogCategories>\n");
+    for (name, desc) in LOG_CATEGORIES {
+        let _ = writeln!(
+            x,
+            r#"    <Category name="{name}" description="{}"/>"#,
+            escape(desc)
+        );
+    }
+    x.push_str("  </LogCategories>\n");
+    let _ = writeln!(
+        x,
+        r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#,
+        xml_number(de.start),
+        xml_number(de.stop),
+        xml_number(de.step)
+    );
+    x.push_str("  <ModelVariables>\n");
+    for (vr, v) in spec.variables.iter().enumerate() {
+        let initial = match v.causality {
+            Causality::Parameter => r#" initial="exact""#,
+            Causality::Output => r#" initial="calculated""#,
+            Causality::Input => "",
+        };
+        let _ = writeln!(x, r#"    <!-- index {} -->"#, vr + 1);
+        let _ = writeln!(
+            x,
+            r#"    <ScalarVariable name="{}" valueReference="{vr}" causality="{}" variability="{}"{initial} description="{}">"#,
+            escape(&v.name),
+            causality(v.causality),
+            variability(v.variability),
+            escape(&v.description)
+        );
+        let mut attrs = String::new();
+        if let VarType::Enumeration(t) = v.ty {
+            let _ = write!(attrs, r#" declaredType="{t}""#);
+        }
+        if v.causality != Causality::Output {
+            let start = if v.ty == VarType::Boolean {
+                if v.start != 0.0 {
+                    "true".into()
+                } else {
+                    "false".into()
+                }
+            } else {
+                xml_number(v.start)
+            };
+            let _ = write!(attrs, r#" start="{start}""#);
+        }
+        if let Some(u) = v.unit {
+            let _ = write!(attrs, r#" unit="{u}""#);
+        }
+        if v.ty != VarType::Boolean {
+            if let Some(m) = v.min {
+                let _ = write!(attrs, r#" min="{}""#, xml_number(m));
+            }
+            if let Some(m) = v.max {
+                let _ = write!(attrs, r#" max="{}""#, xml_number(m));
+            }
+        }
+        let tag = match v.ty {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+            VarType::Enumeration(_) => "Enumeration",
+        };
+        let _ = writeln!(x, "      <{tag}{attrs}/>\n    </ScalarVariable>");
+    }
+    x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
+    let outputs: Vec<usize> = spec
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .map(|(i, _)| i + 1)
+        .collect();
+    // No output reacts to an input within the same communication point:
+    // outputs change only in fmi2DoStep.
+    for i in &outputs {
+        let _ = writeln!(x, r#"      <Unknown index="{i}" dependencies=""/>"#);
+    }
+    x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    for i in &outputs {
+        let _ = writeln!(x, r#"      <Unknown index="{i}"/>"#);
+    }
+    x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    x
+}
+
+/// A GUID derived from the model description text (two FNV-1a 64 hashes):
+/// any change of the variable table changes it.
+pub fn guid_of(text: &str) -> String {
+    let fnv = |seed: u64| {
+        text.bytes()
+            .fold(seed, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+    };
+    let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x8422_2325_cbf2_9ce4));
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+/// `documentation/index.html`: what the FMU does, its variables, an example loop.
+pub fn documentation(spec: &ModelSpec) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title>\
+         <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}\
+         td,th{{border-bottom:1px solid #ddd;padding:2px 8px;text-align:left}}</style></head><body>\n\
+         <h1>{id}</h1>\n<p>{desc}</p>\n<p>FMI 2.0 Co-Simulation, GUID <code>{guid}</code>, generated by gpcmod {ver}.</p>\n\
+         <h2>Using it</h2>\n<p>{usage}</p>\n<h2>Variables</h2>\n<table><tr><th>name</th><th>causality</th>\
+         <th>variability</th><th>type</th><th>start</th><th>range</th><th>unit</th><th>description</th></tr>\n",
+        id = spec.identifier,
+        desc = escape(spec.description),
+        guid = spec.guid,
+        ver = env!("CARGO_PKG_VERSION"),
+        usage = spec.usage,
+    );
+    for v in &spec.variables {
+        let ty = match v.ty {
+            VarType::Enumeration(t) => {
+                let items = spec
+                    .enums
+                    .iter()
+                    .find(|e| e.name == t)
+                    .map(|e| {
+                        e.items
+                            .iter()
+                            .enumerate()
+                            .map(|(i, (n, _))| format!("{}={n}", i + 1))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    })
+                    .unwrap_or_default();
+                format!("Integer ({items})")
+            }
+            other => other.access().to_string(),
+        };
+        let start = if v.causality == Causality::Output {
+            String::from("calculated")
+        } else {
+            xml_number(v.start)
+        };
+        let range = match (v.min, v.max) {
+            (None, None) => String::new(),
+            (a, b) => format!(
+                "[{}, {}]",
+                a.map_or("-INF".into(), xml_number),
+                b.map_or("INF".into(), xml_number)
+            ),
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{ty}</td><td>{start}</td><td>{range}</td><td>{}</td><td>{}</td></tr>",
+            escape(&v.name),
+            causality(v.causality),
+            variability(v.variability),
+            v.unit.unwrap_or(""),
+            escape(&v.description)
+        );
+    }
+    h.push_str("</table>\n</body></html>\n");
+    h
+}

@@ -1,0 +1,637 @@
+//! One FMU instance: the FMI 2.0 Co-Simulation semantics in safe Rust.
+//! Every public method checks the call against [`machine::allowed`] and the
+//! variable table, and reports problems through the instance's logger; the
+//! C functions of [`crate::fmi::ffi`] only convert pointers and call these.
+//!
+//! A call rejected with [`Status::Error`] because of its arguments or the
+//! state has no effect. A failure inside the model (numerical breakdown)
+//! moves the instance to [`FmuState::Error`], from which only getters,
+//! `fmi2Reset` and `fmi2FreeInstance` help.
+
+use super::machine::{allowed, Call, FmuState};
+use super::models::{self, ModelKind, Runtime};
+use super::variables::{Causality, ModelSpec, Values, Variability, LOG_CATEGORIES};
+use crate::snapshot::{SnapshotReader, SnapshotWriter};
+
+/// `fmi2Status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
+pub enum Status {
+    /// fmi2OK.
+    Ok = 0,
+    /// fmi2Warning.
+    Warning = 1,
+    /// fmi2Discard.
+    Discard = 2,
+    /// fmi2Error.
+    Error = 3,
+    /// fmi2Fatal.
+    Fatal = 4,
+    /// fmi2Pending.
+    Pending = 5,
+}
+
+/// Receives (status, category, message).
+pub type Logger = Box<dyn FnMut(Status, &str, &str) + Send>;
+
+/// A saved instance (`fmi2FMUstate`).
+#[derive(Debug)]
+pub struct Snapshot {
+    guid: String,
+    state: FmuState,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    values: Values,
+    runtime: Option<Box<dyn Runtime>>,
+}
+
+impl Clone for Snapshot {
+    fn clone(&self) -> Self {
+        Snapshot {
+            guid: self.guid.clone(),
+            state: self.state,
+            time: self.time,
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            values: self.values.clone(),
+            runtime: self.runtime.as_ref().map(|r| r.clone_box()),
+        }
+    }
+}
+
+const MAGIC: &[u8] = b"gpcmod-fmu-state-v1";
+
+/// An instance.
+pub struct Instance {
+    kind: &'static ModelKind,
+    name: String,
+    state: FmuState,
+    values: Values,
+    runtime: Option<Box<dyn Runtime>>,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    logging_on: bool,
+    categories: [bool; LOG_CATEGORIES.len()],
+    logger: Logger,
+    resource_dir: Option<std::path::PathBuf>,
+}
+
+impl std::fmt::Debug for Instance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Instance")
+            .field("model", &self.spec().identifier)
+            .field("name", &self.name)
+            .field("state", &self.state)
+            .field("time", &self.time)
+            .finish()
+    }
+}
+
+/// Decodes a `file:` URI (`file:///a%20b/`, `file:/a/`, `file://localhost/a`)
+/// to a path; other schemes give `None`.
+pub fn decode_file_uri(uri: &str) -> Option<std::path::PathBuf> {
+    let rest = uri.strip_prefix("file:")?;
+    let path = if let Some(r) = rest.strip_prefix("//") {
+        // authority: empty or localhost
+        let slash = r.find('/')?;
+        let (host, p) = r.split_at(slash);
+        if !(host.is_empty() || host.eq_ignore_ascii_case("localhost")) {
+            return None;
+        }
+        p
+    } else {
+        rest
+    };
+    let bytes = path.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    Some(std::path::PathBuf::from(String::from_utf8(out).ok()?))
+}
+
+impl Instance {
+    /// `fmi2Instantiate` for Co-Simulation: the model is chosen by `guid`.
+    /// Errors are reported through `logger` too.
+    pub fn instantiate(
+        name: &str,
+        guid: &str,
+        resource_location: Option<&str>,
+        logging_on: bool,
+        mut logger: Logger,
+    ) -> Option<Instance> {
+        let Some(kind) = models::by_guid(guid) else {
+            let known: Vec<String> = models::KINDS
+                .iter()
+                .map(|k| format!("{} {}", (k.spec)().identifier, (k.spec)().guid))
+                .collect();
+            logger(
+                Status::Error,
+                "logStatusError",
+                &format!(
+                    "fmi2Instantiate: unknown GUID {guid}; this library provides {}",
+                    known.join(", ")
+                ),
+            );
+            return None;
+        };
+        let resource_dir = resource_location.and_then(decode_file_uri);
+        let spec = (kind.spec)();
+        let mut inst = Instance {
+            kind,
+            name: name.to_string(),
+            state: FmuState::Instantiated,
+            values: spec.start_values(),
+            runtime: None,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            logging_on,
+            categories: [true; LOG_CATEGORIES.len()],
+            logger,
+            resource_dir,
+        };
+        inst.event(format!("instantiated {} ({})", spec.identifier, spec.guid));
+        Some(inst)
+    }
+
+    /// The variable table.
+    pub fn spec(&self) -> &'static ModelSpec {
+        (self.kind.spec)()
+    }
+
+    /// Current state.
+    pub fn state(&self) -> FmuState {
+        self.state
+    }
+
+    /// Current time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The decoded resource directory, if the master gave a `file:` URI.
+    pub fn resource_dir(&self) -> Option<&std::path::Path> {
+        self.resource_dir.as_deref()
+    }
+
+    fn log(&mut self, status: Status, category: &str, msg: &str) {
+        let always = matches!(status, Status::Error | Status::Fatal);
+        let enabled = self.logging_on
+            && LOG_CATEGORIES
+                .iter()
+                .position(|(c, _)| *c == category)
+                .is_some_and(|i| self.categories[i]);
+        if always || enabled {
+            (self.logger)(status, category, msg);
+        }
+    }
+
+    /// Reports an error and returns [`Status::Error`].
+    pub fn error(&mut self, msg: impl AsRef<str>) -> Status {
+        let msg = format!("{}: {}", self.name, msg.as_ref());
+        self.log(Status::Error, "logStatusError", &msg);
+        Status::Error
+    }
+
+    fn event(&mut self, msg: String) {
+        self.log(Status::Ok, "logEvents", &msg);
+    }
+
+    /// Traces an API call (category `logCalls`).
+    pub fn trace(&mut self, msg: impl FnOnce() -> String) {
+        if self.logging_on && self.categories[LOG_CATEGORIES.len() - 1] {
+            let m = msg();
+            self.log(Status::Ok, "logCalls", &m);
+        }
+    }
+
+    fn check(&mut self, call: Call, function: &str) -> Result<(), Status> {
+        if allowed(call, self.state) {
+            Ok(())
+        } else {
+            Err(self.error(format!(
+                "{function} is not allowed in state {:?}",
+                self.state
+            )))
+        }
+    }
+
+    /// `fmi2SetDebugLogging`: with no categories all are switched; unknown
+    /// categories are rejected. Error messages are delivered regardless.
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
+        let mut idx = Vec::with_capacity(categories.len());
+        for c in categories {
+            match LOG_CATEGORIES.iter().position(|(n, _)| n == c) {
+                Some(i) => idx.push(i),
+                None => {
+                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
+                    return self.error(format!(
+                        "fmi2SetDebugLogging: unknown category \"{c}\" (declared: {})",
+                        known.join(", ")
+                    ));
+                }
+            }
+        }
+        self.logging_on = on || (!categories.is_empty() && self.logging_on);
+        if categories.is_empty() {
+            self.categories = [on; LOG_CATEGORIES.len()];
+            self.logging_on = on;
+        } else {
+            for i in idx {
+                self.categories[i] = on;
+            }
+            if on {
+                self.logging_on = true;
+            }
+        }
+        Status::Ok
+    }
+
+    /// `fmi2SetupExperiment` (the tolerance is not used: fixed-step models).
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status {
+        if let Err(s) = self.check(Call::SetupExperiment, "fmi2SetupExperiment") {
+            return s;
+        }
+        if !start.is_finite() || stop.is_some_and(|s| !s.is_finite() || s < start) {
+            return self.error(format!(
+                "fmi2SetupExperiment: startTime = {start}, stopTime = {stop:?}: need finite times with stopTime ≥ startTime"
+            ));
+        }
+        self.start_time = start;
+        self.time = start;
+        self.stop_time = stop;
+        Status::Ok
+    }
+
+    /// `fmi2EnterInitializationMode`.
+    pub fn enter_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check(Call::EnterInitializationMode, "fmi2EnterInitializationMode") {
+            return s;
+        }
+        self.state = FmuState::InitializationMode;
+        Status::Ok
+    }
+
+    fn build(&mut self) -> Result<(), Status> {
+        let mut values = self.values.clone();
+        match (self.kind.build)(&mut values, self.start_time) {
+            Ok(rt) => {
+                self.values = values;
+                self.runtime = Some(rt);
+                Ok(())
+            }
+            Err(e) => Err(self.error(format!("the parameters do not describe a valid model: {e}"))),
+        }
+    }
+
+    /// `fmi2ExitInitializationMode`: builds the model from its parameters.
+    pub fn exit_initialization_mode(&mut self) -> Status {
+        if let Err(s) = self.check(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
+            return s;
+        }
+        if let Err(s) = self.build() {
+            return s;
+        }
+        self.time = self.start_time;
+        self.state = FmuState::StepComplete;
+        self.event(format!("initialized at t = {}", self.time));
+        Status::Ok
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) -> Status {
+        if let Err(s) = self.check(Call::Terminate, "fmi2Terminate") {
+            return s;
+        }
+        self.state = FmuState::Terminated;
+        Status::Ok
+    }
+
+    /// `fmi2Reset`: back to the state after fmi2Instantiate (start values,
+    /// no model, t = 0); the logging settings are kept.
+    pub fn reset(&mut self) -> Status {
+        self.values = self.spec().start_values();
+        self.runtime = None;
+        self.time = 0.0;
+        self.start_time = 0.0;
+        self.stop_time = None;
+        self.state = FmuState::Instantiated;
+        self.event("reset".into());
+        Status::Ok
+    }
+
+    fn variable_for(
+        &mut self,
+        vr: u32,
+        access: &str,
+        function: &str,
+    ) -> Result<&'static super::variables::Variable, Status> {
+        let spec = self.spec();
+        let Some(v) = spec.variables.get(vr as usize) else {
+            return Err(self.error(format!(
+                "{function}: no variable with value reference {vr} ({} has 0..={})",
+                spec.identifier,
+                spec.variables.len() - 1
+            )));
+        };
+        if v.ty.access() != access {
+            return Err(self.error(format!(
+                "{function}: variable \"{}\" (vr {vr}) is {}, not {access}",
+                v.name,
+                v.ty.access()
+            )));
+        }
+        Ok(v)
+    }
+
+    /// `fmi2Get{Real,Integer,Boolean}`: `access` is "Real", "Integer" or
+    /// "Boolean"; values are returned as f64.
+    pub fn get(&mut self, access: &str, vrs: &[u32], out: &mut [f64]) -> Status {
+        let function = format!("fmi2Get{access}");
+        if let Err(s) = self.check(Call::Get, &function) {
+            return s;
+        }
+        if self.state == FmuState::InitializationMode && self.runtime.is_none() {
+            // Outputs in initialization mode follow from the parameters set so far.
+            if let Err(s) = self.build() {
+                return s;
+            }
+        }
+        for (i, vr) in vrs.iter().enumerate() {
+            if let Err(s) = self.variable_for(*vr, access, &function) {
+                return s;
+            }
+            out[i] = self.values.get(*vr);
+        }
+        Status::Ok
+    }
+
+    /// `fmi2Set{Real,Integer,Boolean}` with the per-variable rules: outputs
+    /// never; fixed parameters before initialisation ends; tunable parameters
+    /// and inputs also while stepping. Every value is checked against the
+    /// table (finite, range, integral, enumeration item); tunable changes
+    /// while stepping are applied to the model at once. All or nothing.
+    pub fn set(&mut self, access: &str, vrs: &[u32], vals: &[f64]) -> Status {
+        let function = format!("fmi2Set{access}");
+        if let Err(s) = self.check(Call::Set, &function) {
+            return s;
+        }
+        let stepping = self.state == FmuState::StepComplete;
+        let mut values = self.values.clone();
+        let mut structural = false;
+        let mut tunable = false;
+        for (vr, x) in vrs.iter().zip(vals) {
+            let v = match self.variable_for(*vr, access, &function) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            match (v.causality, v.variability) {
+                (Causality::Output, _) => {
+                    return self.error(format!(
+                        "{function}: \"{}\" is an output and cannot be set",
+                        v.name
+                    ));
+                }
+                (Causality::Parameter, Variability::Fixed) if stepping => {
+                    return self.error(format!(
+                        "{function}: \"{}\" is a fixed parameter: set it before fmi2ExitInitializationMode (or after fmi2Reset)",
+                        v.name
+                    ));
+                }
+                (Causality::Parameter, Variability::Fixed) => structural = true,
+                (Causality::Parameter, _) => tunable = true,
+                _ => {}
+            }
+            let spec = self.spec();
+            if let Err(e) = v.check(*x, &spec.enums) {
+                return self.error(format!("{function}: {e}"));
+            }
+            values.set(*vr, *x);
+        }
+        if stepping && tunable {
+            let rt = self
+                .runtime
+                .as_mut()
+                .expect("a stepping instance has a model");
+            let mut probe = rt.clone_box();
+            if let Err(e) = probe.retune(&values) {
+                return self.error(format!(
+                    "{function}: rejected, the model was left unchanged: {e}"
+                ));
+            }
+            self.runtime = Some(probe);
+        }
+        if self.state == FmuState::InitializationMode && (structural || tunable) {
+            // Rebuilt at the next output read or at fmi2ExitInitializationMode.
+            self.runtime = None;
+        }
+        self.values = values;
+        Status::Ok
+    }
+
+    /// `fmi2DoStep` from `t` by `dt`.
+    pub fn do_step(&mut self, t: f64, dt: f64) -> Status {
+        if let Err(s) = self.check(Call::DoStep, "fmi2DoStep") {
+            return s;
+        }
+        let tol = 1e-9 * (1.0 + self.time.abs());
+        if !t.is_finite() || (t - self.time).abs() > tol {
+            return self.error(format!(
+                "fmi2DoStep: currentCommunicationPoint = {t} but the FMU is at t = {}",
+                self.time
+            ));
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return self.error(format!(
+                "fmi2DoStep: communicationStepSize = {dt} must be finite and > 0"
+            ));
+        }
+        if let Some(stop) = self.stop_time {
+            if t + dt > stop + tol {
+                return self.error(format!(
+                    "fmi2DoStep: t + h = {} is past stopTime = {stop}",
+                    t + dt
+                ));
+            }
+        }
+        let mut events = Vec::new();
+        let rt = self
+            .runtime
+            .as_mut()
+            .expect("a stepping instance has a model");
+        let mut values = self.values.clone();
+        let result = rt.do_step(&mut values, t, dt, &mut events);
+        for e in events {
+            self.event(e);
+        }
+        match result {
+            Ok(()) => {
+                self.values = values;
+                self.time = t + dt;
+                Status::Ok
+            }
+            Err(e @ crate::Error::InvalidParameter { .. }) => {
+                // The step size did not suit the model: nothing happened.
+                self.error(format!("fmi2DoStep: {e}"))
+            }
+            Err(e) => {
+                self.state = FmuState::Error;
+                self.error(format!(
+                    "fmi2DoStep at t = {t}: {e}; the instance must be reset"
+                ))
+            }
+        }
+    }
+
+    /// `fmi2GetFMUstate`.
+    pub fn get_fmu_state(&mut self) -> Result<Snapshot, Status> {
+        self.check(Call::StateSnapshot, "fmi2GetFMUstate")?;
+        Ok(Snapshot {
+            guid: self.spec().guid.clone(),
+            state: self.state,
+            time: self.time,
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            values: self.values.clone(),
+            runtime: self.runtime.as_ref().map(|r| r.clone_box()),
+        })
+    }
+
+    /// `fmi2SetFMUstate`.
+    pub fn set_fmu_state(&mut self, s: &Snapshot) -> Status {
+        if let Err(st) = self.check(Call::StateSnapshot, "fmi2SetFMUstate") {
+            return st;
+        }
+        if s.guid != self.spec().guid {
+            return self.error(format!(
+                "fmi2SetFMUstate: the state belongs to another model (GUID {})",
+                s.guid
+            ));
+        }
+        let s = s.clone();
+        self.state = s.state;
+        self.time = s.time;
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.values = s.values;
+        self.runtime = s.runtime;
+        Status::Ok
+    }
+
+    /// `fmi2SerializeFMUstate`'s bytes.
+    pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
+        let mut w = SnapshotWriter::default();
+        w.bytes(MAGIC);
+        w.bytes(s.guid.as_bytes());
+        w.usize(s.state.code());
+        w.f64(s.time);
+        w.f64(s.start_time);
+        w.opt_f64(s.stop_time);
+        w.f64s(&s.values.0);
+        w.bool(s.runtime.is_some());
+        if let Some(rt) = &s.runtime {
+            rt.save(&mut w);
+        }
+        w.into_bytes()
+    }
+
+    /// `fmi2DeSerializeFMUstate`: rebuilds the model from the stored
+    /// parameters and restores its dynamic state.
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, Status> {
+        self.check(Call::StateSnapshot, "fmi2DeSerializeFMUstate")?;
+        let spec = self.spec();
+        let parsed = (|| -> crate::Result<Snapshot> {
+            let bad = |what: &str| {
+                crate::Error::invalid("serialized FMU state", what, "not a state of this FMU")
+            };
+            let mut r = SnapshotReader::new(bytes);
+            if r.bytes()? != MAGIC {
+                return Err(bad("magic"));
+            }
+            if r.bytes()? != spec.guid.as_bytes() {
+                return Err(bad("GUID differs"));
+            }
+            let state = FmuState::from_code(r.usize()?).ok_or_else(|| bad("state code"))?;
+            let (time, start_time, stop_time) = (r.f64()?, r.f64()?, r.opt_f64()?);
+            let values = Values(r.f64s()?);
+            if values.0.len() != spec.variables.len() {
+                return Err(bad("variable count"));
+            }
+            let runtime = if r.bool()? {
+                let mut v = values.clone();
+                let mut rt = (self.kind.build)(&mut v, start_time)?;
+                rt.restore(&mut r)?;
+                Some(rt)
+            } else {
+                None
+            };
+            r.finish()?;
+            Ok(Snapshot {
+                guid: spec.guid.clone(),
+                state,
+                time,
+                start_time,
+                stop_time,
+                values,
+                runtime,
+            })
+        })();
+        parsed.map_err(|e| self.error(format!("fmi2DeSerializeFMUstate: {e}")))
+    }
+
+    /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
+    pub fn last_successful_time(&mut self) -> Result<f64, Status> {
+        self.check(Call::GetStatus, "fmi2GetRealStatus")?;
+        Ok(self.time)
+    }
+
+    /// A call these FMUs do not support (returns fmi2Error with a reason).
+    pub fn unsupported(&mut self, call: Call, function: &str, why: &str) -> Status {
+        if let Err(s) = self.check(call, function) {
+            return s;
+        }
+        self.error(format!("{function}: {why}"))
+    }
+
+    /// A status query these FMUs cannot answer (fmi2Discard, as FMI says).
+    pub fn discard(&mut self, function: &str, why: &str) -> Status {
+        if let Err(s) = self.check(Call::GetStatus, function) {
+            return s;
+        }
+        let msg = format!("{}: {function}: {why}", self.name);
+        self.log(Status::Discard, "logStatusDiscard", &msg);
+        Status::Discard
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_uris_decode() {
+        assert_eq!(
+            decode_file_uri("file:///tmp/a%20b/res"),
+            Some("/tmp/a b/res".into())
+        );
+        assert_eq!(decode_file_uri("file:/tmp/x"), Some("/tmp/x".into()));
+        assert_eq!(
+            decode_file_uri("file://localhost/tmp/%C3%A9"),
+            Some("/tmp/é".into())
+        );
+        assert_eq!(decode_file_uri("file://server/share"), None);
+        assert_eq!(decode_file_uri("http://x/y"), None);
+        assert_eq!(decode_file_uri("file:///bad%2"), None);
+    }
+}

@@ -1,0 +1,21 @@
+//! FMI 2.0 Co-Simulation: three FMUs (`GpcMod`, `FlexibleLink`,
+//! `HydraulicArm`) served by this one library, which dispatches on the GUID
+//! given to `fmi2Instantiate`.
+//!
+//! - [`variables`]: the variable table each model declares — the runtime's
+//!   checks and [`description`]'s `modelDescription.xml` come from it;
+//! - [`machine`]: the table of calls allowed per FMI state;
+//! - [`instance`]: one instance's semantics, in safe Rust;
+//! - [`models`]: one module per FMU;
+//! - [`setup`]: the FMU parameters that reproduce a closed-loop scenario;
+//! - [`master`]: a fixed-step master over the C ABI (tests, demo);
+//! - [`ffi`]: the exported C functions and a loader for them (all `unsafe`).
+
+pub mod description;
+pub mod ffi;
+pub mod instance;
+pub mod machine;
+pub mod master;
+pub mod models;
+pub mod setup;
+pub mod variables;

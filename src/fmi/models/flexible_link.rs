@@ -1,0 +1,148 @@
+//! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
+//! sampled exactly (ZOH) at its period `h`.
+
+use super::{whole_samples, Runtime};
+use crate::error::Result;
+use crate::fmi::variables::{
+    DefaultExperiment, EnumType, ModelSpec, Values, VarType, Variability, Variable,
+};
+use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig, MAX_MODES};
+use crate::plant::{ParameterSource, Plant};
+use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+use std::sync::OnceLock;
+
+const SOURCES: &[(&str, &str)] = &[
+    ("physics", "Exact values from the beam's physics (SI)"),
+    (
+        "thesis",
+        "The thesis's printed values (Table B.1), misprints included",
+    ),
+];
+
+/// The table.
+pub fn spec() -> &'static ModelSpec {
+    static SPEC: OnceLock<ModelSpec> = OnceLock::new();
+    SPEC.get_or_init(|| {
+        let d = FlexibleLinkConfig::default();
+        use Variability::*;
+        ModelSpec::new(
+            "FlexibleLink",
+            "Flexible one-link arm with 0-5 cantilever vibration modes (thesis ch. 3, App. B), torque in, tip position out; exact zero-order-hold sampling.",
+            vec![
+                Variable::real_input("tau", 0.0).unit("N.m").describe("Hub torque, held over each sample"),
+                Variable::output("y_tip", VarType::Real, Continuous).describe("Tip position theta + sum of modal coordinates (rad-equivalent)"),
+                Variable::output("theta", VarType::Real, Continuous).unit("rad").describe("Hub angle"),
+                Variable::real_parameter("h", Fixed, 0.01).range(1e-6, 1.0).unit("s").describe("Sample period; every communication step must be a whole multiple of it"),
+                Variable::integer_parameter("modes", Fixed, d.modes as i32).range(0.0, MAX_MODES as f64).describe("Number of vibration modes (plant order 2 + 2*modes)"),
+                Variable::enum_parameter("source", "ParameterSource", Fixed, 1).describe("Where the modal parameters come from"),
+                Variable::real_parameter("damping", Fixed, d.damping).min(0.0).unit("N.m.s/rad").describe("Viscous damping on the hub and on each mode"),
+                Variable::real_parameter("hubInertia", Fixed, d.hub_inertia).min(0.0).unit("kg.m2").describe("Hub and motor inertia added to the beam's (physics source)"),
+            ],
+            vec![EnumType { name: "ParameterSource", items: SOURCES }],
+            DefaultExperiment { start: 0.0, stop: 10.0, step: 0.01 },
+            "Connect a controller's output to <code>tau</code> and <code>y_tip</code> back to its measurement. \
+             With <code>GpcMod</code>: <code>GpcMod.u → FlexibleLink.tau</code>, <code>FlexibleLink.y_tip → GpcMod.y</code>, \
+             both at communication step <code>h</code> = 0.01 s. The outputs after <code>fmi2DoStep(t, H)</code> are those at t + H.",
+        )
+    })
+}
+
+fn config(values: &Values) -> Result<(FlexibleLinkConfig, f64)> {
+    let s = spec();
+    let cfg = FlexibleLinkConfig {
+        modes: values.by_name(s, "modes") as usize,
+        source: if values.by_name(s, "source") == 2.0 {
+            ParameterSource::Thesis
+        } else {
+            ParameterSource::Physics
+        },
+        damping: values.by_name(s, "damping"),
+        hub_inertia: values.by_name(s, "hubInertia"),
+        ..FlexibleLinkConfig::default()
+    };
+    cfg.validate()?;
+    Ok((cfg, values.by_name(s, "h")))
+}
+
+/// The FMU parameters that reproduce `cfg` sampled at `h`, or `None` if
+/// `cfg` uses something the FMU does not expose (a custom beam).
+pub fn parameters_for(cfg: &FlexibleLinkConfig, h: f64) -> Option<Vec<(&'static str, f64)>> {
+    let p = vec![
+        ("h", h),
+        ("modes", cfg.modes as f64),
+        (
+            "source",
+            if cfg.source == ParameterSource::Thesis {
+                2.0
+            } else {
+                1.0
+            },
+        ),
+        ("damping", cfg.damping),
+        ("hubInertia", cfg.hub_inertia),
+    ];
+    let mut v = spec().start_values();
+    for (n, x) in &p {
+        v.set(spec().vr(n), *x);
+    }
+    (config(&v).ok()? == (cfg.clone(), h)).then_some(p)
+}
+
+#[derive(Debug, Clone)]
+struct LinkRuntime {
+    plant: FlexibleLink,
+    h: f64,
+    vr: [u32; 3],
+}
+
+impl LinkRuntime {
+    fn write_outputs(&self, values: &mut Values) {
+        let mut y = vec![0.0; self.plant.output_names().len()];
+        self.plant.outputs(&mut y);
+        values.set(self.vr[1], y[0]);
+        values.set(self.vr[2], y[1]);
+    }
+}
+
+/// Builds the plant at rest.
+pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
+    let (cfg, h) = config(values)?;
+    let s = spec();
+    let rt = LinkRuntime {
+        plant: FlexibleLink::new(&cfg, h)?,
+        h,
+        vr: [s.vr("tau"), s.vr("y_tip"), s.vr("theta")],
+    };
+    rt.write_outputs(values);
+    Ok(Box::new(rt))
+}
+
+impl Runtime for LinkRuntime {
+    fn retune(&mut self, _values: &Values) -> Result<()> {
+        Ok(())
+    }
+    fn do_step(
+        &mut self,
+        values: &mut Values,
+        _t: f64,
+        dt: f64,
+        _events: &mut Vec<String>,
+    ) -> Result<()> {
+        let n = whole_samples("FlexibleLink", self.h, dt)?;
+        let tau = values.get(self.vr[0]);
+        for _ in 0..n {
+            self.plant.step(&[tau])?;
+        }
+        self.write_outputs(values);
+        Ok(())
+    }
+    fn save(&self, w: &mut SnapshotWriter) {
+        self.plant.save(w);
+    }
+    fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
+        self.plant.restore(r)
+    }
+    fn clone_box(&self) -> Box<dyn Runtime> {
+        Box::new(self.clone())
+    }
+}

@@ -1,0 +1,132 @@
+//! How a closed-loop scenario maps onto the FMUs: which instances, with which
+//! parameters, connected how. Masters (the Rust one in [`crate::fmi::master`],
+//! the Python ones in `tools/`) build the co-simulation from this, so that
+//! it reproduces [`crate::closed_loop::simulate`] exactly.
+
+use crate::closed_loop::{initial_theta, ClosedLoopConfig, PlantSpec};
+use serde::Serialize;
+
+/// One FMU instance and the parameter values to set before initialisation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InstanceSetup {
+    /// Instance name.
+    pub name: String,
+    /// Model identifier (`GpcMod`, `FlexibleLink`, `HydraulicArm`).
+    pub model: &'static str,
+    /// (variable, value), Booleans and Integers as numbers.
+    pub parameters: Vec<(String, f64)>,
+}
+
+/// A connection `from.output → to.input`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Connection {
+    /// Source instance.
+    pub from: String,
+    /// Its output.
+    pub output: &'static str,
+    /// Target instance.
+    pub to: String,
+    /// Its input.
+    pub input: &'static str,
+}
+
+/// The co-simulation of a scenario.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CosimSetup {
+    /// Instances; controllers first (one per loop), the plant last.
+    pub instances: Vec<InstanceSetup>,
+    /// Connections between them.
+    pub connections: Vec<Connection>,
+    /// Communication step = sample period \[s\].
+    pub step: f64,
+    /// Duration \[s\].
+    pub duration: f64,
+}
+
+/// The co-simulation that runs `cfg`, or why the FMUs cannot express it.
+pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
+    cfg.validate().map_err(|e| e.to_string())?;
+    if cfg.noise.is_some() {
+        return Err("measurement noise is not part of the FMUs".into());
+    }
+    let h = cfg.plant.h();
+    let (plant_model, plant_params, wires): (&'static str, _, Vec<(&'static str, &'static str)>) =
+        match &cfg.plant {
+            PlantSpec::FlexibleLink { link, h } => (
+                "FlexibleLink",
+                super::models::flexible_link::parameters_for(link, *h).ok_or(
+                    "the link uses parameters the FlexibleLink FMU does not expose (beam)",
+                )?,
+                vec![("tau", "y_tip")],
+            ),
+            PlantSpec::HydraulicArm { arm } => {
+                let scale = cfg.loops[0].input_scale;
+                if cfg.loops.iter().any(|l| l.input_scale != scale) {
+                    return Err("the HydraulicArm FMU has one inputScale for both joints".into());
+                }
+                (
+                    "HydraulicArm",
+                    super::models::hydraulic_arm::parameters_for(arm, scale)
+                        .ok_or("the arm uses parameters the HydraulicArm FMU does not expose")?,
+                    vec![("xv1", "theta1"), ("xv2", "theta2")],
+                )
+            }
+            PlantSpec::ArxTwin { .. } => return Err("the ARX twin plant has no FMU".into()),
+        };
+    if cfg.plant.loops() == 1 && cfg.loops[0].input_scale != 1.0 {
+        return Err("the FlexibleLink FMU has no input scale".into());
+    }
+    let mut instances = Vec::new();
+    let mut connections = Vec::new();
+    for (i, l) in cfg.loops.iter().enumerate() {
+        let name = if cfg.loops.len() == 1 {
+            "controller".to_string()
+        } else {
+            format!("controller{}", i + 1)
+        };
+        let theta0 = match &l.controller.estimator.theta0 {
+            Some(t) => Some(t.clone()),
+            None => initial_theta(
+                &cfg.plant,
+                i,
+                l.controller.estimator.order,
+                l.init,
+                l.input_scale,
+            )
+            .map_err(|e| e.to_string())?,
+        };
+        let parameters = super::models::gpc_mod::parameters_for(l, theta0.as_deref())?;
+        let (input, output) = wires[i];
+        connections.push(Connection {
+            from: name.clone(),
+            output: "u",
+            to: "plant".into(),
+            input,
+        });
+        connections.push(Connection {
+            from: "plant".into(),
+            output,
+            to: name.clone(),
+            input: "y",
+        });
+        instances.push(InstanceSetup {
+            name,
+            model: "GpcMod",
+            parameters,
+        });
+    }
+    instances.push(InstanceSetup {
+        name: "plant".into(),
+        model: plant_model,
+        parameters: plant_params
+            .into_iter()
+            .map(|(n, v)| (n.to_string(), v))
+            .collect(),
+    });
+    Ok(CosimSetup {
+        instances,
+        connections,
+        step: h,
+        duration: cfg.duration,
+    })
+}

@@ -1,0 +1,138 @@
+//! The controller a loop runs: adaptive GPC ([`AdaptiveGpc`]) with MOD
+//! ([`ModOrder`]) deciding its model order on line (thesis 5.4, eq. 5.28).
+//!
+//! Each sample: the adaptive step (estimate, control, apply limits), then
+//! MOD sees the a-priori prediction error; an accepted change resizes the
+//! estimator and the controller's polynomials for the next sample (bumpless:
+//! u and Δu are untouched) and restarts the trace's J. The closed-loop
+//! simulator and the `GpcMod` FMU both run this type, so their traces agree
+//! bit for bit.
+//!
+//! ```
+//! use gpcmod::adaptive::AdaptiveGpcConfig;
+//! use gpcmod::mod_gpc::ModGpc;
+//! use gpcmod::mod_order::ModConfig;
+//! let mut c = ModGpc::new(AdaptiveGpcConfig::default(), Some(ModConfig { n_min: 1, ..ModConfig::default() })).unwrap();
+//! let w = vec![1.0; c.controller().config().max_n2()];
+//! let s = c.step(0.0, 0.0, 1.0, &w).unwrap();
+//! assert_eq!(s.control.order, 2);
+//! assert!(s.change.is_none());
+//! ```
+
+use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
+use crate::error::Result;
+use crate::mod_order::{ModConfig, ModOrder, Modelling, OrderChange};
+use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+
+/// What one sample did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModGpcStep {
+    /// The adaptive controller's step (u, ŷ, J, J̇, order in use …).
+    pub control: ControlStep,
+    /// The order change MOD executed after this sample, if any.
+    pub change: Option<OrderChange>,
+    /// What MOD's guards indicated at this sample (`Undecided` without MOD).
+    pub modelling: Modelling,
+}
+
+/// Adaptive GPC with optional MOD.
+#[derive(Debug, Clone)]
+pub struct ModGpc {
+    controller: AdaptiveGpc,
+    mod_order: Option<ModOrder>,
+}
+
+impl ModGpc {
+    /// A controller at rest. `mod_config` = `None` or disabled keeps the order.
+    pub fn new(cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<Self> {
+        let mod_order = mod_config
+            .filter(|m| m.enabled)
+            .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
+            .transpose()?;
+        Ok(ModGpc {
+            controller: AdaptiveGpc::new(cfg)?,
+            mod_order,
+        })
+    }
+
+    /// The adaptive controller.
+    pub fn controller(&self) -> &AdaptiveGpc {
+        &self.controller
+    }
+
+    /// The adaptive controller, for scheduled order changes or an order
+    /// selector's estimator swap.
+    pub fn controller_mut(&mut self) -> &mut AdaptiveGpc {
+        &mut self.controller
+    }
+
+    /// MOD, if it acts.
+    pub fn mod_order(&self) -> Option<&ModOrder> {
+        self.mod_order.as_ref()
+    }
+
+    /// Changes the tuning between samples (see [`AdaptiveGpc::retune`] and
+    /// [`ModOrder::set_config`]); nothing changes if either is rejected.
+    pub fn retune(&mut self, cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<()> {
+        if let (Some(m), Some(cfg)) = (self.mod_order.as_ref(), mod_config) {
+            let mut probe = m.clone();
+            probe.set_config(cfg)?;
+        }
+        let mut probe = self.controller.clone();
+        probe.retune(cfg)?;
+        self.controller = probe;
+        if let (Some(m), Some(cfg)) = (self.mod_order.as_mut(), mod_config) {
+            m.set_config(cfg)?;
+        }
+        Ok(())
+    }
+
+    /// One sample at absolute time `t` (for MOD's log) with measurement `y`,
+    /// setpoint `w_now` and future setpoints `w_future` (see
+    /// [`AdaptiveGpc::step`]).
+    pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
+        let control = self.controller.step(y, w_now, w_future)?;
+        let mut change = None;
+        let mut modelling = Modelling::Undecided;
+        if let Some(m) = self.mod_order.as_mut() {
+            change = m.step(t, control.error);
+            modelling = m.modelling();
+            if let Some(c) = &change {
+                self.controller.set_order(c.to)?;
+                // The trace's J restarts at each change; MOD keeps its own epoch cost.
+                self.controller.reset_cost();
+            }
+        }
+        Ok(ModGpcStep {
+            control,
+            change,
+            modelling,
+        })
+    }
+}
+
+impl Save for ModGpc {
+    fn save(&self, w: &mut SnapshotWriter) {
+        self.controller.save(w);
+        w.bool(self.mod_order.is_some());
+        if let Some(m) = &self.mod_order {
+            m.save(w);
+        }
+    }
+}
+
+impl Restore for ModGpc {
+    fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
+        self.controller.restore(r)?;
+        let has_mod = r.bool()?;
+        match (&mut self.mod_order, has_mod) {
+            (Some(m), true) => m.restore(r),
+            (None, false) => Ok(()),
+            _ => Err(crate::error::Error::invalid(
+                "snapshot.mod",
+                has_mod,
+                "MOD on/off differs from this controller's configuration",
+            )),
+        }
+    }
+}
