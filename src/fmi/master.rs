@@ -206,8 +206,9 @@ pub fn max_deviation(
     worst
 }
 
-/// The shared library next to the running executable (`target/<profile>/`)
-/// or in its parent (`target/<profile>/deps/` for tests and benches).
+/// The shared library beside the running executable: `target/<profile>/deps/`
+/// for tests and benches (cargo builds the cdylib there too), else
+/// `target/<profile>/` for the `gpcmod` binary.
 pub fn find_library() -> Option<std::path::PathBuf> {
     let exe = std::env::current_exe().ok()?;
     let name = format!(
@@ -220,4 +221,30 @@ pub fn find_library() -> Option<std::path::PathBuf> {
         .take(2)
         .map(|d| d.join(&name))
         .find(|p| p.exists())
+}
+
+/// [`find_library`], refusing a library older than the crate's `rlib`
+/// beside it (the two come from one compilation; a mismatch means the
+/// binary does not belong to this code).
+pub fn find_fresh_library() -> Result<std::path::PathBuf, String> {
+    let lib = find_library().ok_or(
+        "libgpcmod.so not found beside the executable: build the crate (cargo build / test / bench)",
+    )?;
+    let dir = lib.parent().unwrap_or(std::path::Path::new("."));
+    let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let rlib = [
+        dir.join("libgpcmod.rlib"),
+        dir.join("deps").join("libgpcmod.rlib"),
+    ]
+    .into_iter()
+    .find_map(|p| modified(&p));
+    if let (Some(so), Some(rl)) = (modified(&lib), rlib) {
+        if so + std::time::Duration::from_secs(2) < rl {
+            return Err(format!(
+                "{} is older than the crate's rlib: rebuild (cargo build) so that the FMU binary matches the code",
+                lib.display()
+            ));
+        }
+    }
+    Ok(lib)
 }

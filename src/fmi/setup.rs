@@ -123,6 +123,21 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
             .map(|(n, v)| (n.to_string(), v))
             .collect(),
     });
+    // Only what differs from the FMUs' start values, so that the set-up is
+    // short and (in JSON) free of the infinite "no limit" defaults.
+    for inst in &mut instances {
+        let spec = (super::models::by_identifier(inst.model)
+            .expect("known model")
+            .spec)();
+        inst.parameters
+            .retain(|(n, v)| spec.variables[spec.vr(n) as usize].start != *v);
+        if let Some((n, v)) = inst.parameters.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!(
+                "{}.{n} = {v}: not representable in the set-up",
+                inst.name
+            ));
+        }
+    }
     Ok(CosimSetup {
         instances,
         connections,

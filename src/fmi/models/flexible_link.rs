@@ -3,21 +3,11 @@
 
 use super::{whole_samples, Runtime};
 use crate::error::Result;
-use crate::fmi::variables::{
-    DefaultExperiment, EnumType, ModelSpec, Values, VarType, Variability, Variable,
-};
+use crate::fmi::variables::{DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig, MAX_MODES};
 use crate::plant::{ParameterSource, Plant};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 use std::sync::OnceLock;
-
-const SOURCES: &[(&str, &str)] = &[
-    ("physics", "Exact values from the beam's physics (SI)"),
-    (
-        "thesis",
-        "The thesis's printed values (Table B.1), misprints included",
-    ),
-];
 
 /// The table.
 pub fn spec() -> &'static ModelSpec {
@@ -34,11 +24,11 @@ pub fn spec() -> &'static ModelSpec {
                 Variable::output("theta", VarType::Real, Continuous).unit("rad").describe("Hub angle"),
                 Variable::real_parameter("h", Fixed, 0.01).range(1e-6, 1.0).unit("s").describe("Sample period; every communication step must be a whole multiple of it"),
                 Variable::integer_parameter("modes", Fixed, d.modes as i32).range(0.0, MAX_MODES as f64).describe("Number of vibration modes (plant order 2 + 2*modes)"),
-                Variable::enum_parameter("source", "ParameterSource", Fixed, 1).describe("Where the modal parameters come from"),
+                Variable::integer_parameter("source", Fixed, 1).range(1.0, 2.0).describe("Where the modal parameters come from: 1 physics (exact, SI), 2 thesis (Table B.1 as printed, misprints included)"),
                 Variable::real_parameter("damping", Fixed, d.damping).min(0.0).unit("N.m.s/rad").describe("Viscous damping on the hub and on each mode"),
                 Variable::real_parameter("hubInertia", Fixed, d.hub_inertia).min(0.0).unit("kg.m2").describe("Hub and motor inertia added to the beam's (physics source)"),
             ],
-            vec![EnumType { name: "ParameterSource", items: SOURCES }],
+            vec![],
             DefaultExperiment { start: 0.0, stop: 10.0, step: 0.01 },
             "Connect a controller's output to <code>tau</code> and <code>y_tip</code> back to its measurement. \
              With <code>GpcMod</code>: <code>GpcMod.u → FlexibleLink.tau</code>, <code>FlexibleLink.y_tip → GpcMod.y</code>, \

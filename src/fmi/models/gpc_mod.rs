@@ -14,9 +14,7 @@ use super::Runtime;
 use crate::adaptive::{AdaptiveGpcConfig, N2Schedule, N2Switch};
 use crate::closed_loop::LoopSpec;
 use crate::error::{Error, Result};
-use crate::fmi::variables::{
-    DefaultExperiment, EnumType, ModelSpec, Values, VarType, Variability, Variable,
-};
+use crate::fmi::variables::{DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable};
 use crate::gpc::GpcConfig;
 use crate::mod_gpc::ModGpc;
 use crate::mod_order::{ModConfig, Modelling};
@@ -28,18 +26,6 @@ use std::sync::OnceLock;
 pub const MAX_ORDER0: usize = 16;
 /// Largest order MOD may reach in the FMU.
 pub const MAX_ORDER: usize = 32;
-
-const N2_SWITCH: &[(&str, &str)] = &[
-    ("none", "Keep N2"),
-    (
-        "afterTime",
-        "Switch to N2_final N2_switchValue seconds after each setpoint change",
-    ),
-    (
-        "trackingError",
-        "Switch to N2_final when |w - y| < N2_switchValue x the last setpoint step",
-    ),
-];
 
 /// MOD parameters: (FMU name, description, getter/setter on ModConfig).
 type ModField = (&'static str, &'static str, fn(&mut ModConfig) -> &mut f64);
@@ -166,7 +152,7 @@ pub fn spec() -> &'static ModelSpec {
             Variable::integer_parameter("Nu", Tunable, c.gpc.nu as i32).range(1.0, 10000.0).describe("Control horizon"),
             Variable::real_parameter("lambda", Tunable, c.gpc.lambda).min(0.0).describe("Control weighting"),
             Variable::integer_parameter("N2_final", Tunable, c.gpc.n2 as i32).range(1.0, 10000.0).describe("N2 once the switch rule fires (on-line change of N2, thesis 4.3.3)"),
-            Variable::enum_parameter("N2_switch", "N2SwitchRule", Tunable, 1).describe("When N2 switches to N2_final"),
+            Variable::integer_parameter("N2_switch", Tunable, 1).range(1.0, 3.0).describe("When N2 switches to N2_final: 1 none, 2 afterTime (N2_switchValue seconds after each setpoint change), 3 trackingError (|w - y| < N2_switchValue x the last setpoint step)"),
             Variable::real_parameter("N2_switchValue", Tunable, 1.0).min(0.0).describe("Seconds (afterTime) or fraction of the step in (0, 1) (trackingError)"),
             Variable::real_parameter("uMin", Tunable, c.u_min).infinite_ok().describe("Lower input limit (-INF: none)"),
             Variable::real_parameter("uMax", Tunable, c.u_max).infinite_ok().describe("Upper input limit (INF: none)"),
@@ -198,7 +184,7 @@ pub fn spec() -> &'static ModelSpec {
             "GpcMod",
             "Adaptive Generalized Predictive Control (RLS-estimated CARIMA model) with on-line Model Order Determination (MOD): the model order follows the estimator's cost function J and its slope while the loop runs.",
             v,
-            vec![EnumType { name: "N2SwitchRule", items: N2_SWITCH }],
+            vec![],
             DefaultExperiment { start: 0.0, stop: 10.0, step: c.h },
             "Sample period <code>h</code>; use communication step h. Connect <code>u</code> to the plant's input and the plant's \
              output to <code>y</code>; give the setpoint on <code>w</code>. A master that steps every FMU and then exchanges values \

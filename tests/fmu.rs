@@ -1,0 +1,438 @@
+//! The FMUs driven through the C ABI, as a master drives them: the shared
+//! library is loaded with libloading (`gpcmod::fmi::ffi::import`).
+
+use gpcmod::closed_loop::simulate;
+use gpcmod::fmi::ffi::import::{Library, Slave, FUNCTION_NAMES};
+use gpcmod::fmi::master::{self, Algorithm};
+use gpcmod::fmi::models::{self, gpc_mod, KINDS};
+use gpcmod::fmi::setup::cosim_setup;
+use gpcmod::scenario;
+use std::sync::OnceLock;
+
+const OK: i32 = 0;
+const DISCARD: i32 = 2;
+const ERROR: i32 = 3;
+
+fn lib() -> &'static Library {
+    static LIB: OnceLock<Library> = OnceLock::new();
+    LIB.get_or_init(|| {
+        let path = master::find_fresh_library().unwrap_or_else(|e| panic!("{e}"));
+        Library::load(&path).expect("all FMI functions resolve")
+    })
+}
+
+fn guid(model: &str) -> String {
+    (models::by_identifier(model).unwrap().spec)().guid.clone()
+}
+
+fn vr(model: &str, name: &str) -> u32 {
+    (models::by_identifier(model).unwrap().spec)().vr(name)
+}
+
+fn initialised<'a>(
+    model: &str,
+    name: &str,
+    reals: &[(&str, f64)],
+    ints: &[(&str, i32)],
+) -> Slave<'a> {
+    let mut s = lib()
+        .instantiate(name, &guid(model), Some("file:///tmp/gpcmod%20res/"), false)
+        .unwrap();
+    assert_eq!(s.setup_experiment(0.0, None), OK);
+    assert_eq!(s.enter_initialization_mode(), OK);
+    for (n, v) in reals {
+        assert_eq!(s.set_real(&[vr(model, n)], &[*v]), OK, "{n}");
+    }
+    for (n, v) in ints {
+        assert_eq!(s.set_integer(&[vr(model, n)], &[*v]), OK, "{n}");
+    }
+    assert_eq!(s.exit_initialization_mode(), OK, "{:?}", s.messages());
+    s
+}
+
+fn last_error(s: &Slave<'_>) -> String {
+    s.messages()
+        .into_iter()
+        .filter(|m| m.0 == ERROR)
+        .map(|m| m.2)
+        .last()
+        .unwrap_or_default()
+}
+
+#[test]
+fn all_34_functions_are_exported() {
+    assert_eq!(FUNCTION_NAMES.len(), 34);
+    assert_eq!(lib().version(), "2.0");
+}
+
+#[test]
+fn closed_loops_through_the_c_abi_equal_the_native_simulation() {
+    for (name, algorithm) in [
+        ("fig6.4-B", Algorithm::GaussSeidel),
+        ("fig6.12-A", Algorithm::Jacobi),
+        ("fig6.18-A", Algorithm::GaussSeidel),
+    ] {
+        let mut s = scenario::find(name).unwrap();
+        s.config.exchange = algorithm.exchange();
+        let setup = cosim_setup(&s.config).unwrap();
+        let native = simulate(&s.config).unwrap();
+        let fmu = master::run(lib(), &setup, &s.config, algorithm).unwrap();
+        assert_eq!(fmu.len(), native.records.len(), "{name}");
+        assert_eq!(
+            master::max_deviation(&fmu, &native.records),
+            0.0,
+            "{name} {algorithm:?}"
+        );
+    }
+}
+
+#[test]
+fn jacobi_and_gauss_seidel_differ_by_the_exchange_delay() {
+    let s = scenario::find("fig6.12-A").unwrap();
+    let setup = cosim_setup(&s.config).unwrap();
+    let gs = master::run(lib(), &setup, &s.config, Algorithm::GaussSeidel).unwrap();
+    let jac = master::run(lib(), &setup, &s.config, Algorithm::Jacobi).unwrap();
+    let native_immediate = simulate(&s.config).unwrap();
+    assert_eq!(master::max_deviation(&gs, &native_immediate.records), 0.0);
+    assert!(master::max_deviation(&jac, &native_immediate.records) > 1e-3);
+}
+
+#[test]
+fn calls_in_the_wrong_state_are_refused_with_a_message() {
+    let mut s = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(s.do_step(0.0, 0.01), ERROR);
+    assert!(last_error(&s).contains("fmi2DoStep is not allowed in state Instantiated"));
+    assert_eq!(s.exit_initialization_mode(), ERROR);
+    let mut y = [0.0];
+    assert_eq!(s.get_real(&[vr("GpcMod", "u")], &mut y), ERROR);
+    assert_eq!(s.terminate(), ERROR);
+    assert_eq!(s.enter_initialization_mode(), OK);
+    assert_eq!(s.setup_experiment(0.0, None), ERROR);
+    assert_eq!(s.exit_initialization_mode(), OK);
+    assert_eq!(s.enter_initialization_mode(), ERROR);
+    // A fixed parameter after initialisation; an output at any time.
+    assert_eq!(s.set_real(&[vr("GpcMod", "h")], &[0.02]), ERROR);
+    assert!(last_error(&s).contains("fixed parameter"));
+    assert_eq!(s.set_real(&[vr("GpcMod", "u")], &[1.0]), ERROR);
+    assert!(last_error(&s).contains("output"));
+    assert_eq!(s.do_step(0.0, 0.01), OK);
+    assert_eq!(s.terminate(), OK);
+    assert_eq!(s.do_step(0.01, 0.01), ERROR);
+    assert_eq!(s.set_real(&[vr("GpcMod", "y")], &[1.0]), ERROR);
+    assert_eq!(s.get_real(&[vr("GpcMod", "u")], &mut y), OK);
+}
+
+#[test]
+fn bad_values_and_references_are_refused_and_change_nothing() {
+    let mut s = initialised("GpcMod", "c", &[], &[]);
+    let (w, y) = (vr("GpcMod", "w"), vr("GpcMod", "y"));
+    assert_eq!(s.set_real(&[w, y], &[1.0, f64::NAN]), ERROR);
+    assert!(last_error(&s).contains("`y` = NaN"), "{}", last_error(&s));
+    assert_eq!(s.set_real(&[y], &[f64::INFINITY]), ERROR);
+    let mut out = [5.0];
+    assert_eq!(s.set_real(&[w], &[0.0]), OK);
+    assert_eq!(s.get_real(&[w], &mut out), OK);
+    assert_eq!(out[0], 0.0, "the refused call left w alone");
+    // Limits may be off (±INF); a horizon may not be zero.
+    assert_eq!(
+        s.set_real(&[vr("GpcMod", "uMin")], &[f64::NEG_INFINITY]),
+        OK
+    );
+    assert_eq!(s.set_integer(&[vr("GpcMod", "N2")], &[0]), ERROR);
+    assert!(last_error(&s).contains("N2"));
+    // Wrong type, unknown reference.
+    assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);
+    assert!(last_error(&s).contains("is Integer, not Real"));
+    assert_eq!(s.get_real(&[100_000], &mut out), ERROR);
+    // A tunable change that the controller rejects (Nu > N2 − N1 + 1) leaves it unchanged.
+    assert_eq!(s.set_integer(&[vr("GpcMod", "Nu")], &[50]), ERROR);
+    assert!(last_error(&s).contains("rejected"));
+    assert_eq!(s.set_real(&[vr("GpcMod", "lambda")], &[0.5]), OK);
+    assert_eq!(s.do_step(0.0, 0.01), OK);
+    // Time must match; the step must be positive.
+    assert_eq!(s.do_step(0.5, 0.01), ERROR);
+    assert!(last_error(&s).contains("currentCommunicationPoint"));
+    assert_eq!(s.do_step(0.01, -1.0), ERROR);
+    assert_eq!(s.do_step(0.01, 0.01), OK);
+}
+
+#[test]
+fn parameters_are_checked_against_each_other_at_initialisation() {
+    let mut s = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(s.enter_initialization_mode(), OK);
+    assert_eq!(
+        s.set_integer(&[vr("GpcMod", "order0"), vr("GpcMod", "orderMin")], &[2, 4]),
+        OK
+    );
+    assert_eq!(s.exit_initialization_mode(), ERROR);
+    assert!(last_error(&s).contains("order0"), "{}", last_error(&s));
+    assert_eq!(s.set_integer(&[vr("GpcMod", "orderMin")], &[1]), OK);
+    assert_eq!(s.exit_initialization_mode(), OK);
+
+    let mut p = lib()
+        .instantiate("p", &guid("FlexibleLink"), None, false)
+        .unwrap();
+    assert_eq!(p.enter_initialization_mode(), OK);
+    assert_eq!(p.set_integer(&[vr("FlexibleLink", "modes")], &[6]), ERROR);
+    assert!(last_error(&p).contains("modes"));
+    assert_eq!(p.exit_initialization_mode(), OK);
+    // Plants advance in whole samples; a refused step changes nothing.
+    assert_eq!(p.do_step(0.0, 0.015), ERROR);
+    assert!(last_error(&p).contains("multiple of h"));
+    assert_eq!(p.do_step(0.0, 0.02), OK);
+}
+
+#[test]
+fn instantiation_refuses_unknown_models_and_model_exchange() {
+    let e = lib()
+        .instantiate("x", "{not-a-guid}", None, false)
+        .err()
+        .unwrap();
+    assert!(e[0].2.contains("unknown GUID"), "{e:?}");
+    let e = lib()
+        .instantiate_as("x", &guid("GpcMod"), None, false, 0)
+        .err()
+        .unwrap();
+    assert!(e[0].2.contains("fmi2CoSimulation"), "{e:?}");
+}
+
+#[test]
+fn null_pointers_and_unsupported_calls_return_errors() {
+    let f = lib().functions();
+    let null = std::ptr::null_mut();
+    // SAFETY: the functions must tolerate NULL components (what is tested).
+    unsafe {
+        assert_eq!((f.do_step)(null, 0.0, 0.01, 0), ERROR);
+        assert_eq!((f.enter_initialization_mode)(null), ERROR);
+        assert_eq!(
+            (f.get_real)(null, std::ptr::null(), 0, std::ptr::null_mut()),
+            ERROR
+        );
+        (f.free_instance)(null);
+    }
+    let mut s = initialised("GpcMod", "c", &[], &[]);
+    let c = s.component();
+    let vr_u = vr("GpcMod", "u");
+    // SAFETY: a valid component with NULL arrays of non-zero length.
+    unsafe {
+        assert_eq!((f.get_real)(c, &vr_u, 1, std::ptr::null_mut()), ERROR);
+        assert_eq!(
+            (f.set_real)(c, std::ptr::null(), 1, std::ptr::null()),
+            ERROR
+        );
+        assert_eq!((f.set_fmu_state)(c, std::ptr::null_mut()), ERROR);
+        assert_eq!((f.cancel_step)(c), ERROR);
+        assert_eq!(
+            (f.get_directional_derivative)(
+                c,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                0,
+                std::ptr::null(),
+                std::ptr::null_mut()
+            ),
+            ERROR
+        );
+        let mut status = 0;
+        assert_eq!((f.get_status)(c, 0, &mut status), DISCARD);
+        let mut t = -1.0;
+        assert_eq!((f.get_real_status)(c, 2, &mut t), OK);
+        assert_eq!(t, 0.0);
+    }
+    assert!(last_error(&s).contains("fmi2GetDirectionalDerivative"));
+    assert_eq!(s.set_debug_logging(true, &["logNoSuchThing"]), ERROR);
+    assert_eq!(s.set_debug_logging(true, &["logEvents"]), OK);
+}
+
+/// Runs a GpcMod + FlexibleLink loop for `steps` from `k0`, returning u and y_tip.
+fn run_loop(c: &mut Slave<'_>, p: &mut Slave<'_>, k0: usize, steps: usize) -> Vec<(f64, f64)> {
+    let h = 0.01;
+    let (w, y, u) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
+    let (tau, tip) = (vr("FlexibleLink", "tau"), vr("FlexibleLink", "y_tip"));
+    let mut out = Vec::with_capacity(steps);
+    let (mut yv, mut uv) = ([0.0], [0.0]);
+    for k in k0..k0 + steps {
+        let t = k as f64 * h;
+        assert_eq!(p.get_real(&[tip], &mut yv), OK);
+        assert_eq!(
+            c.set_real(&[w, y], &[if t < 5.0 { 1.0 } else { -1.0 }, yv[0]]),
+            OK
+        );
+        assert_eq!(c.do_step(t, h), OK);
+        assert_eq!(c.get_real(&[u], &mut uv), OK);
+        assert_eq!(p.set_real(&[tau], &uv), OK);
+        assert_eq!(p.do_step(t, h), OK);
+        out.push((uv[0], yv[0]));
+    }
+    out
+}
+
+fn link_pair<'a>() -> (Slave<'a>, Slave<'a>) {
+    let s = scenario::find("fig6.4-B").unwrap();
+    let setup = cosim_setup(&s.config).unwrap();
+    let reals: Vec<(&str, f64)> = setup.instances[0]
+        .parameters
+        .iter()
+        .filter(|(n, _)| {
+            (gpc_mod::spec().variables[gpc_mod::spec().vr(n) as usize]
+                .ty
+                .access())
+                == "Real"
+        })
+        .map(|(n, v)| (n.as_str(), *v))
+        .collect();
+    let ints: Vec<(&str, i32)> = setup.instances[0]
+        .parameters
+        .iter()
+        .filter(|(n, _)| {
+            (gpc_mod::spec().variables[gpc_mod::spec().vr(n) as usize]
+                .ty
+                .access())
+                == "Integer"
+        })
+        .map(|(n, v)| (n.as_str(), *v as i32))
+        .collect();
+    // SAFETY of lifetimes: the names borrow `setup`, used only during set-up.
+    let c = initialised("GpcMod", "controller", &reals, &ints);
+    let p = initialised("FlexibleLink", "plant", &[], &[]);
+    (c, p)
+}
+
+#[test]
+fn states_round_trip_bit_for_bit_through_get_set_and_serialization() {
+    let (mut c, mut p) = link_pair();
+    run_loop(&mut c, &mut p, 0, 300);
+    let (sc, sp) = (c.get_state().unwrap(), p.get_state().unwrap());
+    let (bc, bp) = (c.serialize(&sc).unwrap(), p.serialize(&sp).unwrap());
+    let first = run_loop(&mut c, &mut p, 300, 400);
+    // Roll back and resume.
+    assert_eq!(c.set_state(&sc), OK);
+    assert_eq!(p.set_state(&sp), OK);
+    let again = run_loop(&mut c, &mut p, 300, 400);
+    assert_eq!(first, again);
+    // Into fresh instances, from bytes.
+    let (mut c2, mut p2) = (
+        lib()
+            .instantiate("c2", &guid("GpcMod"), None, false)
+            .unwrap(),
+        lib()
+            .instantiate("p2", &guid("FlexibleLink"), None, false)
+            .unwrap(),
+    );
+    let (dc, dp) = (c2.deserialize(&bc).unwrap(), p2.deserialize(&bp).unwrap());
+    assert_eq!(c2.set_state(&dc), OK);
+    assert_eq!(p2.set_state(&dp), OK);
+    let restored = run_loop(&mut c2, &mut p2, 300, 400);
+    assert_eq!(first, restored);
+    // A state of one model does not fit another; corrupted bytes are refused.
+    assert_eq!(c2.deserialize(&bp).err(), Some(ERROR));
+    assert_eq!(c2.deserialize(&bc[..bc.len() - 3]).err(), Some(ERROR));
+    for (s, st) in [(&mut c, sc), (&mut p, sp), (&mut c2, dc), (&mut p2, dp)] {
+        assert_eq!(s.free_state(st), OK);
+    }
+}
+
+#[test]
+fn reset_really_resets() {
+    let (mut c, mut p) = link_pair();
+    let first = run_loop(&mut c, &mut p, 0, 200);
+    for s in [&mut c, &mut p] {
+        assert_eq!(s.reset(), OK);
+    }
+    // After a reset the parameters are back at their start values.
+    let mut order = [0];
+    assert_eq!(c.enter_initialization_mode(), OK);
+    assert_eq!(c.get_integer(&[vr("GpcMod", "order0")], &mut order), OK);
+    assert_eq!(order[0], 2);
+    drop((c, p));
+    let (mut c, mut p) = link_pair();
+    assert_eq!(run_loop(&mut c, &mut p, 0, 200), first);
+}
+
+#[test]
+fn thirty_two_instances_on_four_threads_match_serial_runs() {
+    let serial: Vec<Vec<(f64, f64)>> = (0..32)
+        .map(|_| {
+            let (mut c, mut p) = link_pair();
+            run_loop(&mut c, &mut p, 0, 150)
+        })
+        .collect();
+    let pairs: Vec<(Slave<'static>, Slave<'static>)> = (0..32).map(|_| link_pair()).collect();
+    let mut chunks: Vec<Vec<(Slave<'static>, Slave<'static>)>> =
+        vec![vec![], vec![], vec![], vec![]];
+    for (i, pair) in pairs.into_iter().enumerate() {
+        chunks[i % 4].push(pair);
+    }
+    let results: Vec<Vec<Vec<(f64, f64)>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|mut chunk| {
+                scope.spawn(move || {
+                    // Interleave the instances of this thread step by step.
+                    let mut traces = vec![vec![]; chunk.len()];
+                    for block in 0..3 {
+                        for (i, (c, p)) in chunk.iter_mut().enumerate() {
+                            traces[i].extend(run_loop(c, p, block * 50, 50));
+                        }
+                    }
+                    traces
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (t, traces) in results.iter().enumerate() {
+        for (j, trace) in traces.iter().enumerate() {
+            assert_eq!(trace, &serial[t + 4 * j], "thread {t}, instance {j}");
+        }
+    }
+}
+
+#[test]
+fn every_model_description_matches_its_table_and_guid() {
+    for k in &KINDS {
+        let spec = (k.spec)();
+        let xml = gpcmod::fmi::description::model_description(spec);
+        assert!(xml.contains(&format!("guid=\"{}\"", spec.guid)));
+        for (i, v) in spec.variables.iter().enumerate() {
+            assert!(
+                xml.contains(&format!("name=\"{}\" valueReference=\"{i}\"", v.name)),
+                "{}",
+                v.name
+            );
+        }
+        let outputs = spec
+            .variables
+            .iter()
+            .filter(|v| v.causality == gpcmod::fmi::variables::Causality::Output)
+            .count();
+        assert_eq!(xml.matches("<Unknown index=").count(), 2 * outputs);
+        assert!(xml.contains("canBeInstantiatedOnlyOncePerProcess=\"false\""));
+        assert!(xml.contains("canSerializeFMUstate=\"true\""));
+    }
+}
+
+#[test]
+fn order_changes_are_logged_as_events_only_when_asked() {
+    let (mut c, mut p) = link_pair();
+    run_loop(&mut c, &mut p, 0, 300);
+    assert!(
+        c.messages().iter().all(|m| m.1 != "logEvents"),
+        "logging is off"
+    );
+    let (mut c, mut p) = link_pair();
+    assert_eq!(c.set_debug_logging(true, &["logEvents"]), OK);
+    run_loop(&mut c, &mut p, 0, 300);
+    let events: Vec<String> = c
+        .messages()
+        .into_iter()
+        .filter(|m| m.1 == "logEvents")
+        .map(|m| m.2)
+        .collect();
+    assert!(events.iter().any(|e| e.contains("order 4 →")), "{events:?}");
+}

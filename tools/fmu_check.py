@@ -1,0 +1,237 @@
+"""Checks the three FMUs with third-party tools (run by tools/test-all.sh).
+
+1. fmpy validate: every FMU, no problem reported.
+2. fmpy simulate, each FMU alone: the plants under an input signal, the
+   controller against the measurement recorded in a native closed-loop run
+   (its u must reproduce the native u, one step later in fmpy's output grid).
+3. A plain fmpy-API master (FMU2Slave, controller then plant: Gauss-Seidel)
+   against `gpcmod simulate --set sim.exchange=immediate`.
+4. libcosimpy (libcosim's fixed-step algorithm: step all, then exchange,
+   i.e. Jacobi) against `gpcmod simulate --set sim.exchange=delayed`: the
+   flexible link with one controller and the hydraulic arm with two.
+
+Every comparison asserts max |difference| <= 1e-9 on w, y, u.
+"""
+
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+TOL = 1e-9
+
+
+def native_trace(gpcmod, name, exchange, work):
+    out = os.path.join(work, f"native-{name}-{exchange}")
+    subprocess.run([gpcmod, "simulate", name, "--set", f"sim.exchange={exchange}", "--out", out],
+                   check=True, stdout=subprocess.DEVNULL)
+    with open(os.path.join(out, "trace.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    return rows
+
+
+def setup_of(gpcmod, name):
+    p = subprocess.run([gpcmod, "fmu", "setup", name], check=True, capture_output=True, text=True)
+    return json.loads(p.stdout)
+
+
+def col(rows, name, loop, loops):
+    key = name if loops == 1 else f"{name}_{loop + 1}"
+    return np.array([float(r[key]) for r in rows])
+
+
+def check(label, deviation):
+    status = "ok" if deviation <= TOL else "FAIL"
+    print(f"  {label}: max |difference| = {deviation:.3e} [{status}]")
+    if deviation > TOL:
+        raise SystemExit(f"{label}: deviation {deviation:.3e} > {TOL}")
+
+
+def validate(fmus):
+    from fmpy.validation import validate_fmu
+    print("fmpy validate")
+    for name in ["GpcMod", "FlexibleLink", "HydraulicArm"]:
+        problems = validate_fmu(os.path.join(fmus, f"{name}.fmu"))
+        print(f"  {name}.fmu: {len(problems)} problems")
+        for p in problems:
+            print(f"    {p}")
+        if problems:
+            raise SystemExit(f"{name}.fmu does not validate")
+
+
+def simulate_alone(gpcmod, fmus, work):
+    from fmpy import simulate_fmu
+    print("fmpy simulate, each FMU alone")
+    t = np.arange(0, 2.0 + 1e-9, 0.01)
+    tau = np.zeros(len(t), dtype=[("time", float), ("tau", float)])
+    tau["time"] = t
+    tau["tau"] = np.where(t < 0.5, 0.05, -0.05)
+    r = simulate_fmu(os.path.join(fmus, "FlexibleLink.fmu"), stop_time=2.0, output_interval=0.01,
+                     input=tau, output=["y_tip", "theta"])
+    assert np.all(np.isfinite(r["y_tip"])) and abs(r["theta"][-1]) > 1e-3, "FlexibleLink did not move"
+    print(f"  FlexibleLink.fmu: {len(r)} rows, theta(2 s) = {r['theta'][-1]:.4f} rad")
+
+    t = np.arange(0, 1.0 + 1e-9, 0.005)
+    xv = np.zeros(len(t), dtype=[("time", float), ("xv1", float), ("xv2", float)])
+    xv["time"] = t
+    xv["xv1"] = 0.001
+    xv["xv2"] = -0.001
+    r = simulate_fmu(os.path.join(fmus, "HydraulicArm.fmu"), stop_time=1.0, output_interval=0.005,
+                     input=xv, output=["theta1", "theta2", "p1_in", "p1_out"])
+    assert r["theta1"][-1] > 0 > r["theta2"][-1], "HydraulicArm joints did not follow the spool signs"
+    print(f"  HydraulicArm.fmu: {len(r)} rows, theta1(1 s) = {r['theta1'][-1]:.4f} rad, theta2(1 s) = {r['theta2'][-1]:.4f} rad")
+
+    # The controller against a recorded measurement: the native run's y.
+    name = "fig6.12-A"
+    rows = native_trace(gpcmod, name, "immediate", work)
+    setup = setup_of(gpcmod, name)
+    ctrl = setup["instances"][0]
+    h = setup["step"]
+    n = len(rows)
+    sig = np.zeros(n, dtype=[("time", float), ("w", float), ("y", float)])
+    sig["time"] = [float(r["t"]) for r in rows]
+    sig["w"] = col(rows, "w", 0, 1)
+    sig["y"] = col(rows, "y", 0, 1)
+    r = simulate_fmu(os.path.join(fmus, "GpcMod.fmu"), stop_time=(n - 1) * h, output_interval=h,
+                     input=sig, start_values=dict(ctrl["parameters"]), output=["u", "order"])
+    u_native = col(rows, "u", 0, 1)
+    # fmpy records the outputs after each step: row k+1 holds u(t_k).
+    check(f"GpcMod.fmu against the measurement of {name}", float(np.max(np.abs(r["u"][1:] - u_native[:-1]))))
+
+
+def load_slaves(fmus, setup, work):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    slaves = {}
+    for inst in setup["instances"]:
+        path = os.path.join(fmus, inst["model"] + ".fmu")
+        md = read_model_description(path)
+        unzip = extract(path, unzipdir=os.path.join(work, "unzip-" + inst["name"]))
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=inst["name"])
+        vrs = {v.name: v for v in md.modelVariables}
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        for pname, value in inst["parameters"]:
+            v = vrs[pname]
+            if v.type == "Real":
+                s.setReal([v.valueReference], [value])
+            elif v.type == "Boolean":
+                s.setBoolean([v.valueReference], [value != 0])
+            else:
+                s.setInteger([v.valueReference], [int(value)])
+        s.exitInitializationMode()
+        slaves[inst["name"]] = (s, {k: v.valueReference for k, v in vrs.items()})
+    return slaves
+
+
+def fmpy_master(gpcmod, fmus, work, name):
+    print(f"fmpy-API master (Gauss-Seidel), {name}")
+    setup = setup_of(gpcmod, name)
+    rows = native_trace(gpcmod, name, "immediate", work)
+    slaves = load_slaves(fmus, setup, work)
+    plant, pvr = slaves["plant"]
+    ctrls = [c for c in setup["instances"] if c["model"] == "GpcMod"]
+    wires = [(c["name"], next(x for x in setup["connections"] if x["from"] == c["name"])["input"],
+              next(x for x in setup["connections"] if x["to"] == c["name"])["output"]) for c in ctrls]
+    loops = len(ctrls)
+    h = setup["step"]
+    w = [col(rows, "w", i, loops) for i in range(loops)]
+    dev = 0.0
+    for k in range(len(rows)):
+        t = k * h
+        for i, (cname, pin, pout) in enumerate(wires):
+            c, cvr = slaves[cname]
+            y = plant.getReal([pvr[pout]])[0]
+            c.setReal([cvr["w"], cvr["y"]], [w[i][k], y])
+            c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            u = c.getReal([cvr["u"]])[0]
+            plant.setReal([pvr[pin]], [u])
+            dev = max(dev, abs(y - col(rows[k:k + 1], "y", i, loops)[0]), abs(u - col(rows[k:k + 1], "u", i, loops)[0]))
+        plant.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    for s, _ in slaves.values():
+        s.terminate()
+        s.freeInstance()
+    check(f"{name}: fmpy master vs gpcmod simulate (immediate)", dev)
+
+
+def libcosim_master(gpcmod, fmus, work, name):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    print(f"libcosimpy master (step all, then exchange), {name}")
+    setup = setup_of(gpcmod, name)
+    rows = native_trace(gpcmod, name, "delayed", work)
+    h = setup["step"]
+    h_ns = int(round(h * 1e9))
+    ex = CosimExecution.from_step_size(step_size=h_ns)
+    from fmpy import read_model_description
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    log_output_level(CosimLogLevel.ERROR)
+    index, vrs, types = {}, {}, {}
+    for inst in setup["instances"]:
+        path = os.path.abspath(os.path.join(fmus, inst["model"] + ".fmu"))
+        md = read_model_description(path)
+        vrs[inst["name"]] = {v.name: v.valueReference for v in md.modelVariables}
+        types[inst["name"]] = {v.name: v.type for v in md.modelVariables}
+        index[inst["name"]] = ex.add_local_slave(CosimLocalSlave(fmu_path=path, instance_name=inst["name"]))
+        for pname, value in inst["parameters"]:
+            i, vr, ty = index[inst["name"]], vrs[inst["name"]][pname], types[inst["name"]][pname]
+            if ty == "Real":
+                ok = ex.real_initial_value(i, vr, float(value))
+            elif ty == "Boolean":
+                ok = ex.boolean_initial_value(i, vr, value != 0)
+            else:
+                ok = ex.integer_initial_value(i, vr, int(value))
+            assert ok, f"libcosim refused {inst['name']}.{pname} = {value}"
+    for c in setup["connections"]:
+        ex.connect_real_variables(index[c["from"]], vrs[c["from"]][c["output"]], index[c["to"]], vrs[c["to"]][c["input"]])
+    manip = CosimManipulator.create_override()
+    ex.add_manipulator(manip)
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    ctrls = [c["name"] for c in setup["instances"] if c["model"] == "GpcMod"]
+    loops = len(ctrls)
+    w = [col(rows, "w", i, loops) for i in range(loops)]
+    y_native = [col(rows, "y", i, loops) for i in range(loops)]
+    u_native = [col(rows, "u", i, loops) for i in range(loops)]
+    dev = 0.0
+    for k in range(len(rows)):
+        for i, cname in enumerate(ctrls):
+            manip.slave_real_values(index[cname], [vrs[cname]["w"]], [float(w[i][k])])
+        assert ex.step(), f"libcosim step {k} failed"
+        for i, cname in enumerate(ctrls):
+            # After step k the controller has sampled y(t_k) (libcosim
+            # transfers the plant's new output before the next step) and
+            # output u(t_k), which the plant applies over the next step.
+            y, u = obs.last_real_values(index[cname], [vrs[cname]["y"], vrs[cname]["u"]])
+            dev = max(dev, abs(u - u_native[i][k]), abs(y - y_native[i][k]))
+    check(f"{name}: libcosim vs gpcmod simulate (delayed)", dev)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--gpcmod", default="target/release/gpcmod")
+    ap.add_argument("--fmus", default="target/fmu")
+    ap.add_argument("--work", default="target/fmu-check")
+    a = ap.parse_args()
+    a.work = os.path.abspath(a.work)
+    a.fmus = os.path.abspath(a.fmus)
+    os.makedirs(a.work, exist_ok=True)
+    validate(a.fmus)
+    simulate_alone(a.gpcmod, a.fmus, a.work)
+    fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
+    fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
+    libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
+    libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
+    print("all FMU checks passed")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
