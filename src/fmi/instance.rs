@@ -358,8 +358,12 @@ impl Instance {
     /// `fmi2Get{Real,Integer,Boolean}`: `access` is "Real", "Integer" or
     /// "Boolean"; values are returned as f64.
     pub fn get(&mut self, access: &str, vrs: &[u32], out: &mut [f64]) -> Status {
-        let function = format!("fmi2Get{access}");
-        if let Err(s) = self.check(Call::Get, &function) {
+        let function = match access {
+            "Real" => "fmi2GetReal",
+            "Integer" => "fmi2GetInteger",
+            _ => "fmi2GetBoolean",
+        };
+        if let Err(s) = self.check(Call::Get, function) {
             return s;
         }
         if self.state == FmuState::InitializationMode && self.runtime.is_none() {
@@ -369,7 +373,7 @@ impl Instance {
             }
         }
         for (i, vr) in vrs.iter().enumerate() {
-            if let Err(s) = self.variable_for(*vr, access, &function) {
+            if let Err(s) = self.variable_for(*vr, access, function) {
                 return s;
             }
             out[i] = self.values.get(*vr);
@@ -383,16 +387,19 @@ impl Instance {
     /// table (finite, range, integral, enumeration item); tunable changes
     /// while stepping are applied to the model at once. All or nothing.
     pub fn set(&mut self, access: &str, vrs: &[u32], vals: &[f64]) -> Status {
-        let function = format!("fmi2Set{access}");
-        if let Err(s) = self.check(Call::Set, &function) {
+        let function = match access {
+            "Real" => "fmi2SetReal",
+            "Integer" => "fmi2SetInteger",
+            _ => "fmi2SetBoolean",
+        };
+        if let Err(s) = self.check(Call::Set, function) {
             return s;
         }
         let stepping = self.state == FmuState::StepComplete;
-        let mut values = self.values.clone();
         let mut structural = false;
         let mut tunable = false;
         for (vr, x) in vrs.iter().zip(vals) {
-            let v = match self.variable_for(*vr, access, &function) {
+            let v = match self.variable_for(*vr, access, function) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
@@ -417,9 +424,12 @@ impl Instance {
             if let Err(e) = v.check(*x, &spec.enums) {
                 return self.error(format!("{function}: {e}"));
             }
-            values.set(*vr, *x);
         }
         if stepping && tunable {
+            let mut values = self.values.clone();
+            for (vr, x) in vrs.iter().zip(vals) {
+                values.set(*vr, *x);
+            }
             let rt = self
                 .runtime
                 .as_mut()
@@ -432,11 +442,13 @@ impl Instance {
             }
             self.runtime = Some(probe);
         }
+        for (vr, x) in vrs.iter().zip(vals) {
+            self.values.set(*vr, *x);
+        }
         if self.state == FmuState::InitializationMode && (structural || tunable) {
             // Rebuilt at the next output read or at fmi2ExitInitializationMode.
             self.runtime = None;
         }
-        self.values = values;
         Status::Ok
     }
 
@@ -470,14 +482,14 @@ impl Instance {
             .runtime
             .as_mut()
             .expect("a stepping instance has a model");
-        let mut values = self.values.clone();
-        let result = rt.do_step(&mut values, t, dt, &mut events);
+        // The models check the step before they change anything, so a
+        // refused step leaves the outputs as they were.
+        let result = rt.do_step(&mut self.values, t, dt, &mut events);
         for e in events {
             self.event(e);
         }
         match result {
             Ok(()) => {
-                self.values = values;
                 self.time = t + dt;
                 Status::Ok
             }

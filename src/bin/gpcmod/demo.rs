@@ -6,6 +6,7 @@ use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, Arx
 use crate::sim_cmd;
 use clap::Args;
 use gpcmod::closed_loop::simulate;
+use gpcmod::fmi::master::Algorithm;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use gpcmod::plant::hydraulic_linear::Link;
@@ -24,7 +25,45 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     plants(args)?;
     closed_loop(args)?;
     mod_headline(args)?;
+    fmus(args)?;
     open_vs_closed()
+}
+
+/// The three FMUs, and the headline MOD loop run through them by the Rust
+/// master over the C ABI.
+fn fmus(args: &DemoArgs) -> Result<()> {
+    println!("\n== FMI 2.0 Co-Simulation FMUs ==");
+    let dir = args.out.join("fmu");
+    for p in crate::fmu_cmd::build(&dir, None)? {
+        println!("  wrote {}", p.display());
+    }
+    // Load the binary the FMU ships, as a master would after unzipping it.
+    let binary = crate::fmu_cmd::extract_binary(
+        &dir.join("GpcMod.fmu"),
+        &std::env::temp_dir().join(format!("gpcmod-demo-{}", std::process::id())),
+    )?;
+    for algorithm in [Algorithm::GaussSeidel, Algorithm::Jacobi] {
+        let name = match algorithm {
+            Algorithm::GaussSeidel => "fig6.4-B",
+            // The 2-mode headline loop does not survive the extra step of delay; the 1-mode one does.
+            Algorithm::Jacobi => "fig6.12-A",
+        };
+        let d = crate::fmu_cmd::compare_native(name, &[], algorithm, Some(&binary))?;
+        println!(
+            "  {name} through GpcMod.fmu + FlexibleLink.fmu ({algorithm:?} master, {} samples): max |difference| of w, y, u from the native run = {:.1e} — {}",
+            d.samples,
+            d.max,
+            if d.max <= 1e-9 { "equal" } else { "DIFFERENT" }
+        );
+        if d.max > 1e-9 {
+            return Err(crate::cli_error::CliError(format!(
+                "{name}: the FMU trace differs from the native one"
+            )));
+        }
+    }
+    let _ = std::fs::remove_dir_all(binary.parent().unwrap_or(&dir));
+    println!("  (the binary was loaded from GpcMod.fmu; fmpy and libcosim masters: tools/fmu_check.py; docs/fmu.md)");
+    Ok(())
 }
 
 /// The 2-mode link started under-modelled (order 4), without and with MOD.

@@ -178,3 +178,23 @@ pub fn compare_native(
         samples: n,
     })
 }
+
+/// Extracts the binary of `fmu` (`binaries/linux64/<id>.so`) into `dir` and
+/// returns its path, so that a run loads exactly what the FMU ships.
+pub fn extract_binary(fmu: &Path, dir: &Path) -> Result<PathBuf> {
+    let file = std::fs::File::open(fmu).map_err(|e| CliError::io(fmu, e))?;
+    let z = |e: zip::result::ZipError| CliError(format!("{}: {e}", fmu.display()));
+    let mut archive = zip::ZipArchive::new(file).map_err(z)?;
+    let id = fmu
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut entry = archive
+        .by_name(&format!("binaries/linux64/{id}.so"))
+        .map_err(z)?;
+    std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
+    let out = dir.join(format!("{id}.so"));
+    let mut f = std::fs::File::create(&out).map_err(|e| CliError::io(&out, e))?;
+    std::io::copy(&mut entry, &mut f).map_err(|e| CliError::io(&out, e))?;
+    Ok(out)
+}

@@ -341,7 +341,12 @@ pub extern "C" fn fmi2GetReal(
     n: usize,
     value: *mut f64,
 ) -> Fmi2Status {
-    get_values(c, "Real", vr, n, value, |v| v)
+    with(c, |inst| {
+        let (Some(vrs), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
+            return inst.error(format!("fmi2GetReal: vr or value is NULL with nvr = {n}"));
+        };
+        inst.get("Real", vrs, out)
+    })
 }
 
 /// `fmi2GetInteger`.
@@ -395,7 +400,12 @@ pub extern "C" fn fmi2SetReal(
     n: usize,
     value: *const f64,
 ) -> Fmi2Status {
-    set_values(c, "Real", vr, n, value, |v| v)
+    with(c, |inst| {
+        let (Some(vrs), Some(vals)) = (slice(vr, n), slice(value, n)) else {
+            return inst.error(format!("fmi2SetReal: vr or value is NULL with nvr = {n}"));
+        };
+        inst.set("Real", vrs, vals)
+    })
 }
 
 /// `fmi2SetInteger`.

@@ -1,0 +1,122 @@
+//! The FMUs through the C ABI (issue targets: `fmi2DoStep` of GpcMod, order
+//! 6 / N2 20 / Nu 1, ≤ 1.2× the native adaptive step; a 10 s GpcMod +
+//! FlexibleLink loop from the Rust libloading master ≤ 10 ms).
+//!
+//! Needs the release cdylib beside the bench binary, which `cargo bench`
+//! builds (`target/release/deps/libgpcmod.so`).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
+use gpcmod::fmi::ffi::import::Library;
+use gpcmod::fmi::master::{self, Algorithm};
+use gpcmod::fmi::models::gpc_mod;
+use gpcmod::fmi::setup::cosim_setup;
+use gpcmod::gpc::GpcConfig;
+use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
+use gpcmod::plant::Plant;
+use gpcmod::rls::RlsConfig;
+use gpcmod::scenario;
+use std::hint::black_box;
+
+fn controller_config() -> AdaptiveGpcConfig {
+    AdaptiveGpcConfig {
+        h: 0.01,
+        estimator: RlsConfig {
+            order: 6,
+            p0: 1e3,
+            max_trace: 1e12,
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n1: 1,
+            n2: 20,
+            nu: 1,
+            lambda: 1e-3,
+        },
+        u_min: -50.0,
+        u_max: 50.0,
+        ..Default::default()
+    }
+}
+
+fn link() -> FlexibleLink {
+    FlexibleLink::new(&FlexibleLinkConfig::default(), 0.01).unwrap()
+}
+
+/// A square setpoint keeps the loop excited for millions of samples.
+fn setpoint(k: u64) -> f64 {
+    if (k / 300) % 2 == 0 {
+        0.1
+    } else {
+        -0.1
+    }
+}
+
+fn do_step(c: &mut Criterion) {
+    let lib = Library::load(&master::find_fresh_library().unwrap()).unwrap();
+
+    let mut ctrl = AdaptiveGpc::new(controller_config()).unwrap();
+    let mut plant = link();
+    let w = vec![0.0; 20];
+    let mut wf = w.clone();
+    let mut y = [0.0; 4];
+    let mut k = 0u64;
+    c.bench_function("native_adaptive_step_order6_n2_20_nu1", |b| {
+        b.iter(|| {
+            k += 1;
+            plant.outputs(&mut y);
+            wf.iter_mut().for_each(|x| *x = setpoint(k));
+            let s = ctrl.step(black_box(y[0]), setpoint(k), &wf).unwrap();
+            plant.step(&[s.u]).unwrap();
+        })
+    });
+
+    let spec = gpc_mod::spec();
+    let mut slave = lib.instantiate("bench", &spec.guid, None, false).unwrap();
+    let cfg = controller_config();
+    assert_eq!(slave.setup_experiment(0.0, None), 0);
+    assert_eq!(slave.enter_initialization_mode(), 0);
+    let reals = [
+        ("P0", cfg.estimator.p0),
+        ("maxTrace", cfg.estimator.max_trace),
+        ("lambda", cfg.gpc.lambda),
+        ("uMin", cfg.u_min),
+        ("uMax", cfg.u_max),
+    ];
+    for (n, v) in reals {
+        assert_eq!(slave.set_real(&[spec.vr(n)], &[v]), 0);
+    }
+    assert_eq!(
+        slave.set_integer(
+            &[spec.vr("order0"), spec.vr("N2"), spec.vr("Nu")],
+            &[6, 20, 1]
+        ),
+        0
+    );
+    assert_eq!(slave.set_boolean(&[spec.vr("modEnabled")], &[false]), 0);
+    assert_eq!(slave.exit_initialization_mode(), 0);
+    let (w_vr, y_vr, u_vr) = (spec.vr("w"), spec.vr("y"), spec.vr("u"));
+    let mut plant = link();
+    let mut u = [0.0];
+    let mut k = 0u64;
+    c.bench_function("fmi2DoStep_gpcmod_order6_n2_20_nu1", |b| {
+        b.iter(|| {
+            plant.outputs(&mut y);
+            slave.set_real(&[w_vr, y_vr], &[setpoint(k), black_box(y[0])]);
+            slave.do_step(k as f64 * 0.01, 0.01);
+            slave.get_real(&[u_vr], &mut u);
+            plant.step(&u).unwrap();
+            k += 1;
+        })
+    });
+    drop(slave);
+
+    let s = scenario::find("fig6.4-B").unwrap();
+    let setup = cosim_setup(&s.config).unwrap();
+    c.bench_function("fmi_closed_loop_gpcmod_flexible_link_10s", |b| {
+        b.iter(|| master::run(&lib, &setup, &s.config, Algorithm::GaussSeidel).unwrap())
+    });
+}
+
+criterion_group!(benches, do_step);
+criterion_main!(benches);
