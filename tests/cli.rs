@@ -377,3 +377,80 @@ fn compare_runs_every_method_and_reports_the_table() {
     fails_naming(&["compare", "fig6.4-B", "--methods", "mod,magic"], "magic");
     fails_naming(&["compare", "fig6.4-B", "--methods", "aud"], "aud");
 }
+
+#[test]
+fn fmu_build_writes_three_complete_fmus() {
+    let lib = gpcmod::fmi::master::find_fresh_library().unwrap();
+    let dir = std::env::temp_dir().join(format!("gpcmod-fmu-build-{}", std::process::id()));
+    let out = gpcmod(&[
+        "fmu",
+        "build",
+        "--out",
+        dir.to_str().unwrap(),
+        "--library",
+        lib.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for id in ["GpcMod", "FlexibleLink", "HydraulicArm"] {
+        let f = std::fs::File::open(dir.join(format!("{id}.fmu"))).unwrap();
+        let mut z = zip::ZipArchive::new(f).unwrap();
+        let mut names: Vec<String> = z.file_names().map(String::from).collect();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                "binaries/linux64/".to_string() + id + ".so",
+                "documentation/index.html".into(),
+                "modelDescription.xml".into()
+            ]
+        );
+        let mut xml = String::new();
+        std::io::Read::read_to_string(&mut z.by_name("modelDescription.xml").unwrap(), &mut xml)
+            .unwrap();
+        let spec = (gpcmod::fmi::models::by_identifier(id).unwrap().spec)();
+        assert!(xml.contains(&spec.guid) && xml.contains(&format!("modelIdentifier=\"{id}\"")));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn fmu_build_without_a_library_fails_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-fmu-nolib-{}", std::process::id()));
+    fails_naming(
+        &[
+            "fmu",
+            "build",
+            "--out",
+            dir.to_str().unwrap(),
+            "--library",
+            "/nonexistent/libgpcmod.so",
+        ],
+        "/nonexistent/libgpcmod.so",
+    );
+    assert!(!dir.join("GpcMod.fmu").exists());
+}
+
+#[test]
+fn fmu_setup_names_instances_and_refuses_what_the_fmus_cannot_do() {
+    let v = json(&["fmu", "setup", "fig6.18-A"]);
+    let names: Vec<&str> = v["instances"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["controller1", "controller2", "plant"]);
+    assert_eq!(v["connections"].as_array().unwrap().len(), 4);
+    fails_naming(
+        &["fmu", "setup", "fig6.4-B", "--set", "noise.std=0.01"],
+        "noise",
+    );
+    fails_naming(
+        &["fmu", "setup", "fig6.4-B", "--set", "gpc.preview=true"],
+        "preview",
+    );
+}

@@ -5,9 +5,9 @@
    controller against the measurement recorded in a native closed-loop run
    (its u must reproduce the native u, one step later in fmpy's output grid).
 3. A plain fmpy-API master (FMU2Slave, controller then plant: Gauss-Seidel)
-   against `gpcmod simulate --set sim.exchange=immediate`.
+   against `gpcmod simulate --exchange immediate`.
 4. libcosimpy (libcosim's fixed-step algorithm: step all, then exchange,
-   i.e. Jacobi) against `gpcmod simulate --set sim.exchange=delayed`: the
+   i.e. Jacobi) against `gpcmod simulate --exchange delayed`: the
    flexible link with one controller and the hydraulic arm with two.
 
 Every comparison asserts max |difference| <= 1e-9 on w, y, u.
@@ -27,7 +27,7 @@ TOL = 1e-9
 
 def native_trace(gpcmod, name, exchange, work):
     out = os.path.join(work, f"native-{name}-{exchange}")
-    subprocess.run([gpcmod, "simulate", name, "--set", f"sim.exchange={exchange}", "--out", out],
+    subprocess.run([gpcmod, "simulate", name, "--exchange", exchange, "--out", out],
                    check=True, stdout=subprocess.DEVNULL)
     with open(os.path.join(out, "trace.csv"), newline="") as f:
         rows = list(csv.DictReader(f))

@@ -206,9 +206,10 @@ pub fn max_deviation(
     worst
 }
 
-/// The shared library beside the running executable: `target/<profile>/deps/`
-/// for tests and benches (cargo builds the cdylib there too), else
-/// `target/<profile>/` for the `gpcmod` binary.
+/// The shared library beside the running executable, or in `deps/` below
+/// it: `target/<profile>/libgpcmod.so` for the `gpcmod` binary after
+/// `cargo build`, `target/<profile>/deps/` for tests and benches (cargo
+/// builds the cdylib there, and only there, for `cargo test`/`bench`).
 pub fn find_library() -> Option<std::path::PathBuf> {
     let exe = std::env::current_exe().ok()?;
     let name = format!(
@@ -216,11 +217,14 @@ pub fn find_library() -> Option<std::path::PathBuf> {
         std::env::consts::DLL_PREFIX,
         std::env::consts::DLL_SUFFIX
     );
-    exe.ancestors()
-        .skip(1)
-        .take(2)
-        .map(|d| d.join(&name))
-        .find(|p| p.exists())
+    let dir = exe.parent()?;
+    // The newest of the candidates: a `cargo test` after a `cargo build`
+    // refreshes only the copy in deps/.
+    [dir.join(&name), dir.join("deps").join(&name)]
+        .into_iter()
+        .filter_map(|p| Some((std::fs::metadata(&p).ok()?.modified().ok()?, p)))
+        .max_by_key(|(t, _)| *t)
+        .map(|(_, p)| p)
 }
 
 /// [`find_library`], refusing a library older than the crate's `rlib`

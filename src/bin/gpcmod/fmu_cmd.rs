@@ -87,7 +87,7 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
             };
             let d = compare_native(&a.name, &a.sets, algorithm, a.library.as_deref())?;
             println!(
-                "{}: {} samples through the FMUs ({algorithm:?} master) — max |difference| of w, y, u from `gpcmod simulate --set sim.exchange={}`: {d:.3e}",
+                "{}: {} samples through the FMUs ({algorithm:?} master) — max |difference| of w, y, u from `gpcmod simulate --exchange {}`: {d:.3e}",
                 a.name,
                 d.samples,
                 if algorithm == Algorithm::Jacobi { "delayed" } else { "immediate" },

@@ -22,6 +22,12 @@ pub struct SimulateArgs {
     /// Duration [s] (same as --set sim.duration=S).
     #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
+    /// When u reaches the plant: `immediate` (u(t) over [t, t+h), as a
+    /// Gauss-Seidel co-simulation master) or `delayed` (one step later, as a
+    /// master that steps every FMU and then exchanges, e.g. libcosim).
+    /// Same as --set sim.exchange=….
+    #[arg(long, value_name = "immediate|delayed")]
+    exchange: Option<String>,
     /// Output directory: trace.csv, summary.json, plot.svg.
     #[arg(long)]
     out: PathBuf,
@@ -92,7 +98,11 @@ pub fn meets(e: Expectation, s: &Summary) -> bool {
 }
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
-    let s = configure(&a.name, &a.sets, a.duration)?;
+    let mut sets = a.sets.clone();
+    if let Some(e) = &a.exchange {
+        sets.push(format!("sim.exchange={e}"));
+    }
+    let s = configure(&a.name, &sets, a.duration)?;
     let outcome = simulate(&s.config)?;
     write_outputs(&s, &outcome, &a.out)?;
     let m = &outcome.summary;
