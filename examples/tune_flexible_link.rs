@@ -7,11 +7,7 @@ use gpcmod::closed_loop::simulate;
 use gpcmod::scenario::{builtin, set, Expectation};
 
 fn matches(e: Expectation, diverged: bool, rms: f64) -> bool {
-    match e {
-        Expectation::Tracks { rms_bound } => !diverged && rms < rms_bound,
-        Expectation::Diverges => diverged,
-        Expectation::FailsToTrack { rms_min } => !diverged && rms > rms_min,
-    }
+    e.holds(diverged, rms)
 }
 
 fn main() {

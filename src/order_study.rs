@@ -131,7 +131,15 @@ pub struct OpenLoopStudy {
     u_min: f64,
     u_max: f64,
     twin: Option<TwinId>,
+    /// Samples (y, delayed u) waiting for the RLS bank's next block.
+    pending: Vec<(f64, f64)>,
+    /// Per-order PLS over the last block.
+    pls_trace: Vec<Vec<f64>>,
+    threads: usize,
 }
+
+/// Samples per block of the parallel RLS bank.
+const BLOCK: usize = 1024;
 
 /// Identification of the ARX twin alongside the study.
 struct TwinId {
@@ -196,12 +204,15 @@ impl OpenLoopStudy {
             every,
             u_min: f64::INFINITY,
             u_max: f64::NEG_INFINITY,
+            pending: Vec::new(),
+            pls_trace: vec![vec![]; cfg.n_max - cfg.n_min + 1],
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
         })
     }
 
     /// Samples so far.
     pub fn samples(&self) -> usize {
-        self.samples
+        self.samples + self.pending.len()
     }
 
     /// Feeds y(t) and u(t).
@@ -212,10 +223,6 @@ impl OpenLoopStudy {
         if !self.delay_line.is_empty() {
             self.delay_line.rotate_right(1);
             std::mem::swap(&mut u, &mut self.delay_line[0]);
-        }
-        match &mut self.engine {
-            Engine::Bank(b) => b.update(y, u)?,
-            Engine::Aud(a) => a.update(y, u)?,
         }
         if let Some(t) = self.twin.as_mut() {
             let e = t.rls.update(y, u)?.error;
@@ -233,20 +240,62 @@ impl OpenLoopStudy {
             t.u_mean += du / t.n;
             t.u_m2 += du * (u - t.u_mean);
         }
+        match &mut self.engine {
+            Engine::Bank(_) => {
+                // The orders run in parallel over blocks of samples.
+                self.pending.push((y, u));
+                if self.pending.len() == BLOCK {
+                    self.flush()?;
+                }
+            }
+            Engine::Aud(a) => {
+                a.update(y, u)?;
+                self.record(None);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the RLS bank over the pending block and does the per-sample
+    /// bookkeeping with its PLS trajectories.
+    fn flush(&mut self) -> Result<()> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let pending = std::mem::take(&mut self.pending);
+        let (ys, us): (Vec<f64>, Vec<f64>) = pending.iter().copied().unzip();
+        if let Engine::Bank(b) = &mut self.engine {
+            b.update_block(&ys, &us, Some(&mut self.pls_trace), self.threads)?;
+        }
+        for k in 0..ys.len() {
+            self.record(Some(k));
+        }
+        self.pending = pending;
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// One sample's bookkeeping: J at `at` and the thinned J(t) history.
+    /// `block_index`: the sample's place in the bank's last block (its J
+    /// comes from the PLS trajectories); `None`: J is the engine's now.
+    fn record(&mut self, block_index: Option<usize>) {
+        let j = |s: &Self| match block_index {
+            Some(k) => s.pls_trace.iter().map(|t| t[k]).collect(),
+            None => s.j_now(),
+        };
         self.samples += 1;
         if self.samples == self.cfg.at {
-            self.j_at = Some(self.j_now());
+            self.j_at = Some(j(self));
         }
         if self.samples % self.every == 0 {
-            let j = self.j_now();
-            self.history.push((self.samples, j));
+            let jv = j(self);
+            self.history.push((self.samples, jv));
             if self.history.len() > 4 * self.cfg.history_points.max(1) {
                 // Unknown length: thin the history to keep memory bounded.
                 self.history = self.history.iter().step_by(2).cloned().collect();
                 self.every *= 2;
             }
         }
-        Ok(())
     }
 
     /// The ARX twin identified so far (with `twin_order` set): its model at
@@ -303,7 +352,8 @@ impl OpenLoopStudy {
 
     /// Ends the study. Errors if there were fewer samples than `at` or than
     /// the largest order needs, or if the input never changed.
-    pub fn finish(self) -> Result<StudyResult> {
+    pub fn finish(mut self) -> Result<StudyResult> {
+        self.flush()?;
         let needed = self.cfg.at.max(4 * self.cfg.n_max + 1);
         if self.samples < needed {
             return Err(Error::invalid("samples", self.samples, format!("too few: the study needs at least {needed} (--at {} and 4 × the largest order + 1)", self.cfg.at)));

@@ -20,8 +20,10 @@
 //! like λ⁻ᵗ and the next excitation blows θ up (peers reach 1e224 and NaN on
 //! all-zero data). After every update, if tr P exceeds `max_trace`, P is
 //! scaled down to trace `max_trace`; forgetting thus stops acting in the
-//! directions the data do not excite instead of inflating them. P is kept
-//! exactly symmetric (only the upper triangle is computed).
+//! directions the data do not excite instead of inflating them. P is
+//! exactly symmetric by construction: only its upper triangle is stored
+//! and updated (Pφ is formed from it with one pass of fused dot/axpy
+//! kernels); [`Rls::covariance`] mirrors it.
 //!
 //! **Loss of positive definiteness.** Over long runs on collinear data
 //! (slowly varying signals make past outputs nearly equal) P becomes so
@@ -200,9 +202,23 @@ impl Rls {
         &self.theta[self.n..]
     }
 
-    /// Covariance P (row-major, 2n × 2n).
-    pub fn covariance(&self) -> &[f64] {
-        &self.p
+    /// Covariance P (row-major, 2n × 2n, symmetric).
+    pub fn covariance(&self) -> Vec<f64> {
+        let d = 2 * self.n;
+        let mut full = self.p.clone();
+        for i in 1..d {
+            for j in 0..i {
+                full[i * d + j] = self.p[j * d + i];
+            }
+        }
+        full
+    }
+
+    /// P_ij from the stored upper triangle.
+    fn p_at(&self, i: usize, j: usize) -> f64 {
+        let d = 2 * self.n;
+        let (r, c) = if i <= j { (i, j) } else { (j, i) };
+        self.p[r * d + c]
     }
 
     /// tr P.
@@ -280,8 +296,7 @@ impl Rls {
         }
         let inv_lambda = 1.0 / self.cfg.forgetting;
         let mut trace = 0.0;
-        // Upper triangle row by row (contiguous, vectorisable), then mirrored,
-        // so that P stays exactly symmetric.
+        // The upper triangle, row by row (contiguous, vectorisable).
         for i in 0..d {
             let ki = k * self.p_phi[i];
             let row = &mut self.p[i * d + i..(i + 1) * d];
@@ -289,11 +304,6 @@ impl Rls {
                 *pij = (*pij - ki * phj) * inv_lambda;
             }
             trace += self.p[i * d + i];
-        }
-        for i in 1..d {
-            for j in 0..i {
-                self.p[i * d + j] = self.p[j * d + i];
-            }
         }
         let trace_limited = trace > self.cfg.max_trace;
         if trace_limited {
@@ -320,17 +330,25 @@ impl Rls {
         })
     }
 
-    /// Pφ into the scratch vector; returns φᵀPφ.
+    /// Pφ into the scratch vector from the upper triangle; returns φᵀPφ.
+    /// Row i contributes P_ii φ_i + Σ_{j>i} P_ij φ_j to (Pφ)_i (a dot
+    /// product) and P_ij φ_i to every (Pφ)_j, j > i (an axpy), both over
+    /// the same contiguous slice.
     fn p_times_phi(&mut self) -> f64 {
         let d = 2 * self.n;
-        let mut s = 0.0;
+        self.p_phi.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..d {
-            let row = &self.p[i * d..(i + 1) * d];
-            let v: f64 = row.iter().zip(&self.phi).map(|(a, b)| a * b).sum();
-            self.p_phi[i] = v;
-            s += self.phi[i] * v;
+            let row = &self.p[i * d + i..(i + 1) * d];
+            let phi_i = self.phi[i];
+            let dot = dot_axpy(
+                &row[1..],
+                &self.phi[i + 1..],
+                &mut self.p_phi[i + 1..],
+                phi_i,
+            );
+            self.p_phi[i] += row[0] * phi_i + dot;
         }
-        s
+        dot4(&self.phi, &self.p_phi)
     }
 
     /// Changes the tuning (α, γ, ΔT, forgetting, P₀, tr P bound) between
@@ -389,7 +407,7 @@ impl Rls {
         }
         let (old, new) = (self.n, order);
         let keep = old.min(new);
-        let (d_old, d_new) = (2 * old, 2 * new);
+        let d_new = 2 * new;
         // Index of coefficient (block, lag) in a θ of order m.
         let idx = |m: usize, block: usize, lag: usize| block * m + lag;
         let mut theta = vec![0.0; d_new];
@@ -405,7 +423,7 @@ impl Rls {
                 for block2 in 0..2 {
                     for lag2 in 0..keep {
                         p[idx(new, block, lag) * d_new + idx(new, block2, lag2)] =
-                            self.p[idx(old, block, lag) * d_old + idx(old, block2, lag2)];
+                            self.p_at(idx(old, block, lag), idx(old, block2, lag2));
                     }
                 }
             }
@@ -441,4 +459,45 @@ impl crate::snapshot::Restore for Rls {
         r.f64s_into("estimator.regressor", &mut self.phi)?;
         Ok(())
     }
+}
+
+/// Σ aᵢbᵢ with four independent partial sums (instruction-level parallelism;
+/// a single running sum is one long dependency chain).
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a4, b4) = (a[..n].chunks_exact(4), b[..n].chunks_exact(4));
+    let (ra, rb) = (a4.remainder(), b4.remainder());
+    let mut acc = [0.0f64; 4];
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Returns Σ rowⱼ xⱼ and adds `scale`·rowⱼ to outⱼ, in one pass.
+fn dot_axpy(row: &[f64], x: &[f64], out: &mut [f64], scale: f64) -> f64 {
+    let n = row.len();
+    let (r4, x4, o4) = (
+        row.chunks_exact(4),
+        x[..n].chunks_exact(4),
+        out[..n].chunks_exact_mut(4),
+    );
+    let (rr, xr) = (r4.remainder(), x4.remainder());
+    let mut acc = [0.0f64; 4];
+    for ((r, x), o) in r4.zip(x4).zip(o4) {
+        for l in 0..4 {
+            acc[l] += r[l] * x[l];
+            o[l] += scale * r[l];
+        }
+    }
+    let done = n - rr.len();
+    let mut tail = 0.0;
+    for (j, (r, x)) in rr.iter().zip(xr).enumerate() {
+        tail += r * x;
+        out[done + j] += scale * r;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }

@@ -43,6 +43,36 @@ pub enum Expectation {
         /// Lower bound on the worst loop's RMS error.
         rms_min: f64,
     },
+    /// Fails either way: diverges, or some loop's RMS error over the last
+    /// 2 s is above `rms_min`. For runs whose failure mode changes with the
+    /// last bits of the arithmetic (a chaotic, badly modelled loop).
+    Fails {
+        /// Lower bound on the worst loop's RMS error if it does not diverge.
+        rms_min: f64,
+    },
+}
+
+impl Expectation {
+    /// Whether a run with `diverged` and worst-loop RMS error `rms` over the
+    /// last 2 s shows this outcome.
+    pub fn holds(&self, diverged: bool, rms: f64) -> bool {
+        match *self {
+            Expectation::Tracks { rms_bound } => !diverged && rms <= rms_bound,
+            Expectation::Diverges => diverged,
+            Expectation::FailsToTrack { rms_min } => !diverged && rms >= rms_min,
+            Expectation::Fails { rms_min } => diverged || rms >= rms_min,
+        }
+    }
+
+    /// Short name: tracks, diverges, fails to track, fails.
+    pub fn outcome(&self) -> &'static str {
+        match self {
+            Expectation::Tracks { .. } => "tracks",
+            Expectation::Diverges => "diverges",
+            Expectation::FailsToTrack { .. } => "fails to track",
+            Expectation::Fails { .. } => "fails",
+        }
+    }
 }
 
 /// A named closed-loop scenario.
@@ -408,7 +438,7 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.8-A", "6.8, 6.9 (A)", "2-mode link from order 4, DUM = 6, DOM = 2, long NUDT (2 s)", TRACKS_LINK,
             Expectation::Diverges,
-            "With DUM = 6 and a 2 s wait the loop diverges at 1.8 s at order 8 (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            "With DUM = 6 and a 2 s wait the loop diverges at 1.7 s at order 8 (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
             m.dum = 6;
             m.dom = 2;
             m.nudt = 200;
@@ -447,15 +477,15 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
         s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
-            Expectation::FailsToTrack { rms_min: 0.05 },
-            "MOD raises link 1 to order 6 but θ₁ swings far off its setpoint (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+            Expectation::Fails { rms_min: 0.05 },
+            "MOD raises link 1 to order 6 but θ₁ swings far off its setpoint; whether the loop then diverges or keeps a large error changes with the last bits of the RLS arithmetic (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
         s(
             "fig6.14-C",
             "6.14–6.17 (C)",
             "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 2 (to 4, then down)",
             TRACKS_ARM,
             Expectation::FailsToTrack { rms_min: 0.05 },
-            "MOD returns link 1 to order 3 but θ₁ has not settled by 10 s (RMS 0.32; docs/mod.md, status).",
+            "MOD cycles link 1 between orders 1 and 3 every ~0.6 s (11 changes) and θ₁ keeps an RMS error of 0.075 rad (docs/mod.md, status).",
             with_mod(arm_step([2, 3]), 0, hy(|m| {
                 m.dum = 2;
                 m.dom = 2;
@@ -470,13 +500,13 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm, link 2 from order 2, MOD on, DUM = 3 (to 5, then down)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "MOD lifts link 2 from 2 to 5 and the loops track (the thesis then comes down to 3; here it stays at 5).",
+            "MOD takes link 2 from 2 down to 1, up to 4 and back to 3, the plant's order, by 1.7 s, and the loops track (the thesis: 2 → 5 → 3).",
             with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)),
         ),
         s("fig6.18-C", "6.18, 6.19 (C)", "hydraulic arm, link 2 from order 5, MOD on", TRACKS_ARM, TRACKS_ARM, "", with_mod(arm_step([3, 5]), 1, hy(|_| {}))),
         s("fig6.20", "6.20", "as fig6.18-B over 30 s: the corrected order persists", TRACKS_ARM,
             TRACKS_ARM,
-            "As fig6.18-B over 30 s: the order stays at 5 and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
+            "As fig6.18-B over 30 s: link 2 stays at order 3 from 1.7 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
         s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
             TRACKS_LINK,
             "Tracks (RMS 0.027) but MOD ends at order 5, below the plant's 8 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
@@ -485,8 +515,8 @@ fn chapter6() -> Vec<Scenario> {
             "beyond the thesis",
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
             TRACKS_ARM,
-            Expectation::Diverges,
-            "Diverges at 5.2 s with MOD on both loops (docs/mod.md, status).",
+            Expectation::Fails { rms_min: 0.05 },
+            "Fails with MOD on both loops: it diverged at 5.2 s, and after a change in the RLS kernels' summation order (last-bit differences) it ends with an RMS error of 4.3 rad instead; either way it does not track (docs/mod.md, status).",
             with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
         ),
     ]

@@ -2,7 +2,7 @@
 //! differs from the thesis the scenario says why (docs/thesis-errata.md, S*).
 
 use gpcmod::closed_loop::simulate;
-use gpcmod::scenario::{builtin, find, set, Expectation};
+use gpcmod::scenario::{builtin, find, set};
 
 #[test]
 fn every_scenario_shows_its_stated_outcome() {
@@ -10,11 +10,7 @@ fn every_scenario_shows_its_stated_outcome() {
     for s in builtin() {
         let o = simulate(&s.config).unwrap();
         let m = &o.summary;
-        let ok = match s.ours {
-            Expectation::Tracks { rms_bound } => !m.diverged && m.rms_error_last_2s <= rms_bound,
-            Expectation::Diverges => m.diverged,
-            Expectation::FailsToTrack { rms_min } => !m.diverged && m.rms_error_last_2s >= rms_min,
-        };
+        let ok = s.ours.holds(m.diverged, m.rms_error_last_2s);
         if !ok {
             failures.push(format!(
                 "{}: expected {:?}, got diverged={} rms={:e}",

@@ -52,11 +52,7 @@ pub fn list() -> Result<()> {
     let all = scenario::builtin();
     let width = all.iter().map(|s| s.name.len()).max().unwrap_or(8);
     for s in &all {
-        let outcome = |e: &Expectation| match e {
-            Expectation::Tracks { .. } => "tracks",
-            Expectation::Diverges => "diverges",
-            Expectation::FailsToTrack { .. } => "fails to track",
-        };
+        let outcome = |e: &Expectation| e.outcome();
         let differs = if outcome(&s.thesis) != outcome(&s.ours) {
             format!(
                 " [thesis: {}; here: {}]",
@@ -90,11 +86,7 @@ struct SummaryJson<'a> {
 
 /// Whether a run shows the outcome `e`.
 pub fn meets(e: Expectation, s: &Summary) -> bool {
-    match e {
-        Expectation::Tracks { rms_bound } => !s.diverged && s.rms_error_last_2s <= rms_bound,
-        Expectation::Diverges => s.diverged,
-        Expectation::FailsToTrack { rms_min } => !s.diverged && s.rms_error_last_2s >= rms_min,
-    }
+    e.holds(s.diverged, s.rms_error_last_2s)
 }
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
