@@ -149,3 +149,41 @@ fn aud_windup_guard_holds_on_all_zero_data() {
     assert_relative_eq!(th[0], -0.5, epsilon = 1e-6);
     assert_relative_eq!(th[1], 2.0, epsilon = 1e-6);
 }
+
+#[test]
+fn the_parallel_block_update_equals_sample_by_sample_updates_bit_for_bit() {
+    let d = data(0.01);
+    let (ys, us): (Vec<f64>, Vec<f64>) = d.iter().copied().unzip();
+    let mut serial = RlsBank::new(1, 12, 0.999, 1000.0).unwrap();
+    let mut pls_serial = vec![vec![]; 12];
+    for (y, u) in &d {
+        serial.update(*y, *u).unwrap();
+        for (i, c) in serial.criteria().iter().enumerate() {
+            pls_serial[i].push(c.pls);
+        }
+    }
+    for threads in [1, 2, 3] {
+        let mut block = RlsBank::new(1, 12, 0.999, 1000.0).unwrap();
+        let mut traces = vec![vec![]; 12];
+        let mut pls_block = vec![vec![]; 12];
+        for (yc, uc) in ys.chunks(300).zip(us.chunks(300)) {
+            block
+                .update_block(yc, uc, Some(&mut traces), threads)
+                .unwrap();
+            for (p, t) in pls_block.iter_mut().zip(&traces) {
+                p.extend_from_slice(t);
+            }
+        }
+        assert_eq!(pls_block, pls_serial, "{threads} threads");
+        for k in 1..=12 {
+            assert_eq!(
+                block.estimator(k).unwrap().theta(),
+                serial.estimator(k).unwrap().theta()
+            );
+        }
+        let (a, b) = (block.criteria(), serial.criteria());
+        assert!(a.iter().zip(&b).all(
+            |(x, y)| x.loss.to_bits() == y.loss.to_bits() && x.aic.to_bits() == y.aic.to_bits()
+        ));
+    }
+}
