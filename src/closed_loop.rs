@@ -192,11 +192,30 @@ pub struct LoopSpec {
     pub input_scale: f64,
 }
 
+/// What computes the candidate orders' losses for an [`OrderSelector`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SelectorEngine {
+    /// A bank of RLS estimators, one per order; the controller switches to
+    /// the estimator (θ and P) of the order picked. Default.
+    #[default]
+    Bank,
+    /// One Niu–Fisher augmented-UD recursion for all orders; the controller
+    /// resizes its own estimator to the order picked (AUD's order-k model
+    /// lags by n_max − k samples, so it only decides the order). No
+    /// decision before 2·n_max + 1 samples (the largest order's
+    /// least-squares problem is underdetermined before). PLS needs a-priori
+    /// errors, which AUD has not: AIC, BIC or FPE only.
+    Aud,
+}
+
 /// A criterion-based order selector (the methods MOD is compared with).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct OrderSelector {
     /// PLS, AIC, BIC or FPE.
     pub criterion: crate::order_criteria::Criterion,
+    /// RLS bank or AUD.
+    pub engine: SelectorEngine,
     /// Smallest candidate order.
     pub n_min: usize,
     /// Largest candidate order.
@@ -327,6 +346,15 @@ impl ClosedLoopConfig {
                 ));
             }
             if let Some(sel) = l.selector {
+                if sel.engine == SelectorEngine::Aud
+                    && sel.criterion == crate::order_criteria::Criterion::Pls
+                {
+                    return Err(Error::invalid(
+                        "selector",
+                        "aud + pls",
+                        "AUD has no a-priori errors: use AIC, BIC or FPE with it",
+                    ));
+                }
                 if sel.n_min == 0 || sel.n_min > sel.n_max || sel.every == 0 {
                     return Err(Error::invalid(
                         "selector",
@@ -424,10 +452,16 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
     let mut plant = cfg.plant.build()?;
     let h = cfg.plant.h();
     let mut changes: Vec<Vec<OrderChange>> = vec![vec![]; cfg.loops.len()];
-    let mut banks: Vec<Option<crate::order_criteria::RlsBank>> =
-        Vec::with_capacity(cfg.loops.len());
+    let mut banks: Vec<Option<SelectorState>> = Vec::with_capacity(cfg.loops.len());
     for (i, l) in cfg.loops.iter().enumerate() {
         banks.push(match l.selector {
+            Some(sel) if sel.engine == SelectorEngine::Aud => {
+                Some(SelectorState::Aud(crate::aud::Aud::new(
+                    sel.n_max,
+                    l.controller.estimator.forgetting,
+                    l.controller.estimator.p0,
+                )?))
+            }
             Some(sel) => {
                 // Every member starts from its own order's initial model, like the controller.
                 let members = (sel.n_min..=sel.n_max)
@@ -440,11 +474,13 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                         })
                     })
                     .collect::<Result<Vec<_>>>()?;
-                Some(crate::order_criteria::RlsBank::from_estimators(
-                    sel.n_min,
-                    l.controller.estimator.forgetting,
-                    members,
-                )?)
+                Some(SelectorState::Bank(
+                    crate::order_criteria::RlsBank::from_estimators(
+                        sel.n_min,
+                        l.controller.estimator.forgetting,
+                        members,
+                    )?,
+                ))
             }
             None => None,
         });
@@ -530,20 +566,43 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 changes[i].push(change);
             }
             u_next[i] = step.u * l.input_scale;
-            if let (Some(bank), Some(sel)) = (banks[i].as_mut(), l.selector) {
+            if let (Some(state), Some(sel)) = (banks[i].as_mut(), l.selector) {
                 let t0 = std::time::Instant::now();
-                bank.update(ym, step.u)?;
-                if k % sel.every == 0 {
-                    let best = bank.best(sel.criterion);
-                    if best != c.controller().order() {
-                        let est = bank.estimator(best).cloned().expect("order in the bank");
-                        changes[i].push(OrderChange {
-                            t,
-                            from: c.controller().order(),
-                            to: best,
-                            reason: format!("{:?} minimum", sel.criterion),
-                        });
-                        c.controller_mut().replace_estimator(est);
+                let current = c.controller().order();
+                match state {
+                    SelectorState::Bank(bank) => {
+                        bank.update(ym, step.u)?;
+                        if k % sel.every == 0 {
+                            let best = bank.best(sel.criterion);
+                            if best != current {
+                                let est = bank.estimator(best).cloned().expect("order in the bank");
+                                changes[i].push(OrderChange {
+                                    t,
+                                    from: current,
+                                    to: best,
+                                    reason: format!("{:?} minimum (RLS bank)", sel.criterion),
+                                });
+                                c.controller_mut().replace_estimator(est);
+                            }
+                        }
+                    }
+                    SelectorState::Aud(aud) => {
+                        aud.update(ym, step.u)?;
+                        let warm = aud.samples() as usize > 2 * sel.n_max + 1;
+                        if warm && k % sel.every == 0 {
+                            let criteria =
+                                aud_criteria(aud, sel, l.controller.estimator.forgetting)?;
+                            let best = crate::order_criteria::best_of(&criteria, sel.criterion);
+                            if best != current {
+                                changes[i].push(OrderChange {
+                                    t,
+                                    from: current,
+                                    to: best,
+                                    reason: format!("{:?} minimum (AUD)", sel.criterion),
+                                });
+                                c.controller_mut().set_order(best)?;
+                            }
+                        }
                     }
                 }
                 selector_time[i] += t0.elapsed();
@@ -584,6 +643,36 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
     }
     summary.stop_reason = stop_reason;
     Ok(Outcome { records, summary })
+}
+
+/// The candidate orders' state for a loop's selector.
+enum SelectorState {
+    Bank(crate::order_criteria::RlsBank),
+    Aud(crate::aud::Aud),
+}
+
+/// AIC/BIC/FPE over AUD's losses, with the effective window of forgetting λ.
+fn aud_criteria(
+    aud: &crate::aud::Aud,
+    sel: OrderSelector,
+    lambda: f64,
+) -> Result<Vec<crate::order_criteria::Criteria>> {
+    let t = aud.samples() as f64;
+    let n = if lambda < 1.0 {
+        (1.0 - lambda.powf(t)) / (1.0 - lambda)
+    } else {
+        t
+    };
+    (sel.n_min..=sel.n_max)
+        .map(|k| {
+            Ok(crate::order_criteria::Criteria::new(
+                k,
+                f64::NAN,
+                aud.loss(k)?,
+                n,
+            ))
+        })
+        .collect()
 }
 
 fn summarise(

@@ -163,6 +163,7 @@ fn pls_selector_switches_to_the_bank_member_it_picks() {
     c.loops[0].mod_config = None;
     c.loops[0].selector = Some(OrderSelector {
         criterion: Criterion::Pls,
+        engine: Default::default(),
         n_min: 2,
         n_max: 10,
         every: 1,
@@ -178,9 +179,40 @@ fn pls_selector_switches_to_the_bank_member_it_picks() {
     let mut bad = find("fig6.4-B").unwrap().config;
     bad.loops[0].selector = Some(OrderSelector {
         criterion: Criterion::Bic,
+        engine: Default::default(),
         n_min: 2,
         n_max: 10,
         every: 1,
     });
     assert!(simulate(&bad).unwrap_err().to_string().contains("selector"));
+}
+
+#[test]
+fn aud_selector_raises_an_under_modelled_order_and_refuses_pls() {
+    use gpcmod::closed_loop::{OrderSelector, SelectorEngine};
+    use gpcmod::order_criteria::Criterion;
+    let mut c = find("fig6.4-B").unwrap().config;
+    c.loops[0].mod_config = None;
+    let sel = OrderSelector {
+        criterion: Criterion::Bic,
+        engine: SelectorEngine::Aud,
+        n_min: 2,
+        n_max: 12,
+        every: 1,
+    };
+    c.loops[0].selector = Some(sel);
+    let o = simulate(&c).unwrap();
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged);
+    assert!(l.final_order >= 6, "final order {}", l.final_order);
+    // No decision before 2·n_max + 1 samples.
+    let first = &l.order_changes[0];
+    assert!(first.t >= 25.0 * 0.01 - 1e-12, "{first:?}");
+    assert!(first.reason.contains("AUD"));
+    let mut bad = c.clone();
+    bad.loops[0].selector = Some(OrderSelector {
+        criterion: Criterion::Pls,
+        ..sel
+    });
+    assert!(simulate(&bad).unwrap_err().to_string().contains("a-priori"));
 }

@@ -12,8 +12,9 @@ use serde::Serialize;
 pub struct CompareArgs {
     /// Scenario name (see `gpcmod scenarios`).
     name: String,
-    /// Methods, comma-separated: mod, pls, aic, bic, fpe.
-    #[arg(long, default_value = "mod,pls,aic,bic,fpe")]
+    /// Methods, comma-separated: mod; pls, aic, bic, fpe (RLS bank); aud
+    /// (= aud-bic), aud-aic, aud-fpe (augmented UD).
+    #[arg(long, default_value = "mod,pls,aic,bic,fpe,aud")]
     methods: String,
     /// Override a parameter: --set key=value (repeatable), applied before each method.
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -58,24 +59,28 @@ pub fn run(a: &CompareArgs) -> Result<()> {
                 ModConfig::flexible_link()
             };
             let m = l.mod_config.unwrap_or(preset);
+            use gpcmod::closed_loop::SelectorEngine::{Aud, Bank};
             let criterion = match method {
                 "mod" => None,
-                "pls" => Some(Criterion::Pls),
-                "aic" => Some(Criterion::Aic),
-                "bic" => Some(Criterion::Bic),
-                "fpe" => Some(Criterion::Fpe),
-                "aud" => return Err(CliError("method `aud` is not yet available as a closed-loop selector (it is in `gpcmod replay --method aud`)".into())),
-                other => return Err(CliError(format!("unknown method `{other}`: expected mod, pls, aic, bic, fpe"))),
+                "pls" => Some((Criterion::Pls, Bank)),
+                "aic" => Some((Criterion::Aic, Bank)),
+                "bic" => Some((Criterion::Bic, Bank)),
+                "fpe" => Some((Criterion::Fpe, Bank)),
+                "aud" | "aud-bic" => Some((Criterion::Bic, Aud)),
+                "aud-aic" => Some((Criterion::Aic, Aud)),
+                "aud-fpe" => Some((Criterion::Fpe, Aud)),
+                other => return Err(CliError(format!("unknown method `{other}`: expected mod, pls, aic, bic, fpe, aud, aud-aic, aud-bic, aud-fpe"))),
             };
             match criterion {
                 None => {
                     l.mod_config = Some(ModConfig { enabled: true, ..m });
                     l.selector = None;
                 }
-                Some(criterion) => {
+                Some((criterion, engine)) => {
                     l.mod_config = None;
                     l.selector = Some(OrderSelector {
                         criterion,
+                        engine,
                         n_min: m.n_min,
                         n_max: m.n_max,
                         every: 1,

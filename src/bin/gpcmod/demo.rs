@@ -90,7 +90,7 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
         );
     }
     println!("  The same case with the comparison methods (gpcmod compare fig6.4-B):");
-    crate::compare_cmd::print_table("fig6.4-B", "mod,pls,aic,bic,fpe")?;
+    crate::compare_cmd::print_table("fig6.4-B", "mod,pls,aic,bic,fpe,aud")?;
     println!("  (MOD's status and its open problems: docs/mod.md)");
     Ok(())
 }
