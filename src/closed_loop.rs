@@ -113,6 +113,9 @@ pub enum PlantSpec {
         link: FlexibleLinkConfig,
         /// Sample period \[s\].
         h: f64,
+        /// The plant's order changes during the run (a mode appears).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        mode_change: Option<crate::plant::flexible_link::ModeChange>,
     },
     /// Two-link hydraulic arm, loops x_v1 → θ₁ and x_v2 → θ₂.
     HydraulicArm {
@@ -147,7 +150,18 @@ impl PlantSpec {
 
     fn build(&self) -> Result<Box<dyn Plant>> {
         Ok(match self {
-            PlantSpec::FlexibleLink { link, h } => Box::new(FlexibleLink::new(link, *h)?),
+            PlantSpec::FlexibleLink {
+                link,
+                h,
+                mode_change: None,
+            } => Box::new(FlexibleLink::new(link, *h)?),
+            PlantSpec::FlexibleLink {
+                link,
+                h,
+                mode_change: Some(change),
+            } => Box::new(crate::plant::flexible_link::ModeChangingLink::new(
+                link, *h, *change,
+            )?),
             PlantSpec::HydraulicArm { arm } => Box::new(HydraulicArm::new(arm.clone())?),
             PlantSpec::ArxTwin { twin } => {
                 Box::new(crate::plant::arx_twin::ArxTwin::new(twin.clone())?)
@@ -252,7 +266,7 @@ pub fn initial_theta(
         return Ok(None);
     }
     let arx = match plant {
-        PlantSpec::FlexibleLink { link, h } => {
+        PlantSpec::FlexibleLink { link, h, .. } => {
             let modes = (order / 2)
                 .saturating_sub(1)
                 .min(crate::plant::flexible_link::MAX_MODES);

@@ -138,6 +138,7 @@ fn link(modes: usize, order: usize) -> ClosedLoopConfig {
                 ..FlexibleLinkConfig::default()
             },
             h: H_LINK,
+            mode_change: None,
         },
         loops: vec![link_loop(order)],
         duration: 10.0,
@@ -236,6 +237,17 @@ fn with_mod(mut c: ClosedLoopConfig, index: usize, m: ModConfig) -> ClosedLoopCo
 fn link_mod(modes: usize, order: usize, m: Option<ModConfig>) -> ClosedLoopConfig {
     let mut c = step_setpoints(link(modes, order), 1.0);
     c.loops[0].mod_config = m;
+    c
+}
+
+/// The 1-mode link gaining its second mode at 5 s, MOD on from order 4.
+fn mode_appears() -> ClosedLoopConfig {
+    let mut c = link(1, 4);
+    if let PlantSpec::FlexibleLink { mode_change, .. } = &mut c.plant {
+        *mode_change = Some(crate::plant::flexible_link::ModeChange { at: 5.0, modes: 2 });
+    }
+    c.loops[0].mod_config = fl(|_| {});
+    c.divergence_factor = 100.0;
     c
 }
 
@@ -511,6 +523,15 @@ fn chapter6() -> Vec<Scenario> {
             TRACKS_LINK,
             "Tracks (RMS 0.027) but MOD ends at order 5, below the plant's 8 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
         s(
+            "mode-appears-at-5s",
+            "beyond the thesis",
+            "1-mode link (order 4) that gains a second mode (order 6) at 5 s, started at order 4, MOD on; square setpoint (steps at 0 and 5 s)",
+            TRACKS_LINK,
+            TRACKS_LINK,
+            "Tracks again by the end (RMS 0.034), but not as the acceptance asks: MOD first reads the new mode as over-modelling (4 → 3 → 2 within 0.6 s), then climbs 2 → 4 → 6 → 5 → 7 → 9, three above the plant's new order 6 (docs/mod.md, status).",
+            mode_appears(),
+        ),
+        s(
             "servo-from-3",
             "beyond the thesis",
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
@@ -747,7 +768,7 @@ fn unknown_field() -> Error {
 
 fn set_plant(plant: &mut PlantSpec, key: &str, field: &str, value: &str) -> Result<()> {
     match plant {
-        PlantSpec::FlexibleLink { link, h } => match field {
+        PlantSpec::FlexibleLink { link, h, .. } => match field {
             "modes" => link.modes = parse(key, value)?,
             "source" => {
                 link.source = value

@@ -375,7 +375,19 @@ fn compare_runs_every_method_and_reports_the_table() {
     assert!(rows[0]["selector_us_per_step"].is_null());
     assert!(rows[1]["selector_us_per_step"].as_f64().unwrap() > 0.0);
     fails_naming(&["compare", "fig6.4-B", "--methods", "mod,magic"], "magic");
-    fails_naming(&["compare", "fig6.4-B", "--methods", "aud"], "aud");
+    // AUD is a selector too; with PLS (which it cannot compute) there is no method.
+    let aud = json(&[
+        "compare",
+        "fig6.4-B",
+        "--methods",
+        "aud",
+        "--set",
+        "sim.duration=3",
+        "--json",
+    ]);
+    assert_eq!(aud[0]["method"], "aud");
+    assert!(aud[0]["selector_us_per_step"].as_f64().unwrap() > 0.0);
+    fails_naming(&["compare", "fig6.4-B", "--methods", "aud-pls"], "aud-pls");
 }
 
 #[test]

@@ -365,3 +365,57 @@ fn bad_configuration_is_rejected_by_name() {
     assert!(link.step(&[f64::NAN]).is_err());
     assert_eq!(link.state(), &before[..]);
 }
+
+#[test]
+fn a_mode_that_appears_keeps_the_hub_and_old_modes_and_starts_the_new_one_at_rest() {
+    use gpcmod::plant::flexible_link::{
+        FlexibleLink, FlexibleLinkConfig, ModeChange, ModeChangingLink,
+    };
+    use gpcmod::plant::Plant;
+    use gpcmod::snapshot::{Restore, SnapshotWriter};
+    let one = FlexibleLinkConfig {
+        modes: 1,
+        ..Default::default()
+    };
+    let two = FlexibleLinkConfig {
+        modes: 2,
+        ..Default::default()
+    };
+    let mut growing = ModeChangingLink::new(&one, 0.01, ModeChange { at: 0.5, modes: 2 }).unwrap();
+    let mut reference = FlexibleLink::new(&one, 0.01).unwrap();
+    let tau = |k: usize| if k < 20 { 0.02 } else { -0.01 };
+    let (mut a, mut b) = (vec![0.0; 3], vec![0.0; 3]);
+    for k in 0..50 {
+        growing.outputs(&mut a);
+        reference.outputs(&mut b);
+        assert_eq!(a, b, "before the change, sample {k}");
+        growing.step(&[tau(k)]).unwrap();
+        reference.step(&[tau(k)]).unwrap();
+    }
+    // From here on it is the 2-mode link started from [θ, q₁, 0, θ̇, q̇₁, 0].
+    let x = reference.state().to_vec();
+    let mut after = FlexibleLink::new(&two, 0.01).unwrap();
+    let mut w = SnapshotWriter::default();
+    w.f64s(&[x[0], x[1], 0.0, x[2], x[3], 0.0]);
+    let bytes = w.into_bytes();
+    after
+        .restore(&mut gpcmod::snapshot::SnapshotReader::new(&bytes))
+        .unwrap();
+    // The 1-mode reference stepped once past the switch; redo that step on the 2-mode link.
+    let mut growing2 = ModeChangingLink::new(&one, 0.01, ModeChange { at: 0.5, modes: 2 }).unwrap();
+    for k in 0..50 {
+        growing2.step(&[tau(k)]).unwrap();
+    }
+    let (mut g, mut r) = (vec![0.0; 3], vec![0.0; 3]);
+    for k in 50..120 {
+        growing2.outputs(&mut g);
+        after.outputs(&mut r);
+        assert_eq!(g[..2], r[..2], "after the change, sample {k}");
+        growing2.step(&[tau(k)]).unwrap();
+        after.step(&[tau(k)]).unwrap();
+    }
+    assert!(ModeChangingLink::new(&two, 0.01, ModeChange { at: 0.5, modes: 2 }).is_err());
+    growing2.reset();
+    growing2.outputs(&mut g);
+    assert_eq!(g, vec![0.0; 3]);
+}

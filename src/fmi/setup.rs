@@ -52,7 +52,14 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
     let h = cfg.plant.h();
     let (plant_model, plant_params, wires): (&'static str, _, Vec<(&'static str, &'static str)>) =
         match &cfg.plant {
-            PlantSpec::FlexibleLink { link, h } => (
+            PlantSpec::FlexibleLink {
+                mode_change: Some(_),
+                ..
+            } => return Err(
+                "the FlexibleLink FMU has a fixed number of modes (no mode change during the run)"
+                    .into(),
+            ),
+            PlantSpec::FlexibleLink { link, h, .. } => (
                 "FlexibleLink",
                 super::models::flexible_link::parameters_for(link, *h).ok_or(
                     "the link uses parameters the FlexibleLink FMU does not expose (beam)",

@@ -418,3 +418,95 @@ impl crate::snapshot::Restore for FlexibleLink {
         r.f64s_into("link.state", &mut self.x)
     }
 }
+
+/// A change of the link's number of modes during a run (e.g. a flexible
+/// element released): at time `at` the plant gains modes up to `modes`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModeChange {
+    /// Time of the change \[s\].
+    pub at: f64,
+    /// Number of modes from then on (more than before).
+    pub modes: usize,
+}
+
+/// A flexible link whose number of modes grows at a given time. The hub
+/// and the existing modes keep their state; the new modes start at rest
+/// (q = q̇ = 0). Outputs are those of the initial link (y_tip, θ, its q's);
+/// y_tip includes the new modes.
+#[derive(Debug, Clone)]
+pub struct ModeChangingLink {
+    link: FlexibleLink,
+    after: Option<FlexibleLink>,
+    initial: (FlexibleLink, FlexibleLink),
+    switch_step: usize,
+    k: usize,
+    names: Vec<String>,
+}
+
+impl ModeChangingLink {
+    /// The link of `config`, gaining modes per `change`, sampled at `h`.
+    pub fn new(config: &FlexibleLinkConfig, h: f64, change: ModeChange) -> Result<Self> {
+        config.validate()?;
+        if change.modes <= config.modes || change.modes > MAX_MODES {
+            return Err(Error::invalid(
+                "plant.mode_change.modes",
+                change.modes,
+                format!(
+                    "must be more than the initial {} and at most {MAX_MODES}",
+                    config.modes
+                ),
+            ));
+        }
+        positive("plant.mode_change.at", change.at)?;
+        let link = FlexibleLink::new(config, h)?;
+        let after = FlexibleLink::new(
+            &FlexibleLinkConfig {
+                modes: change.modes,
+                ..config.clone()
+            },
+            h,
+        )?;
+        Ok(ModeChangingLink {
+            names: link.output_names(),
+            initial: (link.clone(), after.clone()),
+            link,
+            after: Some(after),
+            switch_step: (change.at / h).round() as usize,
+            k: 0,
+        })
+    }
+}
+
+impl Plant for ModeChangingLink {
+    fn sample_period(&self) -> f64 {
+        self.link.h
+    }
+    fn input_names(&self) -> Vec<String> {
+        self.link.input_names()
+    }
+    fn output_names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+    fn step(&mut self, u: &[f64]) -> Result<()> {
+        if self.k == self.switch_step {
+            if let Some(mut after) = self.after.take() {
+                // [θ, q₁…q_m, θ̇, q̇₁…q̇_m] into [θ, q₁…q_M, θ̇, q̇₁…q̇_M].
+                let (m, big) = (self.link.n / 2, after.n / 2);
+                after.x.iter_mut().for_each(|v| *v = 0.0);
+                after.x[..m].copy_from_slice(&self.link.x[..m]);
+                after.x[big..big + m].copy_from_slice(&self.link.x[m..]);
+                self.link = after;
+            }
+        }
+        self.k += 1;
+        self.link.step(u)
+    }
+    fn outputs(&self, y: &mut [f64]) {
+        self.link.outputs(y)
+    }
+    fn reset(&mut self) {
+        self.link = self.initial.0.clone();
+        self.after = Some(self.initial.1.clone());
+        self.k = 0;
+    }
+}
