@@ -148,6 +148,24 @@ impl PlantSpec {
         }
     }
 
+    /// The order of the ARX model each loop's input–output pair follows
+    /// (after any mode change): the flexible link 2 + 2·modes; a hydraulic
+    /// joint 3 (5 with servovalve dynamics) plus its transport delay in
+    /// samples; the ARX twin its model's order. The order a correct MOD
+    /// should end at.
+    pub fn loop_orders(&self) -> Vec<usize> {
+        match self {
+            PlantSpec::FlexibleLink {
+                link, mode_change, ..
+            } => vec![2 + 2 * mode_change.map_or(link.modes, |c| c.modes)],
+            PlantSpec::HydraulicArm { arm } => {
+                let joint = if arm.servo_valve.is_some() { 5 } else { 3 };
+                vec![joint + arm.delay_steps; 2]
+            }
+            PlantSpec::ArxTwin { twin } => vec![twin.model.order()],
+        }
+    }
+
     fn build(&self) -> Result<Box<dyn Plant>> {
         Ok(match self {
             PlantSpec::FlexibleLink {

@@ -1,0 +1,55 @@
+//! The MOD issue's acceptance over every built-in scenario with MOD on: no
+//! divergence; each MOD loop's final order in [plant order, plant order + 2];
+//! RMS tracking error over the last 2 s below the scenario family's bound
+//! (0.05 for the link, 0.025 rad for the arm).
+//! Run: `cargo run --release --example mod_acceptance -- [key=value …]`
+//! (the overrides apply to every scenario, e.g. `mod.k_wait=5`).
+use gpcmod::closed_loop::{simulate, PlantSpec};
+use gpcmod::scenario::{builtin, set};
+
+fn main() {
+    let sets: Vec<String> = std::env::args().skip(1).collect();
+    let (mut total, mut accepted) = (0, 0);
+    for mut s in builtin() {
+        for kv in &sets {
+            let (k, v) = kv.split_once('=').expect("key=value");
+            set(&mut s.config, k, v).expect("a known key");
+        }
+        let mod_loops: Vec<usize> = (0..s.config.loops.len())
+            .filter(|&i| s.config.loops[i].mod_config.is_some_and(|m| m.enabled))
+            .collect();
+        if mod_loops.is_empty() {
+            continue;
+        }
+        let bound = match s.config.plant {
+            PlantSpec::HydraulicArm { .. } => 0.025,
+            _ => 0.05,
+        };
+        let plant = s.config.plant.loop_orders();
+        let o = simulate(&s.config).expect("scenario runs");
+        let mut ok = !o.summary.diverged;
+        let mut finals = vec![];
+        let mut changes = 0;
+        for &i in &mod_loops {
+            let l = &o.summary.loops[i];
+            ok &= l.final_order >= plant[i]
+                && l.final_order <= plant[i] + 2
+                && l.rms_error_last_2s <= bound;
+            finals.push(l.final_order);
+            changes += l.order_changes.len();
+        }
+        total += 1;
+        accepted += ok as usize;
+        println!(
+            "{:22} {:8} diverged {:5}  final {:?} (plant {:?})  RMS last 2 s {:.2e}  changes {}",
+            s.name,
+            if ok { "accepted" } else { "-" },
+            o.summary.diverged,
+            finals,
+            mod_loops.iter().map(|&i| plant[i]).collect::<Vec<_>>(),
+            o.summary.rms_error_last_2s,
+            changes
+        );
+    }
+    println!("accepted {accepted} of {total} scenarios with MOD on");
+}
