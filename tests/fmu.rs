@@ -275,29 +275,20 @@ fn run_loop(c: &mut Slave<'_>, p: &mut Slave<'_>, k0: usize, steps: usize) -> Ve
 fn link_pair<'a>() -> (Slave<'a>, Slave<'a>) {
     let s = scenario::find("fig6.4-B").unwrap();
     let setup = cosim_setup(&s.config).unwrap();
-    let reals: Vec<(&str, f64)> = setup.instances[0]
-        .parameters
-        .iter()
-        .filter(|(n, _)| {
-            (gpc_mod::spec().variables[gpc_mod::spec().vr(n) as usize]
-                .ty
-                .access())
-                == "Real"
-        })
-        .map(|(n, v)| (n.as_str(), *v))
+    let spec = gpc_mod::spec();
+    let of_type = |ty: &str| -> Vec<(&str, f64)> {
+        setup.instances[0]
+            .parameters
+            .iter()
+            .filter(|(n, _)| spec.variables[spec.vr(n) as usize].ty.access() == ty)
+            .map(|(n, v)| (n.as_str(), *v))
+            .collect()
+    };
+    let reals = of_type("Real");
+    let ints: Vec<(&str, i32)> = of_type("Integer")
+        .into_iter()
+        .map(|(n, v)| (n, v as i32))
         .collect();
-    let ints: Vec<(&str, i32)> = setup.instances[0]
-        .parameters
-        .iter()
-        .filter(|(n, _)| {
-            (gpc_mod::spec().variables[gpc_mod::spec().vr(n) as usize]
-                .ty
-                .access())
-                == "Integer"
-        })
-        .map(|(n, v)| (n.as_str(), *v as i32))
-        .collect();
-    // SAFETY of lifetimes: the names borrow `setup`, used only during set-up.
     let c = initialised("GpcMod", "controller", &reals, &ints);
     let p = initialised("FlexibleLink", "plant", &[], &[]);
     (c, p)

@@ -274,13 +274,24 @@ impl Instance {
         Status::Ok
     }
 
+    /// A call whose only effect is a state change.
+    fn transition(&mut self, call: Call, function: &str, to: FmuState) -> Status {
+        match self.check(call, function) {
+            Ok(()) => {
+                self.state = to;
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
     /// `fmi2EnterInitializationMode`.
     pub fn enter_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.check(Call::EnterInitializationMode, "fmi2EnterInitializationMode") {
-            return s;
-        }
-        self.state = FmuState::InitializationMode;
-        Status::Ok
+        self.transition(
+            Call::EnterInitializationMode,
+            "fmi2EnterInitializationMode",
+            FmuState::InitializationMode,
+        )
     }
 
     fn build(&mut self) -> Result<(), Status> {
@@ -311,11 +322,7 @@ impl Instance {
 
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Status {
-        if let Err(s) = self.check(Call::Terminate, "fmi2Terminate") {
-            return s;
-        }
-        self.state = FmuState::Terminated;
-        Status::Ok
+        self.transition(Call::Terminate, "fmi2Terminate", FmuState::Terminated)
     }
 
     /// `fmi2Reset`: back to the state after fmi2Instantiate (start values,

@@ -123,18 +123,18 @@ pub fn run(
     let h = setup.step;
     let steps = (setup.duration / h).round() as usize;
     let mut out = Vec::with_capacity(steps);
-    let mut y = [0.0];
     let mut u = [0.0];
-    // The initial exchange: plant outputs to the controllers, u(0⁻) = 0 to the plant.
-    let mut y_now: Vec<f64> = vec![0.0; controllers.len()];
-    for (i, (_, y_out)) in wires.iter().enumerate() {
+    let y_outputs: Vec<u32> = wires.iter().map(|w| w.1).collect();
+    let read_plant = |plant: &mut Node<'_>, y_now: &mut [f64]| {
         check(
-            plant.slave.get_real(&[*y_out], &mut y),
+            plant.slave.get_real(&y_outputs, y_now),
             "fmi2GetReal",
             &plant.slave,
-        )?;
-        y_now[i] = y[0];
-    }
+        )
+    };
+    // The initial exchange: plant outputs to the controllers, u(0⁻) = 0 to the plant.
+    let mut y_now: Vec<f64> = vec![0.0; controllers.len()];
+    read_plant(plant, &mut y_now)?;
     for k in 0..steps {
         let t = k as f64 * h;
         let mut row = Vec::with_capacity(controllers.len());
@@ -168,14 +168,7 @@ pub fn run(
                 )?;
             }
         }
-        for (i, (_, y_out)) in wires.iter().enumerate() {
-            check(
-                plant.slave.get_real(&[*y_out], &mut y),
-                "fmi2GetReal",
-                &plant.slave,
-            )?;
-            y_now[i] = y[0];
-        }
+        read_plant(plant, &mut y_now)?;
         out.push(row);
     }
     for n in nodes.iter_mut() {

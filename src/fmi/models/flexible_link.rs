@@ -1,12 +1,11 @@
 //! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
 //! sampled exactly (ZOH) at its period `h`.
 
-use super::{whole_samples, Runtime};
+use super::{PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig, MAX_MODES};
-use crate::plant::{ParameterSource, Plant};
-use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+use crate::plant::ParameterSource;
 use std::sync::OnceLock;
 
 /// The table.
@@ -78,61 +77,17 @@ pub fn parameters_for(cfg: &FlexibleLinkConfig, h: f64) -> Option<Vec<(&'static 
     (config(&v).ok()? == (cfg.clone(), h)).then_some(p)
 }
 
-#[derive(Debug, Clone)]
-struct LinkRuntime {
-    plant: FlexibleLink,
-    h: f64,
-    vr: [u32; 3],
-}
-
-impl LinkRuntime {
-    fn write_outputs(&self, values: &mut Values) {
-        let mut y = vec![0.0; self.plant.output_names().len()];
-        self.plant.outputs(&mut y);
-        values.set(self.vr[1], y[0]);
-        values.set(self.vr[2], y[1]);
-    }
-}
-
 /// Builds the plant at rest.
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
     let (cfg, h) = config(values)?;
-    let s = spec();
-    let rt = LinkRuntime {
-        plant: FlexibleLink::new(&cfg, h)?,
-        h,
-        vr: [s.vr("tau"), s.vr("y_tip"), s.vr("theta")],
-    };
-    rt.write_outputs(values);
-    Ok(Box::new(rt))
-}
-
-impl Runtime for LinkRuntime {
-    fn retune(&mut self, _values: &Values) -> Result<()> {
-        Ok(())
-    }
-    fn do_step(
-        &mut self,
-        values: &mut Values,
-        _t: f64,
-        dt: f64,
-        _events: &mut Vec<String>,
-    ) -> Result<()> {
-        let n = whole_samples("FlexibleLink", self.h, dt)?;
-        let tau = values.get(self.vr[0]);
-        for _ in 0..n {
-            self.plant.step(&[tau])?;
-        }
-        self.write_outputs(values);
-        Ok(())
-    }
-    fn save(&self, w: &mut SnapshotWriter) {
-        self.plant.save(w);
-    }
-    fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
-        self.plant.restore(r)
-    }
-    fn clone_box(&self) -> Box<dyn Runtime> {
-        Box::new(self.clone())
-    }
+    let plant = FlexibleLink::new(&cfg, h)?;
+    Ok(Box::new(PlantRuntime::new(
+        plant,
+        "FlexibleLink",
+        spec(),
+        &["tau"],
+        &["y_tip", "theta"],
+        1.0,
+        values,
+    )))
 }

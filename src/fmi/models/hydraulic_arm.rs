@@ -1,12 +1,10 @@
 //! `HydraulicArm.fmu`: the rigid two-link arm on nonlinear hydraulic motors
 //! (thesis ch. 4), integrated by RK4 with sub-steps.
 
-use super::{whole_samples, Runtime};
+use super::{PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig, ServoValve, ValveModel};
-use crate::plant::Plant;
-use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 use std::sync::OnceLock;
 
 const OUTPUTS: [&str; 8] = [
@@ -101,64 +99,17 @@ pub fn parameters_for(
     (config(&v).ok()? == (cfg.clone(), input_scale)).then_some(p)
 }
 
-#[derive(Debug, Clone)]
-struct ArmRuntime {
-    plant: HydraulicArm,
-    scale: f64,
-    inputs: [u32; 2],
-    outputs: [u32; 8],
-}
-
-impl ArmRuntime {
-    fn write_outputs(&self, values: &mut Values) {
-        let mut y = [0.0; 8];
-        self.plant.outputs(&mut y);
-        for (vr, v) in self.outputs.iter().zip(y) {
-            values.set(*vr, v);
-        }
-    }
-}
-
 /// Builds the arm at rest in gravity equilibrium.
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
     let (cfg, scale) = config(values)?;
-    let s = spec();
-    let rt = ArmRuntime {
-        plant: HydraulicArm::new(cfg)?,
+    let plant = HydraulicArm::new(cfg)?;
+    Ok(Box::new(PlantRuntime::new(
+        plant,
+        "HydraulicArm",
+        spec(),
+        &["xv1", "xv2"],
+        &OUTPUTS,
         scale,
-        inputs: [s.vr("xv1"), s.vr("xv2")],
-        outputs: OUTPUTS.map(|n| s.vr(n)),
-    };
-    rt.write_outputs(values);
-    Ok(Box::new(rt))
-}
-
-impl Runtime for ArmRuntime {
-    fn retune(&mut self, _values: &Values) -> Result<()> {
-        Ok(())
-    }
-    fn do_step(
-        &mut self,
-        values: &mut Values,
-        _t: f64,
-        dt: f64,
-        _events: &mut Vec<String>,
-    ) -> Result<()> {
-        let n = whole_samples("HydraulicArm", self.plant.config().h, dt)?;
-        let u = self.inputs.map(|vr| values.get(vr) * self.scale);
-        for _ in 0..n {
-            self.plant.step(&u)?;
-        }
-        self.write_outputs(values);
-        Ok(())
-    }
-    fn save(&self, w: &mut SnapshotWriter) {
-        self.plant.save(w);
-    }
-    fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
-        self.plant.restore(r)
-    }
-    fn clone_box(&self) -> Box<dyn Runtime> {
-        Box::new(self.clone())
-    }
+        values,
+    )))
 }

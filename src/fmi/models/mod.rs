@@ -7,7 +7,8 @@ pub mod hydraulic_arm;
 
 use super::variables::{ModelSpec, Values};
 use crate::error::Result;
-use crate::snapshot::{SnapshotReader, SnapshotWriter};
+use crate::plant::Plant;
+use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
 /// What a model does between the FMI calls, once built from its parameters.
 pub trait Runtime: Send + std::fmt::Debug {
@@ -77,4 +78,91 @@ pub(crate) fn whole_samples(model: &str, h: f64, dt: f64) -> Result<usize> {
         ));
     }
     Ok(n as usize)
+}
+
+/// A sampled plant as an FMU runtime: each communication step holds the
+/// inputs (times `input_scale`) over whole samples, then writes the first
+/// outputs of [`Plant::outputs`] to the variables in `outputs`.
+#[derive(Debug, Clone)]
+pub(crate) struct PlantRuntime<P> {
+    pub plant: P,
+    pub model: &'static str,
+    pub inputs: Vec<u32>,
+    pub outputs: Vec<u32>,
+    pub input_scale: f64,
+    /// Scratch for the inputs and outputs of one sample.
+    pub u: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+impl<P: Plant> PlantRuntime<P> {
+    /// The runtime, with the plant's initial outputs written to `values`.
+    pub fn new(
+        plant: P,
+        model: &'static str,
+        spec: &ModelSpec,
+        inputs: &[&str],
+        outputs: &[&str],
+        input_scale: f64,
+        values: &mut Values,
+    ) -> Self {
+        let mut rt = PlantRuntime {
+            u: vec![0.0; inputs.len()],
+            y: vec![0.0; plant.output_names().len().max(outputs.len())],
+            plant,
+            model,
+            inputs: inputs.iter().map(|n| spec.vr(n)).collect(),
+            outputs: outputs.iter().map(|n| spec.vr(n)).collect(),
+            input_scale,
+        };
+        rt.write_outputs(values);
+        rt
+    }
+
+    fn write_outputs(&mut self, values: &mut Values) {
+        self.plant.outputs(&mut self.y);
+        for (vr, v) in self.outputs.iter().zip(&self.y) {
+            values.set(*vr, *v);
+        }
+    }
+}
+
+impl<P> Runtime for PlantRuntime<P>
+where
+    P: Plant + Save + Restore + Clone + Send + std::fmt::Debug + 'static,
+{
+    fn retune(&mut self, _values: &Values) -> Result<()> {
+        // The plants have no tunable parameters.
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        values: &mut Values,
+        _t: f64,
+        dt: f64,
+        _events: &mut Vec<String>,
+    ) -> Result<()> {
+        let n = whole_samples(self.model, self.plant.sample_period(), dt)?;
+        for (u, vr) in self.u.iter_mut().zip(&self.inputs) {
+            *u = values.get(*vr) * self.input_scale;
+        }
+        for _ in 0..n {
+            self.plant.step(&self.u)?;
+        }
+        self.write_outputs(values);
+        Ok(())
+    }
+
+    fn save(&self, w: &mut SnapshotWriter) {
+        self.plant.save(w);
+    }
+
+    fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
+        self.plant.restore(r)
+    }
+
+    fn clone_box(&self) -> Box<dyn Runtime> {
+        Box::new(self.clone())
+    }
 }
