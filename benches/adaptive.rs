@@ -2,13 +2,13 @@
 //! 10 / N2 100 / Nu 3 ≤ 5 µs; order 6 / N2 20 / Nu 1 ≤ 1 µs; 10 s
 //! flexible-link scenario ≤ 20 ms).
 
+mod common;
+
 use criterion::{criterion_group, criterion_main, Criterion};
-use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
+use gpcmod::adaptive::AdaptiveGpc;
 use gpcmod::closed_loop::simulate;
-use gpcmod::gpc::GpcConfig;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
-use gpcmod::rls::RlsConfig;
 use std::hint::black_box;
 
 fn adaptive_step(c: &mut Criterion) {
@@ -22,24 +22,7 @@ fn adaptive_step(c: &mut Criterion) {
         ),
         ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4),
     ] {
-        let cfg = AdaptiveGpcConfig {
-            h: 0.01,
-            estimator: RlsConfig {
-                order,
-                p0: 1e3,
-                max_trace: 1e12,
-                ..Default::default()
-            },
-            gpc: GpcConfig {
-                n1: 1,
-                n2,
-                nu,
-                lambda: 1e-3,
-            },
-            u_min: -50.0,
-            u_max: 50.0,
-            ..Default::default()
-        };
+        let cfg = common::controller_config(order, n2, nu);
         let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
         let mut link = FlexibleLink::new(
             &FlexibleLinkConfig {
@@ -68,24 +51,7 @@ fn adaptive_step(c: &mut Criterion) {
 
 fn mod_overhead(c: &mut Criterion) {
     // The same order-6 step with MOD evaluating every sample.
-    let cfg = AdaptiveGpcConfig {
-        h: 0.01,
-        estimator: RlsConfig {
-            order: 6,
-            p0: 1e3,
-            max_trace: 1e12,
-            ..Default::default()
-        },
-        gpc: GpcConfig {
-            n1: 1,
-            n2: 20,
-            nu: 1,
-            lambda: 1e-3,
-        },
-        u_min: -50.0,
-        u_max: 50.0,
-        ..Default::default()
-    };
+    let cfg = common::controller_config(6, 20, 1);
     let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
     let mut mod_order = gpcmod::mod_order::ModOrder::new(
         gpcmod::mod_order::ModConfig {

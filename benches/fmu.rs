@@ -5,38 +5,21 @@
 //! Needs the release cdylib beside the bench binary, which `cargo bench`
 //! builds (`target/release/deps/libgpcmod.so`).
 
+mod common;
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
 use gpcmod::fmi::ffi::import::Library;
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::gpc_mod;
 use gpcmod::fmi::setup::cosim_setup;
-use gpcmod::gpc::GpcConfig;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
-use gpcmod::rls::RlsConfig;
 use gpcmod::scenario;
 use std::hint::black_box;
 
 fn controller_config() -> AdaptiveGpcConfig {
-    AdaptiveGpcConfig {
-        h: 0.01,
-        estimator: RlsConfig {
-            order: 6,
-            p0: 1e3,
-            max_trace: 1e12,
-            ..Default::default()
-        },
-        gpc: GpcConfig {
-            n1: 1,
-            n2: 20,
-            nu: 1,
-            lambda: 1e-3,
-        },
-        u_min: -50.0,
-        u_max: 50.0,
-        ..Default::default()
-    }
+    common::controller_config(6, 20, 1)
 }
 
 fn link() -> FlexibleLink {
