@@ -63,6 +63,22 @@ def validate(fmus):
             raise SystemExit(f"{name}.fmu does not validate")
 
 
+def documentation_example(fmus):
+    """The example loop in documentation/index.html runs as printed."""
+    import html
+    import re
+    import zipfile
+    print("documentation example loop")
+    page = zipfile.ZipFile(os.path.join(fmus, "GpcMod.fmu")).read("documentation/index.html").decode()
+    code = html.unescape(re.search(r"<pre>\n(.*?)</pre>", page, re.S).group(1))
+    here = os.getcwd()
+    os.chdir(fmus)
+    try:
+        exec(compile(code, "GpcMod documentation", "exec"), {})
+    finally:
+        os.chdir(here)
+
+
 def simulate_alone(gpcmod, fmus, work):
     from fmpy import simulate_fmu
     print("fmpy simulate, each FMU alone")
@@ -225,6 +241,7 @@ def main():
     a.fmus = os.path.abspath(a.fmus)
     os.makedirs(a.work, exist_ok=True)
     validate(a.fmus)
+    documentation_example(a.fmus)
     simulate_alone(a.gpcmod, a.fmus, a.work)
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")

@@ -263,6 +263,43 @@ pub fn documentation(spec: &ModelSpec) -> String {
             escape(&v.description)
         );
     }
-    h.push_str("</table>\n</body></html>\n");
+    h.push_str("</table>\n");
+    h.push_str(EXAMPLE_LOOP);
+    h.push_str("</body></html>\n");
     h
 }
+
+/// The example loop every FMU's documentation shows: GpcMod around the
+/// flexible link with fmpy, controller then plant (Gauss–Seidel).
+const EXAMPLE_LOOP: &str = r#"<h2>Example loop (fmpy, controller then plant)</h2>
+<pre>
+from fmpy import read_model_description, extract
+from fmpy.fmi2 import FMU2Slave
+
+def slave(path, name, **params):
+    md = read_model_description(path)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
+    for k, v in params.items():
+        (s.setInteger if isinstance(v, int) else s.setReal)([vr[k]], [v])
+    s.exitInitializationMode()
+    return s, vr
+
+ctrl, c = slave("GpcMod.fmu", "controller", order0=4, orderMin=2, orderMax=12,
+                N2=30, **{"lambda": 1e-3}, P0=1e6, maxTrace=1e12)
+link, p = slave("FlexibleLink.fmu", "plant", modes=2)
+h = 0.01
+for k in range(1000):
+    t = k * h
+    ctrl.setReal([c["w"], c["y"]], [1.0, link.getReal([p["y_tip"]])[0]])
+    ctrl.doStep(t, h)
+    link.setReal([p["tau"]], ctrl.getReal([c["u"]]))
+    link.doStep(t, h)
+print(ctrl.getInteger([c["order"]]))   # the order MOD ended at
+</pre>
+<p><code>gpcmod fmu setup NAME</code> prints the parameters that make such a loop
+reproduce the built-in scenario NAME exactly (the initial model
+<code>theta0[i]</code> included).</p>
+"#;
