@@ -84,6 +84,37 @@ fn mod_overhead(c: &mut Criterion) {
             link.step(&[s.u]).unwrap();
         })
     });
+
+    // MOD's own cost per sample, alone: the difference of the two benches
+    // above is within their run-to-run noise (±5 %).
+    let mut ctrl = AdaptiveGpc::new(common::controller_config(6, 20, 1)).unwrap();
+    let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), 0.01).unwrap();
+    let errors: Vec<f64> = (0..4096u64)
+        .map(|k| {
+            link.outputs(&mut y);
+            let wk = if (k / 300) % 2 == 0 { 0.1 } else { -0.1 };
+            let s = ctrl.step(y[0], wk, &w).unwrap();
+            link.step(&[s.u]).unwrap();
+            s.error
+        })
+        .collect();
+    let mut mod_order = gpcmod::mod_order::ModOrder::new(
+        gpcmod::mod_order::ModConfig {
+            n_min: 6,
+            n_max: 6,
+            ..Default::default()
+        },
+        0.01,
+        6,
+    )
+    .unwrap();
+    let mut k = 0usize;
+    c.bench_function("mod_step_alone", |b| {
+        b.iter(|| {
+            k += 1;
+            black_box(mod_order.step(k as f64 * 0.01, errors[k % errors.len()]))
+        })
+    });
 }
 
 fn scenario(c: &mut Criterion) {
