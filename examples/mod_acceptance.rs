@@ -4,8 +4,8 @@
 //! (0.05 for the link, 0.025 rad for the arm).
 //! Run: `cargo run --release --example mod_acceptance -- [key=value …]`
 //! (the overrides apply to every scenario, e.g. `mod.k_wait=5`).
-use gpcmod::closed_loop::{simulate, PlantSpec};
-use gpcmod::scenario::{builtin, set};
+use gpcmod::closed_loop::simulate;
+use gpcmod::scenario::{builtin, mod_acceptance, set};
 
 fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
@@ -15,29 +15,22 @@ fn main() {
             let (k, v) = kv.split_once('=').expect("key=value");
             set(&mut s.config, k, v).expect("a known key");
         }
+        let o = simulate(&s.config).expect("scenario runs");
+        let Some(ok) = mod_acceptance(&s.config, &o.summary) else {
+            continue;
+        };
+        let plant = s.config.plant.loop_orders();
         let mod_loops: Vec<usize> = (0..s.config.loops.len())
             .filter(|&i| s.config.loops[i].mod_config.is_some_and(|m| m.enabled))
             .collect();
-        if mod_loops.is_empty() {
-            continue;
-        }
-        let bound = match s.config.plant {
-            PlantSpec::HydraulicArm { .. } => 0.025,
-            _ => 0.05,
-        };
-        let plant = s.config.plant.loop_orders();
-        let o = simulate(&s.config).expect("scenario runs");
-        let mut ok = !o.summary.diverged;
-        let mut finals = vec![];
-        let mut changes = 0;
-        for &i in &mod_loops {
-            let l = &o.summary.loops[i];
-            ok &= l.final_order >= plant[i]
-                && l.final_order <= plant[i] + 2
-                && l.rms_error_last_2s <= bound;
-            finals.push(l.final_order);
-            changes += l.order_changes.len();
-        }
+        let finals: Vec<usize> = mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].final_order)
+            .collect();
+        let changes: usize = mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].order_changes.len())
+            .sum();
         total += 1;
         accepted += ok as usize;
         println!(

@@ -99,7 +99,7 @@ impl Default for ModConfig {
 
 impl ModConfig {
     /// Thesis 6.1.1 (flexible link). K_wait, NUDT, NODT are not printed:
-    /// 10, 50 and 50 samples (0.1 s, 0.5 s, 0.5 s at h = 0.01 s) here.
+    /// 3, 50 and 50 samples (0.03 s, 0.5 s, 0.5 s at h = 0.01 s) here.
     pub fn flexible_link() -> Self {
         ModConfig {
             enabled: true,

@@ -75,6 +75,37 @@ impl Expectation {
     }
 }
 
+/// The MOD issue's acceptance for a run of `config`: `None` if no loop runs
+/// MOD; else whether the run did not diverge and every MOD loop ends at an
+/// order in [plant order, plant order + 2] ([`PlantSpec::loop_orders`]) with
+/// an RMS error over the last 2 s below 0.05 (flexible link) or 0.025 rad
+/// (hydraulic arm).
+pub fn mod_acceptance(
+    config: &ClosedLoopConfig,
+    summary: &crate::closed_loop::Summary,
+) -> Option<bool> {
+    let mod_loops: Vec<usize> = (0..config.loops.len())
+        .filter(|&i| config.loops[i].mod_config.is_some_and(|m| m.enabled))
+        .collect();
+    if mod_loops.is_empty() {
+        return None;
+    }
+    let bound = match config.plant {
+        PlantSpec::HydraulicArm { .. } => 0.025,
+        _ => 0.05,
+    };
+    let plant = config.plant.loop_orders();
+    Some(
+        !summary.diverged
+            && mod_loops.iter().all(|&i| {
+                let l = &summary.loops[i];
+                l.final_order >= plant[i]
+                    && l.final_order <= plant[i] + 2
+                    && l.rms_error_last_2s <= bound
+            }),
+    )
+}
+
 /// A named closed-loop scenario.
 #[derive(Debug, Clone, Serialize)]
 pub struct Scenario {

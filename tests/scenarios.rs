@@ -216,3 +216,25 @@ fn aud_selector_raises_an_under_modelled_order_and_refuses_pls() {
     });
     assert!(simulate(&bad).unwrap_err().to_string().contains("a-priori"));
 }
+
+#[test]
+fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
+    // docs/mod.md, status: the acceptance (no divergence, final
+    // order in [plant, plant + 2], RMS bound) holds for these and no others.
+    let expected = [
+        "fig6.4-B",
+        "fig6.8-C",
+        "fig6.12-A",
+        "fig6.18-B",
+        "fig6.18-C",
+        "fig6.20",
+    ];
+    let mut passing = vec![];
+    for s in builtin() {
+        let o = simulate(&s.config).unwrap();
+        if gpcmod::scenario::mod_acceptance(&s.config, &o.summary) == Some(true) {
+            passing.push(s.name);
+        }
+    }
+    assert_eq!(passing, expected);
+}
