@@ -427,3 +427,38 @@ fn order_changes_are_logged_as_events_only_when_asked() {
         .collect();
     assert!(events.iter().any(|e| e.contains("order 4 →")), "{events:?}");
 }
+
+#[test]
+fn calls_are_traced_in_log_calls_only_when_that_category_is_on() {
+    let (mut c, mut p) = link_pair();
+    assert_eq!(c.set_debug_logging(true, &["logEvents"]), OK);
+    run_loop(&mut c, &mut p, 0, 5);
+    assert!(c.messages().iter().all(|m| m.1 != "logCalls"));
+    assert_eq!(c.set_debug_logging(true, &["logCalls"]), OK);
+    run_loop(&mut c, &mut p, 5, 2);
+    let calls: Vec<String> = c
+        .messages()
+        .into_iter()
+        .filter(|m| m.1 == "logCalls")
+        .map(|m| m.2)
+        .collect();
+    assert_eq!(
+        calls,
+        [
+            "fmi2SetReal",
+            "fmi2DoStep",
+            "fmi2GetReal",
+            "fmi2SetReal",
+            "fmi2DoStep",
+            "fmi2GetReal"
+        ]
+    );
+    assert_eq!(c.set_debug_logging(false, &[]), OK);
+    // That call itself was still traced.
+    assert_eq!(
+        c.messages().last().map(|m| m.2.as_str()),
+        Some("fmi2SetDebugLogging")
+    );
+    run_loop(&mut c, &mut p, 7, 2);
+    assert!(c.messages().is_empty());
+}

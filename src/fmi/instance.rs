@@ -72,7 +72,8 @@ pub struct Instance {
     time: f64,
     start_time: f64,
     stop_time: Option<f64>,
-    logging_on: bool,
+    /// Which log categories are switched on (all follow `loggingOn` of
+    /// fmi2Instantiate, then fmi2SetDebugLogging).
     categories: [bool; LOG_CATEGORIES.len()],
     logger: Logger,
     resource_dir: Option<std::path::PathBuf>,
@@ -156,8 +157,7 @@ impl Instance {
             time: 0.0,
             start_time: 0.0,
             stop_time: None,
-            logging_on,
-            categories: [true; LOG_CATEGORIES.len()],
+            categories: [logging_on; LOG_CATEGORIES.len()],
             logger,
             resource_dir,
         };
@@ -187,11 +187,10 @@ impl Instance {
 
     fn log(&mut self, status: Status, category: &str, msg: &str) {
         let always = matches!(status, Status::Error | Status::Fatal);
-        let enabled = self.logging_on
-            && LOG_CATEGORIES
-                .iter()
-                .position(|(c, _)| *c == category)
-                .is_some_and(|i| self.categories[i]);
+        let enabled = LOG_CATEGORIES
+            .iter()
+            .position(|(c, _)| *c == category)
+            .is_some_and(|i| self.categories[i]);
         if always || enabled {
             (self.logger)(status, category, msg);
         }
@@ -210,7 +209,7 @@ impl Instance {
 
     /// Traces an API call (category `logCalls`).
     pub fn trace(&mut self, msg: impl FnOnce() -> String) {
-        if self.logging_on && self.categories[LOG_CATEGORIES.len() - 1] {
+        if self.categories[LOG_CATEGORIES.len() - 1] {
             let m = msg();
             self.log(Status::Ok, "logCalls", &m);
         }
@@ -227,8 +226,9 @@ impl Instance {
         }
     }
 
-    /// `fmi2SetDebugLogging`: with no categories all are switched; unknown
-    /// categories are rejected. Error messages are delivered regardless.
+    /// `fmi2SetDebugLogging`: switches the listed categories to `on`, or all
+    /// of them if none is listed; unknown categories are rejected. Error
+    /// messages are delivered regardless.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
         let mut idx = Vec::with_capacity(categories.len());
         for c in categories {
@@ -243,16 +243,11 @@ impl Instance {
                 }
             }
         }
-        self.logging_on = on || (!categories.is_empty() && self.logging_on);
         if categories.is_empty() {
             self.categories = [on; LOG_CATEGORIES.len()];
-            self.logging_on = on;
         } else {
             for i in idx {
                 self.categories[i] = on;
-            }
-            if on {
-                self.logging_on = true;
             }
         }
         Status::Ok

@@ -75,8 +75,13 @@ fn string_arg<'a>(p: *const c_char) -> Option<&'a str> {
     unsafe { CStr::from_ptr(p) }.to_str().ok()
 }
 
-/// Runs `f` on the instance behind `c`, catching panics.
-fn with(c: Component, f: impl FnOnce(&mut Instance) -> Status) -> Fmi2Status {
+/// Runs `f` on the instance behind `c`, catching panics; traces the call
+/// (category `logCalls`).
+fn with(
+    c: Component,
+    function: &'static str,
+    f: impl FnOnce(&mut Instance) -> Status,
+) -> Fmi2Status {
     if c.is_null() {
         return ERROR;
     }
@@ -92,7 +97,10 @@ fn with(c: Component, f: impl FnOnce(&mut Instance) -> Status) -> Fmi2Status {
         );
         return FATAL;
     }
-    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
+    match catch_unwind(AssertUnwindSafe(|| {
+        comp.inst.trace(|| function.to_string());
+        f(&mut comp.inst)
+    })) {
         Ok(s) => s as c_int,
         Err(p) => {
             comp.poisoned = true;
@@ -235,7 +243,7 @@ pub extern "C" fn fmi2SetDebugLogging(
     n: usize,
     categories: *const *const c_char,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SetDebugLogging", |inst| {
         let Some(ptrs) = slice(categories, n) else {
             return inst.error("fmi2SetDebugLogging: categories is NULL");
         };
@@ -260,7 +268,7 @@ pub extern "C" fn fmi2SetupExperiment(
     stop_defined: c_int,
     stop: f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SetupExperiment", |inst| {
         inst.setup_experiment(start, (stop_defined != 0).then_some(stop))
     })
 }
@@ -268,36 +276,41 @@ pub extern "C" fn fmi2SetupExperiment(
 /// `fmi2EnterInitializationMode`.
 #[no_mangle]
 pub extern "C" fn fmi2EnterInitializationMode(c: Component) -> Fmi2Status {
-    with(c, |inst| inst.enter_initialization_mode())
+    with(c, "fmi2EnterInitializationMode", |inst| {
+        inst.enter_initialization_mode()
+    })
 }
 
 /// `fmi2ExitInitializationMode`.
 #[no_mangle]
 pub extern "C" fn fmi2ExitInitializationMode(c: Component) -> Fmi2Status {
-    with(c, |inst| inst.exit_initialization_mode())
+    with(c, "fmi2ExitInitializationMode", |inst| {
+        inst.exit_initialization_mode()
+    })
 }
 
 /// `fmi2Terminate`.
 #[no_mangle]
 pub extern "C" fn fmi2Terminate(c: Component) -> Fmi2Status {
-    with(c, |inst| inst.terminate())
+    with(c, "fmi2Terminate", |inst| inst.terminate())
 }
 
 /// `fmi2Reset`.
 #[no_mangle]
 pub extern "C" fn fmi2Reset(c: Component) -> Fmi2Status {
-    with(c, |inst| inst.reset())
+    with(c, "fmi2Reset", |inst| inst.reset())
 }
 
 fn get_values<T: Copy>(
     c: Component,
+    function: &'static str,
     access: &str,
     vr: *const u32,
     n: usize,
     out: *mut T,
     conv: fn(f64) -> T,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, function, |inst| {
         let (Some(vrs), Some(out)) = (slice(vr, n), slice_mut(out, n)) else {
             return inst.error(format!(
                 "fmi2Get{access}: vr or value is NULL with nvr = {n}"
@@ -316,13 +329,14 @@ fn get_values<T: Copy>(
 
 fn set_values<T: Copy>(
     c: Component,
+    function: &'static str,
     access: &str,
     vr: *const u32,
     n: usize,
     vals: *const T,
     conv: fn(T) -> f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, function, |inst| {
         let (Some(vrs), Some(vals)) = (slice(vr, n), slice(vals, n)) else {
             return inst.error(format!(
                 "fmi2Set{access}: vr or value is NULL with nvr = {n}"
@@ -341,7 +355,7 @@ pub extern "C" fn fmi2GetReal(
     n: usize,
     value: *mut f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetReal", |inst| {
         let (Some(vrs), Some(out)) = (slice(vr, n), slice_mut(value, n)) else {
             return inst.error(format!("fmi2GetReal: vr or value is NULL with nvr = {n}"));
         };
@@ -357,7 +371,7 @@ pub extern "C" fn fmi2GetInteger(
     n: usize,
     value: *mut c_int,
 ) -> Fmi2Status {
-    get_values(c, "Integer", vr, n, value, |v| v as c_int)
+    get_values(c, "fmi2GetInteger", "Integer", vr, n, value, |v| v as c_int)
 }
 
 /// `fmi2GetBoolean`.
@@ -368,7 +382,9 @@ pub extern "C" fn fmi2GetBoolean(
     n: usize,
     value: *mut c_int,
 ) -> Fmi2Status {
-    get_values(c, "Boolean", vr, n, value, |v| (v != 0.0) as c_int)
+    get_values(c, "fmi2GetBoolean", "Boolean", vr, n, value, |v| {
+        (v != 0.0) as c_int
+    })
 }
 
 /// `fmi2GetString`: these FMUs have no String variables.
@@ -379,7 +395,7 @@ pub extern "C" fn fmi2GetString(
     n: usize,
     _value: *mut *const c_char,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetString", |inst| {
         let mut none = [];
         let s = inst.get("Real", &[], &mut none);
         if s != Status::Ok || n == 0 {
@@ -400,7 +416,7 @@ pub extern "C" fn fmi2SetReal(
     n: usize,
     value: *const f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SetReal", |inst| {
         let (Some(vrs), Some(vals)) = (slice(vr, n), slice(value, n)) else {
             return inst.error(format!("fmi2SetReal: vr or value is NULL with nvr = {n}"));
         };
@@ -416,7 +432,7 @@ pub extern "C" fn fmi2SetInteger(
     n: usize,
     value: *const c_int,
 ) -> Fmi2Status {
-    set_values(c, "Integer", vr, n, value, |v| v as f64)
+    set_values(c, "fmi2SetInteger", "Integer", vr, n, value, |v| v as f64)
 }
 
 /// `fmi2SetBoolean`.
@@ -427,7 +443,9 @@ pub extern "C" fn fmi2SetBoolean(
     n: usize,
     value: *const c_int,
 ) -> Fmi2Status {
-    set_values(c, "Boolean", vr, n, value, |v| (v != 0) as i32 as f64)
+    set_values(c, "fmi2SetBoolean", "Boolean", vr, n, value, |v| {
+        (v != 0) as i32 as f64
+    })
 }
 
 /// `fmi2SetString`: these FMUs have no String variables.
@@ -438,7 +456,7 @@ pub extern "C" fn fmi2SetString(
     n: usize,
     _value: *const *const c_char,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SetString", |inst| {
         let s = inst.set("Real", &[], &[]);
         if s != Status::Ok || n == 0 {
             return s;
@@ -479,7 +497,7 @@ fn store_state(out: *mut FmuStatePtr, snapshot: Snapshot) {
 /// `fmi2GetFMUstate`: a new state, or overwrites `*state` if it is one.
 #[no_mangle]
 pub extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetFMUstate", |inst| {
         if state.is_null() {
             return inst.error("fmi2GetFMUstate: FMUstate is NULL");
         }
@@ -496,7 +514,7 @@ pub extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2
 /// `fmi2SetFMUstate`.
 #[no_mangle]
 pub extern "C" fn fmi2SetFMUstate(c: Component, state: FmuStatePtr) -> Fmi2Status {
-    with(c, |inst| match state_ref(state) {
+    with(c, "fmi2SetFMUstate", |inst| match state_ref(state) {
         Some(b) => inst.set_fmu_state(&b.snapshot),
         None => inst.error("fmi2SetFMUstate: not an FMU state of this library (NULL or freed)"),
     })
@@ -505,7 +523,7 @@ pub extern "C" fn fmi2SetFMUstate(c: Component, state: FmuStatePtr) -> Fmi2Statu
 /// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
 #[no_mangle]
 pub extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2FreeFMUstate", |inst| {
         if state.is_null() {
             return inst.error("fmi2FreeFMUstate: FMUstate is NULL");
         }
@@ -531,7 +549,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
     state: FmuStatePtr,
     size: *mut usize,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SerializedFMUstateSize", |inst| {
         let Some(b) = state_ref(state) else {
             return inst.error("fmi2SerializedFMUstateSize: not an FMU state of this library");
         };
@@ -551,7 +569,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
     bytes: *mut c_char,
     size: usize,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SerializeFMUstate", |inst| {
         let Some(b) = state_ref(state) else {
             return inst.error("fmi2SerializeFMUstate: not an FMU state of this library");
         };
@@ -578,7 +596,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut FmuStatePtr,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2DeSerializeFMUstate", |inst| {
         let Some(data) = slice(bytes as *const u8, size) else {
             return inst.error("fmi2DeSerializeFMUstate: serializedState is NULL");
         };
@@ -606,7 +624,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     _dv: *const f64,
     _dz: *mut f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetDirectionalDerivative", |inst| {
         inst.unsupported(
             Call::DirectionalDerivative,
             "fmi2GetDirectionalDerivative",
@@ -624,7 +642,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     _order: *const c_int,
     _value: *const f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2SetRealInputDerivatives", |inst| {
         inst.unsupported(
             Call::SetInputDerivatives,
             "fmi2SetRealInputDerivatives",
@@ -642,7 +660,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     _order: *const c_int,
     _value: *mut f64,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetRealOutputDerivatives", |inst| {
         inst.unsupported(
             Call::GetOutputDerivatives,
             "fmi2GetRealOutputDerivatives",
@@ -654,13 +672,13 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
 /// `fmi2DoStep`.
 #[no_mangle]
 pub extern "C" fn fmi2DoStep(c: Component, t: f64, h: f64, _no_set_prior: c_int) -> Fmi2Status {
-    with(c, |inst| inst.do_step(t, h))
+    with(c, "fmi2DoStep", |inst| inst.do_step(t, h))
 }
 
 /// `fmi2CancelStep`: steps are synchronous, there is nothing to cancel.
 #[no_mangle]
 pub extern "C" fn fmi2CancelStep(c: Component) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2CancelStep", |inst| {
         inst.unsupported(
             Call::CancelStep,
             "fmi2CancelStep",
@@ -672,7 +690,7 @@ pub extern "C" fn fmi2CancelStep(c: Component) -> Fmi2Status {
 /// `fmi2GetStatus`: no asynchronous step, so nothing to report.
 #[no_mangle]
 pub extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut c_int) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetStatus", |inst| {
         inst.discard("fmi2GetStatus", "no asynchronous step is pending")
     })
 }
@@ -680,7 +698,7 @@ pub extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut c_int) 
 /// `fmi2GetRealStatus`: `fmi2LastSuccessfulTime` (2) is answered.
 #[no_mangle]
 pub extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut f64) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetRealStatus", |inst| {
         if kind != 2 {
             return inst.discard(
                 "fmi2GetRealStatus",
@@ -707,7 +725,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
     _kind: c_int,
     _value: *mut c_int,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetIntegerStatus", |inst| {
         inst.discard("fmi2GetIntegerStatus", "no integer status is defined")
     })
 }
@@ -715,7 +733,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
 /// `fmi2GetBooleanStatus`: `fmi2Terminated` (3) is answered (never).
 #[no_mangle]
 pub extern "C" fn fmi2GetBooleanStatus(c: Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetBooleanStatus", |inst| {
         if kind != 3 {
             return inst.discard("fmi2GetBooleanStatus", "only fmi2Terminated is available");
         }
@@ -739,7 +757,7 @@ pub extern "C" fn fmi2GetStringStatus(
     _kind: c_int,
     _value: *mut *const c_char,
 ) -> Fmi2Status {
-    with(c, |inst| {
+    with(c, "fmi2GetStringStatus", |inst| {
         inst.discard("fmi2GetStringStatus", "no asynchronous step is pending")
     })
 }
