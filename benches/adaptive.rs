@@ -49,11 +49,10 @@ fn adaptive_step(c: &mut Criterion) {
     }
 }
 
-fn mod_overhead(c: &mut Criterion) {
-    // The same order-6 step with MOD evaluating every sample.
-    let cfg = common::controller_config(6, 20, 1);
-    let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
-    let mut mod_order = gpcmod::mod_order::ModOrder::new(
+/// MOD watching an order-6 loop, its bounds pinned at 6 so that it only
+/// evaluates (no order change disturbs the timing).
+fn mod_at_order_6() -> gpcmod::mod_order::ModOrder {
+    gpcmod::mod_order::ModOrder::new(
         gpcmod::mod_order::ModConfig {
             n_min: 6,
             n_max: 6,
@@ -62,7 +61,14 @@ fn mod_overhead(c: &mut Criterion) {
         0.01,
         6,
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn mod_overhead(c: &mut Criterion) {
+    // The same order-6 step with MOD evaluating every sample.
+    let cfg = common::controller_config(6, 20, 1);
+    let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
+    let mut mod_order = mod_at_order_6();
     let mut link = FlexibleLink::new(
         &FlexibleLinkConfig {
             modes: 2,
@@ -98,16 +104,7 @@ fn mod_overhead(c: &mut Criterion) {
             s.error
         })
         .collect();
-    let mut mod_order = gpcmod::mod_order::ModOrder::new(
-        gpcmod::mod_order::ModConfig {
-            n_min: 6,
-            n_max: 6,
-            ..Default::default()
-        },
-        0.01,
-        6,
-    )
-    .unwrap();
+    let mut mod_order = mod_at_order_6();
     let mut k = 0usize;
     c.bench_function("mod_step_alone", |b| {
         b.iter(|| {

@@ -245,6 +245,15 @@ fn null_pointers_and_unsupported_calls_return_errors() {
         assert_eq!(t, 0.0);
     }
     assert!(last_error(&s).contains("fmi2GetDirectionalDerivative"));
+    // No String variables: an empty request is fine, any reference is not.
+    // SAFETY: a valid component; `text` is a writable out-pointer.
+    unsafe {
+        let mut text: *const std::ffi::c_char = std::ptr::null();
+        assert_eq!((f.get_string)(c, std::ptr::null(), 0, &mut text), OK);
+        assert_eq!((f.get_string)(c, &vr_u, 1, &mut text), ERROR);
+        assert_eq!((f.set_string)(c, &vr_u, 1, &text), ERROR);
+    }
+    assert!(last_error(&s).contains("fmi2SetString: no String variable"));
     assert_eq!(s.set_debug_logging(true, &["logNoSuchThing"]), ERROR);
     assert_eq!(s.set_debug_logging(true, &["logEvents"]), OK);
 }

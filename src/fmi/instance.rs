@@ -360,11 +360,7 @@ impl Instance {
     /// `fmi2Get{Real,Integer,Boolean}`: `access` is "Real", "Integer" or
     /// "Boolean"; values are returned as f64.
     pub fn get(&mut self, access: &str, vrs: &[u32], out: &mut [f64]) -> Status {
-        let function = match access {
-            "Real" => "fmi2GetReal",
-            "Integer" => "fmi2GetInteger",
-            _ => "fmi2GetBoolean",
-        };
+        let function = api_name(Call::Get, access);
         if let Err(s) = self.check(Call::Get, function) {
             return s;
         }
@@ -389,11 +385,7 @@ impl Instance {
     /// table (finite, range, integral, enumeration item); tunable changes
     /// while stepping are applied to the model at once. All or nothing.
     pub fn set(&mut self, access: &str, vrs: &[u32], vals: &[f64]) -> Status {
-        let function = match access {
-            "Real" => "fmi2SetReal",
-            "Integer" => "fmi2SetInteger",
-            _ => "fmi2SetBoolean",
-        };
+        let function = api_name(Call::Set, access);
         if let Err(s) = self.check(Call::Set, function) {
             return s;
         }
@@ -452,6 +444,27 @@ impl Instance {
             self.runtime = None;
         }
         Status::Ok
+    }
+
+    /// `fmi2GetString`/`fmi2SetString` of `n` variables starting at vr
+    /// `first`: allowed as for the other types, but these FMUs have no
+    /// String variables, so any reference is an error.
+    pub fn string_access(
+        &mut self,
+        call: Call,
+        function: &str,
+        n: usize,
+        first: Option<u32>,
+    ) -> Status {
+        if let Err(s) = self.check(call, function) {
+            return s;
+        }
+        if n == 0 {
+            return Status::Ok;
+        }
+        self.error(format!(
+            "{function}: no String variable (vr {first:?}); this FMU has none"
+        ))
     }
 
     /// `fmi2DoStep` from `t` by `dt`.
@@ -626,6 +639,18 @@ impl Instance {
         let msg = format!("{}: {function}: {why}", self.name);
         self.log(Status::Discard, "logStatusDiscard", &msg);
         Status::Discard
+    }
+}
+
+/// The FMI function that gets or sets variables of `access` type.
+fn api_name(call: Call, access: &str) -> &'static str {
+    match (call, access) {
+        (Call::Get, "Real") => "fmi2GetReal",
+        (Call::Get, "Integer") => "fmi2GetInteger",
+        (Call::Get, _) => "fmi2GetBoolean",
+        (_, "Real") => "fmi2SetReal",
+        (_, "Integer") => "fmi2SetInteger",
+        _ => "fmi2SetBoolean",
     }
 }
 

@@ -396,15 +396,8 @@ pub extern "C" fn fmi2GetString(
     _value: *mut *const c_char,
 ) -> Fmi2Status {
     with(c, "fmi2GetString", |inst| {
-        let mut none = [];
-        let s = inst.get("Real", &[], &mut none);
-        if s != Status::Ok || n == 0 {
-            return s;
-        }
         let first = slice(vr, n).and_then(|v| v.first().copied());
-        inst.error(format!(
-            "fmi2GetString: no String variable (vr {first:?}); this FMU has none"
-        ))
+        inst.string_access(Call::Get, "fmi2GetString", n, first)
     })
 }
 
@@ -457,14 +450,8 @@ pub extern "C" fn fmi2SetString(
     _value: *const *const c_char,
 ) -> Fmi2Status {
     with(c, "fmi2SetString", |inst| {
-        let s = inst.set("Real", &[], &[]);
-        if s != Status::Ok || n == 0 {
-            return s;
-        }
         let first = slice(vr, n).and_then(|v| v.first().copied());
-        inst.error(format!(
-            "fmi2SetString: no String variable (vr {first:?}); this FMU has none"
-        ))
+        inst.string_access(Call::Set, "fmi2SetString", n, first)
     })
 }
 

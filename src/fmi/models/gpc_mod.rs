@@ -283,13 +283,12 @@ pub fn parameters_for(
         return Err("scheduled order switches and criterion selectors are not in the FMU".into());
     }
     let c = &l.controller;
-    let m = l.mod_config.unwrap_or(ModConfig {
+    let mut m = l.mod_config.unwrap_or(ModConfig {
         enabled: false,
         n_min: 1,
         n_max: MAX_ORDER,
         ..ModConfig::default()
     });
-    let mut m = m;
     let mut p: Vec<(String, f64)> = vec![
         ("h".into(), c.h),
         ("N1".into(), c.gpc.n1 as f64),
