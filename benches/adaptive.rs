@@ -114,6 +114,53 @@ fn mod_overhead(c: &mut Criterion) {
     });
 }
 
+/// The burst at an executed order change: re-estimating order 8 over the
+/// 100-sample window of the presets (`Rls::refit`), on PRBS data of the
+/// 2-mode link.
+fn refit_at_a_change(c: &mut Criterion) {
+    use gpcmod::rls::{Rls, RlsConfig};
+    let mut link = FlexibleLink::new(
+        &FlexibleLinkConfig {
+            modes: 2,
+            ..FlexibleLinkConfig::default()
+        },
+        0.01,
+    )
+    .unwrap();
+    let mut u = gpcmod::signal::Signal::Prbs {
+        amplitude: 1.0,
+        hold: 3,
+        seed: 3,
+    }
+    .sampler(0.01)
+    .unwrap();
+    let (mut ys, mut us) = (vec![], vec![]);
+    let mut y = [0.0; 2];
+    for _ in 0..120 {
+        link.outputs(&mut y);
+        let uk = u.next().unwrap();
+        link.step(&[uk]).unwrap();
+        ys.push(y[0]);
+        us.push(uk);
+    }
+    ys.reverse();
+    us.reverse();
+    let from = Rls::new(RlsConfig {
+        order: 6,
+        p0: 1e6,
+        max_trace: 1e12,
+        ..RlsConfig::default()
+    })
+    .unwrap();
+    c.bench_function("refit_order6_to_8_window100", |b| {
+        b.iter(|| {
+            let mut r = from.clone();
+            r.refit(8, black_box(&ys), black_box(&us), 100).unwrap();
+            black_box(r.predict())
+        })
+    });
+}
+
 fn scenario(c: &mut Criterion) {
     let cfg = gpcmod::scenario::find("fig3.2").unwrap().config;
     c.bench_function("scenario_fig3.2_10s", |b| {
@@ -121,5 +168,11 @@ fn scenario(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, adaptive_step, mod_overhead, scenario);
+criterion_group!(
+    benches,
+    adaptive_step,
+    mod_overhead,
+    refit_at_a_change,
+    scenario
+);
 criterion_main!(benches);

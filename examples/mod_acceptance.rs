@@ -1,7 +1,9 @@
 //! The MOD issue's acceptance over every built-in scenario with MOD on: no
 //! divergence; each MOD loop's final order in [plant order, plant order + 2];
 //! RMS tracking error over the last 2 s below the scenario family's bound
-//! (0.05 for the link, 0.025 rad for the arm).
+//! (0.05 for the link, 0.025 rad for the arm). Beside the plant's order it
+//! prints the order its sampled u → y model shows once pole–zero pairs
+//! closer than 0.02 are removed (`PlantSpec::loop_io_orders`, docs/mod.md).
 //! Run: `cargo run --release --example mod_acceptance -- [key=value …]`
 //! (the overrides apply to every scenario, e.g. `mod.k_wait=5`).
 use gpcmod::closed_loop::simulate;
@@ -9,7 +11,7 @@ use gpcmod::scenario::{builtin, mod_acceptance, set};
 
 fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
-    let (mut total, mut accepted) = (0, 0);
+    let (mut total, mut accepted, mut tracking, mut all_changes) = (0, 0, 0, 0);
     for mut s in builtin() {
         for kv in &sets {
             let (k, v) = kv.split_once('=').expect("key=value");
@@ -20,6 +22,7 @@ fn main() {
             continue;
         };
         let plant = s.config.plant.loop_orders();
+        let io = s.config.plant.loop_io_orders(0.02).expect("plant model");
         let mod_loops: Vec<usize> = (0..s.config.loops.len())
             .filter(|&i| s.config.loops[i].mod_config.is_some_and(|m| m.enabled))
             .collect();
@@ -33,16 +36,27 @@ fn main() {
             .sum();
         total += 1;
         accepted += ok as usize;
+        all_changes += changes;
+        let bound = if matches!(
+            s.config.plant,
+            gpcmod::closed_loop::PlantSpec::HydraulicArm { .. }
+        ) {
+            0.025
+        } else {
+            0.05
+        };
+        tracking += (!o.summary.diverged && o.summary.rms_error_last_2s <= bound) as usize;
         println!(
-            "{:22} {:8} diverged {:5}  final {:?} (plant {:?})  RMS last 2 s {:.2e}  changes {}",
+            "{:22} {:8} diverged {:5}  final {:?} (plant {:?}, u→y {:?})  RMS last 2 s {:.2e}  changes {}",
             s.name,
             if ok { "accepted" } else { "-" },
             o.summary.diverged,
             finals,
             mod_loops.iter().map(|&i| plant[i]).collect::<Vec<_>>(),
+            mod_loops.iter().map(|&i| io[i]).collect::<Vec<_>>(),
             o.summary.rms_error_last_2s,
             changes
         );
     }
-    println!("accepted {accepted} of {total} scenarios with MOD on");
+    println!("accepted {accepted} of {total} scenarios with MOD on; {tracking} track (no divergence, RMS within the bound, any order); {all_changes} order changes in all");
 }

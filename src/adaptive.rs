@@ -253,6 +253,21 @@ impl AdaptiveGpc {
         Ok(())
     }
 
+    /// Changes the model order and re-estimates the new model over the last
+    /// samples (`y`, `u` newest first, see [`Rls::refit`]). u and Δu are
+    /// untouched: the change is bumpless in the input.
+    pub fn set_order_refit(
+        &mut self,
+        order: usize,
+        y: &[f64],
+        u: &[f64],
+        window: usize,
+    ) -> Result<()> {
+        self.rls.refit(order, y, u, window)?;
+        self.cfg.estimator.order = order;
+        Ok(())
+    }
+
     /// Replaces the estimator by `rls` (e.g. the member of an RLS bank that an
     /// order selector picked; it has seen the same data). u and Δu are
     /// untouched.

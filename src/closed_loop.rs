@@ -166,6 +166,32 @@ impl PlantSpec {
         }
     }
 
+    /// [`loop_orders`](Self::loop_orders) less the pole–zero pairs of each
+    /// loop's sampled model closer than `tolerance` in the z plane
+    /// ([`near_cancellations`](crate::poles::near_cancellations)): the order
+    /// the input–output data can show. Computed for the flexible link (its
+    /// exact ZOH model); the hydraulic arm and the ARX twin give their
+    /// [`loop_orders`](Self::loop_orders).
+    pub fn loop_io_orders(&self, tolerance: f64) -> Result<Vec<usize>> {
+        match self {
+            PlantSpec::FlexibleLink {
+                link,
+                h,
+                mode_change,
+            } => {
+                let arx = FlexibleLinkConfig {
+                    modes: mode_change.map_or(link.modes, |c| c.modes),
+                    ..link.clone()
+                }
+                .model()?
+                .arx(*h)?;
+                let cancelled = crate::poles::near_cancellations(&arx.a, &arx.b, tolerance)?.len();
+                Ok(vec![arx.order() - cancelled])
+            }
+            _ => Ok(self.loop_orders()),
+        }
+    }
+
     fn build(&self) -> Result<Box<dyn Plant>> {
         Ok(match self {
             PlantSpec::FlexibleLink {

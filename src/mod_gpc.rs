@@ -40,6 +40,79 @@ pub struct ModGpcStep {
 pub struct ModGpc {
     controller: AdaptiveGpc,
     mod_order: Option<ModOrder>,
+    /// The last samples (y, applied u), for re-estimating at an order change.
+    recent: RecentData,
+}
+
+/// A ring buffer of the last samples (y(t), u(t)), newest first on read.
+#[derive(Debug, Clone, Default)]
+struct RecentData {
+    ring: Vec<(f64, f64)>,
+    head: usize,
+    len: usize,
+    y: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl RecentData {
+    fn with_capacity(n: usize) -> Self {
+        RecentData {
+            ring: vec![(0.0, 0.0); n],
+            head: 0,
+            len: 0,
+            y: Vec::with_capacity(n),
+            u: Vec::with_capacity(n),
+        }
+    }
+
+    fn push(&mut self, y: f64, u: f64) {
+        if self.ring.is_empty() {
+            return;
+        }
+        self.head = (self.head + 1) % self.ring.len();
+        self.ring[self.head] = (y, u);
+        self.len = (self.len + 1).min(self.ring.len());
+    }
+
+    /// The capacity MOD's configuration asks for.
+    fn capacity_for(m: &ModConfig) -> usize {
+        if m.refit_window == 0 {
+            0
+        } else {
+            m.refit_window + m.n_max
+        }
+    }
+
+    /// Changes the capacity, keeping the newest samples.
+    fn resize(&mut self, capacity: usize) {
+        if capacity == self.ring.len() {
+            return;
+        }
+        let (y, u) = self.newest_first();
+        let (y, u) = (y.to_vec(), u.to_vec());
+        *self = RecentData::with_capacity(capacity);
+        for k in (0..y.len().min(capacity)).rev() {
+            self.push(y[k], u[k]);
+        }
+    }
+
+    fn newest_first_owned(mut self) -> (Vec<f64>, Vec<f64>) {
+        self.newest_first();
+        (self.y, self.u)
+    }
+
+    /// y and u, newest first.
+    fn newest_first(&mut self) -> (&[f64], &[f64]) {
+        self.y.clear();
+        self.u.clear();
+        let n = self.ring.len();
+        for k in 0..self.len {
+            let (y, u) = self.ring[(self.head + n - k) % n];
+            self.y.push(y);
+            self.u.push(u);
+        }
+        (&self.y, &self.u)
+    }
 }
 
 impl ModGpc {
@@ -49,9 +122,14 @@ impl ModGpc {
             .filter(|m| m.enabled)
             .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
             .transpose()?;
+        let recent = match &mod_order {
+            Some(m) => RecentData::with_capacity(RecentData::capacity_for(m.config())),
+            None => RecentData::default(),
+        };
         Ok(ModGpc {
             controller: AdaptiveGpc::new(cfg)?,
             mod_order,
+            recent,
         })
     }
 
@@ -83,6 +161,7 @@ impl ModGpc {
         self.controller = probe;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_mut(), mod_config) {
             m.set_config(cfg)?;
+            self.recent.resize(RecentData::capacity_for(&cfg));
         }
         Ok(())
     }
@@ -95,10 +174,17 @@ impl ModGpc {
         let mut change = None;
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {
+            self.recent.push(y, control.u);
             change = m.step(t, control.error);
             modelling = m.modelling();
             if let Some(c) = &change {
-                self.controller.set_order(c.to)?;
+                let window = m.config().refit_window;
+                if window > 0 {
+                    let (ys, us) = self.recent.newest_first();
+                    self.controller.set_order_refit(c.to, ys, us, window)?;
+                } else {
+                    self.controller.set_order(c.to)?;
+                }
                 // The trace's J restarts at each change; MOD keeps its own epoch cost.
                 self.controller.reset_cost();
             }
@@ -117,6 +203,9 @@ impl Save for ModGpc {
         w.bool(self.mod_order.is_some());
         if let Some(m) = &self.mod_order {
             m.save(w);
+            let (y, u) = self.recent.clone().newest_first_owned();
+            w.f64s(&y);
+            w.f64s(&u);
         }
     }
 }
@@ -126,7 +215,26 @@ impl Restore for ModGpc {
         self.controller.restore(r)?;
         let has_mod = r.bool()?;
         match (&mut self.mod_order, has_mod) {
-            (Some(m), true) => m.restore(r),
+            (Some(m), true) => {
+                m.restore(r)?;
+                let (y, u) = (r.f64s()?, r.f64s()?);
+                if y.len() != u.len() || y.len() > self.recent.ring.len() {
+                    return Err(crate::error::Error::invalid(
+                        "snapshot.mod.recent_data",
+                        y.len(),
+                        format!(
+                            "must be at most {} samples, y and u alike",
+                            self.recent.ring.len()
+                        ),
+                    ));
+                }
+                let capacity = self.recent.ring.len();
+                self.recent = RecentData::with_capacity(capacity);
+                for k in (0..y.len()).rev() {
+                    self.recent.push(y[k], u[k]);
+                }
+                Ok(())
+            }
             (None, false) => Ok(()),
             _ => Err(crate::error::Error::invalid(
                 "snapshot.mod",

@@ -39,6 +39,9 @@
 use crate::error::{non_negative, positive, Error, Result};
 use serde::Serialize;
 
+/// Largest [`ModConfig::refit_window`] accepted.
+pub const MAX_REFIT_WINDOW: usize = 100_000;
+
 /// MOD parameters (thesis 6.1, step 1). `Default` is the `flexible-link`
 /// preset.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -89,6 +92,12 @@ pub struct ModConfig {
     pub dum: usize,
     /// DOM: order removed at an over-modelling change.
     pub dom: usize,
+    /// Samples of recent data the new model is re-estimated over when a
+    /// change is executed ([`Rls::refit`](crate::rls::Rls::refit)); 0 is the
+    /// thesis's change: the estimator keeps the shared coefficients and
+    /// their covariance, new ones start at zero. Not in the thesis (ours,
+    /// `docs/mod.md`); default 100 samples in both presets.
+    pub refit_window: usize,
 }
 
 impl Default for ModConfig {
@@ -99,7 +108,8 @@ impl Default for ModConfig {
 
 impl ModConfig {
     /// Thesis 6.1.1 (flexible link). K_wait, NUDT, NODT are not printed:
-    /// 3, 50 and 50 samples (0.03 s, 0.5 s, 0.5 s at h = 0.01 s) here.
+    /// 3, 50 and 50 samples (0.03 s, 0.5 s, 0.5 s at h = 0.01 s) here; the
+    /// refit window (ours) is 100 samples (1 s).
     pub fn flexible_link() -> Self {
         ModConfig {
             enabled: true,
@@ -125,11 +135,13 @@ impl ModConfig {
             jdot_zo: 1e-8,
             dum: 2,
             dom: 1,
+            refit_window: 100,
         }
     }
 
     /// Thesis 6.1.2 (hydraulic arm). K_wait, NUDT, NODT are not printed:
-    /// 20, 100 and 100 samples (0.1 s, 0.5 s, 0.5 s at h = 5 ms) here.
+    /// 20, 100 and 100 samples (0.1 s, 0.5 s, 0.5 s at h = 5 ms) here; the
+    /// refit window (ours) is 100 samples (0.5 s).
     pub fn hydraulic() -> Self {
         ModConfig {
             enabled: true,
@@ -155,6 +167,7 @@ impl ModConfig {
             jdot_zo: 1.0,
             dum: 1,
             dom: 1,
+            refit_window: 100,
         }
     }
 
@@ -238,6 +251,13 @@ impl ModConfig {
         }
         if self.dom == 0 {
             return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
+        }
+        if self.refit_window > MAX_REFIT_WINDOW {
+            return Err(Error::invalid(
+                "mod.refit_window",
+                self.refit_window,
+                format!("must be ≤ {MAX_REFIT_WINDOW} samples"),
+            ));
         }
         Ok(())
     }

@@ -191,3 +191,73 @@ pub fn closed_loop_poles(
     poles.sort_by(|x, y| y.modulus.total_cmp(&x.modulus));
     Ok(poles)
 }
+
+/// A pole of B/A with the zero nearest to it, where that zero is closer than
+/// the tolerance: the pair nearly cancels, so the mode hardly shows between
+/// u and y.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NearCancellation {
+    /// The pole.
+    pub pole: Pole,
+    /// The zero paired with it.
+    pub zero: Pole,
+    /// |pole − zero|.
+    pub distance: f64,
+}
+
+/// The pole–zero pairs of B(q⁻¹)/A(q⁻¹) closer than `tolerance` in the z
+/// plane, each zero used once (nearest pairs first). `a` = [1, a₁, …],
+/// `b` = [b₁, …] as in [`Arx`](crate::discrete::Arx).
+///
+/// The input–output order of the model is A's degree less the number of
+/// pairs returned: the order an estimator needs to reproduce u → y to within
+/// the residue of the cancelled modes.
+///
+/// ```
+/// // (1 − 0.5q⁻¹)(1 − 0.9q⁻¹) over q⁻¹(1 − 0.501q⁻¹): the pole at 0.5 nearly cancels.
+/// let a = [1.0, -1.4, 0.45];
+/// let b = [1.0, -0.501];
+/// let pairs = gpcmod::poles::near_cancellations(&a, &b, 0.01).unwrap();
+/// assert_eq!(pairs.len(), 1);
+/// assert!((pairs[0].pole.re - 0.5).abs() < 1e-9 && (pairs[0].distance - 0.001).abs() < 1e-9);
+/// ```
+pub fn near_cancellations(a: &[f64], b: &[f64], tolerance: f64) -> Result<Vec<NearCancellation>> {
+    let as_pole = |z: c64| Pole {
+        re: z.re,
+        im: z.im,
+        modulus: z.norm(),
+    };
+    let poles = roots(a)?;
+    let first = b.iter().position(|v| *v != 0.0).unwrap_or(b.len());
+    let zeros = if first < b.len() {
+        roots(&b[first..])?
+    } else {
+        vec![]
+    };
+    let mut candidates: Vec<(f64, usize, usize)> = poles
+        .iter()
+        .enumerate()
+        .flat_map(|(i, p)| {
+            zeros
+                .iter()
+                .enumerate()
+                .map(move |(j, z)| ((p - z).norm(), i, j))
+        })
+        .filter(|(d, _, _)| *d < tolerance)
+        .collect();
+    candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let (mut pole_used, mut zero_used) = (vec![false; poles.len()], vec![false; zeros.len()]);
+    let mut pairs = vec![];
+    for (d, i, j) in candidates {
+        if !pole_used[i] && !zero_used[j] {
+            pole_used[i] = true;
+            zero_used[j] = true;
+            pairs.push(NearCancellation {
+                pole: as_pole(poles[i]),
+                zero: as_pole(zeros[j]),
+                distance: d,
+            });
+        }
+    }
+    Ok(pairs)
+}

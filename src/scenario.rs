@@ -447,7 +447,7 @@ fn chapter6() -> Vec<Scenario> {
             "On a unit step the rigid-body estimator rides out the aliased modes (RMS 0.01, J ≈ 0.5; S4).", link_mod(2, 2, None)),
         s("fig6.2-B", "6.2, 6.3 (B)", "2-mode link started at order 2, MOD on (flexible-link preset)", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks, but MOD settles at order 4, under the plant's 6 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
+            "Tracks, but MOD settles at order 4, under the plant's 6: at h = 0.01 s one mode pair of the 2-mode link nearly cancels against a zero pair (|p − z| = 0.0025), so u → y shows order 4 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
         s("fig6.2-C", "6.2, 6.3 (C)", "as B with more settling time after an increase and J_ZO = J̇_ZO = 1e-7", TRACKS_LINK,
             TRACKS_LINK,
             "As fig6.2-B: tracks at order 4 (docs/mod.md, status).", link_mod(2, 2, fl(|m| {
@@ -466,35 +466,35 @@ fn chapter6() -> Vec<Scenario> {
         ),
         s("fig6.4-B", "6.4–6.7 (B)", "2-mode link started at order 4, MOD on, DOM = 2, J_ZO = J̇_ZO = 1e-5", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD ends at the correct order 6 and the loop tracks, after an overshoot far larger than the thesis's 27 %; on the way MOD chatters through 2, 4, 6 and 8 (15 changes; docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            "MOD goes 4 → 2 → 4 and the loop tracks with a 6 % overshoot (the thesis: 27 %), but at order 4, the link's u → y order, not its state order 6 (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
             m.dom = 2;
             m.j_zo = 1e-5;
             m.jdot_zo = 1e-5;
         }))),
         s("fig6.4-C", "6.4–6.7 (C)", "2-mode link started at order 4, MOD on, DOM = 2, DUM = 6, J_RO = J̇_RO = 1e-9", TRACKS_LINK,
-            Expectation::FailsToTrack { rms_min: 0.05 },
-            "MOD cycles through 8, 6, 4 and ends at 2: the rise-phase over-modelling guard (J_RO = 1e-9) fires on every fresh estimator (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            TRACKS_LINK,
+            "", link_mod(2, 4, fl(|m| {
             m.dom = 2;
             m.dum = 6;
             m.j_ro = 1e-9;
             m.jdot_ro = 1e-9;
         }))),
         s("fig6.8-A", "6.8, 6.9 (A)", "2-mode link from order 4, DUM = 6, DOM = 2, long NUDT (2 s)", TRACKS_LINK,
-            Expectation::Diverges,
-            "With DUM = 6 and a 2 s wait the loop diverges at 1.7 s at order 8 (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            TRACKS_LINK,
+            "", link_mod(2, 4, fl(|m| {
             m.dum = 6;
             m.dom = 2;
             m.nudt = 200;
         }))),
         s("fig6.8-B", "6.8, 6.9 (B)", "as A with a shorter NUDT (0.5 s)", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks, at order 10 (4 above the plant's; docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            "Tracks, at order 8 (4 → 2 → 8).", link_mod(2, 4, fl(|m| {
             m.dum = 6;
             m.dom = 2;
         }))),
         s("fig6.8-C", "6.8, 6.9 (C)", "2-mode link from order 4, DUM = 2, DOM = 2", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD reaches the correct order 6, after a large overshoot.", link_mod(2, 4, fl(|m| m.dom = 2))),
+            "Tracks, at order 4 (4 → 2 → 4), the link's u → y order (as fig6.4-B).", link_mod(2, 4, fl(|m| m.dom = 2))),
         s("fig6.10-A", "6.10, 6.11 (A)", "1-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "As fig5.11 (S4).", link_mod(1, 2, None)),
         s("fig6.10-B", "6.10, 6.11 (B)", "1-mode link started at order 2, MOD on, DUM = 6 (to 8, then down)", TRACKS_LINK,
             TRACKS_LINK,
@@ -520,15 +520,15 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
         s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
-            Expectation::Fails { rms_min: 0.05 },
-            "MOD raises link 1 to order 6 but θ₁ swings far off its setpoint; whether the loop then diverges or keeps a large error changes with the last bits of the RLS arithmetic (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+            TRACKS_ARM,
+            "Tracks, but link 1 ends at order 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
         s(
             "fig6.14-C",
             "6.14–6.17 (C)",
             "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 2 (to 4, then down)",
             TRACKS_ARM,
-            Expectation::FailsToTrack { rms_min: 0.05 },
-            "MOD cycles link 1 between orders 1 and 3 every ~0.6 s (11 changes) and θ₁ keeps an RMS error of 0.075 rad (docs/mod.md, status).",
+            TRACKS_ARM,
+            "MOD takes link 1 from 2 down to 1, then up to 3, the plant's order (the thesis: 2 → 4, then down).",
             with_mod(arm_step([2, 3]), 0, hy(|m| {
                 m.dum = 2;
                 m.dom = 2;
@@ -543,23 +543,23 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm, link 2 from order 2, MOD on, DUM = 3 (to 5, then down)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "MOD takes link 2 from 2 down to 1, up to 4 and back to 3, the plant's order, by 1.7 s, and the loops track (the thesis: 2 → 5 → 3).",
+            "MOD takes link 2 from 2 down to 1, then up to 4, one above the plant's order, by 0.92 s, and the loops track (the thesis: 2 → 5 → 3).",
             with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)),
         ),
         s("fig6.18-C", "6.18, 6.19 (C)", "hydraulic arm, link 2 from order 5, MOD on", TRACKS_ARM, TRACKS_ARM, "", with_mod(arm_step([3, 5]), 1, hy(|_| {}))),
         s("fig6.20", "6.20", "as fig6.18-B over 30 s: the corrected order persists", TRACKS_ARM,
             TRACKS_ARM,
-            "As fig6.18-B over 30 s: link 2 stays at order 3 from 1.7 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
+            "As fig6.18-B over 30 s: link 2 stays at order 4 from 0.92 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
         s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks (RMS 0.027) but MOD ends at order 5, below the plant's 8 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
+            "Tracks (RMS 8e-7) but MOD ends at order 2 (2 → 4 → 3 → 2), below the plant's 8; two of its three mode pairs nearly cancel at the samples (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
         s(
             "mode-appears-at-5s",
             "beyond the thesis",
             "1-mode link (order 4) that gains a second mode (order 6) at 5 s, started at order 4, MOD on; square setpoint (steps at 0 and 5 s)",
             TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks again by the end (RMS 0.034), but not as the acceptance asks: MOD first reads the new mode as over-modelling (4 → 3 → 2 within 0.6 s), then climbs 2 → 4 → 6 → 5 → 7 → 9, three above the plant's new order 6 (docs/mod.md, status).",
+            "Tracks again by the end (RMS 1e-5), but not as the acceptance asks: MOD reads the new mode as over-modelling (4 → 3 → 2 within 0.6 s), then returns to 4, the 2-mode link's u → y order, under its state order 6 (docs/mod.md, status).",
             mode_appears(),
         ),
         s(
@@ -568,7 +568,7 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
             TRACKS_ARM,
             Expectation::Fails { rms_min: 0.05 },
-            "Fails with MOD on both loops: it diverged at 5.2 s, and after a change in the RLS kernels' summation order (last-bit differences) it ends with an RMS error of 4.3 rad instead; either way it does not track (docs/mod.md, status).",
+            "Fails with MOD on both loops: MOD reads the servovalve's lag as over-modelling (3 → 2 → 1 on both links) and the loop diverges at 4.2 s (docs/mod.md, status).",
             with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
         ),
     ]
@@ -670,6 +670,7 @@ pub const KEYS: &[&str] = &[
     "mod.jdot_zo",
     "mod.dum",
     "mod.dom",
+    "mod.refit_window",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -857,6 +858,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "t_c_max" => m.t_c_max = parse(key, value)?,
         "t_u" => m.t_u = parse(key, value)?,
         "k_wait" => m.k_wait = parse(key, value)?,
+        "refit_window" => m.refit_window = parse(key, value)?,
         "nudt" => m.nudt = parse(key, value)?,
         "nodt" => m.nodt = parse(key, value)?,
         "j_rm" => m.j_rm = parse(key, value)?,

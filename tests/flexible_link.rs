@@ -419,3 +419,35 @@ fn a_mode_that_appears_keeps_the_hub_and_old_modes_and_starts_the_new_one_at_res
     growing2.outputs(&mut g);
     assert_eq!(g, vec![0.0; 3]);
 }
+
+/// docs/mod.md ("what the closed loop can see"): at h = 0.01 s one mode pair
+/// of the 2-mode link, and two of the 3-mode link, nearly cancel against
+/// zeros of the tip transfer function, so u → y is close to 4th order for
+/// all three links. The distances are asserted to the digits docs/mod.md prints.
+#[test]
+fn sampled_links_have_the_documented_near_pole_zero_cancellations() {
+    let expected: [&[f64]; 3] = [&[0.0859], &[0.00248], &[0.00225, 0.0152]];
+    for (modes, want) in (1..=3).zip(expected) {
+        let arx = FlexibleLinkConfig {
+            modes,
+            ..FlexibleLinkConfig::default()
+        }
+        .model()
+        .unwrap()
+        .arx(0.01)
+        .unwrap();
+        let pairs = gpcmod::poles::near_cancellations(&arx.a, &arx.b, 0.1).unwrap();
+        // Conjugate pairs: count each once, by its upper half-plane pole.
+        let mut d: Vec<f64> = pairs
+            .iter()
+            .filter(|p| p.pole.im > 0.0)
+            .map(|p| p.distance)
+            .collect();
+        d.sort_by(f64::total_cmp);
+        assert_eq!(pairs.len(), 2 * want.len(), "{modes} modes: {pairs:?}");
+        for (got, want) in d.iter().zip(want) {
+            let rel = (got - want).abs() / want;
+            assert!(rel < 5e-3, "{modes} modes: distance {got} vs {want}");
+        }
+    }
+}

@@ -306,14 +306,16 @@ fn link_pair<'a>() -> (Slave<'a>, Slave<'a>) {
 #[test]
 fn states_round_trip_bit_for_bit_through_get_set_and_serialization() {
     let (mut c, mut p) = link_pair();
-    run_loop(&mut c, &mut p, 0, 300);
+    // Saved at 0.5 s: MOD's 2 → 4 change at 0.57 s then re-estimates from the
+    // recent data that the state must carry.
+    run_loop(&mut c, &mut p, 0, 50);
     let (sc, sp) = (c.get_state().unwrap(), p.get_state().unwrap());
     let (bc, bp) = (c.serialize(&sc).unwrap(), p.serialize(&sp).unwrap());
-    let first = run_loop(&mut c, &mut p, 300, 400);
+    let first = run_loop(&mut c, &mut p, 50, 400);
     // Roll back and resume.
     assert_eq!(c.set_state(&sc), OK);
     assert_eq!(p.set_state(&sp), OK);
-    let again = run_loop(&mut c, &mut p, 300, 400);
+    let again = run_loop(&mut c, &mut p, 50, 400);
     assert_eq!(first, again);
     // Into fresh instances, from bytes.
     let (mut c2, mut p2) = (
@@ -327,7 +329,7 @@ fn states_round_trip_bit_for_bit_through_get_set_and_serialization() {
     let (dc, dp) = (c2.deserialize(&bc).unwrap(), p2.deserialize(&bp).unwrap());
     assert_eq!(c2.set_state(&dc), OK);
     assert_eq!(p2.set_state(&dp), OK);
-    let restored = run_loop(&mut c2, &mut p2, 300, 400);
+    let restored = run_loop(&mut c2, &mut p2, 50, 400);
     assert_eq!(first, restored);
     // A state of one model does not fit another; corrupted bytes are refused.
     assert_eq!(c2.deserialize(&bp).err(), Some(ERROR));

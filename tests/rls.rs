@@ -395,3 +395,68 @@ fn rounding_loss_of_positive_definiteness_is_caught_and_reset() {
     let d = 24;
     assert!((0..d).all(|i| rls.covariance()[i * d + i] > 0.0));
 }
+
+/// Data of the 2nd-order TRUE system under PRBS, newest first.
+fn true_system_data(steps: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 3,
+        seed: 11,
+    }
+    .sampler(1.0)
+    .unwrap();
+    let (mut ys, mut us) = (vec![], vec![]);
+    let (mut y1, mut y2, mut u1, mut u2) = (0.0, 0.0, 0.0, 0.0);
+    for _ in 0..steps {
+        let y = -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u1 + TRUE[3] * u2;
+        let ut = u.next().unwrap();
+        ys.push(y);
+        us.push(ut);
+        (y2, y1, u2, u1) = (y1, y, u1, ut);
+    }
+    ys.reverse();
+    us.reverse();
+    (ys, us)
+}
+
+#[test]
+fn refit_re_estimates_the_new_order_from_the_window() {
+    let (ys, us) = true_system_data(200);
+    // An order-1 estimator has seen the data (it cannot fit them).
+    let mut under = Rls::new(RlsConfig {
+        order: 1,
+        p0: 1e6,
+        max_trace: 1e12,
+        ..Default::default()
+    })
+    .unwrap();
+    for k in (0..ys.len()).rev() {
+        under.update(ys[k], us[k]).unwrap();
+    }
+    let next_y = -TRUE[0] * ys[0] - TRUE[1] * ys[1] + TRUE[2] * us[0] + TRUE[3] * us[1];
+    // The thesis's change: shared coefficients kept, the new ones start at zero.
+    let mut resized = under.clone();
+    resized.resize(2).unwrap();
+    resized.set_history(&ys[..2], &us[..2]);
+    let resized_error = (next_y - resized.predict()).abs();
+    // Refit over the last 50 samples: the true model, and the regressor of the true past.
+    let mut refit = under.clone();
+    refit.refit(2, &ys, &us, 50).unwrap();
+    assert_eq!(refit.order(), 2);
+    for (got, want) in refit.theta().iter().zip(TRUE) {
+        assert!((got - want).abs() < 1e-6, "θ = {:?}", refit.theta());
+    }
+    assert!((next_y - refit.predict()).abs() < 1e-6);
+    assert!(
+        resized_error > 1e-2,
+        "resize alone predicts within {resized_error}"
+    );
+    // Fewer samples than the window (plus the order) shorten it; none keeps θ.
+    let mut short = under.clone();
+    short.refit(2, &ys[..10], &us[..10], 50).unwrap();
+    assert!((next_y - short.predict()).abs() < 1e-3);
+    let mut none = under.clone();
+    none.refit(2, &[], &[], 50).unwrap();
+    assert_eq!(none.theta()[0], under.theta()[0]);
+    assert_eq!(none.theta()[1], 0.0);
+}

@@ -222,9 +222,11 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
     // docs/mod.md, status: the acceptance (no divergence, final
     // order in [plant, plant + 2], RMS bound) holds for these and no others.
     let expected = [
-        "fig6.4-B",
-        "fig6.8-C",
+        "fig6.4-C",
+        "fig6.8-A",
+        "fig6.8-B",
         "fig6.12-A",
+        "fig6.14-C",
         "fig6.18-B",
         "fig6.18-C",
         "fig6.20",

@@ -68,7 +68,7 @@ fn fmus(args: &DemoArgs) -> Result<()> {
 
 /// The 2-mode link started under-modelled (order 4), without and with MOD.
 fn mod_headline(args: &DemoArgs) -> Result<()> {
-    println!("\n== MOD: 2-mode link started at order 4 (plant order 6), without and with MOD ==");
+    println!("\n== MOD: 2-mode link started at order 4 (plant order 6, u → y order 4: docs/mod.md), without and with MOD ==");
     for name in ["fig6.4-A", "fig6.4-B"] {
         let s = sim_cmd::configure(name, &[], None)?;
         let o = simulate(&s.config)?;

@@ -124,6 +124,12 @@ const MOD_INT: &[ModCount] = &[
         1.0,
         |m| &mut m.dom,
     ),
+    (
+        "refitWindow",
+        "samples of recent data the new model is re-estimated over at an order change (0: keep the shared coefficients)",
+        0.0,
+        |m| &mut m.refit_window,
+    ),
 ];
 
 /// The table; start values are the library's defaults
