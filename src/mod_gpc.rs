@@ -176,6 +176,19 @@ impl ModGpc {
         if let Some(m) = self.mod_order.as_mut() {
             self.recent.push(y, control.u);
             change = m.step(t, control.error);
+            if change.is_none() && m.structure_check_due() {
+                let est = self.controller.estimator();
+                let mut a = Vec::with_capacity(est.order() + 1);
+                a.push(1.0);
+                a.extend_from_slice(est.a());
+                let pairs = crate::poles::near_cancellations(
+                    &a,
+                    est.b(),
+                    m.config().cancellation_tolerance,
+                )?;
+                let closest = pairs.first().map_or(f64::INFINITY, |p| p.distance);
+                change = m.structure(t, pairs.len(), closest);
+            }
             modelling = m.modelling();
             if let Some(c) = &change {
                 let window = m.config().refit_window;

@@ -24,9 +24,13 @@
 //! "for convergence"; where exactly J restarts it does not say).
 //!
 //! - **under-modelling** (t ≤ T_U, or any t once converged): J ≥ J_RU and J̇ ≥ J̇_RU;
+//!   after T_C (ours, `under_after_t_c`): J ≥ J_RU and J̇ > max(J̇_Zm, J̇_Znl);
 //! - **over-modelling**, rise phase (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO;
 //!   zero-slope phase (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO;
-//! - **correct**, t ≥ T_C: J ≤ max(J_Zm, J_Znl) and J̇ ≤ max(J̇_Zm, J̇_Znl) → Converged.
+//! - **correct**, t ≥ T_C: J ≤ max(J_Zm, J_Znl) and J̇ ≤ max(J̇_Zm, J̇_Znl) → Converged;
+//! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
+//!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
+//!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
 //!
 //! T_C, the change time to zero slope, is the first t at which J̇ ≤ J̇_Zm,
 //! clamped into [T_Cmin, T_Cmax]. Under-modelling is tested before
@@ -98,6 +102,19 @@ pub struct ModConfig {
     /// their covariance, new ones start at zero. Not in the thesis (ours,
     /// `docs/mod.md`); default 100 samples in both presets.
     pub refit_window: usize,
+    /// Over-parametrisation check (ours, `docs/mod.md`): once per epoch, when
+    /// correct modelling is verified, the estimated B̂/Â is searched for
+    /// pole–zero pairs closer than this in the z plane (a common factor the
+    /// data cannot fix, thesis 5.3); any found is an over-modelling
+    /// indication and the order drops by DOM. 0 switches it off. Default
+    /// 1e-3 in both presets, below the 2-mode link's own 2.5e-3 pair.
+    pub cancellation_tolerance: f64,
+    /// Under-modelling after the change time (ours, `docs/mod.md`): at
+    /// t ≥ T_C, J ≥ J_RU with J̇ > max(J̇_Zm, J̇_Znl) — the loop is stable
+    /// but keeps accumulating an under-modelling level of error, without a
+    /// zero slope — indicates under-modelling (tested before the zero-slope
+    /// over-modelling guard). Default true in both presets.
+    pub under_after_t_c: bool,
 }
 
 impl Default for ModConfig {
@@ -136,6 +153,8 @@ impl ModConfig {
             dum: 2,
             dom: 1,
             refit_window: 100,
+            cancellation_tolerance: 1e-3,
+            under_after_t_c: true,
         }
     }
 
@@ -168,6 +187,8 @@ impl ModConfig {
             dum: 1,
             dom: 1,
             refit_window: 100,
+            cancellation_tolerance: 1e-3,
+            under_after_t_c: true,
         }
     }
 
@@ -229,6 +250,7 @@ impl ModConfig {
             ("mod.jdot_ro", self.jdot_ro),
             ("mod.j_zo", self.j_zo),
             ("mod.jdot_zo", self.jdot_zo),
+            ("mod.cancellation_tolerance", self.cancellation_tolerance),
         ] {
             non_negative(name, v)?;
         }
@@ -326,6 +348,8 @@ pub struct ModOrder {
     /// T_C of the current epoch, once detected.
     t_c: Option<f64>,
     modelling: Modelling,
+    /// Whether this epoch's estimated model has been checked for common factors.
+    structure_checked: bool,
 }
 
 impl ModOrder {
@@ -352,6 +376,7 @@ impl ModOrder {
             cost: Default::default(),
             t_c: None,
             modelling: Modelling::Undecided,
+            structure_checked: false,
         })
     }
 
@@ -420,6 +445,43 @@ impl ModOrder {
         self.steps = 0;
         self.cost.reset();
         self.t_c = None;
+        self.structure_checked = false;
+    }
+
+    /// Whether the caller should now check the estimated model for common
+    /// factors and report with [`structure`](Self::structure): once per
+    /// epoch, when correct modelling has been verified (Converged) and
+    /// [`ModConfig::cancellation_tolerance`] > 0.
+    pub fn structure_check_due(&self) -> bool {
+        self.cfg.enabled
+            && self.cfg.cancellation_tolerance > 0.0
+            && matches!(self.state, ModState::Converged | ModState::Watching)
+            && self.t_c.is_some_and(|t_c| self.t_order() >= t_c)
+            && !self.structure_checked
+    }
+
+    /// The result of the check [`structure_check_due`](Self::structure_check_due)
+    /// asked for: `cancelled` pole–zero pairs of B̂/Â closer than the
+    /// tolerance, the closest at `closest`. Any pair is an over-modelling
+    /// indication, executed at once (the model has converged, so there is
+    /// no K_wait to run): the order drops by DOM within [n_min, n_max].
+    pub fn structure(&mut self, t: f64, cancelled: usize, closest: f64) -> Option<OrderChange> {
+        self.structure_checked = true;
+        if cancelled == 0 {
+            return None;
+        }
+        self.modelling = Modelling::Over;
+        let guard = format!(
+            "over (estimated model): {cancelled} pole–zero pair(s) of B̂/Â closer than {:e}, the closest {closest:.2e}",
+            self.cfg.cancellation_tolerance
+        );
+        let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        let change = self.change(t, Modelling::Over, &guard, j, j_dot);
+        if change.is_none() {
+            // At n_min: nothing to execute, stay converged.
+            self.state = ModState::Converged;
+        }
+        change
     }
 
     /// The guards and transitions for one sample with the epoch's J, J̇.
@@ -488,6 +550,9 @@ impl ModOrder {
             && j_dot >= c.jdot_ru
         {
             return (Modelling::Under, "under: J ≥ J_RU and J̇ ≥ J̇_RU");
+        }
+        if zero_phase && c.under_after_t_c && j >= c.j_ru && j_dot > c.jdot_zm.max(c.jdot_znl) {
+            return (Modelling::Under, "under (t ≥ T_C): J ≥ J_RU and J̇ > J̇_Zm");
         }
         if !zero_phase && j >= c.j_ro && j_dot >= c.jdot_ro {
             return (Modelling::Over, "over (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO");
@@ -568,6 +633,7 @@ impl crate::snapshot::Save for ModOrder {
         self.cost.save(w);
         w.opt_f64(self.t_c);
         w.usize(modelling_code(self.modelling));
+        w.bool(self.structure_checked);
     }
 }
 
@@ -609,6 +675,7 @@ impl crate::snapshot::Restore for ModOrder {
         self.cost.restore(r)?;
         self.t_c = r.opt_f64()?;
         self.modelling = modelling_from(r.usize()?)?;
+        self.structure_checked = r.bool()?;
         Ok(())
     }
 }

@@ -498,14 +498,14 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.10-A", "6.10, 6.11 (A)", "1-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "As fig5.11 (S4).", link_mod(1, 2, None)),
         s("fig6.10-B", "6.10, 6.11 (B)", "1-mode link started at order 2, MOD on, DUM = 6 (to 8, then down)", TRACKS_LINK,
             TRACKS_LINK,
-            "The rigid-body estimator already tracks here (S4): MOD sees no mis-modelling and keeps order 2.", link_mod(1, 2, fl(|m| m.dum = 6))),
+            "The rigid-body estimator already tracks here (S4), but its J stays at 4e-4 with a non-zero slope: MOD raises the order to 8 at 2.5 s (under-modelling after T_C) and the loop tracks, 4 above the plant's order; the order-8 model refitted on the quiet tail of the step shows no common factor to remove (docs/mod.md).", link_mod(1, 2, fl(|m| m.dum = 6))),
         s("fig6.10-C", "6.10, 6.11 (C)", "1-mode link started at order 2, MOD on, DUM = 4", TRACKS_LINK,
             TRACKS_LINK,
-            "As fig6.10-B.", link_mod(1, 2, fl(|m| m.dum = 4))),
+            "As fig6.10-B, to order 6.", link_mod(1, 2, fl(|m| m.dum = 4))),
         s("fig6.12-A", "6.12, 6.13 (A)", "1-mode link started at order 10, MOD on, DOM = 4", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| m.dom = 4))),
         s("fig6.12-B", "6.12, 6.13 (B)", "1-mode link from order 10, DOM = 2, T_Cmax = 2.5 s, J_RO = J̇_RO = 1e-6", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks; MOD stops at order 8 (4 above the plant's).", link_mod(1, 10, fl(|m| {
+            "MOD goes 10 → 8, then to 6 at 1.9 s when the order-8 model, at T_C, shows four pole–zero pairs within 1e-3 (over-parametrised; docs/mod.md).", link_mod(1, 10, fl(|m| {
             m.dom = 2;
             m.t_c_max = 2.5;
             m.j_ro = 1e-6;
@@ -513,7 +513,7 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.12-C", "6.12, 6.13 (C)", "1-mode link from order 10, T_Cmax = 1.5 s, J_RO = J̇_RO = 1e-9", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks; MOD stops at order 9.", link_mod(1, 10, fl(|m| {
+            "MOD goes 10 → 9, 9 → 8 at 2.0 s on one pole–zero pair of the estimated model, then 8 → 7 → 6 by the rise-phase guard (J_RO = 1e-9; docs/mod.md).", link_mod(1, 10, fl(|m| {
             m.t_c_max = 1.5;
             m.j_ro = 1e-9;
             m.jdot_ro = 1e-9;
@@ -671,6 +671,8 @@ pub const KEYS: &[&str] = &[
     "mod.dum",
     "mod.dom",
     "mod.refit_window",
+    "mod.cancellation_tolerance",
+    "mod.under_after_t_c",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -846,6 +848,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
     });
     match field {
         "enabled" => m.enabled = parse_bool(key, value)?,
+        "under_after_t_c" => m.under_after_t_c = parse_bool(key, value)?,
         "preset" => {
             *m = ModConfig {
                 enabled: m.enabled,
@@ -873,6 +876,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "jdot_ro" => m.jdot_ro = parse(key, value)?,
         "j_zo" => m.j_zo = parse(key, value)?,
         "jdot_zo" => m.jdot_zo = parse(key, value)?,
+        "cancellation_tolerance" => m.cancellation_tolerance = parse(key, value)?,
         "dum" => m.dum = parse(key, value)?,
         "dom" => m.dom = parse(key, value)?,
         _ => return Err(unknown_field()),

@@ -210,10 +210,114 @@ fn bad_parameters_are_rejected_by_name() {
     )
     .contains("mod.j_ru"));
     assert!(err(ModConfig { dum: 0, ..cfg() }, 4).contains("mod.dum"));
+    assert!(err(
+        ModConfig {
+            cancellation_tolerance: -1e-3,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.cancellation_tolerance"));
+    assert!(err(
+        ModConfig {
+            refit_window: 1_000_000,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.refit_window"));
     assert!(err(cfg(), 12).contains("estimator.order"));
     assert!(ModConfig::preset("hydraulic").is_ok());
     assert!(ModConfig::preset("excavator")
         .unwrap_err()
         .to_string()
         .contains("mod.preset"));
+}
+
+/// Drives a fresh MOD at order `n` to Converged with tiny errors past T_C.
+fn converged_at(n: usize, c: ModConfig) -> ModOrder {
+    let mut m = ModOrder::new(c, H, n).unwrap();
+    for k in 0..=100 {
+        assert!(m.step(k as f64 * H, 1e-9).is_none());
+    }
+    assert_eq!(m.state(), ModState::Converged);
+    m
+}
+
+#[test]
+fn a_converged_model_is_checked_once_per_epoch_for_common_factors() {
+    let mut m = ModOrder::new(cfg(), H, 6).unwrap();
+    // Not before correct modelling is verified.
+    m.step(0.0, 1e-9);
+    assert!(!m.structure_check_due());
+    let mut m = converged_at(6, cfg());
+    assert!(m.structure_check_due());
+    // No pair: nothing happens, and the check is not asked for again this epoch.
+    assert!(m.structure(1.01, 0, f64::INFINITY).is_none());
+    assert!(!m.structure_check_due());
+    assert_eq!(m.state(), ModState::Converged);
+    // A pair in the next epoch's converged model: over-modelling, −DOM at once.
+    let mut m = converged_at(6, cfg());
+    let c = m.structure(1.01, 2, 1e-4).expect("over-parametrised");
+    assert_eq!((c.from, c.to), (6, 5));
+    assert!(
+        c.reason
+            .starts_with("over (estimated model): 2 pole–zero pair(s)"),
+        "{}",
+        c.reason
+    );
+    assert_eq!(m.modelling(), Modelling::Over);
+    assert_eq!(m.state(), ModState::Settling { remaining: 4 });
+    // The new epoch is checked again once it converges.
+    for k in 0..4 {
+        m.step(1.02 + k as f64 * H, 0.0);
+    }
+    for k in 0..=100 {
+        m.step(1.1 + k as f64 * H, 1e-9);
+    }
+    assert!(m.structure_check_due());
+    // At n_min nothing is executed and MOD stays converged; off at tolerance 0.
+    let mut m = converged_at(2, cfg());
+    assert!(m.structure(1.01, 2, 1e-4).is_none());
+    assert_eq!(m.state(), ModState::Converged);
+    let m = converged_at(
+        6,
+        ModConfig {
+            cancellation_tolerance: 0.0,
+            ..cfg()
+        },
+    );
+    assert!(!m.structure_check_due());
+}
+
+#[test]
+fn a_stable_loop_that_keeps_an_under_modelling_level_of_error_after_t_c_grows_the_order() {
+    // No rise-phase over-modelling (J_RO out of reach); J̇ = 1e-4 < J̇_RU, so
+    // nothing fires before T_C; J passes J_RU = 1e-4 at 1 s, T_C = T_Cmax = 2 s
+    // (the slope never reaches J̇_Zm).
+    let c = ModConfig { j_ro: 1.0, ..cfg() };
+    let run = |c: ModConfig| {
+        let mut m = ModOrder::new(c, H, 4).unwrap();
+        (0..400).find_map(|k| m.step(k as f64 * H, err_for(1e-4)))
+    };
+    let change = run(c).expect("under after T_C");
+    assert!(
+        change.reason.starts_with("under (t ≥ T_C)"),
+        "{}",
+        change.reason
+    );
+    assert_eq!((change.from, change.to), (4, 6));
+    assert!(change.t >= 2.0 - 1e-9, "{}", change.t);
+    // Without it, the zero-slope over-modelling guard reads the same J as over.
+    let change = run(ModConfig {
+        under_after_t_c: false,
+        ..c
+    })
+    .expect("over after T_C");
+    assert!(
+        change.reason.starts_with("over (t ≥ T_C)"),
+        "{}",
+        change.reason
+    );
+    assert_eq!((change.from, change.to), (4, 3));
 }

@@ -89,6 +89,11 @@ const MOD_REAL: &[ModField] = &[
         "dJ_ZO: min dJ/dt for over-modelling, t >= T_C",
         |m| &mut m.jdot_zo,
     ),
+    (
+        "cancellationTolerance",
+        "pole-zero distance below which the converged model counts as over-parametrised (0: no check)",
+        |m| &mut m.cancellation_tolerance,
+    ),
 ];
 type ModCount = (
     &'static str,
@@ -167,6 +172,7 @@ pub fn spec() -> &'static ModelSpec {
             Variable::integer_parameter("orderMin", Fixed, m.n_min as i32).range(1.0, MAX_ORDER as f64).describe("Smallest order MOD may choose"),
             Variable::integer_parameter("orderMax", Fixed, m.n_max as i32).range(1.0, MAX_ORDER as f64).describe("Largest order MOD may choose"),
             Variable::boolean_parameter("modEnabled", Fixed, m.enabled).describe("Whether MOD changes the order on line"),
+            Variable::boolean_parameter("underAfterTC", Tunable, m.under_after_t_c).describe("Whether J >= J_RU with dJ >= dJ_ZO at t >= T_C indicates under-modelling"),
             Variable::real_parameter("forgetting", Tunable, e.forgetting).range(1e-6, 1.0).describe("RLS forgetting factor"),
             Variable::real_parameter("P0", Fixed, e.p0).min(0.0).describe("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
             Variable::real_parameter("alpha", Fixed, e.alpha).min(0.0).describe("RLS gain alpha (eq. 5.8), in (0, deltaT]"),
@@ -252,6 +258,7 @@ pub fn config(values: &Values) -> Result<(AdaptiveGpcConfig, ModConfig)> {
     cfg.validate()?;
     let mut m = ModConfig {
         enabled: g("modEnabled") != 0.0,
+        under_after_t_c: g("underAfterTC") != 0.0,
         n_min: gi("orderMin"),
         n_max: gi("orderMax"),
         ..ModConfig::default()
@@ -308,6 +315,7 @@ pub fn parameters_for(
         ("orderMin".into(), m.n_min as f64),
         ("orderMax".into(), m.n_max as f64),
         ("modEnabled".into(), m.enabled as i32 as f64),
+        ("underAfterTC".into(), m.under_after_t_c as i32 as f64),
         ("forgetting".into(), c.estimator.forgetting),
         ("P0".into(), c.estimator.p0),
         ("alpha".into(), c.estimator.alpha),
