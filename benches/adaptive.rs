@@ -49,26 +49,26 @@ fn adaptive_step(c: &mut Criterion) {
     }
 }
 
-/// MOD watching an order-6 loop, its bounds pinned at 6 so that it only
-/// evaluates (no order change disturbs the timing).
+/// MOD's configuration for an order-6 loop, its bounds pinned at 6 so that
+/// it only evaluates (no order change disturbs the timing).
+fn mod_pinned_at_6() -> gpcmod::mod_order::ModConfig {
+    gpcmod::mod_order::ModConfig {
+        n_min: 6,
+        n_max: 6,
+        ..Default::default()
+    }
+}
+
 fn mod_at_order_6() -> gpcmod::mod_order::ModOrder {
-    gpcmod::mod_order::ModOrder::new(
-        gpcmod::mod_order::ModConfig {
-            n_min: 6,
-            n_max: 6,
-            ..Default::default()
-        },
-        0.01,
-        6,
-    )
-    .unwrap()
+    gpcmod::mod_order::ModOrder::new(mod_pinned_at_6(), 0.01, 6).unwrap()
 }
 
 fn mod_overhead(c: &mut Criterion) {
-    // The same order-6 step with MOD evaluating every sample.
+    // The same order-6 step with MOD evaluating every sample, as the loop and
+    // the FMU run it (ModGpc: the adaptive step, MOD, its recent-data ring and
+    // the once-per-epoch over-parametrisation check).
     let cfg = common::controller_config(6, 20, 1);
-    let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
-    let mut mod_order = mod_at_order_6();
+    let mut ctrl = gpcmod::mod_gpc::ModGpc::new(cfg, Some(mod_pinned_at_6())).unwrap();
     let mut link = FlexibleLink::new(
         &FlexibleLinkConfig {
             modes: 2,
@@ -85,9 +85,8 @@ fn mod_overhead(c: &mut Criterion) {
             k += 1;
             link.outputs(&mut y);
             let wk = if (k / 300) % 2 == 0 { 0.1 } else { -0.1 };
-            let s = ctrl.step(black_box(y[0]), wk, &w).unwrap();
-            black_box(mod_order.step(k as f64 * 0.01, s.error));
-            link.step(&[s.u]).unwrap();
+            let s = ctrl.step(k as f64 * 0.01, black_box(y[0]), wk, &w).unwrap();
+            link.step(&[s.control.u]).unwrap();
         })
     });
 

@@ -69,7 +69,11 @@ impl RecentData {
         if self.ring.is_empty() {
             return;
         }
-        self.head = (self.head + 1) % self.ring.len();
+        // A compare, not a division: this runs every sample.
+        self.head += 1;
+        if self.head == self.ring.len() {
+            self.head = 0;
+        }
         self.ring[self.head] = (y, u);
         self.len = (self.len + 1).min(self.ring.len());
     }
