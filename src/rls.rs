@@ -437,9 +437,7 @@ impl Rls {
         self.cfg.theta0 = None;
         Ok(())
     }
-}
 
-impl Rls {
     /// Changes the order to `order` and re-estimates over the last `window`
     /// samples of the data: θ starts from the shared coefficients
     /// ([`resize`](Self::resize)), P from P₀, and the `window` newest
@@ -447,20 +445,20 @@ impl Rls {
     /// y(t−1), …] and `u` = [u(t), u(t−1), …] (newest first, the applied
     /// inputs) must hold `window + order` samples; fewer shorten the window.
     /// The regressor ends as [`set_history`](Self::set_history) would leave
-    /// it, so the next prediction uses the true past.
+    /// it, so the next prediction uses the true past. On an error the
+    /// estimator is left as it was.
     pub fn refit(&mut self, order: usize, y: &[f64], u: &[f64], window: usize) -> Result<()> {
-        self.resize(order)?;
-        self.reset_covariance();
+        let mut next = self.clone();
+        next.resize(order)?;
+        next.reset_covariance();
         let available = y.len().min(u.len());
         let w = window.min(available.saturating_sub(order));
-        self.set_history(&y[w..], &u[w..]);
+        next.set_history(&y[w..], &u[w..]);
         for i in (0..w).rev() {
-            self.observe(y[i])?;
-            self.push(y[i], u[i]);
+            next.observe(y[i])?;
+            next.push(y[i], u[i]);
         }
-        if w == 0 {
-            self.set_history(y, u);
-        }
+        *self = next;
         Ok(())
     }
 }
