@@ -182,13 +182,13 @@ impl RlsBank {
         &mut self,
         ys: &[f64],
         us: &[f64],
-        mut pls_trace: Option<&mut [Vec<f64>]>,
+        pls_trace: Option<&mut [Vec<f64>]>,
         threads: usize,
     ) -> Result<()> {
         let lambda = self.forgetting;
         let n = ys.len().min(us.len());
         let count = self.estimators.len();
-        let mut traces: Vec<Option<&mut Vec<f64>>> = match pls_trace.as_deref_mut() {
+        let mut traces: Vec<Option<&mut Vec<f64>>> = match pls_trace {
             Some(t) => t
                 .iter_mut()
                 .map(|v| {

@@ -53,9 +53,9 @@ fn initialised<'a>(
 fn last_error(s: &Slave<'_>) -> String {
     s.messages()
         .into_iter()
-        .filter(|m| m.0 == ERROR)
+        .rev()
+        .find(|m| m.0 == ERROR)
         .map(|m| m.2)
-        .last()
         .unwrap_or_default()
 }
 

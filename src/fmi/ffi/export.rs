@@ -156,6 +156,8 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 
 /// `fmi2Instantiate`: Co-Simulation only; the model is chosen by GUID.
 #[no_mangle]
+// The FMI 2.0 C signature: the master owns the pointer; it is checked for NULL before use.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 pub extern "C" fn fmi2Instantiate(
     instance_name: *const c_char,
     fmu_type: c_int,
@@ -509,6 +511,8 @@ pub extern "C" fn fmi2SetFMUstate(c: Component, state: FmuStatePtr) -> Fmi2Statu
 
 /// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
 #[no_mangle]
+// The FMI 2.0 C signature: the master owns the pointer; it is checked for NULL before use.
+#[allow(clippy::not_unsafe_ptr_arg_deref)]
 pub extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
     with(c, "fmi2FreeFMUstate", |inst| {
         if state.is_null() {
