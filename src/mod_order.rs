@@ -463,8 +463,9 @@ impl ModOrder {
     /// The result of the check [`structure_check_due`](Self::structure_check_due)
     /// asked for: `cancelled` pole–zero pairs of B̂/Â closer than the
     /// tolerance, the closest at `closest`. Any pair is an over-modelling
-    /// indication, executed at once (the model has converged, so there is
-    /// no K_wait to run): the order drops by DOM within [n_min, n_max].
+    /// indication, executed at once (a structural finding, not a run of
+    /// samples, so there is no K_wait to run): the order drops by DOM
+    /// within [n_min, n_max].
     pub fn structure(&mut self, t: f64, cancelled: usize, closest: f64) -> Option<OrderChange> {
         self.structure_checked = true;
         if cancelled == 0 {
@@ -476,10 +477,12 @@ impl ModOrder {
             self.cfg.cancellation_tolerance
         );
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        let before = self.state;
         let change = self.change(t, Modelling::Over, &guard, j, j_dot);
         if change.is_none() {
-            // At n_min: nothing to execute, stay converged.
-            self.state = ModState::Converged;
+            // At n_min: nothing to execute; the state stays as it was
+            // (Watching or Converged).
+            self.state = before;
         }
         change
     }

@@ -276,10 +276,21 @@ fn a_converged_model_is_checked_once_per_epoch_for_common_factors() {
         m.step(1.1 + k as f64 * H, 1e-9);
     }
     assert!(m.structure_check_due());
-    // At n_min nothing is executed and MOD stays converged; off at tolerance 0.
+    // At n_min nothing is executed and the state stays as it was: Converged,
+    // or Watching when the check came at T_C without verified correct modelling.
     let mut m = converged_at(2, cfg());
     assert!(m.structure(1.01, 2, 1e-4).is_none());
     assert_eq!(m.state(), ModState::Converged);
+    let mut m = ModOrder::new(cfg(), H, 2).unwrap();
+    // J above J_Zm, J̇ zero: T_C at T_Cmin, neither correct nor mis-modelled.
+    m.step(0.0, 1e-3);
+    for k in 1..=100 {
+        m.step(k as f64 * H, 0.0);
+    }
+    assert_eq!(m.state(), ModState::Watching);
+    assert!(m.structure_check_due());
+    assert!(m.structure(1.01, 2, 1e-4).is_none());
+    assert_eq!(m.state(), ModState::Watching);
     let m = converged_at(
         6,
         ModConfig {
