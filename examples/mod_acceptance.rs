@@ -37,14 +37,7 @@ fn main() {
         total += 1;
         accepted += ok as usize;
         all_changes += changes;
-        let bound = if matches!(
-            s.config.plant,
-            gpcmod::closed_loop::PlantSpec::HydraulicArm { .. }
-        ) {
-            0.025
-        } else {
-            0.05
-        };
+        let bound = gpcmod::scenario::mod_rms_bound(&s.config.plant);
         tracking += (!o.summary.diverged && o.summary.rms_error_last_2s <= bound) as usize;
         println!(
             "{:22} {:8} diverged {:5}  final {:?} (plant {:?}, u→y {:?})  RMS last 2 s {:.2e}  changes {}",

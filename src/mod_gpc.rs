@@ -87,34 +87,39 @@ impl RecentData {
         }
     }
 
+    /// A buffer of `capacity` holding the newest of `samples` (newest first).
+    fn from_newest_first(capacity: usize, samples: &[(f64, f64)]) -> Self {
+        let mut r = RecentData::with_capacity(capacity);
+        for &(y, u) in samples[..samples.len().min(capacity)].iter().rev() {
+            r.push(y, u);
+        }
+        r
+    }
+
     /// Changes the capacity, keeping the newest samples.
     fn resize(&mut self, capacity: usize) {
-        if capacity == self.ring.len() {
-            return;
-        }
-        let (y, u) = self.newest_first();
-        let (y, u) = (y.to_vec(), u.to_vec());
-        *self = RecentData::with_capacity(capacity);
-        for k in (0..y.len().min(capacity)).rev() {
-            self.push(y[k], u[k]);
+        if capacity != self.ring.len() {
+            let samples: Vec<_> = self.iter_newest_first().collect();
+            *self = RecentData::from_newest_first(capacity, &samples);
         }
     }
 
-    fn newest_first_owned(mut self) -> (Vec<f64>, Vec<f64>) {
-        self.newest_first();
-        (self.y, self.u)
-    }
-
-    /// y and u, newest first.
-    fn newest_first(&mut self) -> (&[f64], &[f64]) {
-        self.y.clear();
-        self.u.clear();
+    /// The samples (y, u), newest first.
+    fn iter_newest_first(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
         let n = self.ring.len();
-        for k in 0..self.len {
-            let (y, u) = self.ring[(self.head + n - k) % n];
-            self.y.push(y);
-            self.u.push(u);
+        (0..self.len).map(move |k| self.ring[(self.head + n - k) % n])
+    }
+
+    /// y and u, newest first, in the preallocated scratch vectors.
+    fn newest_first(&mut self) -> (&[f64], &[f64]) {
+        let (mut y, mut u) = (std::mem::take(&mut self.y), std::mem::take(&mut self.u));
+        y.clear();
+        u.clear();
+        for (yk, uk) in self.iter_newest_first() {
+            y.push(yk);
+            u.push(uk);
         }
+        (self.y, self.u) = (y, u);
         (&self.y, &self.u)
     }
 }
@@ -220,7 +225,7 @@ impl Save for ModGpc {
         w.bool(self.mod_order.is_some());
         if let Some(m) = &self.mod_order {
             m.save(w);
-            let (y, u) = self.recent.clone().newest_first_owned();
+            let (y, u): (Vec<f64>, Vec<f64>) = self.recent.iter_newest_first().unzip();
             w.f64s(&y);
             w.f64s(&u);
         }
@@ -245,11 +250,8 @@ impl Restore for ModGpc {
                         ),
                     ));
                 }
-                let capacity = self.recent.ring.len();
-                self.recent = RecentData::with_capacity(capacity);
-                for k in (0..y.len()).rev() {
-                    self.recent.push(y[k], u[k]);
-                }
+                let samples: Vec<_> = y.into_iter().zip(u).collect();
+                self.recent = RecentData::from_newest_first(self.recent.ring.len(), &samples);
                 Ok(())
             }
             (None, false) => Ok(()),

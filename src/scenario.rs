@@ -75,6 +75,16 @@ impl Expectation {
     }
 }
 
+/// The RMS tracking-error bound over the last 2 s that MOD's acceptance
+/// states per plant family: 0.05 for the flexible link (5 % of its unit
+/// setpoint), 0.025 rad for the hydraulic arm (5 % of its 0.5 rad step).
+pub fn mod_rms_bound(plant: &PlantSpec) -> f64 {
+    match plant {
+        PlantSpec::HydraulicArm { .. } => ARM_RMS_BOUND,
+        _ => LINK_RMS_BOUND,
+    }
+}
+
 /// The MOD issue's acceptance for a run of `config`: `None` if no loop runs
 /// MOD; else whether the run did not diverge and every MOD loop ends at an
 /// order in [plant order, plant order + 2] ([`PlantSpec::loop_orders`]) with
@@ -90,10 +100,7 @@ pub fn mod_acceptance(
     if mod_loops.is_empty() {
         return None;
     }
-    let bound = match config.plant {
-        PlantSpec::HydraulicArm { .. } => 0.025,
-        _ => 0.05,
-    };
+    let bound = mod_rms_bound(&config.plant);
     let plant = config.plant.loop_orders();
     Some(
         !summary.diverged
@@ -294,8 +301,16 @@ fn hy(f: impl FnOnce(&mut ModConfig)) -> ModConfig {
     m
 }
 
-const TRACKS_LINK: Expectation = Expectation::Tracks { rms_bound: 0.05 };
-const TRACKS_ARM: Expectation = Expectation::Tracks { rms_bound: 0.025 };
+/// RMS tracking-error bounds over the last 2 s: 5 % of the link's unit
+/// setpoint and of the arm's 0.5 rad step.
+const LINK_RMS_BOUND: f64 = 0.05;
+const ARM_RMS_BOUND: f64 = 0.025;
+const TRACKS_LINK: Expectation = Expectation::Tracks {
+    rms_bound: LINK_RMS_BOUND,
+};
+const TRACKS_ARM: Expectation = Expectation::Tracks {
+    rms_bound: ARM_RMS_BOUND,
+};
 
 /// A scenario from its parts (shorthand for the tables below).
 fn scenario(
