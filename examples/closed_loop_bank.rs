@@ -22,7 +22,8 @@ fn main() {
     let out = simulate(&c).expect("scenario runs");
     let mut bank = RlsBank::new(1, 12, 1.0, 1e6).expect("bank");
     for row in out.records.iter().take_while(|r| r[0].t < t_end) {
-        bank.update(row[0].y, row[0].control.u).expect("finite data");
+        bank.update(row[0].y, row[0].control.u)
+            .expect("finite data");
     }
     println!("order  LS loss V_k   PLS");
     for cr in bank.criteria() {

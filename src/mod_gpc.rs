@@ -184,7 +184,9 @@ impl ModGpc {
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {
             self.recent.push(y, control.u);
-            change = m.step(t, control.error);
+            let limits = self.controller.config();
+            let saturated = control.u >= limits.u_max || control.u <= limits.u_min;
+            change = m.step_with_input(t, control.error, saturated);
             if change.is_none() && m.structure_check_due() {
                 let est = self.controller.estimator();
                 let mut a = Vec::with_capacity(est.order() + 1);

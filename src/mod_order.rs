@@ -115,6 +115,14 @@ pub struct ModConfig {
     /// zero slope — indicates under-modelling (tested before the zero-slope
     /// over-modelling guard). Default true in both presets.
     pub under_after_t_c: bool,
+    /// Over-modelling needs a working loop (ours, `docs/mod.md`): an
+    /// over-modelling indication accepted in an epoch in which the applied
+    /// input sat at u_min or u_max in more than this fraction of the samples
+    /// is executed as under-modelling (+DUM). Over-modelled loops "work
+    /// well" (thesis 6.1.1); a loop that holds its actuator at a limit does
+    /// not, and the error it makes is the under-modelled model's. 1 switches
+    /// it off. Default 0.5 in both presets.
+    pub over_saturation_limit: f64,
 }
 
 impl Default for ModConfig {
@@ -155,6 +163,7 @@ impl ModConfig {
             refit_window: 100,
             cancellation_tolerance: 1e-3,
             under_after_t_c: true,
+            over_saturation_limit: 0.5,
         }
     }
 
@@ -189,6 +198,7 @@ impl ModConfig {
             refit_window: 100,
             cancellation_tolerance: 1e-3,
             under_after_t_c: true,
+            over_saturation_limit: 0.5,
         }
     }
 
@@ -274,6 +284,13 @@ impl ModConfig {
         if self.dom == 0 {
             return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
         }
+        if !(0.0..=1.0).contains(&self.over_saturation_limit) {
+            return Err(Error::invalid(
+                "mod.over_saturation_limit",
+                self.over_saturation_limit,
+                "must be a fraction in [0, 1] (1 = off)",
+            ));
+        }
         if self.refit_window > MAX_REFIT_WINDOW {
             return Err(Error::invalid(
                 "mod.refit_window",
@@ -343,6 +360,8 @@ pub struct ModOrder {
     order: usize,
     /// Samples in the current epoch (t_order = steps·h).
     steps: usize,
+    /// Samples of the current epoch with the input at a limit.
+    saturated_steps: usize,
     /// J and J̇ of the current epoch.
     cost: crate::cost::EstimatorCost,
     /// T_C of the current epoch, once detected.
@@ -373,6 +392,7 @@ impl ModOrder {
             state: ModState::Watching,
             order,
             steps: 0,
+            saturated_steps: 0,
             cost: Default::default(),
             t_c: None,
             modelling: Modelling::Undecided,
@@ -419,8 +439,21 @@ impl ModOrder {
 
     /// One sample with the estimator's prediction error y − ŷ; `t` is the
     /// absolute time (for the log). Returns the order change to execute, if
-    /// any; the caller resizes the estimator.
+    /// any; the caller resizes the estimator. For a loop whose input can
+    /// saturate use [`step_with_input`](Self::step_with_input).
     pub fn step(&mut self, t: f64, error: f64) -> Option<OrderChange> {
+        self.step_with_input(t, error, false)
+    }
+
+    /// [`step`](Self::step) for a loop whose applied input may sit at a
+    /// limit: `input_saturated` is whether this sample's applied u is at
+    /// u_min or u_max (see [`ModConfig::over_saturation_limit`]).
+    pub fn step_with_input(
+        &mut self,
+        t: f64,
+        error: f64,
+        input_saturated: bool,
+    ) -> Option<OrderChange> {
         if !self.cfg.enabled {
             return None;
         }
@@ -437,12 +470,23 @@ impl ModOrder {
         }
         self.cost.push(error, self.h);
         self.steps += 1;
+        self.saturated_steps += input_saturated as usize;
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         self.evaluate(t, j, j_dot)
     }
 
+    /// Fraction of the current epoch's samples with the input at a limit.
+    pub fn saturation_fraction(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.saturated_steps as f64 / self.steps as f64
+        }
+    }
+
     fn new_epoch(&mut self) {
         self.steps = 0;
+        self.saturated_steps = 0;
         self.cost.reset();
         self.t_c = None;
         self.structure_checked = false;
@@ -581,6 +625,20 @@ impl ModOrder {
         j_dot: f64,
     ) -> Option<OrderChange> {
         let c = self.cfg;
+        let saturation = self.saturation_fraction();
+        let (kind, read_as) = if kind == Modelling::Over && saturation > c.over_saturation_limit {
+            self.modelling = Modelling::Under;
+            (
+                Modelling::Under,
+                format!(
+                    "; read as under: the input sat at a limit in {:.0} % of the epoch (> {:.0} %)",
+                    100.0 * saturation,
+                    100.0 * c.over_saturation_limit
+                ),
+            )
+        } else {
+            (kind, String::new())
+        };
         let from = self.order;
         let to = match kind {
             Modelling::Under => (from + c.dum).min(c.n_max),
@@ -592,7 +650,7 @@ impl ModOrder {
             return None;
         }
         let reason = format!(
-            "{guard} (J = {j:.3e}, J̇ = {j_dot:.3e}, t_order = {:.3} s)",
+            "{guard} (J = {j:.3e}, J̇ = {j_dot:.3e}, t_order = {:.3} s){read_as}",
             self.t_order()
         );
         self.order = to;
@@ -633,6 +691,7 @@ impl crate::snapshot::Save for ModOrder {
         }
         w.usize(self.order);
         w.usize(self.steps);
+        w.usize(self.saturated_steps);
         self.cost.save(w);
         w.opt_f64(self.t_c);
         w.usize(modelling_code(self.modelling));
@@ -675,6 +734,14 @@ impl crate::snapshot::Restore for ModOrder {
         };
         self.order = r.usize()?;
         self.steps = r.usize()?;
+        self.saturated_steps = r.usize()?;
+        if self.saturated_steps > self.steps {
+            return Err(Error::invalid(
+                "snapshot.mod.saturated_steps",
+                self.saturated_steps,
+                format!("must be ≤ the epoch's {} samples", self.steps),
+            ));
+        }
         self.cost.restore(r)?;
         self.t_c = r.opt_f64()?;
         self.modelling = modelling_from(r.usize()?)?;

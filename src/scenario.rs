@@ -536,14 +536,14 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
         s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
             TRACKS_ARM,
-            "Tracks, but link 1 ends at order 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md, status).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+            "Link 1 goes 2 → 3 → 4 by 1.05 s, both rise-phase over indications read as under (the input at its limit in 79 % and 93 % of the epoch), and tracks; without that rule (mod.over_saturation_limit=1) it ends at 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
         s(
             "fig6.14-C",
             "6.14–6.17 (C)",
             "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 2 (to 4, then down)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "MOD takes link 1 from 2 down to 1, then up to 3, the plant's order (the thesis: 2 → 4, then down).",
+            "MOD takes link 1 from 2 to 4 at 0.44 s, as the thesis does, on a rise-phase over indication read as under (the input at its limit in 79 % of the epoch), and stays there: one above the plant's 3 (the thesis then goes down). Without that rule: 2 → 1 → 3.",
             with_mod(arm_step([2, 3]), 0, hy(|m| {
                 m.dum = 2;
                 m.dom = 2;
@@ -558,13 +558,13 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm, link 2 from order 2, MOD on, DUM = 3 (to 5, then down)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "MOD takes link 2 from 2 down to 1, then up to 4, one above the plant's order, by 0.92 s, and the loops track (the thesis: 2 → 5 → 3).",
+            "MOD takes link 2 from 2 to 5 at 0.115 s, as the thesis does, on a rise-phase over indication read as under (the input at its limit in 71 % of the epoch), and stays at 5, two above the plant's order; the loops track (the thesis: 2 → 5 → 3). Without that rule: 2 → 1 → 4 by 0.92 s.",
             with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)),
         ),
         s("fig6.18-C", "6.18, 6.19 (C)", "hydraulic arm, link 2 from order 5, MOD on", TRACKS_ARM, TRACKS_ARM, "", with_mod(arm_step([3, 5]), 1, hy(|_| {}))),
         s("fig6.20", "6.20", "as fig6.18-B over 30 s: the corrected order persists", TRACKS_ARM,
             TRACKS_ARM,
-            "As fig6.18-B over 30 s: link 2 stays at order 4 from 0.92 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
+            "As fig6.18-B over 30 s: link 2 stays at order 5 from 0.115 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
         s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
             TRACKS_LINK,
             "Tracks (RMS 8e-7) but MOD ends at order 2 (2 → 4 → 3 → 2), below the plant's 8; two of its three mode pairs nearly cancel at the samples (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
@@ -583,7 +583,7 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
             TRACKS_ARM,
             Expectation::Fails { rms_min: 0.05 },
-            "Fails with MOD on both loops: MOD reads the servovalve's lag as over-modelling (3 → 2 → 1 on both links) and the loop diverges at 4.2 s (docs/mod.md, status).",
+            "Fails with MOD on both loops: link 2 goes 3 → 4 at 0.23 s (an over indication read as under, the input at its limit), but link 1 runs away at its input limit while its order-3 model predicts the runaway well (J̇ ~1e-4), so no guard fires, and the loop diverges at 2.7 s (docs/mod.md, status).",
             with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
         ),
     ]
@@ -688,6 +688,7 @@ pub const KEYS: &[&str] = &[
     "mod.refit_window",
     "mod.cancellation_tolerance",
     "mod.under_after_t_c",
+    "mod.over_saturation_limit",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -864,6 +865,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
     match field {
         "enabled" => m.enabled = parse_bool(key, value)?,
         "under_after_t_c" => m.under_after_t_c = parse_bool(key, value)?,
+        "over_saturation_limit" => m.over_saturation_limit = parse(key, value)?,
         "preset" => {
             *m = ModConfig {
                 enabled: m.enabled,

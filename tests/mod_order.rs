@@ -332,3 +332,68 @@ fn a_stable_loop_that_keeps_an_under_modelling_level_of_error_after_t_c_grows_th
     );
     assert_eq!((change.from, change.to), (4, 3));
 }
+
+/// The over-modelling errors of `over_modelling_in_the_rise_phase_shrinks_the_order`
+/// with the input at a limit in the samples `saturated(k)` says.
+fn over_with_saturation(c: ModConfig, saturated: impl Fn(usize) -> bool) -> (usize, ModOrder) {
+    let mut m = ModOrder::new(c, H, 8).unwrap();
+    for k in 0..100 {
+        let e = if k < 60 { 0.0 } else { err_for(1e-4) };
+        if let Some(c) = m.step_with_input(k as f64 * H, e, saturated(k)) {
+            assert!(c.reason.starts_with("over (t < T_C)"), "{}", c.reason);
+            return (k, m);
+        }
+    }
+    panic!("no change");
+}
+
+#[test]
+fn an_over_indication_while_the_input_mostly_sits_at_a_limit_grows_the_order() {
+    // The indication is accepted at k = 62 (63 samples in the epoch). With
+    // the input saturated in the first 32 of them (50.8 % > 50 %) it is read
+    // as under: +DUM, NUDT; with 31 (49.2 %) it is believed: −DOM, NODT.
+    let (k, m) = over_with_saturation(cfg(), |k| k < 32);
+    assert_eq!(k, 62);
+    assert_eq!(m.order(), 10);
+    assert_eq!(m.state(), ModState::Settling { remaining: 5 });
+    assert_eq!(m.modelling(), Modelling::Under);
+    let (_, m) = over_with_saturation(cfg(), |k| k < 31);
+    assert_eq!(m.order(), 7);
+    assert_eq!(m.state(), ModState::Settling { remaining: 4 });
+    // The log says why.
+    let mut m = ModOrder::new(cfg(), H, 8).unwrap();
+    let change = (0..100)
+        .find_map(|k| {
+            let e = if k < 60 { 0.0 } else { err_for(1e-4) };
+            m.step_with_input(k as f64 * H, e, true)
+        })
+        .unwrap();
+    assert_eq!((change.from, change.to), (8, 10));
+    assert!(
+        change
+            .reason
+            .ends_with("read as under: the input sat at a limit in 100 % of the epoch (> 50 %)"),
+        "{}",
+        change.reason
+    );
+    // 1 switches the rule off; the epoch's count restarts at a change.
+    let off = ModConfig {
+        over_saturation_limit: 1.0,
+        ..cfg()
+    };
+    let (_, m) = over_with_saturation(off, |_| true);
+    assert_eq!(m.order(), 7);
+    assert_eq!(m.saturation_fraction(), 0.0);
+}
+
+#[test]
+fn the_saturation_limit_must_be_a_fraction() {
+    for bad in [-0.1, 1.5, f64::NAN] {
+        let c = ModConfig {
+            over_saturation_limit: bad,
+            ..cfg()
+        };
+        let e = ModOrder::new(c, H, 4).unwrap_err().to_string();
+        assert!(e.contains("mod.over_saturation_limit"), "{e}");
+    }
+}

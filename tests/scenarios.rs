@@ -229,6 +229,7 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         "fig6.12-A",
         "fig6.12-B",
         "fig6.12-C",
+        "fig6.14-B",
         "fig6.14-C",
         "fig6.18-B",
         "fig6.18-C",

@@ -172,7 +172,8 @@ pub fn spec() -> &'static ModelSpec {
             Variable::integer_parameter("orderMin", Fixed, m.n_min as i32).range(1.0, MAX_ORDER as f64).describe("Smallest order MOD may choose"),
             Variable::integer_parameter("orderMax", Fixed, m.n_max as i32).range(1.0, MAX_ORDER as f64).describe("Largest order MOD may choose"),
             Variable::boolean_parameter("modEnabled", Fixed, m.enabled).describe("Whether MOD changes the order on line"),
-            Variable::boolean_parameter("underAfterTC", Tunable, m.under_after_t_c).describe("Whether J >= J_RU with dJ >= dJ_ZO at t >= T_C indicates under-modelling"),
+            Variable::boolean_parameter("underAfterTC", Tunable, m.under_after_t_c).describe("Whether J >= J_RU with dJ > max(dJ_Zm, dJ_Znl) at t >= T_C indicates under-modelling"),
+            Variable::real_parameter("overSaturationLimit", Tunable, m.over_saturation_limit).range(0.0, 1.0).describe("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)"),
             Variable::real_parameter("forgetting", Tunable, e.forgetting).range(1e-6, 1.0).describe("RLS forgetting factor"),
             Variable::real_parameter("P0", Fixed, e.p0).min(0.0).describe("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
             Variable::real_parameter("alpha", Fixed, e.alpha).min(0.0).describe("RLS gain alpha (eq. 5.8), in (0, deltaT]"),
@@ -259,6 +260,7 @@ pub fn config(values: &Values) -> Result<(AdaptiveGpcConfig, ModConfig)> {
     let mut m = ModConfig {
         enabled: g("modEnabled") != 0.0,
         under_after_t_c: g("underAfterTC") != 0.0,
+        over_saturation_limit: g("overSaturationLimit"),
         n_min: gi("orderMin"),
         n_max: gi("orderMax"),
         ..ModConfig::default()
@@ -316,6 +318,7 @@ pub fn parameters_for(
         ("orderMax".into(), m.n_max as f64),
         ("modEnabled".into(), m.enabled as i32 as f64),
         ("underAfterTC".into(), m.under_after_t_c as i32 as f64),
+        ("overSaturationLimit".into(), m.over_saturation_limit),
         ("forgetting".into(), c.estimator.forgetting),
         ("P0".into(), c.estimator.p0),
         ("alpha".into(), c.estimator.alpha),
