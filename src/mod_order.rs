@@ -28,6 +28,9 @@
 //! - **over-modelling**, rise phase (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO;
 //!   zero-slope phase (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO;
 //! - **correct**, t ≥ T_C: J ≤ max(J_Zm, J_Znl) and J̇ ≤ max(J̇_Zm, J̇_Znl) → Converged;
+//! - **over read as under** (ours, `over_saturation_limit`): an over
+//!   indication accepted while the applied input sat at a limit in more than
+//!   that fraction of the epoch's samples is executed as under-modelling;
 //! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
 //!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
 //!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
