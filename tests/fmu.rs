@@ -142,6 +142,18 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
     );
     assert_eq!(s.set_integer(&[vr("GpcMod", "N2")], &[0]), ERROR);
     assert!(last_error(&s).contains("N2"));
+    // The table's ranges are the library's: refitWindow ≤ MAX_REFIT_WINDOW,
+    // overSaturationLimit a fraction.
+    let window = vr("GpcMod", "refitWindow");
+    let max = gpcmod::mod_order::MAX_REFIT_WINDOW as i32;
+    assert_eq!(s.set_integer(&[window], &[max + 1]), ERROR);
+    assert!(last_error(&s).contains("refitWindow"), "{}", last_error(&s));
+    assert_eq!(s.set_integer(&[window], &[max]), OK);
+    assert_eq!(s.set_integer(&[window], &[100]), OK);
+    let limit = vr("GpcMod", "overSaturationLimit");
+    assert_eq!(s.set_real(&[limit], &[1.5]), ERROR);
+    assert!(last_error(&s).contains("overSaturationLimit"), "{}", last_error(&s));
+    assert_eq!(s.set_real(&[limit], &[1.0]), OK);
     // Wrong type, unknown reference.
     assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);
     assert!(last_error(&s).contains("is Integer, not Real"));

@@ -1,5 +1,5 @@
 //! One FMU instance: the FMI 2.0 Co-Simulation semantics in safe Rust.
-//! Every public method checks the call against [`machine::allowed`] and the
+//! Every public method checks the call against [`machine::allowed`](super::machine::allowed) and the
 //! variable table, and reports problems through the instance's logger; the
 //! C functions of [`crate::fmi::ffi`] only convert pointers and call these.
 //!

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::fmi::variables::{DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable};
 use crate::gpc::GpcConfig;
 use crate::mod_gpc::ModGpc;
-use crate::mod_order::{ModConfig, Modelling};
+use crate::mod_order::{ModConfig, Modelling, MAX_REFIT_WINDOW};
 use crate::rls::RlsConfig;
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 use std::sync::OnceLock;
@@ -95,44 +95,47 @@ const MOD_REAL: &[ModField] = &[
         |m| &mut m.cancellation_tolerance,
     ),
 ];
+/// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
 type ModCount = (
     &'static str,
     &'static str,
-    f64,
+    (f64, f64),
     fn(&mut ModConfig) -> &mut usize,
 );
+/// Upper bound of the MOD counts that have no tighter one.
+const COUNT_MAX: f64 = 1e6;
 const MOD_INT: &[ModCount] = &[
     (
         "kWait",
         "K_wait: samples an indication must persist",
-        1.0,
+        (1.0, COUNT_MAX),
         |m| &mut m.k_wait,
     ),
     (
         "NUDT",
         "NUDT: samples to wait after an increase",
-        0.0,
+        (0.0, COUNT_MAX),
         |m| &mut m.nudt,
     ),
-    ("NODT", "NODT: samples to wait after a decrease", 0.0, |m| {
+    ("NODT", "NODT: samples to wait after a decrease", (0.0, COUNT_MAX), |m| {
         &mut m.nodt
     }),
     (
         "DUM",
         "DUM: order added at an under-modelling change",
-        1.0,
+        (1.0, COUNT_MAX),
         |m| &mut m.dum,
     ),
     (
         "DOM",
         "DOM: order removed at an over-modelling change",
-        1.0,
+        (1.0, COUNT_MAX),
         |m| &mut m.dom,
     ),
     (
         "refitWindow",
         "samples of recent data the new model is re-estimated over at an order change (0: keep the shared coefficients)",
-        0.0,
+        (0.0, MAX_REFIT_WINDOW as f64),
         |m| &mut m.refit_window,
     ),
 ];
@@ -184,8 +187,8 @@ pub fn spec() -> &'static ModelSpec {
         for (name, desc, field) in MOD_REAL {
             v.push(Variable::real_parameter(name, Tunable, *field(&mut m)).min(0.0).describe(*desc));
         }
-        for (name, desc, min, field) in MOD_INT {
-            v.push(Variable::integer_parameter(name, Tunable, *field(&mut m) as i32).range(*min, 1e6).describe(*desc));
+        for (name, desc, (min, max), field) in MOD_INT {
+            v.push(Variable::integer_parameter(name, Tunable, *field(&mut m) as i32).range(*min, *max).describe(*desc));
         }
         for i in 1..=2 * MAX_ORDER0 {
             let what = if i <= MAX_ORDER0 { format!("a{i} if order0 = {MAX_ORDER0}") } else { format!("b{} if order0 = {MAX_ORDER0}", i - MAX_ORDER0) };
