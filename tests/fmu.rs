@@ -152,7 +152,11 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
     assert_eq!(s.set_integer(&[window], &[100]), OK);
     let limit = vr("GpcMod", "overSaturationLimit");
     assert_eq!(s.set_real(&[limit], &[1.5]), ERROR);
-    assert!(last_error(&s).contains("overSaturationLimit"), "{}", last_error(&s));
+    assert!(
+        last_error(&s).contains("overSaturationLimit"),
+        "{}",
+        last_error(&s)
+    );
     assert_eq!(s.set_real(&[limit], &[1.0]), OK);
     // Wrong type, unknown reference.
     assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);

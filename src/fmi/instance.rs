@@ -35,7 +35,7 @@ pub enum Status {
 pub type Logger = Box<dyn FnMut(Status, &str, &str) + Send>;
 
 /// A saved instance (`fmi2FMUstate`).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Snapshot {
     guid: String,
     state: FmuState,
@@ -44,20 +44,6 @@ pub struct Snapshot {
     stop_time: Option<f64>,
     values: Values,
     runtime: Option<Box<dyn Runtime>>,
-}
-
-impl Clone for Snapshot {
-    fn clone(&self) -> Self {
-        Snapshot {
-            guid: self.guid.clone(),
-            state: self.state,
-            time: self.time,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            values: self.values.clone(),
-            runtime: self.runtime.as_ref().map(|r| r.clone_box()),
-        }
-    }
 }
 
 const MAGIC: &[u8] = b"gpcmod-fmu-state-v1";

@@ -31,6 +31,14 @@ pub trait Runtime: Send + std::fmt::Debug {
     fn clone_box(&self) -> Box<dyn Runtime>;
 }
 
+/// A runtime is cloned through [`Runtime::clone_box`], so that a snapshot
+/// holding one derives `Clone`.
+impl Clone for Box<dyn Runtime> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
 /// An FMU model: its table and how to build its runtime.
 pub struct ModelKind {
     /// The variable table (built once per process, immutable).
