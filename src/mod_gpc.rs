@@ -186,6 +186,9 @@ impl ModGpc {
             self.recent.push(y, control.u);
             let limits = self.controller.config();
             let saturated = control.u >= limits.u_max || control.u <= limits.u_min;
+            if m.config().noise_std > 0.0 {
+                m.set_estimated_a(self.controller.estimator().a());
+            }
             change = m.step_with_input(t, control.error, saturated);
             if change.is_none() && m.structure_check_due() {
                 let est = self.controller.estimator();

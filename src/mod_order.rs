@@ -126,7 +126,23 @@ pub struct ModConfig {
     /// not, and the error it makes is the under-modelled model's. 1 switches
     /// it off. Default 0.5 in both presets.
     pub over_saturation_limit: f64,
+    /// Standard deviation σ of the measurement noise on y (ours,
+    /// `docs/mod.md`): every threshold stands on the noise floor a correct
+    /// model leaves, f = σ²·(1 + Σ âᵢ²) per sample (output noise v seen
+    /// through Â: the prediction error of the true ARX model is Â(q⁻¹)v).
+    /// J̇ thresholds are raised by [`NOISE_SAMPLE_FACTOR`]·f/h and J
+    /// thresholds by [`NOISE_SUM_FACTOR`]·Σf over the epoch. 0 (the
+    /// default) is the noise-free loop the thesis simulates.
+    pub noise_std: f64,
 }
+
+/// A single sample's e² exceeds this many times its variance with
+/// probability 0.27 % for Gaussian noise (3σ).
+pub const NOISE_SAMPLE_FACTOR: f64 = 9.0;
+/// An epoch's J exceeds this many times its noise-only mean with small
+/// probability once it holds a few tens of samples (the sum of n e² has
+/// mean n·f and standard deviation √(2n)·f).
+pub const NOISE_SUM_FACTOR: f64 = 2.0;
 
 impl Default for ModConfig {
     fn default() -> Self {
@@ -167,6 +183,7 @@ impl ModConfig {
             cancellation_tolerance: 1e-3,
             under_after_t_c: true,
             over_saturation_limit: 0.5,
+            noise_std: 0.0,
         }
     }
 
@@ -202,6 +219,7 @@ impl ModConfig {
             cancellation_tolerance: 1e-3,
             under_after_t_c: true,
             over_saturation_limit: 0.5,
+            noise_std: 0.0,
         }
     }
 
@@ -264,6 +282,7 @@ impl ModConfig {
             ("mod.j_zo", self.j_zo),
             ("mod.jdot_zo", self.jdot_zo),
             ("mod.cancellation_tolerance", self.cancellation_tolerance),
+            ("mod.noise_std", self.noise_std),
         ] {
             non_negative(name, v)?;
         }
@@ -365,6 +384,12 @@ pub struct ModOrder {
     steps: usize,
     /// Samples of the current epoch with the input at a limit.
     saturated_steps: usize,
+    /// 1 + Σ âᵢ² of the current estimate (the caller's; 1 until set).
+    noise_gain: f64,
+    /// The noise floor of this sample's e², σ²·noise_gain.
+    noise_floor: f64,
+    /// Σ of the noise floor over the current epoch.
+    noise_j: f64,
     /// J and J̇ of the current epoch.
     cost: crate::cost::EstimatorCost,
     /// T_C of the current epoch, once detected.
@@ -396,6 +421,9 @@ impl ModOrder {
             order,
             steps: 0,
             saturated_steps: 0,
+            noise_gain: 1.0,
+            noise_floor: 0.0,
+            noise_j: 0.0,
             cost: Default::default(),
             t_c: None,
             modelling: Modelling::Undecided,
@@ -474,6 +502,8 @@ impl ModOrder {
         self.cost.push(error, self.h);
         self.steps += 1;
         self.saturated_steps += input_saturated as usize;
+        self.noise_floor = self.cfg.noise_std * self.cfg.noise_std * self.noise_gain;
+        self.noise_j += self.noise_floor;
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         self.evaluate(t, j, j_dot)
     }
@@ -487,9 +517,28 @@ impl ModOrder {
         }
     }
 
+    /// Tells MOD the current estimate's Â(q⁻¹) = 1 + a₁q⁻¹ + … (its
+    /// coefficients a₁…), from which the noise floor of
+    /// [`ModConfig::noise_std`] is computed; call before each
+    /// [`step_with_input`](Self::step_with_input). Without it the floor is σ².
+    pub fn set_estimated_a(&mut self, a: &[f64]) {
+        self.noise_gain = 1.0 + a.iter().map(|x| x * x).sum::<f64>();
+    }
+
+    /// A J threshold raised by the epoch's noise floor.
+    fn j_threshold(&self, base: f64) -> f64 {
+        base + NOISE_SUM_FACTOR * self.noise_j
+    }
+
+    /// A J̇ threshold raised by this sample's noise floor.
+    fn jdot_threshold(&self, base: f64) -> f64 {
+        base + NOISE_SAMPLE_FACTOR * self.noise_floor / self.h
+    }
+
     fn new_epoch(&mut self) {
         self.steps = 0;
         self.saturated_steps = 0;
+        self.noise_j = 0.0;
         self.cost.reset();
         self.t_c = None;
         self.structure_checked = false;
@@ -511,8 +560,9 @@ impl ModOrder {
     /// asked for: `cancelled` pole–zero pairs of B̂/Â closer than the
     /// tolerance, the closest at `closest`. Any pair is an over-modelling
     /// indication, executed at once (a structural finding, not a run of
-    /// samples, so there is no K_wait to run): the order drops by DOM
-    /// within [n_min, n_max].
+    /// samples, so there is no K_wait to run): the order drops by
+    /// min(DOM, `cancelled`) within [n_min, n_max] — a common factor of
+    /// degree k makes the model k orders too high, and no more.
     pub fn structure(&mut self, t: f64, cancelled: usize, closest: f64) -> Option<OrderChange> {
         self.structure_checked = true;
         if cancelled == 0 {
@@ -525,7 +575,14 @@ impl ModOrder {
         );
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         let before = self.state;
-        let change = self.change(t, Modelling::Over, &guard, j, j_dot);
+        let change = self.change(
+            t,
+            Modelling::Over,
+            &guard,
+            j,
+            j_dot,
+            cancelled.min(self.cfg.dom),
+        );
         if change.is_none() {
             // At n_min: nothing to execute; the state stays as it was
             // (Watching or Converged).
@@ -538,7 +595,9 @@ impl ModOrder {
     fn evaluate(&mut self, t: f64, j: f64, j_dot: f64) -> Option<OrderChange> {
         let tt = self.t_order();
         let c = self.cfg;
-        if self.t_c.is_none() && ((tt >= c.t_c_min && j_dot <= c.jdot_zm) || tt >= c.t_c_max) {
+        if self.t_c.is_none()
+            && ((tt >= c.t_c_min && j_dot <= self.jdot_threshold(c.jdot_zm)) || tt >= c.t_c_max)
+        {
             self.t_c = Some(tt.clamp(c.t_c_min, c.t_c_max));
         }
         let converged = matches!(self.state, ModState::Converged);
@@ -549,7 +608,7 @@ impl ModOrder {
                 if kind == indication =>
             {
                 if count + 1 >= c.k_wait.max(1) {
-                    return self.change(t, indication, guard, j, j_dot);
+                    return self.change(t, indication, guard, j, j_dot, c.dom);
                 }
                 self.state = ModState::Pending {
                     kind,
@@ -558,7 +617,7 @@ impl ModOrder {
             }
             (Modelling::Under | Modelling::Over, _) => {
                 if c.k_wait <= 1 {
-                    return self.change(t, indication, guard, j, j_dot);
+                    return self.change(t, indication, guard, j, j_dot, c.dom);
                 }
                 self.state = ModState::Pending {
                     kind: indication,
@@ -587,6 +646,7 @@ impl ModOrder {
     ) -> (Modelling, &'static str) {
         let c = &self.cfg;
         let zero_phase = self.t_c.is_some_and(|t_c| tt >= t_c);
+        let (jt, jdt) = (|b| self.j_threshold(b), |b| self.jdot_threshold(b));
         if (tt <= c.t_u
             || converged
             || matches!(
@@ -596,21 +656,22 @@ impl ModOrder {
                     ..
                 }
             ))
-            && j >= c.j_ru
-            && j_dot >= c.jdot_ru
+            && j >= jt(c.j_ru)
+            && j_dot >= jdt(c.jdot_ru)
         {
             return (Modelling::Under, "under: J ≥ J_RU and J̇ ≥ J̇_RU");
         }
-        if zero_phase && c.under_after_t_c && j >= c.j_ru && j_dot > c.jdot_zm.max(c.jdot_znl) {
+        let (j_correct, jdot_correct) = (jt(c.j_zm.max(c.j_znl)), jdt(c.jdot_zm.max(c.jdot_znl)));
+        if zero_phase && c.under_after_t_c && j >= jt(c.j_ru) && j_dot > jdot_correct {
             return (Modelling::Under, "under (t ≥ T_C): J ≥ J_RU and J̇ > J̇_Zm");
         }
-        if !zero_phase && j >= c.j_ro && j_dot >= c.jdot_ro {
+        if !zero_phase && j >= jt(c.j_ro) && j_dot >= jdt(c.jdot_ro) {
             return (Modelling::Over, "over (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO");
         }
-        if zero_phase && j >= c.j_zo && j_dot >= c.jdot_zo {
+        if zero_phase && j >= jt(c.j_zo) && j_dot >= jdt(c.jdot_zo) {
             return (Modelling::Over, "over (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO");
         }
-        if zero_phase && j <= c.j_zm.max(c.j_znl) && j_dot <= c.jdot_zm.max(c.jdot_znl) {
+        if zero_phase && j <= j_correct && j_dot <= jdot_correct {
             return (
                 Modelling::Correct,
                 "correct (t ≥ T_C): J ≤ J_Zm and J̇ ≤ J̇_Zm",
@@ -626,6 +687,7 @@ impl ModOrder {
         guard: &str,
         j: f64,
         j_dot: f64,
+        decrease: usize,
     ) -> Option<OrderChange> {
         let c = self.cfg;
         let saturation = self.saturation_fraction();
@@ -645,7 +707,7 @@ impl ModOrder {
         let from = self.order;
         let to = match kind {
             Modelling::Under => (from + c.dum).min(c.n_max),
-            _ => from.saturating_sub(c.dom).max(c.n_min),
+            _ => from.saturating_sub(decrease).max(c.n_min),
         };
         if to == from {
             // At a bound there is nothing to execute: keep watching the same epoch.
@@ -695,6 +757,9 @@ impl crate::snapshot::Save for ModOrder {
         w.usize(self.order);
         w.usize(self.steps);
         w.usize(self.saturated_steps);
+        w.f64(self.noise_gain);
+        w.f64(self.noise_floor);
+        w.f64(self.noise_j);
         self.cost.save(w);
         w.opt_f64(self.t_c);
         w.usize(modelling_code(self.modelling));
@@ -745,6 +810,9 @@ impl crate::snapshot::Restore for ModOrder {
                 format!("must be ≤ the epoch's {} samples", self.steps),
             ));
         }
+        self.noise_gain = r.f64()?;
+        self.noise_floor = r.f64()?;
+        self.noise_j = r.f64()?;
         self.cost.restore(r)?;
         self.t_c = r.opt_f64()?;
         self.modelling = modelling_from(r.usize()?)?;

@@ -689,6 +689,7 @@ pub const KEYS: &[&str] = &[
     "mod.cancellation_tolerance",
     "mod.under_after_t_c",
     "mod.over_saturation_limit",
+    "mod.noise_std",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -866,6 +867,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "enabled" => m.enabled = parse_bool(key, value)?,
         "under_after_t_c" => m.under_after_t_c = parse_bool(key, value)?,
         "over_saturation_limit" => m.over_saturation_limit = parse(key, value)?,
+        "noise_std" => m.noise_std = parse(key, value)?,
         "preset" => {
             *m = ModConfig {
                 enabled: m.enabled,

@@ -220,6 +220,14 @@ fn bad_parameters_are_rejected_by_name() {
     .contains("mod.cancellation_tolerance"));
     assert!(err(
         ModConfig {
+            noise_std: -1e-4,
+            ..cfg()
+        },
+        4
+    )
+    .contains("mod.noise_std"));
+    assert!(err(
+        ModConfig {
             refit_window: 1_000_000,
             ..cfg()
         },
@@ -268,6 +276,13 @@ fn a_converged_model_is_checked_once_per_epoch_for_common_factors() {
     );
     assert_eq!(m.modelling(), Modelling::Over);
     assert_eq!(m.state(), ModState::Settling { remaining: 4 });
+    // The step is min(DOM, pairs): a common factor of degree k makes the
+    // model k orders too high, and no more.
+    let three = ModConfig { dom: 3, ..cfg() };
+    let c = converged_at(8, three).structure(1.01, 2, 1e-4).unwrap();
+    assert_eq!((c.from, c.to), (8, 6));
+    let c = converged_at(8, three).structure(1.01, 5, 1e-4).unwrap();
+    assert_eq!((c.from, c.to), (8, 5));
     // The new epoch is checked again once it converges.
     for k in 0..4 {
         m.step(1.02 + k as f64 * H, 0.0);
@@ -396,4 +411,58 @@ fn the_saturation_limit_must_be_a_fraction() {
         let e = ModOrder::new(c, H, 4).unwrap_err().to_string();
         assert!(e.contains("mod.over_saturation_limit"), "{e}");
     }
+}
+
+/// Prediction errors of a correct model under output noise σ seen through
+/// Â = 1 + a₁q⁻¹ + …: e = Â(q⁻¹)v, variance σ²(1 + Σaᵢ²).
+fn noisy_errors(sigma: f64, a: &[f64], samples: usize) -> Vec<f64> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let normal = Normal::new(0.0, sigma).unwrap();
+    let v: Vec<f64> = (0..samples + a.len())
+        .map(|_| normal.sample(&mut rng))
+        .collect();
+    (0..samples)
+        .map(|k| {
+            let now = k + a.len();
+            v[now]
+                + a.iter()
+                    .enumerate()
+                    .map(|(i, ai)| ai * v[now - 1 - i])
+                    .sum::<f64>()
+        })
+        .collect()
+}
+
+#[test]
+fn the_noise_floor_keeps_a_correct_noisy_model_from_reading_as_mis_modelled() {
+    // An integrating plant's Â ≈ (1 − q⁻¹)²: 1 + Σaᵢ² = 6. σ = 1e-4 gives
+    // a floor of 6e-8 per sample (J̇ ≈ 6e-6 > J̇_ZO = 1e-8 and J̇_RO = 1e-5 at
+    // its peaks).
+    let a = [-2.0, 1.0];
+    let errors = noisy_errors(1e-4, &a, 400);
+    let run = |noise_std: f64, extra: f64| {
+        let mut m = ModOrder::new(ModConfig { noise_std, ..cfg() }, H, 4).unwrap();
+        for (k, e) in errors.iter().enumerate() {
+            m.set_estimated_a(&a);
+            let e = if k >= 250 { e + extra } else { *e };
+            if let Some(c) = m.step_with_input(k as f64 * H, e, false) {
+                return (Some(c), m.state());
+            }
+        }
+        (None, m.state())
+    };
+    // Told nothing, MOD reads the noise as mis-modelling.
+    let (change, _) = run(0.0, 0.0);
+    assert!(change.is_some(), "the noise-free thresholds fire on noise");
+    // Told σ, it converges and keeps the order.
+    let (change, state) = run(1e-4, 0.0);
+    assert!(change.is_none(), "{change:?}");
+    assert_eq!(state, ModState::Converged);
+    // A real under-modelling error on top of the noise is still seen.
+    let (change, _) = run(1e-4, 0.1);
+    let change = change.expect("under-modelling through the noise");
+    assert!(change.reason.starts_with("under"), "{}", change.reason);
+    assert_eq!((change.from, change.to), (4, 6));
 }

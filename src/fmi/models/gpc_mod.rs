@@ -94,6 +94,11 @@ const MOD_REAL: &[ModField] = &[
         "pole-zero distance below which the converged model counts as over-parametrised (0: no check)",
         |m| &mut m.cancellation_tolerance,
     ),
+    (
+        "noiseStd",
+        "standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)",
+        |m| &mut m.noise_std,
+    ),
 ];
 /// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
 type ModCount = (
