@@ -206,7 +206,12 @@ impl ModGpc {
             modelling = m.modelling();
             if let Some(c) = &change {
                 let window = m.config().refit_window;
-                if window > 0 {
+                // Noise-free data fit the new order exactly from any window;
+                // with noise, a fit from P₀ over fewer samples than twice the
+                // new parameter count amplifies it: then keep what the
+                // estimator has learnt instead (the thesis's change).
+                let enough = m.config().noise_std == 0.0 || self.recent.len.min(window) >= 4 * c.to;
+                if window > 0 && enough {
                     let (ys, us) = self.recent.newest_first();
                     self.controller.set_order_refit(c.to, ys, us, window)?;
                 } else {
