@@ -244,3 +244,22 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
     }
     assert_eq!(passing, expected);
 }
+
+#[test]
+fn telling_mod_the_measurement_noise_keeps_more_scenarios_within_the_acceptance() {
+    // docs/mod.md, "Under measurement noise": σ = 1e-4 on y (noise seed 1).
+    let accepted = |told: bool| {
+        let mut n = 0;
+        for mut s in builtin() {
+            set(&mut s.config, "noise.std", "1e-4").unwrap();
+            if told {
+                set(&mut s.config, "mod.noise_std", "1e-4").unwrap();
+            }
+            let o = simulate(&s.config).unwrap();
+            n += (gpcmod::scenario::mod_acceptance(&s.config, &o.summary) == Some(true)) as usize;
+        }
+        n
+    };
+    assert_eq!(accepted(false), 6);
+    assert_eq!(accepted(true), 11);
+}
