@@ -3,7 +3,8 @@
 //! RMS tracking error over the last 2 s below the scenario family's bound
 //! (0.05 for the link, 0.025 rad for the arm). Beside the plant's order it
 //! prints the order its sampled u → y model shows once pole–zero pairs
-//! closer than 0.02 are removed (`PlantSpec::loop_io_orders`, docs/mod.md).
+//! closer than 0.02 are removed (`PlantSpec::loop_io_orders`, docs/mod.md),
+//! and how many scenarios would pass against that order instead.
 //! Run: `cargo run --release --example mod_acceptance -- [key=value …]`
 //! (the overrides apply to every scenario, e.g. `mod.k_wait=5`).
 use gpcmod::closed_loop::simulate;
@@ -12,6 +13,7 @@ use gpcmod::scenario::{builtin, mod_acceptance, set};
 fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
     let (mut total, mut accepted, mut tracking, mut all_changes) = (0, 0, 0, 0);
+    let mut accepted_io = 0;
     for mut s in builtin() {
         for kv in &sets {
             let (k, v) = kv.split_once('=').expect("key=value");
@@ -38,7 +40,17 @@ fn main() {
         accepted += ok as usize;
         all_changes += changes;
         let bound = gpcmod::scenario::mod_rms_bound(&s.config.plant);
-        tracking += (!o.summary.diverged && o.summary.rms_error_last_2s <= bound) as usize;
+        let tracks = !o.summary.diverged
+            && mod_loops
+                .iter()
+                .all(|&i| o.summary.loops[i].rms_error_last_2s <= bound);
+        tracking += tracks as usize;
+        // The same acceptance against the u → y order instead of the state order.
+        accepted_io += (tracks
+            && mod_loops
+                .iter()
+                .zip(&finals)
+                .all(|(&i, &n)| n >= io[i] && n <= io[i] + 2)) as usize;
         println!(
             "{:22} {:8} diverged {:5}  final {:?} (plant {:?}, u→y {:?})  RMS last 2 s {:.2e}  changes {}",
             s.name,
@@ -52,4 +64,5 @@ fn main() {
         );
     }
     println!("accepted {accepted} of {total} scenarios with MOD on; {tracking} track (no divergence, RMS within the bound, any order); {all_changes} order changes in all");
+    println!("against the u → y order instead of the state order: {accepted_io} of {total}");
 }
