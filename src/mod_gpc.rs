@@ -21,7 +21,7 @@
 
 use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
-use crate::mod_order::{ModConfig, ModOrder, Modelling, OrderChange};
+use crate::mod_order::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
 /// What one sample did.
@@ -42,6 +42,9 @@ pub struct ModGpc {
     mod_order: Option<ModOrder>,
     /// The last samples (y, applied u), for re-estimating at an order change.
     recent: RecentData,
+    /// The previous sample's |w − y| and the limit its input sat at (−1
+    /// u_min, 0 none, +1 u_max), for MOD's runaway guard.
+    previous_tracking: (f64, i8),
 }
 
 /// A ring buffer of the last samples (y(t), u(t)), newest first on read.
@@ -139,6 +142,7 @@ impl ModGpc {
             controller: AdaptiveGpc::new(cfg)?,
             mod_order,
             recent,
+            previous_tracking: (f64::INFINITY, 0),
         })
     }
 
@@ -185,11 +189,26 @@ impl ModGpc {
         if let Some(m) = self.mod_order.as_mut() {
             self.recent.push(y, control.u);
             let limits = self.controller.config();
-            let saturated = control.u >= limits.u_max || control.u <= limits.u_min;
+            let limit: i8 = if control.u >= limits.u_max {
+                1
+            } else if control.u <= limits.u_min {
+                -1
+            } else {
+                0
+            };
+            let deviation = (w_now - y).abs();
+            let (previous_deviation, previous_limit) = self.previous_tracking;
+            self.previous_tracking = (deviation, limit);
+            let input = LoopSample {
+                input_saturated: limit != 0,
+                running_away: limit != 0
+                    && limit == previous_limit
+                    && deviation > previous_deviation,
+            };
             if m.config().noise_std > 0.0 {
                 m.set_estimated_a(self.controller.estimator().a());
             }
-            change = m.step_with_input(t, control.error, saturated);
+            change = m.step_with_input(t, control.error, input);
             if change.is_none() && m.structure_check_due() {
                 let est = self.controller.estimator();
                 let mut a = Vec::with_capacity(est.order() + 1);
@@ -238,6 +257,8 @@ impl Save for ModGpc {
             let (y, u): (Vec<f64>, Vec<f64>) = self.recent.iter_newest_first().unzip();
             w.f64s(&y);
             w.f64s(&u);
+            w.f64(self.previous_tracking.0);
+            w.usize((self.previous_tracking.1 + 1) as usize);
         }
     }
 }
@@ -261,7 +282,19 @@ impl Restore for ModGpc {
                     ));
                 }
                 let samples: Vec<_> = y.into_iter().zip(u).collect();
+                let deviation = r.f64()?;
+                let limit = match r.usize()? {
+                    code @ 0..=2 => code as i8 - 1,
+                    code => {
+                        return Err(crate::error::Error::invalid(
+                            "snapshot.mod.previous_limit",
+                            code,
+                            "must be 0 (u_min), 1 (none) or 2 (u_max)",
+                        ))
+                    }
+                };
                 self.recent = RecentData::from_newest_first(self.recent.ring.len(), &samples);
+                self.previous_tracking = (deviation, limit);
                 Ok(())
             }
             (None, false) => Ok(()),

@@ -31,6 +31,8 @@
 //! - **over read as under** (ours, `over_saturation_limit`): an over
 //!   indication accepted while the applied input sat at a limit in more than
 //!   that fraction of the epoch's samples is executed as under-modelling;
+//! - **runaway** (ours, `runaway_guard`): K_wait consecutive samples with
+//!   the input held at the same limit while |w − y| grows → under at once;
 //! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
 //!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
 //!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
@@ -134,6 +136,24 @@ pub struct ModConfig {
     /// thresholds by [`NOISE_SUM_FACTOR`]·Σf over the epoch. 0 (the
     /// default) is the noise-free loop the thesis simulates.
     pub noise_std: f64,
+    /// Runaway guard (ours, `docs/mod.md`): K_wait consecutive samples with
+    /// the applied input held at the same limit while |w − y| grows at
+    /// each — the controller pushes with all it has and the output moves
+    /// away from the setpoint — indicate under-modelling at once, whatever
+    /// J says (a well-predicted runaway keeps J small). Default true in both
+    /// presets.
+    pub runaway_guard: bool,
+}
+
+/// What the loop's input and tracking did at one sample, for the rules that
+/// look beyond the prediction error.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoopSample {
+    /// The applied u is at u_min or u_max ([`ModConfig::over_saturation_limit`]).
+    pub input_saturated: bool,
+    /// The applied u is at the same limit as at the previous sample and
+    /// |w − y| grew since ([`ModConfig::runaway_guard`]).
+    pub running_away: bool,
 }
 
 /// A single sample's e² exceeds this many times its variance with
@@ -184,6 +204,7 @@ impl ModConfig {
             under_after_t_c: true,
             over_saturation_limit: 0.5,
             noise_std: 0.0,
+            runaway_guard: true,
         }
     }
 
@@ -220,6 +241,7 @@ impl ModConfig {
             under_after_t_c: true,
             over_saturation_limit: 0.5,
             noise_std: 0.0,
+            runaway_guard: true,
         }
     }
 
@@ -384,6 +406,8 @@ pub struct ModOrder {
     steps: usize,
     /// Samples of the current epoch with the input at a limit.
     saturated_steps: usize,
+    /// Consecutive samples (outside Settling) of a runaway.
+    runaway_steps: usize,
     /// 1 + Σ âᵢ² of the current estimate (the caller's; 1 until set).
     noise_gain: f64,
     /// The noise floor of this sample's e², σ²·noise_gain.
@@ -421,6 +445,7 @@ impl ModOrder {
             order,
             steps: 0,
             saturated_steps: 0,
+            runaway_steps: 0,
             noise_gain: 1.0,
             noise_floor: 0.0,
             noise_j: 0.0,
@@ -473,17 +498,16 @@ impl ModOrder {
     /// any; the caller resizes the estimator. For a loop whose input can
     /// saturate use [`step_with_input`](Self::step_with_input).
     pub fn step(&mut self, t: f64, error: f64) -> Option<OrderChange> {
-        self.step_with_input(t, error, false)
+        self.step_with_input(t, error, LoopSample::default())
     }
 
     /// [`step`](Self::step) for a loop whose applied input may sit at a
-    /// limit: `input_saturated` is whether this sample's applied u is at
-    /// u_min or u_max (see [`ModConfig::over_saturation_limit`]).
+    /// limit: `input` says whether it does and whether the loop runs away.
     pub fn step_with_input(
         &mut self,
         t: f64,
         error: f64,
-        input_saturated: bool,
+        input: LoopSample,
     ) -> Option<OrderChange> {
         if !self.cfg.enabled {
             return None;
@@ -501,10 +525,25 @@ impl ModOrder {
         }
         self.cost.push(error, self.h);
         self.steps += 1;
-        self.saturated_steps += input_saturated as usize;
+        self.saturated_steps += input.input_saturated as usize;
         self.noise_floor = self.cfg.noise_std * self.cfg.noise_std * self.noise_gain;
         self.noise_j += self.noise_floor;
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        self.runaway_steps = if input.running_away {
+            self.runaway_steps + 1
+        } else {
+            0
+        };
+        if self.cfg.runaway_guard && self.runaway_steps >= self.cfg.k_wait.max(1) {
+            self.modelling = Modelling::Under;
+            let guard = format!(
+                "under (runaway): the input held at its limit for {} samples while |w − y| grew",
+                self.runaway_steps
+            );
+            // At a bound nothing is executed; the count starts again.
+            self.runaway_steps = 0;
+            return self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dom);
+        }
         self.evaluate(t, j, j_dot)
     }
 
@@ -538,6 +577,7 @@ impl ModOrder {
     fn new_epoch(&mut self) {
         self.steps = 0;
         self.saturated_steps = 0;
+        self.runaway_steps = 0;
         self.noise_j = 0.0;
         self.cost.reset();
         self.t_c = None;
@@ -757,6 +797,7 @@ impl crate::snapshot::Save for ModOrder {
         w.usize(self.order);
         w.usize(self.steps);
         w.usize(self.saturated_steps);
+        w.usize(self.runaway_steps);
         w.f64(self.noise_gain);
         w.f64(self.noise_floor);
         w.f64(self.noise_j);
@@ -810,6 +851,7 @@ impl crate::snapshot::Restore for ModOrder {
                 format!("must be ≤ the epoch's {} samples", self.steps),
             ));
         }
+        self.runaway_steps = r.usize()?;
         self.noise_gain = r.f64()?;
         self.noise_floor = r.f64()?;
         self.noise_j = r.f64()?;

@@ -582,8 +582,8 @@ fn chapter6() -> Vec<Scenario> {
             "beyond the thesis",
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
             TRACKS_ARM,
-            Expectation::Fails { rms_min: 0.05 },
-            "Fails with MOD on both loops: link 2 goes 3 → 4 at 0.23 s (an over indication read as under, the input at its limit), but link 1 runs away at its input limit while its order-3 model predicts the runaway well (J̇ ~1e-4), so no guard fires, and the loop diverges at 2.7 s (docs/mod.md, status).",
+            Expectation::FailsToTrack { rms_min: 0.025 },
+            "No longer diverges: the runaway guard takes link 1 3 → 4 at 0.77 s and link 2 3 → 4 at 0.21 s (the input held at its limit while |w − y| grew), and link 2 then 4 → 5 (an over indication read as under). Link 1 ends one under the plant's 5 and both miss the arm's 0.025 rad bound (0.026, 0.036); even at the correct order 5 with MOD off link 1 makes 0.057, the thesis's GPC tuning (S5). Without the runaway guard link 1's order-3 model predicts the runaway well (J̇ ~1e-4), no guard fires, and the loop diverges at 2.7 s (docs/mod.md, status).",
             with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
         ),
     ]
@@ -690,6 +690,7 @@ pub const KEYS: &[&str] = &[
     "mod.under_after_t_c",
     "mod.over_saturation_limit",
     "mod.noise_std",
+    "mod.runaway_guard",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -868,6 +869,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "under_after_t_c" => m.under_after_t_c = parse_bool(key, value)?,
         "over_saturation_limit" => m.over_saturation_limit = parse(key, value)?,
         "noise_std" => m.noise_std = parse(key, value)?,
+        "runaway_guard" => m.runaway_guard = parse_bool(key, value)?,
         "preset" => {
             *m = ModConfig {
                 enabled: m.enabled,

@@ -1,7 +1,7 @@
 //! Each transition of the MOD state machine (docs/mod.md), driven with
 //! synthetic prediction errors so that J and J̇ are known exactly.
 
-use gpcmod::mod_order::{ModConfig, ModOrder, ModState, Modelling};
+use gpcmod::mod_order::{LoopSample, ModConfig, ModOrder, ModState, Modelling};
 
 const H: f64 = 0.01;
 
@@ -354,7 +354,14 @@ fn over_with_saturation(c: ModConfig, saturated: impl Fn(usize) -> bool) -> (usi
     let mut m = ModOrder::new(c, H, 8).unwrap();
     for k in 0..100 {
         let e = if k < 60 { 0.0 } else { err_for(1e-4) };
-        if let Some(c) = m.step_with_input(k as f64 * H, e, saturated(k)) {
+        if let Some(c) = m.step_with_input(
+            k as f64 * H,
+            e,
+            LoopSample {
+                input_saturated: saturated(k),
+                running_away: false,
+            },
+        ) {
             assert!(c.reason.starts_with("over (t < T_C)"), "{}", c.reason);
             return (k, m);
         }
@@ -380,7 +387,14 @@ fn an_over_indication_while_the_input_mostly_sits_at_a_limit_grows_the_order() {
     let change = (0..100)
         .find_map(|k| {
             let e = if k < 60 { 0.0 } else { err_for(1e-4) };
-            m.step_with_input(k as f64 * H, e, true)
+            m.step_with_input(
+                k as f64 * H,
+                e,
+                LoopSample {
+                    input_saturated: true,
+                    running_away: false,
+                },
+            )
         })
         .unwrap();
     assert_eq!((change.from, change.to), (8, 10));
@@ -447,7 +461,7 @@ fn the_noise_floor_keeps_a_correct_noisy_model_from_reading_as_mis_modelled() {
         for (k, e) in errors.iter().enumerate() {
             m.set_estimated_a(&a);
             let e = if k >= 250 { e + extra } else { *e };
-            if let Some(c) = m.step_with_input(k as f64 * H, e, false) {
+            if let Some(c) = m.step_with_input(k as f64 * H, e, LoopSample::default()) {
                 return (Some(c), m.state());
             }
         }
@@ -465,4 +479,60 @@ fn the_noise_floor_keeps_a_correct_noisy_model_from_reading_as_mis_modelled() {
     let change = change.expect("under-modelling through the noise");
     assert!(change.reason.starts_with("under"), "{}", change.reason);
     assert_eq!((change.from, change.to), (4, 6));
+}
+
+#[test]
+fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
+    // Tiny prediction errors (a well-predicted runaway: no cost guard fires)
+    // and the input held at a limit while |w − y| grows.
+    let away = LoopSample {
+        input_saturated: true,
+        running_away: true,
+    };
+    let held = LoopSample {
+        input_saturated: true,
+        running_away: false,
+    };
+    let run = |c: ModConfig, pattern: &dyn Fn(usize) -> LoopSample| {
+        let mut m = ModOrder::new(c, H, 4).unwrap();
+        (0..50).find_map(|k| {
+            m.step_with_input(k as f64 * H, 1e-6, pattern(k))
+                .map(|c| (k, c))
+        })
+    };
+    // K_wait = 3 consecutive samples.
+    let (k, change) = run(cfg(), &|_| away).expect("runaway");
+    assert_eq!(k, 2);
+    assert_eq!((change.from, change.to), (4, 6));
+    assert!(
+        change
+            .reason
+            .starts_with("under (runaway): the input held at its limit for 3 samples"),
+        "{}",
+        change.reason
+    );
+    // An interruption restarts the count.
+    let (k, _) = run(cfg(), &|k| if k == 2 { held } else { away }).unwrap();
+    assert_eq!(k, 5);
+    // Off, or never running away: nothing happens.
+    let off = ModConfig {
+        runaway_guard: false,
+        ..cfg()
+    };
+    assert!(run(off, &|_| away).is_none());
+    assert!(run(cfg(), &|_| held).is_none());
+    // Not while settling after a change: the count starts with the new epoch.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    for k in 0..3 {
+        m.step_with_input(k as f64 * H, 1e-6, away);
+    }
+    assert_eq!(m.state(), ModState::Settling { remaining: 5 });
+    let fired: Vec<usize> = (3..19)
+        .filter(|&k| m.step_with_input(k as f64 * H, 1e-6, away).is_some())
+        .collect();
+    assert_eq!(
+        fired,
+        vec![10, 18],
+        "5 settling samples, then K_wait, each time"
+    );
 }
