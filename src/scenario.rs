@@ -536,14 +536,14 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
         s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
             TRACKS_ARM,
-            "Link 1 goes 2 → 3 → 4 by 1.05 s, both rise-phase over indications read as under (the input at its limit in 79 % and 93 % of the epoch), and tracks; without that rule (mod.over_saturation_limit=1) it ends at 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+            "Link 1 goes 2 → 3 at 0.32 s (runaway guard: the input held at its limit while |w − y| grew) and 3 → 4 at 1.08 s (an over indication read as under, the input at its limit in 96 % of the epoch), and tracks; with neither input-limit rule it ends at 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
         s(
             "fig6.14-C",
             "6.14–6.17 (C)",
             "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 2 (to 4, then down)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "MOD takes link 1 from 2 to 4 at 0.44 s, as the thesis does, on a rise-phase over indication read as under (the input at its limit in 79 % of the epoch), and stays there: one above the plant's 3 (the thesis then goes down). Without that rule: 2 → 1 → 3.",
+            "MOD takes link 1 from 2 to 4 at 0.32 s, as the thesis does (runaway guard; without it at 0.44 s, on a rise-phase over indication read as under), and stays there: one above the plant's 3 (the thesis then goes down). With neither input-limit rule: 2 → 1 → 3.",
             with_mod(arm_step([2, 3]), 0, hy(|m| {
                 m.dum = 2;
                 m.dom = 2;
