@@ -540,9 +540,15 @@ impl ModOrder {
                 "under (runaway): the input held at its limit for {} samples while |w − y| grew",
                 self.runaway_steps
             );
-            // At a bound nothing is executed; the count starts again.
+            // At n_max nothing is executed: the count starts again and the
+            // state stays as it was.
             self.runaway_steps = 0;
-            return self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dom);
+            let before = self.state;
+            let change = self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dom);
+            if change.is_none() {
+                self.state = before;
+            }
+            return change;
         }
         self.evaluate(t, j, j_dot)
     }
@@ -855,6 +861,19 @@ impl crate::snapshot::Restore for ModOrder {
         self.noise_gain = r.f64()?;
         self.noise_floor = r.f64()?;
         self.noise_j = r.f64()?;
+        for (name, v, least) in [
+            ("snapshot.mod.noise_gain", self.noise_gain, 1.0),
+            ("snapshot.mod.noise_floor", self.noise_floor, 0.0),
+            ("snapshot.mod.noise_j", self.noise_j, 0.0),
+        ] {
+            if !(v.is_finite() && v >= least) {
+                return Err(Error::invalid(
+                    name,
+                    v,
+                    format!("must be finite and ≥ {least}"),
+                ));
+            }
+        }
         self.cost.restore(r)?;
         self.t_c = r.opt_f64()?;
         self.modelling = modelling_from(r.usize()?)?;

@@ -521,6 +521,12 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
     };
     assert!(run(off, &|_| away).is_none());
     assert!(run(cfg(), &|_| held).is_none());
+    // At n_max nothing is executed and a converged MOD stays converged.
+    let mut m = converged_at(10, cfg());
+    for k in 0..6 {
+        assert!(m.step_with_input(1.01 + k as f64 * H, 1e-9, away).is_none());
+    }
+    assert_eq!(m.state(), ModState::Converged);
     // Not while settling after a change: the count starts with the new epoch.
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
     for k in 0..3 {
