@@ -9,10 +9,23 @@ use gpcmod::scenario::{self, Expectation, Scenario};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// The `--set` paths of [`scenario::KEYS`], one line per group.
+fn set_keys_help() -> String {
+    let mut help = String::from(
+        "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):",
+    );
+    let mut group = "";
+    for key in scenario::KEYS {
+        let prefix = key.split('.').next().unwrap_or(key);
+        help.push_str(if prefix == group { " " } else { "\n  " });
+        group = prefix;
+        help.push_str(key);
+    }
+    help
+}
+
 #[derive(Args)]
-#[command(
-    after_help = "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):\n  plant.modes plant.source plant.damping plant.hub_inertia plant.supply_pressure plant.linear_valve plant.servo_valve\n  plant.delay_steps plant.gravity plant.substeps plant.relief_valves\n  estimator.order estimator.p0 estimator.forgetting estimator.alpha estimator.gamma estimator.delta_t estimator.max_trace estimator.init\n  gpc.n1 gpc.n2 gpc.nu gpc.lambda gpc.n2_final gpc.n2_switch_time gpc.u_min gpc.u_max gpc.du_max gpc.preview gpc.input_scale\n  setpoint.kind setpoint.amplitude setpoint.period setpoint.offset setpoint.start\n  noise.std noise.seed sim.duration sim.divergence_factor sim.exchange\n  mod.enabled mod.preset mod.n_min mod.n_max mod.t_c_min mod.t_c_max mod.t_u mod.k_wait mod.nudt mod.nodt mod.j_rm mod.jdot_rm\n  mod.j_zm mod.jdot_zm mod.j_znl mod.jdot_znl mod.j_ru mod.jdot_ru mod.j_ro mod.jdot_ro mod.j_zo mod.jdot_zo mod.dum mod.dom mod.refit_window mod.cancellation_tolerance mod.under_after_t_c mod.over_saturation_limit mod.noise_std mod.runaway_guard"
-)]
+#[command(after_help = set_keys_help())]
 pub struct SimulateArgs {
     /// Scenario name (see `gpcmod scenarios`).
     name: String,
