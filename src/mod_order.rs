@@ -236,12 +236,10 @@ impl ModConfig {
             jdot_zo: 1.0,
             dum: 1,
             dom: 1,
-            refit_window: 100,
-            cancellation_tolerance: 1e-3,
-            under_after_t_c: true,
-            over_saturation_limit: 0.5,
-            noise_std: 0.0,
-            runaway_guard: true,
+            // Our additions (refit, the over-parametrisation check, under
+            // after T_C, the input-limit rules, the noise floor) are the
+            // same in both presets.
+            ..Self::flexible_link()
         }
     }
 

@@ -349,8 +349,12 @@ fn a_stable_loop_that_keeps_an_under_modelling_level_of_error_after_t_c_grows_th
 }
 
 /// The over-modelling errors of `over_modelling_in_the_rise_phase_shrinks_the_order`
-/// with the input at a limit in the samples `saturated(k)` says.
-fn over_with_saturation(c: ModConfig, saturated: impl Fn(usize) -> bool) -> (usize, ModOrder) {
+/// with the input at a limit in the samples `saturated(k)` says: the sample
+/// the change came at, the change, and MOD after it.
+fn over_with_saturation(
+    c: ModConfig,
+    saturated: impl Fn(usize) -> bool,
+) -> (usize, gpcmod::mod_order::OrderChange, ModOrder) {
     let mut m = ModOrder::new(c, H, 8).unwrap();
     for k in 0..100 {
         let e = if k < 60 { 0.0 } else { err_for(1e-4) };
@@ -363,7 +367,7 @@ fn over_with_saturation(c: ModConfig, saturated: impl Fn(usize) -> bool) -> (usi
             },
         ) {
             assert!(c.reason.starts_with("over (t < T_C)"), "{}", c.reason);
-            return (k, m);
+            return (k, c, m);
         }
     }
     panic!("no change");
@@ -374,29 +378,16 @@ fn an_over_indication_while_the_input_mostly_sits_at_a_limit_grows_the_order() {
     // The indication is accepted at k = 62 (63 samples in the epoch). With
     // the input saturated in the first 32 of them (50.8 % > 50 %) it is read
     // as under: +DUM, NUDT; with 31 (49.2 %) it is believed: −DOM, NODT.
-    let (k, m) = over_with_saturation(cfg(), |k| k < 32);
+    let (k, _, m) = over_with_saturation(cfg(), |k| k < 32);
     assert_eq!(k, 62);
     assert_eq!(m.order(), 10);
     assert_eq!(m.state(), ModState::Settling { remaining: 5 });
     assert_eq!(m.modelling(), Modelling::Under);
-    let (_, m) = over_with_saturation(cfg(), |k| k < 31);
+    let (_, _, m) = over_with_saturation(cfg(), |k| k < 31);
     assert_eq!(m.order(), 7);
     assert_eq!(m.state(), ModState::Settling { remaining: 4 });
     // The log says why.
-    let mut m = ModOrder::new(cfg(), H, 8).unwrap();
-    let change = (0..100)
-        .find_map(|k| {
-            let e = if k < 60 { 0.0 } else { err_for(1e-4) };
-            m.step_with_input(
-                k as f64 * H,
-                e,
-                LoopSample {
-                    input_saturated: true,
-                    running_away: false,
-                },
-            )
-        })
-        .unwrap();
+    let (_, change, _) = over_with_saturation(cfg(), |_| true);
     assert_eq!((change.from, change.to), (8, 10));
     assert!(
         change
@@ -410,7 +401,7 @@ fn an_over_indication_while_the_input_mostly_sits_at_a_limit_grows_the_order() {
         over_saturation_limit: 1.0,
         ..cfg()
     };
-    let (_, m) = over_with_saturation(off, |_| true);
+    let (_, _, m) = over_with_saturation(off, |_| true);
     assert_eq!(m.order(), 7);
     assert_eq!(m.saturation_fraction(), 0.0);
 }
