@@ -27,6 +27,7 @@ pub mod discrete;
 pub mod error;
 pub mod fmi;
 pub mod gpc;
+pub mod least_squares;
 pub mod mod_gpc;
 pub mod mod_order;
 pub mod ode;

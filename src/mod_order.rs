@@ -33,6 +33,10 @@
 //!   that fraction of the epoch's samples is executed as under-modelling;
 //! - **runaway** (ours, `runaway_guard`): K_wait consecutive samples with
 //!   the input held at the same limit while |w − y| grows → under at once;
+//! - **least-squares look-ahead** (ours, `lookahead_ratio`): once per epoch
+//!   the caller fits orders n and n + DUM to the recent samples by batch
+//!   least squares ([`ModOrder::lookahead`]); V_n above the correct bound
+//!   with V_{n+DUM} < ratio·V_n is under-modelling, +DUM at once;
 //! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
 //!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
 //!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
@@ -143,7 +147,25 @@ pub struct ModConfig {
     /// J says (a well-predicted runaway keeps J small). Default true in both
     /// presets.
     pub runaway_guard: bool,
+    /// Least-squares look-ahead (ours, `docs/mod.md`): once per epoch, as
+    /// soon as the recent-data buffer holds [`LOOKAHEAD_ROWS_PER_PARAMETER`]
+    /// rows per parameter of order n + DUM, the caller fits orders n and
+    /// n + DUM by least squares over the last `refit_window` samples
+    /// ([`crate::least_squares`]) and reports with
+    /// [`ModOrder::lookahead`]: if the order-n loss V_n exceeds the
+    /// correct-modelling bound max(J_Zm, J_Znl) (on the noise floor) and
+    /// V_{n+DUM} < ratio·V_n, the data the loop has just produced say the
+    /// model is too small and the order grows by DUM at once. It sees
+    /// what J cannot: the samples of the post-change wait, in which the
+    /// step transient that reveals a weak mode may already be over. 0
+    /// switches it off. Needs `refit_window` > 0. Default 1e-3 in both
+    /// presets.
+    pub lookahead_ratio: f64,
 }
+
+/// Rows the look-ahead's least-squares window must hold per parameter of
+/// the larger model (2(n + DUM) parameters) before it is judged.
+pub const LOOKAHEAD_ROWS_PER_PARAMETER: usize = 2;
 
 /// What the loop's input and tracking did at one sample, for the rules that
 /// look beyond the prediction error.
@@ -205,6 +227,7 @@ impl ModConfig {
             over_saturation_limit: 0.5,
             noise_std: 0.0,
             runaway_guard: true,
+            lookahead_ratio: 1e-3,
         }
     }
 
@@ -326,6 +349,13 @@ impl ModConfig {
         if self.dom == 0 {
             return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
         }
+        if !(0.0..1.0).contains(&self.lookahead_ratio) {
+            return Err(Error::invalid(
+                "mod.lookahead_ratio",
+                self.lookahead_ratio,
+                "must lie in [0, 1) (0 = off)",
+            ));
+        }
         if !(0.0..=1.0).contains(&self.over_saturation_limit) {
             return Err(Error::invalid(
                 "mod.over_saturation_limit",
@@ -419,6 +449,8 @@ pub struct ModOrder {
     modelling: Modelling,
     /// Whether this epoch's estimated model has been checked for common factors.
     structure_checked: bool,
+    /// Whether this epoch's data have been judged by the least-squares look-ahead.
+    lookahead_checked: bool,
 }
 
 impl ModOrder {
@@ -451,6 +483,7 @@ impl ModOrder {
             t_c: None,
             modelling: Modelling::Undecided,
             structure_checked: false,
+            lookahead_checked: false,
         })
     }
 
@@ -586,6 +619,59 @@ impl ModOrder {
         self.cost.reset();
         self.t_c = None;
         self.structure_checked = false;
+        self.lookahead_checked = false;
+    }
+
+    /// The orders the look-ahead would compare now, (n, n + DUM), if it is
+    /// due: once per epoch, outside Settling, with
+    /// [`ModConfig::lookahead_ratio`] > 0, a refit buffer, and n below
+    /// n_max. The caller checks that its buffer holds
+    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`]·2(n + DUM) complete rows, fits
+    /// both orders and reports with [`lookahead`](Self::lookahead).
+    pub fn lookahead_due(&self) -> Option<(usize, usize)> {
+        let c = &self.cfg;
+        let up = (self.order + c.dum).min(c.n_max);
+        (c.enabled
+            && c.lookahead_ratio > 0.0
+            && c.refit_window > 0
+            && up > self.order
+            && !self.lookahead_checked
+            && !matches!(self.state, ModState::Settling { .. }))
+        .then_some((self.order, up))
+    }
+
+    /// The result of the look-ahead [`lookahead_due`](Self::lookahead_due)
+    /// asked for: least losses `loss` of the current order and `loss_up` of
+    /// the order DUM above over the same `samples` rows. Under-modelling,
+    /// executed at once (a finding on a window of data, not a run of
+    /// samples: there is no K_wait to run), when
+    /// `loss` > max(J_Zm, J_Znl) + [`NOISE_SUM_FACTOR`]·samples·f and
+    /// `loss_up` < ratio·`loss`.
+    pub fn lookahead(
+        &mut self,
+        t: f64,
+        loss: f64,
+        loss_up: f64,
+        samples: usize,
+    ) -> Option<OrderChange> {
+        self.lookahead_checked = true;
+        let c = self.cfg;
+        let floor = c.j_zm.max(c.j_znl) + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
+        if !(loss > floor && loss_up < c.lookahead_ratio * loss) {
+            return None;
+        }
+        self.modelling = Modelling::Under;
+        let guard = format!(
+            "under (least squares over the last {samples} samples): V_{} = {loss:.3e} > {floor:.1e} and V_{} = {loss_up:.3e} < {:e}·V_{}",
+            self.order,
+            (self.order + c.dum).min(c.n_max),
+            c.lookahead_ratio,
+            self.order,
+        );
+        let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        // The saturation rule reads over indications only; an under finding
+        // is executed as it is.
+        self.change(t, Modelling::Under, &guard, j, j_dot, c.dom)
     }
 
     /// Whether the caller should now check the estimated model for common
@@ -809,6 +895,7 @@ impl crate::snapshot::Save for ModOrder {
         w.opt_f64(self.t_c);
         w.usize(modelling_code(self.modelling));
         w.bool(self.structure_checked);
+        w.bool(self.lookahead_checked);
     }
 }
 
@@ -876,6 +963,7 @@ impl crate::snapshot::Restore for ModOrder {
         self.t_c = r.opt_f64()?;
         self.modelling = modelling_from(r.usize()?)?;
         self.structure_checked = r.bool()?;
+        self.lookahead_checked = r.bool()?;
         Ok(())
     }
 }

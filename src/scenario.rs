@@ -691,6 +691,7 @@ pub const KEYS: &[&str] = &[
     "mod.over_saturation_limit",
     "mod.noise_std",
     "mod.runaway_guard",
+    "mod.lookahead_ratio",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -869,6 +870,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "under_after_t_c" => m.under_after_t_c = parse_bool(key, value)?,
         "over_saturation_limit" => m.over_saturation_limit = parse(key, value)?,
         "noise_std" => m.noise_std = parse(key, value)?,
+        "lookahead_ratio" => m.lookahead_ratio = parse(key, value)?,
         "runaway_guard" => m.runaway_guard = parse_bool(key, value)?,
         "preset" => {
             *m = ModConfig {

@@ -533,3 +533,92 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
         "5 settling samples, then K_wait, each time"
     );
 }
+
+#[test]
+fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    assert_eq!(m.lookahead_due(), Some((4, 6)));
+    // Nothing found: not asked again in this epoch.
+    assert!(m.lookahead(0.1, 1e-6, 1e-6, 40).is_none());
+    assert_eq!(m.lookahead_due(), None);
+    assert_eq!(m.state(), ModState::Watching);
+    // Off, or without a refit buffer to fit, or at n_max: never asked.
+    for off in [
+        ModConfig {
+            lookahead_ratio: 0.0,
+            ..cfg()
+        },
+        ModConfig {
+            refit_window: 0,
+            ..cfg()
+        },
+    ] {
+        assert_eq!(ModOrder::new(off, H, 4).unwrap().lookahead_due(), None);
+    }
+    assert_eq!(ModOrder::new(cfg(), H, 10).unwrap().lookahead_due(), None);
+    // Near n_max the larger order is clamped to it.
+    assert_eq!(
+        ModOrder::new(cfg(), H, 9).unwrap().lookahead_due(),
+        Some((9, 10))
+    );
+}
+
+#[test]
+fn the_look_ahead_grows_the_order_when_the_larger_model_explains_the_window() {
+    // V_n above the correct-modelling bound max(J_Zm, J_Znl) = 1e-9 and
+    // V_{n+DUM} < 1e-3·V_n: under-modelling, +DUM at once, logged.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let c = m.lookahead(0.59, 7.7e-8, 5.4e-29, 54).expect("under");
+    assert_eq!((c.from, c.to), (4, 6));
+    assert!(
+        c.reason.contains("least squares over the last 54 samples"),
+        "{}",
+        c.reason
+    );
+    assert!(c.reason.contains("V_4 = 7.700e-8"), "{}", c.reason);
+    assert_eq!(m.modelling(), Modelling::Under);
+    assert_eq!(m.state(), ModState::Settling { remaining: 5 });
+    // The new epoch is judged again once its wait is over.
+    for k in 0..5 {
+        assert!(m.step(0.6 + k as f64 * H, 0.0).is_none());
+    }
+    assert_eq!(m.lookahead_due(), Some((6, 8)));
+    // Just short of the ratio, or a current loss at the bound: no change.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    assert!(m.lookahead(0.5, 1e-6, 1.01e-9, 54).is_none());
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    assert!(m.lookahead(0.5, 1e-9, 0.0, 54).is_none());
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    assert!(m.lookahead(0.5, 1e-6, 0.99e-9, 54).is_some());
+}
+
+#[test]
+fn the_look_ahead_stands_on_the_noise_floor_when_told_the_noise() {
+    // σ = 1e-4 with Σâ² = 0 gives f = 1e-8 per sample; over 50 rows the
+    // bound is 1e-9 + 2·50·1e-8 ≈ 1e-6: a loss of 5e-7 is noise.
+    let noisy = ModConfig {
+        noise_std: 1e-4,
+        ..cfg()
+    };
+    let mut m = ModOrder::new(noisy, H, 4).unwrap();
+    m.set_estimated_a(&[0.0; 4]);
+    m.step(0.0, 0.0);
+    assert!(m.lookahead(0.1, 5e-7, 1e-12, 50).is_none());
+    let mut m = ModOrder::new(noisy, H, 4).unwrap();
+    m.set_estimated_a(&[0.0; 4]);
+    m.step(0.0, 0.0);
+    assert!(m.lookahead(0.1, 5e-6, 1e-12, 50).is_some());
+}
+
+#[test]
+fn the_look_ahead_ratio_is_validated() {
+    for bad in [-1e-3, 1.0, f64::NAN] {
+        let e = ModConfig {
+            lookahead_ratio: bad,
+            ..cfg()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.to_string().contains("mod.lookahead_ratio"), "{e}");
+    }
+}

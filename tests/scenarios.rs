@@ -222,9 +222,12 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
     // docs/mod.md, status: the acceptance (no divergence, final
     // order in [plant, plant + 2], RMS bound) holds for these and no others.
     let expected = [
-        "fig6.4-C",
+        "fig6.2-B",
+        "fig6.2-C",
+        "fig6.4-B",
         "fig6.8-A",
         "fig6.8-B",
+        "fig6.8-C",
         "fig6.10-C",
         "fig6.12-A",
         "fig6.12-B",
@@ -234,6 +237,7 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         "fig6.18-B",
         "fig6.18-C",
         "fig6.20",
+        "mode-appears-at-5s",
     ];
     let mut passing = vec![];
     for s in builtin() {
@@ -243,6 +247,28 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         }
     }
     assert_eq!(passing, expected);
+}
+
+#[test]
+fn the_least_squares_look_ahead_finds_the_weak_mode_the_cost_function_misses() {
+    // docs/mod.md, "What the closed loop can see": the 2-mode link's second
+    // mode pair lies 2.5e-3 from a zero pair; after the step transient an
+    // order-4 model predicts as well as order 6, so J alone stops at 4.
+    let run = |ratio: &str| {
+        let mut s = gpcmod::scenario::find("fig6.2-B").unwrap();
+        set(&mut s.config, "mod.lookahead_ratio", ratio).unwrap();
+        let o = simulate(&s.config).unwrap();
+        assert!(!o.summary.diverged);
+        o.summary.loops[0].clone()
+    };
+    let without = run("0");
+    assert_eq!(without.final_order, 4);
+    let with = run("1e-3");
+    assert_eq!(with.final_order, 6);
+    let last = with.order_changes.last().unwrap();
+    assert_eq!((last.from, last.to), (4, 6));
+    assert!(last.reason.contains("least squares"), "{}", last.reason);
+    assert!(with.rms_error_last_2s < 1e-8, "{}", with.rms_error_last_2s);
 }
 
 #[test]

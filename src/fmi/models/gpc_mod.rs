@@ -99,6 +99,11 @@ const MOD_REAL: &[ModField] = &[
         "standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)",
         |m| &mut m.noise_std,
     ),
+    (
+        "lookaheadRatio",
+        "least-squares look-ahead: once per epoch, order n + DUM fitting the last refitWindow samples below this fraction of order n's loss is under-modelling (0: off)",
+        |m| &mut m.lookahead_ratio,
+    ),
 ];
 /// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
 type ModCount = (

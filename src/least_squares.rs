@@ -1,0 +1,117 @@
+//! Batch least squares of an ARX model over a window of recorded samples:
+//! the loss V_n = min_θ Σ (y(t) − φ(t)ᵀθ)² (eq. 5.3 with the model of
+//! eq. 5.5, na = nb = n) that an order-n model leaves on those data.
+//!
+//! MOD's look-ahead ([`ModConfig::lookahead_ratio`](crate::mod_order::ModConfig::lookahead_ratio))
+//! compares V_n with V_{n+DUM} on the samples the loop has just produced.
+//! RLS cannot stand in for this: started from P₀ its estimate minimises
+//! Σe² + |θ − θ₀|²/P₀, and with P₀ = 1e6 that regularisation alone is
+//! ~1e-6 |θ|², far above the 1e-8 by which an order-4 model of the 2-mode
+//! link misses its step transient (`docs/mod.md`).
+//!
+//! The columns of the regressor matrix are scaled to unit norm (y in rad
+//! and a spool position in m differ by decades) and the problem is solved
+//! by a thin SVD, with the rank cut at the usual `max(rows, cols)·ε·σ_max`:
+//! a window whose data do not determine every parameter (a quiet loop, an
+//! over-parametrised model) still gives its least loss, and says so in
+//! [`ArxFit::rank`].
+//!
+//! ```
+//! use gpcmod::least_squares::arx_loss;
+//! // y(t) = 0.5 y(t−1) + u(t−1), newest first.
+//! let u: Vec<f64> = (0..40).map(|k| ((k * 7 % 5) as f64) - 2.0).collect();
+//! let mut y = vec![0.0; 40];
+//! for k in (0..39).rev() {
+//!     y[k] = 0.5 * y[k + 1] + u[k + 1];
+//! }
+//! let first = arx_loss(&y, &u, 1, 30).unwrap();
+//! assert!(first.loss < 1e-20 && first.rank == 2);
+//! let zeroth_in_y = arx_loss(&y, &vec![0.0; 40], 1, 30).unwrap();
+//! assert!(zeroth_in_y.loss > 1.0);
+//! ```
+
+use crate::error::{Error, Result};
+use faer::Mat;
+
+/// The least-squares fit of one order over one window.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArxFit {
+    /// Model order n.
+    pub order: usize,
+    /// Samples (rows) fitted.
+    pub samples: usize,
+    /// Least loss V_n = Σ residual².
+    pub loss: f64,
+    /// Numerical rank of the scaled regressor matrix (≤ 2n).
+    pub rank: usize,
+}
+
+/// Least loss of an order-`order` ARX model over the newest `window`
+/// samples of `y`, `u` (newest first: `y[0]` = y(t), `u[0]` = the input
+/// applied at t). Each row k predicts y[k] from y[k+1..=k+n] and
+/// u[k+1..=k+n]; the window is shortened to the rows whose regressor is
+/// complete. Fewer rows than parameters, or a non-finite sample, is an
+/// error.
+pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<ArxFit> {
+    let available = y.len().min(u.len());
+    let rows = window.min(available.saturating_sub(order));
+    let cols = 2 * order;
+    if order == 0 || rows < cols {
+        return Err(Error::invalid(
+            "least_squares.window",
+            rows,
+            format!("an order-{order} fit needs at least {cols} complete rows"),
+        ));
+    }
+    if let Some(k) = (0..rows + order).find(|&k| !(y[k].is_finite() && u[k].is_finite())) {
+        return Err(Error::NonFiniteInput {
+            name: "least_squares sample",
+            value: if y[k].is_finite() { u[k] } else { y[k] },
+        });
+    }
+    let entry = |r: usize, c: usize| {
+        if c < order {
+            -y[r + 1 + c]
+        } else {
+            u[r + 1 + c - order]
+        }
+    };
+    let norms: Vec<f64> = (0..cols)
+        .map(|c| (0..rows).map(|r| entry(r, c).powi(2)).sum::<f64>().sqrt())
+        .collect();
+    // A column that is zero throughout (an input that never moved) carries
+    // nothing: it stays zero and drops out of the rank.
+    let phi = Mat::<f64>::from_fn(rows, cols, |r, c| {
+        if norms[c] > 0.0 {
+            entry(r, c) / norms[c]
+        } else {
+            0.0
+        }
+    });
+    let svd = phi.thin_svd().map_err(|_| Error::Numerical {
+        context: "least_squares",
+        reason: "the SVD of the regressor matrix did not converge".into(),
+    })?;
+    let s = svd.S().column_vector();
+    let s_max = s[0];
+    let cut = rows.max(cols) as f64 * f64::EPSILON * s_max;
+    let uu = svd.U();
+    let mut fitted = vec![0.0; rows];
+    let mut rank = 0;
+    for j in 0..cols {
+        if s[j] > cut && s_max > 0.0 {
+            rank += 1;
+            let c: f64 = (0..rows).map(|r| uu[(r, j)] * y[r]).sum();
+            for r in 0..rows {
+                fitted[r] += uu[(r, j)] * c;
+            }
+        }
+    }
+    let loss = (0..rows).map(|r| (y[r] - fitted[r]).powi(2)).sum();
+    Ok(ArxFit {
+        order,
+        samples: rows,
+        loss,
+        rank,
+    })
+}

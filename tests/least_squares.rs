@@ -1,0 +1,59 @@
+//! Batch least squares of ARX models (src/least_squares.rs) on data whose
+//! loss is known exactly.
+
+use approx::assert_relative_eq;
+use gpcmod::least_squares::arx_loss;
+
+/// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + u(t−1) + 0.5 u(t−2), driven by a
+/// deterministic rich input; newest first.
+fn second_order(len: usize) -> (Vec<f64>, Vec<f64>) {
+    let u: Vec<f64> = (0..len)
+        .map(|k| ((k * 7919 % 13) as f64 - 6.0) / 6.0)
+        .collect();
+    let mut y = vec![0.0; len];
+    for t in 2..len {
+        y[t] = 1.5 * y[t - 1] - 0.7 * y[t - 2] + u[t - 1] + 0.5 * u[t - 2];
+    }
+    (y.into_iter().rev().collect(), u.into_iter().rev().collect())
+}
+
+#[test]
+fn the_true_order_leaves_no_loss_and_a_lower_one_does() {
+    let (y, u) = second_order(200);
+    let exact = arx_loss(&y, &u, 2, 100).unwrap();
+    assert_eq!((exact.order, exact.samples, exact.rank), (2, 100, 4));
+    assert!(exact.loss < 1e-20, "{}", exact.loss);
+    let under = arx_loss(&y, &u, 1, 100).unwrap();
+    assert!(under.loss > 1.0, "{}", under.loss);
+}
+
+#[test]
+fn an_over_parametrised_model_fits_exactly_and_shows_the_common_factor_in_its_rank() {
+    // Order 4 of an order-2 system: a common factor of degree 2 leaves two
+    // directions the data cannot fix.
+    let (y, u) = second_order(200);
+    let over = arx_loss(&y, &u, 4, 100).unwrap();
+    assert!(over.loss < 1e-20, "{}", over.loss);
+    assert_eq!(over.rank, 6);
+}
+
+#[test]
+fn the_loss_is_the_residual_of_a_hand_checkable_fit() {
+    // y(t) = y(t−1) + 1 with u ≡ 0 has no ARX(1) fit but y = a·y(t−1);
+    // over rows y = 2, 3, 4 from 1, 2, 3: a = 20/14, loss = 29 − 400/14.
+    let y = [4.0, 3.0, 2.0, 1.0];
+    let u = [0.0; 4];
+    let fit = arx_loss(&y, &u, 1, 3).unwrap();
+    assert_eq!((fit.samples, fit.rank), (3, 1));
+    assert_relative_eq!(fit.loss, 29.0 - 400.0 / 14.0, max_relative = 1e-12);
+}
+
+#[test]
+fn too_few_rows_or_a_non_finite_sample_is_an_error() {
+    let (y, u) = second_order(10);
+    let e = arx_loss(&y, &u, 4, 100).unwrap_err();
+    assert!(e.to_string().contains("least_squares.window"), "{e}");
+    let mut bad = y.clone();
+    bad[3] = f64::NAN;
+    assert!(arx_loss(&bad, &u, 1, 5).is_err());
+}
