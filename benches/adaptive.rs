@@ -158,14 +158,14 @@ fn refit_at_a_change(c: &mut Criterion) {
             black_box(r.predict())
         })
     });
-    // MOD's least-squares look-ahead, once per epoch: orders 6 and 8 over
-    // the same 100 rows (the 2-mode link's 4 → 6 case, one step up).
-    c.bench_function("lookahead_orders6_and_8_window100", |b| {
+    // MOD's least-squares look-ahead, once per epoch: the current order 6
+    // and the presets' n_max = 12 over the same 100 rows.
+    c.bench_function("lookahead_orders6_and_12_window100", |b| {
         b.iter(|| {
             let low =
                 gpcmod::least_squares::arx_loss(black_box(&ys), black_box(&us), 6, 100).unwrap();
             let high =
-                gpcmod::least_squares::arx_loss(black_box(&ys), black_box(&us), 8, 100).unwrap();
+                gpcmod::least_squares::arx_loss(black_box(&ys), black_box(&us), 12, 100).unwrap();
             black_box((low.loss, high.loss))
         })
     });

@@ -3,7 +3,7 @@
 //! eq. 5.5, na = nb = n) that an order-n model leaves on those data.
 //!
 //! MOD's look-ahead ([`ModConfig::lookahead_ratio`](crate::mod_order::ModConfig::lookahead_ratio))
-//! compares V_n with V_{n+DUM} on the samples the loop has just produced.
+//! compares V_n with V_{n_max} on the samples the loop has just produced.
 //! RLS cannot stand in for this: started from P₀ its estimate minimises
 //! Σe² + |θ − θ₀|²/P₀, and with P₀ = 1e6 that regularisation alone is
 //! ~1e-6 |θ|², far above the 1e-8 by which an order-4 model of the 2-mode

@@ -182,25 +182,6 @@ impl ModGpc {
         Ok(())
     }
 
-    /// Least losses of orders `low` and `high` over the same newest rows of
-    /// the recent data (at most `refit_window`), if the buffer holds
-    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] rows per parameter of `high`.
-    fn recent_losses(
-        &mut self,
-        low: usize,
-        high: usize,
-        window: usize,
-    ) -> Result<Option<(f64, f64, usize)>> {
-        let rows = window.min(self.recent.len.saturating_sub(high));
-        if rows < LOOKAHEAD_ROWS_PER_PARAMETER * 2 * high {
-            return Ok(None);
-        }
-        let (ys, us) = self.recent.newest_first();
-        let fit_low = arx_loss(ys, us, low, rows)?;
-        let fit_high = arx_loss(ys, us, high, rows)?;
-        Ok(Some((fit_low.loss, fit_high.loss, rows)))
-    }
-
     /// One sample at absolute time `t` (for MOD's log) with measurement `y`,
     /// setpoint `w_now` and future setpoints `w_future` (see
     /// [`AdaptiveGpc::step`]).
@@ -245,15 +226,18 @@ impl ModGpc {
                 change = m.structure(t, pairs.len(), closest);
             }
             if change.is_none() {
-                if let Some((n, up)) = m.lookahead_due() {
-                    let window = m.config().refit_window;
-                    if let Some((loss, loss_up, rows)) = self.recent_losses(n, up, window)? {
-                        let m = self.mod_order.as_mut().expect("MOD acts in this branch");
-                        change = m.lookahead(t, loss, loss_up, rows);
+                if let Some(largest) = m.lookahead_due() {
+                    let rows = m
+                        .config()
+                        .refit_window
+                        .min(self.recent.len.saturating_sub(largest));
+                    if rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * largest {
+                        let (ys, us) = self.recent.newest_first();
+                        change =
+                            m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, us, k, rows)?.loss))?;
                     }
                 }
             }
-            let m = self.mod_order.as_mut().expect("MOD acts in this branch");
             modelling = m.modelling();
             if let Some(c) = &change {
                 let window = m.config().refit_window;

@@ -34,9 +34,10 @@
 //! - **runaway** (ours, `runaway_guard`): K_wait consecutive samples with
 //!   the input held at the same limit while |w − y| grows → under at once;
 //! - **least-squares look-ahead** (ours, `lookahead_ratio`): once per epoch
-//!   the caller fits orders n and n + DUM to the recent samples by batch
-//!   least squares ([`ModOrder::lookahead`]); V_n above the correct bound
-//!   with V_{n+DUM} < ratio·V_n is under-modelling, +DUM at once;
+//!   the caller fits the recent samples by batch least squares
+//!   ([`ModOrder::lookahead`]); V_n above the correct bound with
+//!   V_{n_max} < ratio·V_n is under-modelling: at once to the first order
+//!   that explains the window, at most +DUM, and no decrease below it later;
 //! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
 //!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
 //!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
@@ -149,22 +150,22 @@ pub struct ModConfig {
     pub runaway_guard: bool,
     /// Least-squares look-ahead (ours, `docs/mod.md`): once per epoch, as
     /// soon as the recent-data buffer holds [`LOOKAHEAD_ROWS_PER_PARAMETER`]
-    /// rows per parameter of order n + DUM, the caller fits orders n and
-    /// n + DUM by least squares over the last `refit_window` samples
-    /// ([`crate::least_squares`]) and reports with
-    /// [`ModOrder::lookahead`]: if the order-n loss V_n exceeds the
-    /// correct-modelling bound max(J_Zm, J_Znl) (on the noise floor) and
-    /// V_{n+DUM} < ratio·V_n, the data the loop has just produced say the
-    /// model is too small and the order grows by DUM at once. It sees
-    /// what J cannot: the samples of the post-change wait, in which the
-    /// step transient that reveals a weak mode may already be over. 0
+    /// rows per parameter of order n_max, the current order n and n_max are
+    /// fitted by least squares over the last `refit_window` samples
+    /// ([`crate::least_squares`], [`ModOrder::lookahead`]): if V_n exceeds
+    /// the correct-modelling bound max(J_Zm, J_Znl) (on the noise floor) and
+    /// V_{n_max} < ratio·V_n, the data the loop has just produced say the
+    /// model is too small, and the order goes at once to the first one that
+    /// explains them, at most DUM up; no later decrease goes below it. It
+    /// sees what J cannot: the samples of the post-change wait, in which
+    /// the step transient that reveals a weak mode may already be over. 0
     /// switches it off. Needs `refit_window` > 0. Default 1e-3 in both
     /// presets.
     pub lookahead_ratio: f64,
 }
 
 /// Rows the look-ahead's least-squares window must hold per parameter of
-/// the larger model (2(n + DUM) parameters) before it is judged.
+/// the largest model (2·n_max parameters) before it is judged.
 pub const LOOKAHEAD_ROWS_PER_PARAMETER: usize = 2;
 
 /// What the loop's input and tracking did at one sample, for the rules that
@@ -263,6 +264,15 @@ impl ModConfig {
             // after T_C, the input-limit rules, the noise floor) are the
             // same in both presets.
             ..Self::flexible_link()
+        }
+    }
+
+    /// The step of a change of `kind`: DUM for under-modelling, DOM otherwise.
+    fn step(&self, kind: Modelling) -> usize {
+        if kind == Modelling::Under {
+            self.dum
+        } else {
+            self.dom
         }
     }
 
@@ -451,6 +461,8 @@ pub struct ModOrder {
     structure_checked: bool,
     /// Whether this epoch's data have been judged by the least-squares look-ahead.
     lookahead_checked: bool,
+    /// The smallest order the look-ahead has shown necessary (0: none yet).
+    proven_order: usize,
 }
 
 impl ModOrder {
@@ -484,6 +496,7 @@ impl ModOrder {
             modelling: Modelling::Undecided,
             structure_checked: false,
             lookahead_checked: false,
+            proven_order: 0,
         })
     }
 
@@ -575,7 +588,7 @@ impl ModOrder {
             // state stays as it was.
             self.runaway_steps = 0;
             let before = self.state;
-            let change = self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dom);
+            let change = self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dum);
             if change.is_none() {
                 self.state = before;
             }
@@ -622,56 +635,90 @@ impl ModOrder {
         self.lookahead_checked = false;
     }
 
-    /// The orders the look-ahead would compare now, (n, n + DUM), if it is
-    /// due: once per epoch, outside Settling, with
-    /// [`ModConfig::lookahead_ratio`] > 0, a refit buffer, and n below
-    /// n_max. The caller checks that its buffer holds
-    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`]·2(n + DUM) complete rows, fits
-    /// both orders and reports with [`lookahead`](Self::lookahead).
-    pub fn lookahead_due(&self) -> Option<(usize, usize)> {
+    /// The largest order the look-ahead will ask the caller to fit, if it is
+    /// due now: once per epoch, outside Settling, with
+    /// [`ModConfig::lookahead_ratio`] > 0, a refit buffer, and the order
+    /// below n_max. The caller checks that its buffer holds
+    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] complete rows per parameter of that
+    /// order and runs [`lookahead`](Self::lookahead).
+    pub fn lookahead_due(&self) -> Option<usize> {
         let c = &self.cfg;
-        let up = (self.order + c.dum).min(c.n_max);
         (c.enabled
             && c.lookahead_ratio > 0.0
             && c.refit_window > 0
-            && up > self.order
+            && self.order < c.n_max
             && !self.lookahead_checked
             && !matches!(self.state, ModState::Settling { .. }))
-        .then_some((self.order, up))
+        .then_some(c.n_max)
     }
 
-    /// The result of the look-ahead [`lookahead_due`](Self::lookahead_due)
-    /// asked for: least losses `loss` of the current order and `loss_up` of
-    /// the order DUM above over the same `samples` rows. Under-modelling,
-    /// executed at once (a finding on a window of data, not a run of
-    /// samples: there is no K_wait to run), when
-    /// `loss` > max(J_Zm, J_Znl) + [`NOISE_SUM_FACTOR`]·samples·f and
-    /// `loss_up` < ratio·`loss`.
+    /// The least-squares look-ahead [`lookahead_due`](Self::lookahead_due)
+    /// asked for. `loss(k)` is the least loss V_k of an order-k model over
+    /// the same `samples` recent rows (the caller's data; V_k does not grow
+    /// with k). With n the current order and the bound
+    /// V_ok = max(J_Zm, J_Znl) + [`NOISE_SUM_FACTOR`]·samples·f:
+    ///
+    /// - under-modelling when V_n > V_ok and V_{n_max} < ratio·V_n: the
+    ///   largest model MOD may use explains the window `1/ratio` times
+    ///   better than the current one;
+    /// - the order needed is the smallest k > n with V_k ≤ max(V_ok,
+    ///   V_{n_max}/ratio); the change goes to min(k, n + DUM) at once (a
+    ///   finding on a window of data, not a run of samples: there is no
+    ///   K_wait to run; the thesis's DUM stays the largest step);
+    /// - that order is *proven*: no later decrease goes below it (it acts
+    ///   as a raised n_min; a quiet window fits a too-small model as well as
+    ///   the right one, so a later over indication cannot undo what an
+    ///   informative window showed).
+    ///
+    /// An error of `loss` is passed on; MOD's state then stays as it was
+    /// apart from the epoch's check being spent.
     pub fn lookahead(
         &mut self,
         t: f64,
-        loss: f64,
-        loss_up: f64,
         samples: usize,
-    ) -> Option<OrderChange> {
+        loss: &mut dyn FnMut(usize) -> Result<f64>,
+    ) -> Result<Option<OrderChange>> {
         self.lookahead_checked = true;
         let c = self.cfg;
+        let n = self.order;
+        let v_n = loss(n)?;
+        let v_max = loss(c.n_max)?;
         let floor = c.j_zm.max(c.j_znl) + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
-        if !(loss > floor && loss_up < c.lookahead_ratio * loss) {
-            return None;
+        if !(v_n > floor && v_max < c.lookahead_ratio * v_n) {
+            return Ok(None);
         }
+        let enough = floor.max(v_max / c.lookahead_ratio);
+        let cap = (n + c.dum).min(c.n_max);
+        let mut to = cap;
+        let mut v_to = None;
+        for k in n + 1..=cap {
+            let v_k = if k == c.n_max { v_max } else { loss(k)? };
+            if v_k <= enough {
+                to = k;
+                v_to = Some(v_k);
+                break;
+            }
+        }
+        self.proven_order = self.proven_order.max(to);
         self.modelling = Modelling::Under;
+        let needed = match v_to {
+            Some(v) => format!("V_{to} = {v:.3e} is the first within it"),
+            None => format!("no order up to n + DUM = {cap} is within it"),
+        };
         let guard = format!(
-            "under (least squares over the last {samples} samples): V_{} = {loss:.3e} > {floor:.1e} and V_{} = {loss_up:.3e} < {:e}·V_{}",
-            self.order,
-            (self.order + c.dum).min(c.n_max),
-            c.lookahead_ratio,
-            self.order,
+            "under (least squares over the last {samples} samples): V_{n} = {v_n:.3e} > {floor:.1e} and V_{} = {v_max:.3e} < {:e}·V_{n}; {needed}",
+            c.n_max, c.lookahead_ratio,
         );
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         // The saturation rule reads over indications only; an under finding
         // is executed as it is.
-        self.change(t, Modelling::Under, &guard, j, j_dot, c.dom)
+        Ok(self.change(t, Modelling::Under, &guard, j, j_dot, to - n))
+    }
+
+    /// The smallest order an informative window has shown necessary
+    /// ([`lookahead`](Self::lookahead)); 0 before any. Decreases stop there.
+    pub fn proven_order(&self) -> usize {
+        self.proven_order
     }
 
     /// Whether the caller should now check the estimated model for common
@@ -738,7 +785,7 @@ impl ModOrder {
                 if kind == indication =>
             {
                 if count + 1 >= c.k_wait.max(1) {
-                    return self.change(t, indication, guard, j, j_dot, c.dom);
+                    return self.change(t, indication, guard, j, j_dot, c.step(indication));
                 }
                 self.state = ModState::Pending {
                     kind,
@@ -747,7 +794,7 @@ impl ModOrder {
             }
             (Modelling::Under | Modelling::Over, _) => {
                 if c.k_wait <= 1 {
-                    return self.change(t, indication, guard, j, j_dot, c.dom);
+                    return self.change(t, indication, guard, j, j_dot, c.step(indication));
                 }
                 self.state = ModState::Pending {
                     kind: indication,
@@ -817,12 +864,14 @@ impl ModOrder {
         guard: &str,
         j: f64,
         j_dot: f64,
-        decrease: usize,
+        amount: usize,
     ) -> Option<OrderChange> {
         let c = self.cfg;
         let saturation = self.saturation_fraction();
+        let mut amount = amount;
         let (kind, read_as) = if kind == Modelling::Over && saturation > c.over_saturation_limit {
             self.modelling = Modelling::Under;
+            amount = c.dum;
             (
                 Modelling::Under,
                 format!(
@@ -836,8 +885,12 @@ impl ModOrder {
         };
         let from = self.order;
         let to = match kind {
-            Modelling::Under => (from + c.dum).min(c.n_max),
-            _ => from.saturating_sub(decrease).max(c.n_min),
+            Modelling::Under => (from + amount).min(c.n_max),
+            // Not below an order the look-ahead has shown necessary.
+            _ => from
+                .saturating_sub(amount)
+                .max(c.n_min)
+                .max(self.proven_order.min(from)),
         };
         if to == from {
             // At a bound there is nothing to execute: keep watching the same epoch.
@@ -896,6 +949,7 @@ impl crate::snapshot::Save for ModOrder {
         w.usize(modelling_code(self.modelling));
         w.bool(self.structure_checked);
         w.bool(self.lookahead_checked);
+        w.usize(self.proven_order);
     }
 }
 
@@ -964,6 +1018,7 @@ impl crate::snapshot::Restore for ModOrder {
         self.modelling = modelling_from(r.usize()?)?;
         self.structure_checked = r.bool()?;
         self.lookahead_checked = r.bool()?;
+        self.proven_order = r.usize()?;
         Ok(())
     }
 }

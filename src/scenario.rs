@@ -462,10 +462,10 @@ fn chapter6() -> Vec<Scenario> {
             "On a unit step the rigid-body estimator rides out the aliased modes (RMS 0.01, J ≈ 0.5; S4).", link_mod(2, 2, None)),
         s("fig6.2-B", "6.2, 6.3 (B)", "2-mode link started at order 2, MOD on (flexible-link preset)", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks, but MOD settles at order 4, under the plant's 6: at h = 0.01 s one mode pair of the 2-mode link nearly cancels against a zero pair (|p − z| = 0.0025), so u → y shows order 4 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
+            "MOD goes 2 → 4 at 0.09 s (J) and 4 → 6 at 0.59 s (the least-squares look-ahead: V₄ = 4.7e-8, V₆ = 2e-28 on the step transient) and tracks. One mode pair of the 2-mode link nearly cancels against a zero pair at h = 0.01 s (|p − z| = 0.0025): after the transient an order-4 model predicts as well as order 6, so J alone stopped at 4 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
         s("fig6.2-C", "6.2, 6.3 (C)", "as B with more settling time after an increase and J_ZO = J̇_ZO = 1e-7", TRACKS_LINK,
             TRACKS_LINK,
-            "As fig6.2-B: tracks at order 4 (docs/mod.md, status).", link_mod(2, 2, fl(|m| {
+            "As fig6.2-B: 2 → 4 → 6, the second change at the end of the longer wait (docs/mod.md, status).", link_mod(2, 2, fl(|m| {
             m.nudt = 100;
             m.j_zo = 1e-7;
             m.jdot_zo = 1e-7;
@@ -481,7 +481,7 @@ fn chapter6() -> Vec<Scenario> {
         ),
         s("fig6.4-B", "6.4–6.7 (B)", "2-mode link started at order 4, MOD on, DOM = 2, J_ZO = J̇_ZO = 1e-5", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD goes 4 → 2 → 4 and the loop tracks with a 6 % overshoot (the thesis: 27 %), but at order 4, the link's u → y order, not its state order 6 (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
+            "MOD goes 4 → 2 → 4 → 6 (the last by the least-squares look-ahead) and the loop tracks with a 6 % overshoot (the thesis: 27 %) (docs/mod.md, status).", link_mod(2, 4, fl(|m| {
             m.dom = 2;
             m.j_zo = 1e-5;
             m.jdot_zo = 1e-5;
@@ -509,14 +509,14 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.8-C", "6.8, 6.9 (C)", "2-mode link from order 4, DUM = 2, DOM = 2", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks, at order 4 (4 → 2 → 4), the link's u → y order (as fig6.4-B).", link_mod(2, 4, fl(|m| m.dom = 2))),
+            "Tracks, at order 6 (4 → 2 → 4 → 6, as fig6.4-B).", link_mod(2, 4, fl(|m| m.dom = 2))),
         s("fig6.10-A", "6.10, 6.11 (A)", "1-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "As fig5.11 (S4).", link_mod(1, 2, None)),
         s("fig6.10-B", "6.10, 6.11 (B)", "1-mode link started at order 2, MOD on, DUM = 6 (to 8, then down)", TRACKS_LINK,
             TRACKS_LINK,
-            "The rigid-body estimator already tracks here (S4), but its J stays at 4e-4 with a non-zero slope: MOD raises the order to 8 at 2.5 s (under-modelling after T_C) and the loop tracks, 4 above the plant's order; the order-8 model refitted on the quiet tail of the step shows no common factor to remove (docs/mod.md).", link_mod(1, 2, fl(|m| m.dum = 6))),
+            "The thesis goes 2 → 8 and down to 4; here the least-squares look-ahead at 0.59 s finds order 4 the first to explain the step transient (V₄ = 2e-28) and goes 2 → 4 directly, within DUM = 6. Without the look-ahead MOD raised the order to 8 at 2.5 s (under-modelling after T_C) and stayed there (docs/mod.md).", link_mod(1, 2, fl(|m| m.dum = 6))),
         s("fig6.10-C", "6.10, 6.11 (C)", "1-mode link started at order 2, MOD on, DUM = 4", TRACKS_LINK,
             TRACKS_LINK,
-            "As fig6.10-B, to order 6.", link_mod(1, 2, fl(|m| m.dum = 4))),
+            "As fig6.10-B: 2 → 4 at 0.59 s.", link_mod(1, 2, fl(|m| m.dum = 4))),
         s("fig6.12-A", "6.12, 6.13 (A)", "1-mode link started at order 10, MOD on, DOM = 4", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| m.dom = 4))),
         s("fig6.12-B", "6.12, 6.13 (B)", "1-mode link from order 10, DOM = 2, T_Cmax = 2.5 s, J_RO = J̇_RO = 1e-6", TRACKS_LINK,
             TRACKS_LINK,
@@ -567,14 +567,14 @@ fn chapter6() -> Vec<Scenario> {
             "As fig6.18-B over 30 s: link 2 stays at order 5 from 0.115 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
         s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks (RMS 8e-7) but MOD ends at order 2 (2 → 4 → 3 → 2), below the plant's 8; two of its three mode pairs nearly cancel at the samples (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
+            "MOD goes 2 → 4 (J), then 4 → 6 → 8 by the least-squares look-ahead (the step transient needs order 8: V₆ = 1.6e-7, V₈ = 2e-28), and tracks (RMS 5e-10); two of the three mode pairs nearly cancel at the samples, so J alone ended at 2 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
         s(
             "mode-appears-at-5s",
             "beyond the thesis",
             "1-mode link (order 4) that gains a second mode (order 6) at 5 s, started at order 4, MOD on; square setpoint (steps at 0 and 5 s)",
             TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks again by the end (RMS 1e-5), but not as the acceptance asks: MOD reads the new mode as over-modelling (4 → 3 → 2 within 0.6 s), then returns to 4, the 2-mode link's u → y order, under its state order 6 (docs/mod.md, status).",
+            "MOD reads the new mode as over-modelling at first (4 → 3 at 5.03 s), then the least-squares look-ahead takes it 3 → 5 → 6 by 6.03 s, the 2-mode link's order, and the loop tracks (RMS 2e-6) (docs/mod.md, status).",
             mode_appears(),
         ),
         s(

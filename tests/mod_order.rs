@@ -534,12 +534,20 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
     );
 }
 
+/// The caller's side of the look-ahead: least losses V_k from a table (k = index).
+fn losses(v: &[f64]) -> impl FnMut(usize) -> gpcmod::error::Result<f64> + '_ {
+    move |k: usize| Ok(v[k])
+}
+
 #[test]
 fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    assert_eq!(m.lookahead_due(), Some((4, 6)));
+    // It asks for fits up to n_max.
+    assert_eq!(m.lookahead_due(), Some(10));
     // Nothing found: not asked again in this epoch.
-    assert!(m.lookahead(0.1, 1e-6, 1e-6, 40).is_none());
+    let v = [1.0, 1.0, 1.0, 1.0, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6];
+    let mut f = losses(&v);
+    assert!(m.lookahead(0.1, 40, &mut f).unwrap().is_none());
     assert_eq!(m.lookahead_due(), None);
     assert_eq!(m.state(), ModState::Watching);
     // Off, or without a refit buffer to fit, or at n_max: never asked.
@@ -556,19 +564,31 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
         assert_eq!(ModOrder::new(off, H, 4).unwrap().lookahead_due(), None);
     }
     assert_eq!(ModOrder::new(cfg(), H, 10).unwrap().lookahead_due(), None);
-    // Near n_max the larger order is clamped to it.
-    assert_eq!(
-        ModOrder::new(cfg(), H, 9).unwrap().lookahead_due(),
-        Some((9, 10))
-    );
+    // A failing fit is passed on, and spends the epoch's check.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let mut failing = |_k: usize| -> gpcmod::error::Result<f64> {
+        Err(gpcmod::error::Error::invalid(
+            "least_squares.window",
+            3,
+            "too few rows",
+        ))
+    };
+    assert!(m.lookahead(0.1, 40, &mut failing).is_err());
+    assert_eq!(m.lookahead_due(), None);
+    assert_eq!(m.order(), 4);
 }
 
 #[test]
-fn the_look_ahead_grows_the_order_when_the_larger_model_explains_the_window() {
-    // V_n above the correct-modelling bound max(J_Zm, J_Znl) = 1e-9 and
-    // V_{n+DUM} < 1e-3·V_n: under-modelling, +DUM at once, logged.
+fn the_look_ahead_goes_to_the_first_order_that_explains_the_window_within_dum() {
+    // V_4 = 7.7e-8 above the correct-modelling bound max(J_Zm, J_Znl) =
+    // 1e-9, V_10 = 1e-29 < 1e-3·V_4: under-modelling. V_5 = 3e-8 misses
+    // the window, V_6 = 2e-28 ≤ max(1e-9, V_10/1e-3) explains it: 4 → 6.
+    let v = [
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+    ];
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let c = m.lookahead(0.59, 7.7e-8, 5.4e-29, 54).expect("under");
+    let mut f = losses(&v);
+    let c = m.lookahead(0.59, 54, &mut f).unwrap().expect("under");
     assert_eq!((c.from, c.to), (4, 6));
     assert!(
         c.reason.contains("least squares over the last 54 samples"),
@@ -576,20 +596,87 @@ fn the_look_ahead_grows_the_order_when_the_larger_model_explains_the_window() {
         c.reason
     );
     assert!(c.reason.contains("V_4 = 7.700e-8"), "{}", c.reason);
+    assert!(
+        c.reason.contains("V_6 = 2.000e-28 is the first within it"),
+        "{}",
+        c.reason
+    );
     assert_eq!(m.modelling(), Modelling::Under);
     assert_eq!(m.state(), ModState::Settling { remaining: 5 });
+    assert_eq!(m.proven_order(), 6);
+    // The first adequate order below n + DUM is taken: 4 → 5.
+    let v5 = [
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 1e-10, 1e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+    ];
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let mut f = losses(&v5);
+    assert_eq!(m.lookahead(0.59, 54, &mut f).unwrap().unwrap().to, 5);
+    // None within DUM: the thesis's step, +DUM, and that much is proven.
+    let far = [
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 5e-8, 3e-8, 1e-8, 1e-29, 1e-29, 1e-29,
+    ];
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let mut f = losses(&far);
+    let c = m.lookahead(0.59, 54, &mut f).unwrap().unwrap();
+    assert_eq!((c.to, m.proven_order()), (6, 6));
+    assert!(
+        c.reason.contains("no order up to n + DUM = 6"),
+        "{}",
+        c.reason
+    );
     // The new epoch is judged again once its wait is over.
     for k in 0..5 {
         assert!(m.step(0.6 + k as f64 * H, 0.0).is_none());
     }
-    assert_eq!(m.lookahead_due(), Some((6, 8)));
+    assert_eq!(m.lookahead_due(), Some(10));
+}
+
+#[test]
+fn the_look_ahead_needs_both_a_miss_and_a_much_better_largest_model() {
+    let run = |v_n: f64, v_max: f64| {
+        let mut v = [v_n; 11];
+        v[10] = v_max;
+        let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+        let mut f = losses(&v);
+        m.lookahead(0.5, 54, &mut f).unwrap()
+    };
     // Just short of the ratio, or a current loss at the bound: no change.
+    assert!(run(1e-6, 1.01e-9).is_none());
+    assert!(run(1e-9, 0.0).is_none());
+    assert!(run(1e-6, 0.99e-9).is_some());
+}
+
+#[test]
+fn no_decrease_goes_below_the_order_the_look_ahead_proved() {
+    let v = [
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+    ];
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    assert!(m.lookahead(0.5, 1e-6, 1.01e-9, 54).is_none());
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    assert!(m.lookahead(0.5, 1e-9, 0.0, 54).is_none());
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    assert!(m.lookahead(0.5, 1e-6, 0.99e-9, 54).is_some());
+    let mut f = losses(&v);
+    m.lookahead(0.59, 54, &mut f).unwrap().unwrap();
+    // Settle (NUDT = 5), then a rise-phase over indication for K_wait = 3
+    // samples (J ≥ J_RO = 1e-6, J̇ ≥ J̇_RO = 1e-5) would take 6 → 5 (DOM = 1):
+    // at the proven order it is not executed.
+    for k in 0..5 {
+        m.step(0.6 + k as f64 * H, 0.0);
+    }
+    let mut t = 0.65;
+    for _ in 0..10 {
+        assert!(m.step(t, err_for(2e-5).max(1.5e-3)).is_none(), "at {t}");
+        t += H;
+    }
+    assert_eq!(m.order(), 6);
+    assert_eq!(m.modelling(), Modelling::Over);
+    // The same indication without a proven order is executed.
+    let mut fresh = ModOrder::new(cfg(), H, 6).unwrap();
+    let mut change = None;
+    let mut t = 0.0;
+    for _ in 0..10 {
+        change = change.or(fresh.step(t, err_for(2e-5).max(1.5e-3)));
+        t += H;
+    }
+    let c = change.expect("over-modelling executed");
+    assert_eq!((c.from, c.to), (6, 5));
 }
 
 #[test]
@@ -600,14 +687,17 @@ fn the_look_ahead_stands_on_the_noise_floor_when_told_the_noise() {
         noise_std: 1e-4,
         ..cfg()
     };
-    let mut m = ModOrder::new(noisy, H, 4).unwrap();
-    m.set_estimated_a(&[0.0; 4]);
-    m.step(0.0, 0.0);
-    assert!(m.lookahead(0.1, 5e-7, 1e-12, 50).is_none());
-    let mut m = ModOrder::new(noisy, H, 4).unwrap();
-    m.set_estimated_a(&[0.0; 4]);
-    m.step(0.0, 0.0);
-    assert!(m.lookahead(0.1, 5e-6, 1e-12, 50).is_some());
+    let run = |v_n: f64| {
+        let mut v = [v_n; 11];
+        v[10] = 1e-12;
+        let mut m = ModOrder::new(noisy, H, 4).unwrap();
+        m.set_estimated_a(&[0.0; 4]);
+        m.step(0.0, 0.0);
+        let mut f = losses(&v);
+        m.lookahead(0.1, 50, &mut f).unwrap()
+    };
+    assert!(run(5e-7).is_none());
+    assert!(run(5e-6).is_some());
 }
 
 #[test]

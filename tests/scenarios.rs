@@ -225,9 +225,11 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         "fig6.2-B",
         "fig6.2-C",
         "fig6.4-B",
+        "fig6.4-C",
         "fig6.8-A",
         "fig6.8-B",
         "fig6.8-C",
+        "fig6.10-B",
         "fig6.10-C",
         "fig6.12-A",
         "fig6.12-B",
@@ -237,6 +239,7 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         "fig6.18-B",
         "fig6.18-C",
         "fig6.20",
+        "link3-from-2",
         "mode-appears-at-5s",
     ];
     let mut passing = vec![];

@@ -101,7 +101,7 @@ const MOD_REAL: &[ModField] = &[
     ),
     (
         "lookaheadRatio",
-        "least-squares look-ahead: once per epoch, order n + DUM fitting the last refitWindow samples below this fraction of order n's loss is under-modelling (0: off)",
+        "least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)",
         |m| &mut m.lookahead_ratio,
     ),
 ];
