@@ -30,11 +30,11 @@ fn main() {
         .rev()
         .map(|r| r[0].control.u)
         .collect();
-    println!("order  rows  rank  LS loss V_n");
+    println!("order  rows  LS loss V_n");
     for n in args[3].split(',') {
         let n: usize = n.parse().expect("orders: integers");
         match arx_loss(&y, &u, n, k1.saturating_sub(k0)) {
-            Ok(f) => println!("{:5}  {:4}  {:4}  {:.3e}", n, f.samples, f.rank, f.loss),
+            Ok(f) => println!("{:5}  {:4}  {:.3e}", n, f.samples, f.loss),
             Err(e) => println!("{n:5}  {e}"),
         }
     }

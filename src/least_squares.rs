@@ -10,11 +10,10 @@
 //! link misses its step transient (`docs/mod.md`).
 //!
 //! The columns of the regressor matrix are scaled to unit norm (y in rad
-//! and a spool position in m differ by decades) and the problem is solved
-//! by a thin SVD, with the rank cut at the usual `max(rows, cols)·ε·σ_max`:
-//! a window whose data do not determine every parameter (a quiet loop, an
-//! over-parametrised model) still gives its least loss, and says so in
-//! [`ArxFit::rank`].
+//! and a spool position in m differ by decades) and the loss is read from
+//! one Householder QR of the regressor matrix with y appended: a window
+//! whose data do not determine every parameter (a quiet loop, an
+//! over-parametrised model) still gives its least loss.
 //!
 //! ```
 //! use gpcmod::least_squares::arx_loss;
@@ -25,13 +24,17 @@
 //!     y[k] = 0.5 * y[k + 1] + u[k + 1];
 //! }
 //! let first = arx_loss(&y, &u, 1, 30).unwrap();
-//! assert!(first.loss < 1e-20 && first.rank == 2);
+//! assert!(first.loss < 1e-20);
 //! let zeroth_in_y = arx_loss(&y, &vec![0.0; 40], 1, 30).unwrap();
 //! assert!(zeroth_in_y.loss > 1.0);
 //! ```
 
 use crate::error::{Error, Result};
 use faer::Mat;
+
+/// A regressor column whose distance from the span of the columns before
+/// it is below this (the columns scaled to unit norm) counts as dependent.
+pub const DEPENDENT: f64 = 1e-10;
 
 /// The least-squares fit of one order over one window.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,25 +45,23 @@ pub struct ArxFit {
     pub samples: usize,
     /// Least loss V_n = Σ residual².
     pub loss: f64,
-    /// Numerical rank of the scaled regressor matrix (≤ 2n).
-    pub rank: usize,
 }
 
 /// Least loss of an order-`order` ARX model over the newest `window`
 /// samples of `y`, `u` (newest first: `y[0]` = y(t), `u[0]` = the input
-/// applied at t). Each row k predicts y[k] from y[k+1..=k+n] and
-/// u[k+1..=k+n]; the window is shortened to the rows whose regressor is
-/// complete. Fewer rows than parameters, or a non-finite sample, is an
+/// applied at t). Each row k predicts `y[k]` from `y[k+1..=k+n]` and
+/// `u[k+1..=k+n]`; the window is shortened to the rows whose regressor is
+/// complete. No more rows than parameters, or a non-finite sample, is an
 /// error.
 pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<ArxFit> {
     let available = y.len().min(u.len());
     let rows = window.min(available.saturating_sub(order));
     let cols = 2 * order;
-    if order == 0 || rows < cols {
+    if order == 0 || rows <= cols {
         return Err(Error::invalid(
             "least_squares.window",
             rows,
-            format!("an order-{order} fit needs at least {cols} complete rows"),
+            format!("an order-{order} fit needs more than {cols} complete rows"),
         ));
     }
     if let Some(k) = (0..rows + order).find(|&k| !(y[k].is_finite() && u[k].is_finite())) {
@@ -81,37 +82,38 @@ pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<Arx
         .collect();
     // A column that is zero throughout (an input that never moved) carries
     // nothing: it stays zero and drops out of the rank.
-    let phi = Mat::<f64>::from_fn(rows, cols, |r, c| {
-        if norms[c] > 0.0 {
+    // [Φ | y] = QR: the last diagonal entry of R is the norm of y's
+    // component outside the span of the columns before it, so
+    // R[2n, 2n]² = V_n when Φ has full column rank. A column that depends
+    // on earlier ones (to DEPENDENT, relative: the columns have unit norm)
+    // leaves a diagonal entry at rounding level and a reflector built from
+    // rounding; the share of y it took, R[j, 2n]², is residual, not
+    // explained, and goes back into the loss.
+    let augmented = Mat::<f64>::from_fn(rows, cols + 1, |r, c| {
+        if c == cols {
+            y[r]
+        } else if norms[c] > 0.0 {
             entry(r, c) / norms[c]
         } else {
             0.0
         }
     });
-    let svd = phi.thin_svd().map_err(|_| Error::Numerical {
-        context: "least_squares",
-        reason: "the SVD of the regressor matrix did not converge".into(),
-    })?;
-    let s = svd.S().column_vector();
-    let s_max = s[0];
-    let cut = rows.max(cols) as f64 * f64::EPSILON * s_max;
-    let uu = svd.U();
-    let mut fitted = vec![0.0; rows];
-    let mut rank = 0;
-    for j in 0..cols {
-        if s[j] > cut && s_max > 0.0 {
-            rank += 1;
-            let c: f64 = (0..rows).map(|r| uu[(r, j)] * y[r]).sum();
-            for r in 0..rows {
-                fitted[r] += uu[(r, j)] * c;
-            }
-        }
+    let qr = augmented.qr();
+    let r = qr.thin_R();
+    let loss = r[(cols, cols)].powi(2)
+        + (0..cols)
+            .filter(|&j| r[(j, j)].abs() <= DEPENDENT)
+            .map(|j| r[(j, cols)].powi(2))
+            .sum::<f64>();
+    if !loss.is_finite() {
+        return Err(Error::Numerical {
+            context: "least_squares",
+            reason: "the QR factorisation of the regressor matrix is not finite".into(),
+        });
     }
-    let loss = (0..rows).map(|r| (y[r] - fitted[r]).powi(2)).sum();
     Ok(ArxFit {
         order,
         samples: rows,
         loss,
-        rank,
     })
 }

@@ -462,7 +462,7 @@ fn chapter6() -> Vec<Scenario> {
             "On a unit step the rigid-body estimator rides out the aliased modes (RMS 0.01, J ≈ 0.5; S4).", link_mod(2, 2, None)),
         s("fig6.2-B", "6.2, 6.3 (B)", "2-mode link started at order 2, MOD on (flexible-link preset)", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD goes 2 → 4 at 0.09 s (J) and 4 → 6 at 0.59 s (the least-squares look-ahead: V₄ = 4.7e-8, V₆ = 2e-28 on the step transient) and tracks. One mode pair of the 2-mode link nearly cancels against a zero pair at h = 0.01 s (|p − z| = 0.0025): after the transient an order-4 model predicts as well as order 6, so J alone stopped at 4 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
+            "MOD goes 2 → 4 at 0.09 s (J) and 4 → 6 at 0.59 s (the least-squares look-ahead: V₄ = 4.7e-8, V₆ = 8e-30 on the step transient) and tracks. One mode pair of the 2-mode link nearly cancels against a zero pair at h = 0.01 s (|p − z| = 0.0025): after the transient an order-4 model predicts as well as order 6, so J alone stopped at 4 (docs/mod.md, status).", link_mod(2, 2, fl(|_| {}))),
         s("fig6.2-C", "6.2, 6.3 (C)", "as B with more settling time after an increase and J_ZO = J̇_ZO = 1e-7", TRACKS_LINK,
             TRACKS_LINK,
             "As fig6.2-B: 2 → 4 → 6, the second change at the end of the longer wait (docs/mod.md, status).", link_mod(2, 2, fl(|m| {
@@ -513,7 +513,7 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.10-A", "6.10, 6.11 (A)", "1-mode link started at order 2, MOD off", Expectation::Diverges, TRACKS_LINK, "As fig5.11 (S4).", link_mod(1, 2, None)),
         s("fig6.10-B", "6.10, 6.11 (B)", "1-mode link started at order 2, MOD on, DUM = 6 (to 8, then down)", TRACKS_LINK,
             TRACKS_LINK,
-            "The thesis goes 2 → 8 and down to 4; here the least-squares look-ahead at 0.59 s finds order 4 the first to explain the step transient (V₄ = 2e-28) and goes 2 → 4 directly, within DUM = 6. Without the look-ahead MOD raised the order to 8 at 2.5 s (under-modelling after T_C) and stayed there (docs/mod.md).", link_mod(1, 2, fl(|m| m.dum = 6))),
+            "The thesis goes 2 → 8 and down to 4; here the least-squares look-ahead at 0.59 s finds order 4 the first to explain the step transient (V₄ = 7e-29) and goes 2 → 4 directly, within DUM = 6. Without the look-ahead MOD raised the order to 8 at 2.5 s (under-modelling after T_C) and stayed there (docs/mod.md).", link_mod(1, 2, fl(|m| m.dum = 6))),
         s("fig6.10-C", "6.10, 6.11 (C)", "1-mode link started at order 2, MOD on, DUM = 4", TRACKS_LINK,
             TRACKS_LINK,
             "As fig6.10-B: 2 → 4 at 0.59 s.", link_mod(1, 2, fl(|m| m.dum = 4))),
@@ -567,7 +567,7 @@ fn chapter6() -> Vec<Scenario> {
             "As fig6.18-B over 30 s: link 2 stays at order 5 from 0.115 s on and both loops track.", long(with_mod(arm_step([3, 2]), 1, hy(|m| m.dum = 3)), 30.0)),
         s("link3-from-2", "beyond the thesis", "3-mode link started at order 2, MOD on", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD goes 2 → 4 (J), then 4 → 6 → 8 by the least-squares look-ahead (the step transient needs order 8: V₆ = 1.6e-7, V₈ = 2e-28), and tracks (RMS 5e-10); two of the three mode pairs nearly cancel at the samples, so J alone ended at 2 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
+            "MOD goes 2 → 4 (J), then 4 → 6 → 8 by the least-squares look-ahead (the step transient needs order 8: V₆ = 1.6e-7, V₈ = 1e-28), and tracks (RMS 5e-10); two of the three mode pairs nearly cancel at the samples, so J alone ended at 2 (docs/mod.md, status).", link_mod(3, 2, fl(|_| {}))),
         s(
             "mode-appears-at-5s",
             "beyond the thesis",

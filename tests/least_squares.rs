@@ -21,20 +21,28 @@ fn second_order(len: usize) -> (Vec<f64>, Vec<f64>) {
 fn the_true_order_leaves_no_loss_and_a_lower_one_does() {
     let (y, u) = second_order(200);
     let exact = arx_loss(&y, &u, 2, 100).unwrap();
-    assert_eq!((exact.order, exact.samples, exact.rank), (2, 100, 4));
+    assert_eq!((exact.order, exact.samples), (2, 100));
     assert!(exact.loss < 1e-20, "{}", exact.loss);
     let under = arx_loss(&y, &u, 1, 100).unwrap();
     assert!(under.loss > 1.0, "{}", under.loss);
 }
 
 #[test]
-fn an_over_parametrised_model_fits_exactly_and_shows_the_common_factor_in_its_rank() {
+fn an_over_parametrised_model_fits_exactly_though_the_data_cannot_fix_it() {
     // Order 4 of an order-2 system: a common factor of degree 2 leaves two
-    // directions the data cannot fix.
+    // directions of θ the data cannot fix, and the loss is still the least.
     let (y, u) = second_order(200);
     let over = arx_loss(&y, &u, 4, 100).unwrap();
     assert!(over.loss < 1e-20, "{}", over.loss);
-    assert_eq!(over.rank, 6);
+    // With noise on y, a larger model fits it a little better, never worse.
+    let noisy: Vec<f64> = y
+        .iter()
+        .enumerate()
+        .map(|(k, v)| v + 1e-3 * (((k * 7907) % 17) as f64 - 8.0) / 8.0)
+        .collect();
+    let v2 = arx_loss(&noisy, &u, 2, 100).unwrap().loss;
+    let v4 = arx_loss(&noisy, &u, 4, 100).unwrap().loss;
+    assert!(v4 <= v2 && v4 > 0.5 * v2, "V2 {v2} V4 {v4}");
 }
 
 #[test]
@@ -44,7 +52,7 @@ fn the_loss_is_the_residual_of_a_hand_checkable_fit() {
     let y = [4.0, 3.0, 2.0, 1.0];
     let u = [0.0; 4];
     let fit = arx_loss(&y, &u, 1, 3).unwrap();
-    assert_eq!((fit.samples, fit.rank), (3, 1));
+    assert_eq!(fit.samples, 3);
     assert_relative_eq!(fit.loss, 29.0 - 400.0 / 14.0, max_relative = 1e-12);
 }
 
