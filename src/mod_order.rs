@@ -359,11 +359,11 @@ impl ModConfig {
         if self.dom == 0 {
             return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
         }
-        if !(0.0..1.0).contains(&self.lookahead_ratio) {
+        if !(0.0..=1.0).contains(&self.lookahead_ratio) {
             return Err(Error::invalid(
                 "mod.lookahead_ratio",
                 self.lookahead_ratio,
-                "must lie in [0, 1) (0 = off)",
+                "must be a fraction in [0, 1] (0 = off)",
             ));
         }
         if !(0.0..=1.0).contains(&self.over_saturation_limit) {

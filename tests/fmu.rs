@@ -143,7 +143,7 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
     assert_eq!(s.set_integer(&[vr("GpcMod", "N2")], &[0]), ERROR);
     assert!(last_error(&s).contains("N2"));
     // The table's ranges are the library's: refitWindow ≤ MAX_REFIT_WINDOW,
-    // overSaturationLimit a fraction.
+    // overSaturationLimit and lookaheadRatio fractions.
     let window = vr("GpcMod", "refitWindow");
     let max = gpcmod::mod_order::MAX_REFIT_WINDOW as i32;
     assert_eq!(s.set_integer(&[window], &[max + 1]), ERROR);
@@ -158,6 +158,14 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
         last_error(&s)
     );
     assert_eq!(s.set_real(&[limit], &[1.0]), OK);
+    let ratio = vr("GpcMod", "lookaheadRatio");
+    assert_eq!(s.set_real(&[ratio], &[-1e-3]), ERROR);
+    assert!(
+        last_error(&s).contains("lookaheadRatio"),
+        "{}",
+        last_error(&s)
+    );
+    assert_eq!(s.set_real(&[ratio], &[1e-3]), OK);
     // Wrong type, unknown reference.
     assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);
     assert!(last_error(&s).contains("is Integer, not Real"));

@@ -702,7 +702,7 @@ fn the_look_ahead_stands_on_the_noise_floor_when_told_the_noise() {
 
 #[test]
 fn the_look_ahead_ratio_is_validated() {
-    for bad in [-1e-3, 1.0, f64::NAN] {
+    for bad in [-1e-3, 1.5, f64::NAN] {
         let e = ModConfig {
             lookahead_ratio: bad,
             ..cfg()

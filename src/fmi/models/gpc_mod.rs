@@ -99,11 +99,6 @@ const MOD_REAL: &[ModField] = &[
         "standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)",
         |m| &mut m.noise_std,
     ),
-    (
-        "lookaheadRatio",
-        "least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)",
-        |m| &mut m.lookahead_ratio,
-    ),
 ];
 /// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
 type ModCount = (
@@ -187,6 +182,7 @@ pub fn spec() -> &'static ModelSpec {
             Variable::boolean_parameter("modEnabled", Fixed, m.enabled).describe("Whether MOD changes the order on line"),
             Variable::boolean_parameter("underAfterTC", Tunable, m.under_after_t_c).describe("Whether J >= J_RU with dJ > max(dJ_Zm, dJ_Znl) at t >= T_C indicates under-modelling"),
             Variable::boolean_parameter("runawayGuard", Tunable, m.runaway_guard).describe("Whether kWait samples with u held at the same limit while |w - y| grows indicate under-modelling"),
+            Variable::real_parameter("lookaheadRatio", Tunable, m.lookahead_ratio).range(0.0, 1.0).describe("Least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)"),
             Variable::real_parameter("overSaturationLimit", Tunable, m.over_saturation_limit).range(0.0, 1.0).describe("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)"),
             Variable::real_parameter("forgetting", Tunable, e.forgetting).range(1e-6, 1.0).describe("RLS forgetting factor"),
             Variable::real_parameter("P0", Fixed, e.p0).min(0.0).describe("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
@@ -275,6 +271,7 @@ pub fn config(values: &Values) -> Result<(AdaptiveGpcConfig, ModConfig)> {
         enabled: g("modEnabled") != 0.0,
         under_after_t_c: g("underAfterTC") != 0.0,
         over_saturation_limit: g("overSaturationLimit"),
+        lookahead_ratio: g("lookaheadRatio"),
         runaway_guard: g("runawayGuard") != 0.0,
         n_min: gi("orderMin"),
         n_max: gi("orderMax"),
@@ -334,6 +331,7 @@ pub fn parameters_for(
         ("modEnabled".into(), m.enabled as i32 as f64),
         ("underAfterTC".into(), m.under_after_t_c as i32 as f64),
         ("overSaturationLimit".into(), m.over_saturation_limit),
+        ("lookaheadRatio".into(), m.lookahead_ratio),
         ("runawayGuard".into(), m.runaway_guard as i32 as f64),
         ("forgetting".into(), c.estimator.forgetting),
         ("P0".into(), c.estimator.p0),
