@@ -81,7 +81,8 @@ pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<Arx
         .map(|c| (0..rows).map(|r| entry(r, c).powi(2)).sum::<f64>().sqrt())
         .collect();
     // A column that is zero throughout (an input that never moved) carries
-    // nothing: it stays zero and drops out of the rank.
+    // nothing: it stays zero, a dependent column below.
+    //
     // [Φ | y] = QR: the last diagonal entry of R is the norm of y's
     // component outside the span of the columns before it, so
     // R[2n, 2n]² = V_n when Φ has full column rank. A column that depends
