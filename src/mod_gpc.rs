@@ -211,6 +211,7 @@ impl ModGpc {
             if m.config().noise_std > 0.0 {
                 m.set_estimated_a(self.controller.estimator().a());
             }
+            m.observe_setpoint(w_now);
             change = m.step_with_input(t, control.error, input);
             if change.is_none() && m.structure_check_due() {
                 let est = self.controller.estimator();

@@ -38,6 +38,9 @@
 //!   ([`ModOrder::lookahead`]); V_n above the correct bound with
 //!   V_{n_max} < ratio·V_n is under-modelling: at once to the first order
 //!   that explains the window, at most +DUM, and no decrease below it later;
+//! - **thresholds scaled to the setpoint** (ours, `reference_amplitude`):
+//!   every J and J̇ threshold times (max|w| / A_ref)²
+//!   ([`ModOrder::observe_setpoint`]);
 //! - **over-parametrised** (ours, `cancellation_tolerance`): once per epoch
 //!   at t ≥ T_C the caller checks the estimated B̂/Â for near pole–zero
 //!   pairs ([`ModOrder::structure`]); any is over-modelling, −DOM at once.
@@ -162,7 +165,21 @@ pub struct ModConfig {
     /// switches it off. Needs `refit_window` > 0. Default 1e-3 in both
     /// presets.
     pub lookahead_ratio: f64,
+    /// The setpoint amplitude the J and J̇ thresholds are calibrated for
+    /// (ours, `docs/mod.md`): on a linear plant J scales with the square of
+    /// the setpoint, so every threshold is multiplied by (A/A_ref)², with A
+    /// the largest |w| seen so far (at least [`MIN_AMPLITUDE_FRACTION`]·A_ref;
+    /// until a non-zero w is seen, 1). The noise floor is not scaled (σ is
+    /// absolute). 0 keeps the thesis's
+    /// absolute thresholds. Default 1 rad (the thesis's unit step) for
+    /// `flexible-link`; 0 for `hydraulic`, whose J does not scale so.
+    pub reference_amplitude: f64,
 }
+
+/// The smallest setpoint amplitude, as a fraction of
+/// [`ModConfig::reference_amplitude`], that the thresholds are scaled to (a
+/// tiny step does not get thresholds of zero).
+pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 
 /// Rows the look-ahead's least-squares window must hold per parameter of
 /// the largest model (2·n_max parameters) before it is judged.
@@ -229,6 +246,7 @@ impl ModConfig {
             noise_std: 0.0,
             runaway_guard: true,
             lookahead_ratio: 1e-3,
+            reference_amplitude: 1.0,
         }
     }
 
@@ -260,6 +278,10 @@ impl ModConfig {
             jdot_zo: 1.0,
             dum: 1,
             dom: 1,
+            // The arm is not linear (orifice flow, the spool limit): its J
+            // does not scale with the square of the setpoint, and scaling
+            // the thresholds to it did not help (docs/mod.md).
+            reference_amplitude: 0.0,
             // Our additions (refit, the over-parametrisation check, under
             // after T_C, the input-limit rules, the noise floor) are the
             // same in both presets.
@@ -336,6 +358,7 @@ impl ModConfig {
             ("mod.jdot_zo", self.jdot_zo),
             ("mod.cancellation_tolerance", self.cancellation_tolerance),
             ("mod.noise_std", self.noise_std),
+            ("mod.reference_amplitude", self.reference_amplitude),
         ] {
             non_negative(name, v)?;
         }
@@ -463,6 +486,8 @@ pub struct ModOrder {
     lookahead_checked: bool,
     /// The smallest order the look-ahead has shown necessary (0: none yet).
     proven_order: usize,
+    /// The largest |w| seen so far ([`ModConfig::reference_amplitude`]).
+    setpoint_peak: f64,
 }
 
 impl ModOrder {
@@ -497,6 +522,7 @@ impl ModOrder {
             structure_checked: false,
             lookahead_checked: false,
             proven_order: 0,
+            setpoint_peak: 0.0,
         })
     }
 
@@ -614,14 +640,36 @@ impl ModOrder {
         self.noise_gain = 1.0 + a.iter().map(|x| x * x).sum::<f64>();
     }
 
-    /// A J threshold raised by the epoch's noise floor.
-    fn j_threshold(&self, base: f64) -> f64 {
-        base + NOISE_SUM_FACTOR * self.noise_j
+    /// Records the setpoint w(t) for the amplitude scaling of the thresholds
+    /// ([`ModConfig::reference_amplitude`]); call before each
+    /// [`step_with_input`](Self::step_with_input).
+    pub fn observe_setpoint(&mut self, w: f64) {
+        if w.is_finite() {
+            self.setpoint_peak = self.setpoint_peak.max(w.abs());
+        }
     }
 
-    /// A J̇ threshold raised by this sample's noise floor.
+    /// The factor (A/A_ref)² every J and J̇ threshold is multiplied by: 1
+    /// without a reference amplitude, or until a non-zero setpoint has been
+    /// observed (a caller that never reports w gets the thesis's absolute
+    /// thresholds).
+    pub fn threshold_scale(&self) -> f64 {
+        let a_ref = self.cfg.reference_amplitude;
+        if a_ref > 0.0 && self.setpoint_peak > 0.0 {
+            (self.setpoint_peak.max(MIN_AMPLITUDE_FRACTION * a_ref) / a_ref).powi(2)
+        } else {
+            1.0
+        }
+    }
+
+    /// A J threshold scaled to the setpoint and raised by the epoch's noise floor.
+    fn j_threshold(&self, base: f64) -> f64 {
+        base * self.threshold_scale() + NOISE_SUM_FACTOR * self.noise_j
+    }
+
+    /// A J̇ threshold scaled to the setpoint and raised by this sample's noise floor.
     fn jdot_threshold(&self, base: f64) -> f64 {
-        base + NOISE_SAMPLE_FACTOR * self.noise_floor / self.h
+        base * self.threshold_scale() + NOISE_SAMPLE_FACTOR * self.noise_floor / self.h
     }
 
     fn new_epoch(&mut self) {
@@ -683,7 +731,8 @@ impl ModOrder {
         let n = self.order;
         let v_n = loss(n)?;
         let v_max = loss(c.n_max)?;
-        let floor = c.j_zm.max(c.j_znl) + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
+        let floor = c.j_zm.max(c.j_znl) * self.threshold_scale()
+            + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
         if !(v_n > floor && v_max < c.lookahead_ratio * v_n) {
             return Ok(None);
         }
@@ -950,6 +999,7 @@ impl crate::snapshot::Save for ModOrder {
         w.bool(self.structure_checked);
         w.bool(self.lookahead_checked);
         w.usize(self.proven_order);
+        w.f64(self.setpoint_peak);
     }
 }
 
@@ -1019,6 +1069,14 @@ impl crate::snapshot::Restore for ModOrder {
         self.structure_checked = r.bool()?;
         self.lookahead_checked = r.bool()?;
         self.proven_order = r.usize()?;
+        self.setpoint_peak = r.f64()?;
+        if !(self.setpoint_peak >= 0.0 && self.setpoint_peak.is_finite()) {
+            return Err(Error::invalid(
+                "snapshot.setpoint_peak",
+                self.setpoint_peak,
+                "must be finite and ≥ 0",
+            ));
+        }
         Ok(())
     }
 }

@@ -692,6 +692,7 @@ pub const KEYS: &[&str] = &[
     "mod.noise_std",
     "mod.runaway_guard",
     "mod.lookahead_ratio",
+    "mod.reference_amplitude",
 ];
 
 fn parse<T: std::str::FromStr>(key: &str, value: &str) -> Result<T> {
@@ -871,6 +872,7 @@ fn set_mod(l: &mut LoopSpec, field: &str, key: &str, value: &str) -> Result<()> 
         "over_saturation_limit" => m.over_saturation_limit = parse(key, value)?,
         "noise_std" => m.noise_std = parse(key, value)?,
         "lookahead_ratio" => m.lookahead_ratio = parse(key, value)?,
+        "reference_amplitude" => m.reference_amplitude = parse(key, value)?,
         "runaway_guard" => m.runaway_guard = parse_bool(key, value)?,
         "preset" => {
             *m = ModConfig {

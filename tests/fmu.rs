@@ -166,6 +166,14 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
         last_error(&s)
     );
     assert_eq!(s.set_real(&[ratio], &[1e-3]), OK);
+    let reference = vr("GpcMod", "referenceAmplitude");
+    assert_eq!(s.set_real(&[reference], &[-1.0]), ERROR);
+    assert!(
+        last_error(&s).contains("referenceAmplitude"),
+        "{}",
+        last_error(&s)
+    );
+    assert_eq!(s.set_real(&[reference], &[1.0]), OK);
     // Wrong type, unknown reference.
     assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);
     assert!(last_error(&s).contains("is Integer, not Real"));

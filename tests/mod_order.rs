@@ -1,6 +1,7 @@
 //! Each transition of the MOD state machine (docs/mod.md), driven with
 //! synthetic prediction errors so that J and J̇ are known exactly.
 
+use approx::assert_relative_eq;
 use gpcmod::mod_order::{LoopSample, ModConfig, ModOrder, ModState, Modelling};
 
 const H: f64 = 0.01;
@@ -711,4 +712,83 @@ fn the_look_ahead_ratio_is_validated() {
         .unwrap_err();
         assert!(e.to_string().contains("mod.lookahead_ratio"), "{e}");
     }
+}
+
+#[test]
+fn the_thresholds_scale_with_the_square_of_the_setpoint_peak() {
+    // cfg() keeps the flexible-link preset's reference amplitude of 1.
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    // Until a non-zero setpoint is seen: the thesis's absolute thresholds.
+    assert_eq!(m.threshold_scale(), 1.0);
+    m.observe_setpoint(0.0);
+    assert_eq!(m.threshold_scale(), 1.0);
+    // A tiny step is scaled to the floor, 1 % of the reference.
+    m.observe_setpoint(1e-4);
+    assert_relative_eq!(m.threshold_scale(), 1e-4, max_relative = 1e-12);
+    m.observe_setpoint(0.5);
+    assert_relative_eq!(m.threshold_scale(), 0.25, max_relative = 1e-12);
+    m.observe_setpoint(-2.0);
+    assert_relative_eq!(m.threshold_scale(), 4.0, max_relative = 1e-12);
+    // The peak is kept; a non-finite w is ignored.
+    m.observe_setpoint(0.1);
+    m.observe_setpoint(f64::NAN);
+    assert_relative_eq!(m.threshold_scale(), 4.0, max_relative = 1e-12);
+    // 0 keeps the thesis's absolute thresholds.
+    let mut absolute = ModOrder::new(
+        ModConfig {
+            reference_amplitude: 0.0,
+            ..cfg()
+        },
+        H,
+        4,
+    )
+    .unwrap();
+    absolute.observe_setpoint(3.0);
+    assert_eq!(absolute.threshold_scale(), 1.0);
+    let e = ModConfig {
+        reference_amplitude: -1.0,
+        ..cfg()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(e.to_string().contains("mod.reference_amplitude"), "{e}");
+}
+
+#[test]
+fn a_loop_scaled_in_amplitude_makes_the_same_decisions() {
+    // The same prediction errors, times the setpoint amplitude A: on a
+    // linear plant that is what a step of A instead of 1 gives. Under-
+    // modelling first (J̇ = 0.25), then, after the wait, a rise-phase over
+    // indication (J̇ = 2.25e-4), then quiet.
+    let log = |a: f64, reference: f64| {
+        let mut m = ModOrder::new(
+            ModConfig {
+                reference_amplitude: reference,
+                ..cfg()
+            },
+            H,
+            4,
+        )
+        .unwrap();
+        let mut changes = vec![];
+        for k in 0..400 {
+            let base = match k {
+                0..=19 => 0.05,
+                40..=60 => 1.5e-3,
+                _ => 0.0,
+            };
+            m.observe_setpoint(a);
+            if let Some(c) = m.step(k as f64 * H, a * base) {
+                changes.push((k, c.from, c.to));
+            }
+        }
+        changes
+    };
+    let unit = log(1.0, 1.0);
+    assert!(unit.len() >= 2, "{unit:?}");
+    for a in [0.1, 0.3, 2.0, 5.0] {
+        assert_eq!(log(a, 1.0), unit, "A = {a}");
+    }
+    // With the thesis's absolute thresholds a small step changes nothing.
+    assert_ne!(log(0.1, 0.0), unit);
 }

@@ -99,6 +99,11 @@ const MOD_REAL: &[ModField] = &[
         "standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)",
         |m| &mut m.noise_std,
     ),
+    (
+        "referenceAmplitude",
+        "setpoint amplitude the J and dJ thresholds are calibrated for: they are scaled by (max|w| / referenceAmplitude)^2 (0: the thesis's absolute thresholds)",
+        |m| &mut m.reference_amplitude,
+    ),
 ];
 /// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
 type ModCount = (
