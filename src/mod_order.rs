@@ -488,6 +488,8 @@ pub struct ModOrder {
     proven_order: usize,
     /// The largest |w| seen so far ([`ModConfig::reference_amplitude`]).
     setpoint_peak: f64,
+    /// The thresholds' scale for that peak ([`ModOrder::threshold_scale`]).
+    scale: f64,
 }
 
 impl ModOrder {
@@ -523,6 +525,7 @@ impl ModOrder {
             lookahead_checked: false,
             proven_order: 0,
             setpoint_peak: 0.0,
+            scale: 1.0,
         })
     }
 
@@ -555,6 +558,7 @@ impl ModOrder {
     pub fn set_config(&mut self, cfg: ModConfig) -> Result<()> {
         cfg.validate()?;
         self.cfg = cfg;
+        self.scale = self.compute_scale();
         Ok(())
     }
 
@@ -644,8 +648,9 @@ impl ModOrder {
     /// ([`ModConfig::reference_amplitude`]); call before each
     /// [`step_with_input`](Self::step_with_input).
     pub fn observe_setpoint(&mut self, w: f64) {
-        if w.is_finite() {
-            self.setpoint_peak = self.setpoint_peak.max(w.abs());
+        if w.is_finite() && w.abs() > self.setpoint_peak {
+            self.setpoint_peak = w.abs();
+            self.scale = self.compute_scale();
         }
     }
 
@@ -654,6 +659,12 @@ impl ModOrder {
     /// observed (a caller that never reports w gets the thesis's absolute
     /// thresholds).
     pub fn threshold_scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// [`threshold_scale`](Self::threshold_scale) from the configuration and
+    /// the peak (kept in a field: the thresholds ask for it many times a sample).
+    fn compute_scale(&self) -> f64 {
         let a_ref = self.cfg.reference_amplitude;
         if a_ref > 0.0 && self.setpoint_peak > 0.0 {
             (self.setpoint_peak.max(MIN_AMPLITUDE_FRACTION * a_ref) / a_ref).powi(2)
@@ -1077,6 +1088,7 @@ impl crate::snapshot::Restore for ModOrder {
                 "must be finite and ≥ 0",
             ));
         }
+        self.scale = self.compute_scale();
         Ok(())
     }
 }
