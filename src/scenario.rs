@@ -271,6 +271,24 @@ fn with_mod(mut c: ClosedLoopConfig, index: usize, m: ModConfig) -> ClosedLoopCo
     c
 }
 
+/// The servovalve arm under MOD (ours): both loops from order 3 with
+/// DUM = 2 (a servovalve adds a second-order lag) and an estimator that
+/// forgets (λ = 0.98): a nonlinear arm's local linear model moves with its
+/// operating point, and without forgetting the adaptive loops limit-cycle
+/// even at the correct order (docs/mod.md).
+fn servo_from_3() -> ClosedLoopConfig {
+    let servo = HydraulicArmConfig {
+        servo_valve: Some(ServoValve::default()),
+        ..HydraulicArmConfig::default()
+    };
+    let mut c = step_setpoints(arm(servo, [3, 3], THESIS_N2, 1), 0.5);
+    for l in &mut c.loops {
+        l.controller.estimator.forgetting = 0.98;
+        l.mod_config = Some(hy(|m| m.dum = 2));
+    }
+    c
+}
+
 /// The flexible link under MOD: a unit step, as in chapter 6.
 fn link_mod(modes: usize, order: usize, m: Option<ModConfig>) -> ClosedLoopConfig {
     let mut c = step_setpoints(link(modes, order), 1.0);
@@ -580,11 +598,11 @@ fn chapter6() -> Vec<Scenario> {
         s(
             "servo-from-3",
             "beyond the thesis",
-            "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on",
+            "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on (DUM = 2; RLS forgetting 0.98)",
             TRACKS_ARM,
-            Expectation::FailsToTrack { rms_min: 0.025 },
-            "No longer diverges: the runaway guard takes link 1 3 → 4 at 0.77 s and link 2 3 → 4 at 0.21 s (the input held at its limit while |w − y| grew), and link 2 then 4 → 5 (an over indication read as under). Link 1 ends one under the plant's 5 and both miss the arm's 0.025 rad bound (0.026, 0.036); even at the correct order 5 with MOD off link 1 makes 0.057, the thesis's GPC tuning (S5). Without the runaway guard link 1's order-3 model predicts the runaway well (J̇ ~1e-4), no guard fires, and the loop diverges at 2.7 s (docs/mod.md, status).",
-            with_mod(with_mod(step_setpoints(arm(HydraulicArmConfig { servo_valve: Some(ServoValve::default()), ..HydraulicArmConfig::default() }, [3, 3], THESIS_N2, 1), 0.5), 0, hy(|_| {})), 1, hy(|_| {})),
+            TRACKS_ARM,
+            "Both links go 3 → 5 (runaway guard, DUM = 2 for the servovalve's second-order lag) and track to ~1e-9 rad. The controller forgets (λ = 0.98, chosen with MOD off at the correct order 5, where 0.97–0.985 track and the thesis's 1 limit-cycles at RMS 0.057): with the thesis's arm tuning (`--set estimator.forgetting=1 mod.dum=1`) link 1 ends at 4 and both links limit-cycle, RMS 0.026 and 0.036 (docs/mod.md, status).",
+            servo_from_3(),
         ),
     ]
     .into_iter()

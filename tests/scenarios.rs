@@ -241,6 +241,7 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
         "fig6.20",
         "link3-from-2",
         "mode-appears-at-5s",
+        "servo-from-3",
     ];
     let mut passing = vec![];
     for s in builtin() {
@@ -272,6 +273,45 @@ fn the_least_squares_look_ahead_finds_the_weak_mode_the_cost_function_misses() {
     assert_eq!((last.from, last.to), (4, 6));
     assert!(last.reason.contains("least squares"), "{}", last.reason);
     assert!(with.rms_error_last_2s < 1e-8, "{}", with.rms_error_last_2s);
+}
+
+#[test]
+fn the_servovalve_arm_needs_a_forgetting_estimator_and_mod_recovers_its_order_with_it() {
+    // docs/mod.md, "servo-from-3's tuning": chosen with MOD off at the
+    // plant's order 5, where the thesis's λ = 1 limit-cycles.
+    let run = |keys: &[(&str, &str)]| {
+        let mut s = find("servo-from-3").unwrap();
+        for (k, v) in keys {
+            set(&mut s.config, k, v).unwrap();
+        }
+        let o = simulate(&s.config).unwrap();
+        assert!(!o.summary.diverged);
+        let orders: Vec<usize> = o.summary.loops.iter().map(|l| l.final_order).collect();
+        let worst = o
+            .summary
+            .loops
+            .iter()
+            .map(|l| l.rms_error_last_2s)
+            .fold(0.0, f64::max);
+        (orders, worst)
+    };
+    let correct_order = [("mod.enabled", "false"), ("estimator.order", "5")];
+    let (_, thesis_tuning) = run(&[
+        correct_order[0],
+        correct_order[1],
+        ("estimator.forgetting", "1"),
+    ]);
+    assert!(thesis_tuning > 0.025, "{thesis_tuning}");
+    let (_, forgetting) = run(&correct_order);
+    assert!(forgetting < 1e-6, "{forgetting}");
+    // MOD from order 3 reaches the plant's 5 on both links and tracks.
+    let (orders, rms) = run(&[]);
+    assert_eq!(orders, [5, 5]);
+    assert!(rms < 1e-6, "{rms}");
+    // Under the thesis's arm tuning it did not.
+    let (orders, rms) = run(&[("estimator.forgetting", "1"), ("mod.dum", "1")]);
+    assert_eq!(orders, [4, 5]);
+    assert!(rms > 0.025, "{rms}");
 }
 
 #[test]
