@@ -27,82 +27,112 @@ pub const MAX_ORDER0: usize = 16;
 /// Largest order MOD may reach in the FMU.
 pub const MAX_ORDER: usize = 32;
 
-/// MOD parameters: (FMU name, description, getter/setter on ModConfig).
-type ModField = (&'static str, &'static str, fn(&mut ModConfig) -> &mut f64);
+/// MOD parameters: (FMU name, description, (min, max) with max = ∞ for
+/// none, getter/setter on ModConfig).
+type ModField = (
+    &'static str,
+    &'static str,
+    (f64, f64),
+    fn(&mut ModConfig) -> &mut f64,
+);
+/// The range of a MOD parameter that only has to be non-negative.
+const NON_NEGATIVE: (f64, f64) = (0.0, f64::INFINITY);
 const MOD_REAL: &[ModField] = &[
     (
         "tCmin",
         "T_Cmin: earliest change time to zero slope [s]",
+        NON_NEGATIVE,
         |m| &mut m.t_c_min,
     ),
     (
         "tCmax",
         "T_Cmax: latest change time to zero slope [s]",
+        NON_NEGATIVE,
         |m| &mut m.t_c_max,
     ),
-    ("tU", "T_U: end of the under-modelling window [s]", |m| {
+    ("tU", "T_U: end of the under-modelling window [s]", NON_NEGATIVE, |m| {
         &mut m.t_u
     }),
-    ("J_Rm", "J_Rm: max J for correct modelling, t <= T_C", |m| {
+    ("J_Rm", "J_Rm: max J for correct modelling, t <= T_C", NON_NEGATIVE, |m| {
         &mut m.j_rm
     }),
     (
         "dJ_Rm",
         "dJ_Rm: max dJ/dt for correct modelling, t <= T_C",
+        NON_NEGATIVE,
         |m| &mut m.jdot_rm,
     ),
-    ("J_Zm", "J_Zm: max J for correct modelling, t >= T_C", |m| {
+    ("J_Zm", "J_Zm: max J for correct modelling, t >= T_C", NON_NEGATIVE, |m| {
         &mut m.j_zm
     }),
     (
         "dJ_Zm",
         "dJ_Zm: max dJ/dt (zero slope) for correct modelling, t >= T_C",
+        NON_NEGATIVE,
         |m| &mut m.jdot_zm,
     ),
-    ("J_Znl", "J_Znl: nonlinearity allowance on J_Zm", |m| {
+    ("J_Znl", "J_Znl: nonlinearity allowance on J_Zm", NON_NEGATIVE, |m| {
         &mut m.j_znl
     }),
-    ("dJ_Znl", "dJ_Znl: nonlinearity allowance on dJ_Zm", |m| {
+    ("dJ_Znl", "dJ_Znl: nonlinearity allowance on dJ_Zm", NON_NEGATIVE, |m| {
         &mut m.jdot_znl
     }),
-    ("J_RU", "J_RU: min J for under-modelling, t <= T_U", |m| {
+    ("J_RU", "J_RU: min J for under-modelling, t <= T_U", NON_NEGATIVE, |m| {
         &mut m.j_ru
     }),
     (
         "dJ_RU",
         "dJ_RU: min dJ/dt for under-modelling, t <= T_U",
+        NON_NEGATIVE,
         |m| &mut m.jdot_ru,
     ),
-    ("J_RO", "J_RO: min J for over-modelling, t <= T_C", |m| {
+    ("J_RO", "J_RO: min J for over-modelling, t <= T_C", NON_NEGATIVE, |m| {
         &mut m.j_ro
     }),
     (
         "dJ_RO",
         "dJ_RO: min dJ/dt for over-modelling, t <= T_C",
+        NON_NEGATIVE,
         |m| &mut m.jdot_ro,
     ),
-    ("J_ZO", "J_ZO: min J for over-modelling, t >= T_C", |m| {
+    ("J_ZO", "J_ZO: min J for over-modelling, t >= T_C", NON_NEGATIVE, |m| {
         &mut m.j_zo
     }),
     (
         "dJ_ZO",
         "dJ_ZO: min dJ/dt for over-modelling, t >= T_C",
+        NON_NEGATIVE,
         |m| &mut m.jdot_zo,
     ),
     (
         "cancellationTolerance",
         "pole-zero distance below which the converged model counts as over-parametrised (0: no check)",
+        NON_NEGATIVE,
         |m| &mut m.cancellation_tolerance,
     ),
     (
         "noiseStd",
         "standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)",
+        NON_NEGATIVE,
         |m| &mut m.noise_std,
     ),
     (
         "referenceAmplitude",
         "setpoint amplitude the J and dJ thresholds are calibrated for: they are scaled by (max|w| / referenceAmplitude)^2 (0: the thesis's absolute thresholds)",
+        NON_NEGATIVE,
         |m| &mut m.reference_amplitude,
+    ),
+    (
+        "lookaheadRatio",
+        "Least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)",
+        (0.0, 1.0),
+        |m| &mut m.lookahead_ratio,
+    ),
+    (
+        "overSaturationLimit",
+        "Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)",
+        (0.0, 1.0),
+        |m| &mut m.over_saturation_limit,
     ),
 ];
 /// MOD counts: (FMU name, description, (min, max), getter/setter on ModConfig).
@@ -187,8 +217,6 @@ pub fn spec() -> &'static ModelSpec {
             Variable::boolean_parameter("modEnabled", Fixed, m.enabled).describe("Whether MOD changes the order on line"),
             Variable::boolean_parameter("underAfterTC", Tunable, m.under_after_t_c).describe("Whether J >= J_RU with dJ > max(dJ_Zm, dJ_Znl) at t >= T_C indicates under-modelling"),
             Variable::boolean_parameter("runawayGuard", Tunable, m.runaway_guard).describe("Whether kWait samples with u held at the same limit while |w - y| grows indicate under-modelling"),
-            Variable::real_parameter("lookaheadRatio", Tunable, m.lookahead_ratio).range(0.0, 1.0).describe("Least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)"),
-            Variable::real_parameter("overSaturationLimit", Tunable, m.over_saturation_limit).range(0.0, 1.0).describe("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)"),
             Variable::real_parameter("forgetting", Tunable, e.forgetting).range(1e-6, 1.0).describe("RLS forgetting factor"),
             Variable::real_parameter("P0", Fixed, e.p0).min(0.0).describe("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
             Variable::real_parameter("alpha", Fixed, e.alpha).min(0.0).describe("RLS gain alpha (eq. 5.8), in (0, deltaT]"),
@@ -196,8 +224,9 @@ pub fn spec() -> &'static ModelSpec {
             Variable::real_parameter("deltaT", Fixed, e.delta_t).min(0.0).describe("RLS deltaT (eqs 5.8/5.9)"),
             Variable::real_parameter("maxTrace", Fixed, e.max_trace).min(0.0).describe("Upper bound on tr P (windup guard)"),
         ];
-        for (name, desc, field) in MOD_REAL {
-            v.push(Variable::real_parameter(name, Tunable, *field(&mut m)).min(0.0).describe(*desc));
+        for (name, desc, (min, max), field) in MOD_REAL {
+            let var = Variable::real_parameter(name, Tunable, *field(&mut m)).describe(*desc);
+            v.push(if max.is_finite() { var.range(*min, *max) } else { var.min(*min) });
         }
         for (name, desc, (min, max), field) in MOD_INT {
             v.push(Variable::integer_parameter(name, Tunable, *field(&mut m) as i32).range(*min, *max).describe(*desc));
@@ -275,14 +304,12 @@ pub fn config(values: &Values) -> Result<(AdaptiveGpcConfig, ModConfig)> {
     let mut m = ModConfig {
         enabled: g("modEnabled") != 0.0,
         under_after_t_c: g("underAfterTC") != 0.0,
-        over_saturation_limit: g("overSaturationLimit"),
-        lookahead_ratio: g("lookaheadRatio"),
         runaway_guard: g("runawayGuard") != 0.0,
         n_min: gi("orderMin"),
         n_max: gi("orderMax"),
         ..ModConfig::default()
     };
-    for (name, _, field) in MOD_REAL {
+    for (name, _, _, field) in MOD_REAL {
         *field(&mut m) = g(name);
     }
     for (name, _, _, field) in MOD_INT {
@@ -335,8 +362,6 @@ pub fn parameters_for(
         ("orderMax".into(), m.n_max as f64),
         ("modEnabled".into(), m.enabled as i32 as f64),
         ("underAfterTC".into(), m.under_after_t_c as i32 as f64),
-        ("overSaturationLimit".into(), m.over_saturation_limit),
-        ("lookaheadRatio".into(), m.lookahead_ratio),
         ("runawayGuard".into(), m.runaway_guard as i32 as f64),
         ("forgetting".into(), c.estimator.forgetting),
         ("P0".into(), c.estimator.p0),
@@ -358,7 +383,7 @@ pub fn parameters_for(
             }
         }
     }
-    for (name, _, field) in MOD_REAL {
+    for (name, _, _, field) in MOD_REAL {
         p.push((name.to_string(), *field(&mut m)));
     }
     for (name, _, _, field) in MOD_INT {
