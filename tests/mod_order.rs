@@ -535,9 +535,18 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
     );
 }
 
-/// The caller's side of the look-ahead: least losses V_k from a table (k = index).
-fn losses(v: &[f64]) -> impl FnMut(usize) -> gpcmod::error::Result<f64> + '_ {
-    move |k: usize| Ok(v[k])
+/// Least losses V_0 … V_10 of a window that order 4 misses by 7.7e-8 and
+/// order 6 explains (the 2-mode link's step transient, docs/mod.md).
+const WEAK_MODE: [f64; 11] = [
+    1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+];
+
+/// A fresh MOD at order 4 (`cfg()`) that has run the look-ahead over
+/// `rows` rows whose least losses V_k are `v[k]` (the caller's side).
+fn look_ahead_from_4(v: &[f64], rows: usize) -> (ModOrder, Option<gpcmod::mod_order::OrderChange>) {
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let change = m.lookahead(0.59, rows, &mut |k| Ok(v[k])).unwrap();
+    (m, change)
 }
 
 #[test]
@@ -546,9 +555,11 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
     // It asks for fits up to n_max.
     assert_eq!(m.lookahead_due(), Some(10));
     // Nothing found: not asked again in this epoch.
-    let v = [1.0, 1.0, 1.0, 1.0, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6];
-    let mut f = losses(&v);
-    assert!(m.lookahead(0.1, 40, &mut f).unwrap().is_none());
+    let nothing = [1.0, 1.0, 1.0, 1.0, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6];
+    assert!(m
+        .lookahead(0.1, 40, &mut |k| Ok(nothing[k]))
+        .unwrap()
+        .is_none());
     assert_eq!(m.lookahead_due(), None);
     assert_eq!(m.state(), ModState::Watching);
     // Off, or without a refit buffer to fit, or at n_max: never asked.
@@ -584,12 +595,8 @@ fn the_look_ahead_goes_to_the_first_order_that_explains_the_window_within_dum() 
     // V_4 = 7.7e-8 above the correct-modelling bound max(J_Zm, J_Znl) =
     // 1e-9, V_10 = 1e-29 < 1e-3·V_4: under-modelling. V_5 = 3e-8 misses
     // the window, V_6 = 2e-28 ≤ max(1e-9, V_10/1e-3) explains it: 4 → 6.
-    let v = [
-        1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
-    ];
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let mut f = losses(&v);
-    let c = m.lookahead(0.59, 54, &mut f).unwrap().expect("under");
+    let (m, c) = look_ahead_from_4(&WEAK_MODE, 54);
+    let c = c.expect("under");
     assert_eq!((c.from, c.to), (4, 6));
     assert!(
         c.reason.contains("least squares over the last 54 samples"),
@@ -609,16 +616,13 @@ fn the_look_ahead_goes_to_the_first_order_that_explains_the_window_within_dum() 
     let v5 = [
         1.0, 1.0, 1.0, 1.0, 7.7e-8, 1e-10, 1e-28, 1e-29, 1e-29, 1e-29, 1e-29,
     ];
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let mut f = losses(&v5);
-    assert_eq!(m.lookahead(0.59, 54, &mut f).unwrap().unwrap().to, 5);
+    assert_eq!(look_ahead_from_4(&v5, 54).1.unwrap().to, 5);
     // None within DUM: the thesis's step, +DUM, and that much is proven.
     let far = [
         1.0, 1.0, 1.0, 1.0, 7.7e-8, 5e-8, 3e-8, 1e-8, 1e-29, 1e-29, 1e-29,
     ];
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let mut f = losses(&far);
-    let c = m.lookahead(0.59, 54, &mut f).unwrap().unwrap();
+    let (mut m, c) = look_ahead_from_4(&far, 54);
+    let c = c.unwrap();
     assert_eq!((c.to, m.proven_order()), (6, 6));
     assert!(
         c.reason.contains("no order up to n + DUM = 6"),
@@ -637,9 +641,7 @@ fn the_look_ahead_needs_both_a_miss_and_a_much_better_largest_model() {
     let run = |v_n: f64, v_max: f64| {
         let mut v = [v_n; 11];
         v[10] = v_max;
-        let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-        let mut f = losses(&v);
-        m.lookahead(0.5, 54, &mut f).unwrap()
+        look_ahead_from_4(&v, 54).1
     };
     // Just short of the ratio, or a current loss at the bound: no change.
     assert!(run(1e-6, 1.01e-9).is_none());
@@ -649,12 +651,8 @@ fn the_look_ahead_needs_both_a_miss_and_a_much_better_largest_model() {
 
 #[test]
 fn no_decrease_goes_below_the_order_the_look_ahead_proved() {
-    let v = [
-        1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
-    ];
-    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let mut f = losses(&v);
-    m.lookahead(0.59, 54, &mut f).unwrap().unwrap();
+    let (mut m, c) = look_ahead_from_4(&WEAK_MODE, 54);
+    assert_eq!(c.unwrap().to, 6);
     // Settle (NUDT = 5), then a rise-phase over indication for K_wait = 3
     // samples (J ≥ J_RO = 1e-6, J̇ ≥ J̇_RO = 1e-5) would take 6 → 5 (DOM = 1):
     // at the proven order it is not executed.
@@ -694,8 +692,7 @@ fn the_look_ahead_stands_on_the_noise_floor_when_told_the_noise() {
         let mut m = ModOrder::new(noisy, H, 4).unwrap();
         m.set_estimated_a(&[0.0; 4]);
         m.step(0.0, 0.0);
-        let mut f = losses(&v);
-        m.lookahead(0.1, 50, &mut f).unwrap()
+        m.lookahead(0.1, 50, &mut |k| Ok(v[k])).unwrap()
     };
     assert!(run(5e-7).is_none());
     assert!(run(5e-6).is_some());
