@@ -170,9 +170,9 @@ pub struct ModConfig {
     /// the setpoint, so every threshold is multiplied by (A/A_ref)², with A
     /// the largest |w| seen so far (at least [`MIN_AMPLITUDE_FRACTION`]·A_ref;
     /// until a non-zero w is seen, 1). The noise floor is not scaled (σ is
-    /// absolute). 0 keeps the thesis's
-    /// absolute thresholds. Default 1 rad (the thesis's unit step) for
-    /// `flexible-link`; 0 for `hydraulic`, whose J does not scale so.
+    /// absolute). 0 keeps the thesis's absolute thresholds. Default 1 rad
+    /// (the thesis's unit step) for `flexible-link`; 0 for `hydraulic`,
+    /// whose J does not scale so.
     pub reference_amplitude: f64,
 }
 
@@ -282,9 +282,9 @@ impl ModConfig {
             // does not scale with the square of the setpoint, and scaling
             // the thresholds to it did not help (docs/mod.md).
             reference_amplitude: 0.0,
-            // Our additions (refit, the over-parametrisation check, under
-            // after T_C, the input-limit rules, the noise floor) are the
-            // same in both presets.
+            // Our other additions (refit, the over-parametrisation check,
+            // under after T_C, the input-limit rules, the noise floor, the
+            // look-ahead) are the same in both presets.
             ..Self::flexible_link()
         }
     }
@@ -715,7 +715,8 @@ impl ModOrder {
     /// asked for. `loss(k)` is the least loss V_k of an order-k model over
     /// the same `samples` recent rows (the caller's data; V_k does not grow
     /// with k). With n the current order and the bound
-    /// V_ok = max(J_Zm, J_Znl) + [`NOISE_SUM_FACTOR`]·samples·f:
+    /// V_ok = max(J_Zm, J_Znl)·[`threshold_scale`](Self::threshold_scale)
+    /// + [`NOISE_SUM_FACTOR`]·samples·f:
     ///
     /// - under-modelling when V_n > V_ok and V_{n_max} < ratio·V_n: the
     ///   largest model MOD may use explains the window `1/ratio` times
@@ -1061,10 +1062,18 @@ impl crate::snapshot::Restore for ModOrder {
         self.noise_gain = r.f64()?;
         self.noise_floor = r.f64()?;
         self.noise_j = r.f64()?;
+        self.cost.restore(r)?;
+        self.t_c = r.opt_f64()?;
+        self.modelling = modelling_from(r.usize()?)?;
+        self.structure_checked = r.bool()?;
+        self.lookahead_checked = r.bool()?;
+        self.proven_order = r.usize()?;
+        self.setpoint_peak = r.f64()?;
         for (name, v, least) in [
             ("snapshot.mod.noise_gain", self.noise_gain, 1.0),
             ("snapshot.mod.noise_floor", self.noise_floor, 0.0),
             ("snapshot.mod.noise_j", self.noise_j, 0.0),
+            ("snapshot.mod.setpoint_peak", self.setpoint_peak, 0.0),
         ] {
             if !(v.is_finite() && v >= least) {
                 return Err(Error::invalid(
@@ -1073,20 +1082,6 @@ impl crate::snapshot::Restore for ModOrder {
                     format!("must be finite and ≥ {least}"),
                 ));
             }
-        }
-        self.cost.restore(r)?;
-        self.t_c = r.opt_f64()?;
-        self.modelling = modelling_from(r.usize()?)?;
-        self.structure_checked = r.bool()?;
-        self.lookahead_checked = r.bool()?;
-        self.proven_order = r.usize()?;
-        self.setpoint_peak = r.f64()?;
-        if !(self.setpoint_peak >= 0.0 && self.setpoint_peak.is_finite()) {
-            return Err(Error::invalid(
-                "snapshot.setpoint_peak",
-                self.setpoint_peak,
-                "must be finite and ≥ 0",
-            ));
         }
         self.scale = self.compute_scale();
         Ok(())
