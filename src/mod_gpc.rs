@@ -22,9 +22,7 @@
 use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
 use crate::least_squares::arx_loss;
-use crate::mod_order::{
-    LoopSample, ModConfig, ModOrder, Modelling, OrderChange, LOOKAHEAD_ROWS_PER_PARAMETER,
-};
+use crate::mod_order::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
 /// What one sample did.
@@ -227,16 +225,9 @@ impl ModGpc {
                 change = m.structure(t, pairs.len(), closest);
             }
             if change.is_none() {
-                if let Some(largest) = m.lookahead_due() {
-                    let rows = m
-                        .config()
-                        .refit_window
-                        .min(self.recent.len.saturating_sub(largest));
-                    if rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * largest {
-                        let (ys, us) = self.recent.newest_first();
-                        change =
-                            m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, us, k, rows)?.loss))?;
-                    }
+                if let Some(rows) = m.lookahead_due(self.recent.len) {
+                    let (ys, us) = self.recent.newest_first();
+                    change = m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, us, k, rows)?.loss))?;
                 }
             }
             modelling = m.modelling();

@@ -162,7 +162,7 @@ pub struct ModConfig {
     /// explains them, at most DUM up; no later decrease goes below it. It
     /// sees what J cannot: the samples of the post-change wait, in which
     /// the step transient that reveals a weak mode may already be over. 0
-    /// switches it off. Needs `refit_window` > 0. Default 1e-3 in both
+    /// switches it off. Needs `refit_window` ≥ 4·n_max. Default 1e-3 in both
     /// presets.
     pub lookahead_ratio: f64,
     /// The setpoint amplitude the J and J̇ thresholds are calibrated for
@@ -694,21 +694,25 @@ impl ModOrder {
         self.lookahead_checked = false;
     }
 
-    /// The largest order the look-ahead will ask the caller to fit, if it is
-    /// due now: once per epoch, outside Settling, with
-    /// [`ModConfig::lookahead_ratio`] > 0, a refit buffer, and the order
-    /// below n_max. The caller checks that its buffer holds
-    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] complete rows per parameter of that
-    /// order and runs [`lookahead`](Self::lookahead).
-    pub fn lookahead_due(&self) -> Option<usize> {
+    /// The rows the look-ahead should be fitted over now, given that the
+    /// caller holds `buffered` recent samples, if it is due: once per
+    /// epoch, outside Settling, with [`ModConfig::lookahead_ratio`] > 0, a
+    /// refit buffer, the order below n_max, and enough data — the newest
+    /// min(`refit_window`, `buffered` − n_max) rows, at least
+    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] per parameter of order n_max (every
+    /// fit the look-ahead asks for, up to n_max, has those rows complete).
+    /// The caller then runs [`lookahead`](Self::lookahead) with them.
+    pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
+        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
         (c.enabled
             && c.lookahead_ratio > 0.0
             && c.refit_window > 0
             && self.order < c.n_max
             && !self.lookahead_checked
-            && !matches!(self.state, ModState::Settling { .. }))
-        .then_some(c.n_max)
+            && !matches!(self.state, ModState::Settling { .. })
+            && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
+            .then_some(rows)
     }
 
     /// The least-squares look-ahead [`lookahead_due`](Self::lookahead_due)

@@ -553,14 +553,18 @@ fn look_ahead_from_4(v: &[f64], rows: usize) -> (ModOrder, Option<gpcmod::mod_or
 fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
     // It asks for fits up to n_max.
-    assert_eq!(m.lookahead_due(), Some(10));
+    // Over the newest min(W, buffered − n_max) rows, once they are at
+    // least 2 per parameter of n_max (2·2·10 = 40).
+    assert_eq!(m.lookahead_due(1000), Some(100));
+    assert_eq!(m.lookahead_due(50), Some(40));
+    assert_eq!(m.lookahead_due(49), None);
     // Nothing found: not asked again in this epoch.
     let nothing = [1.0, 1.0, 1.0, 1.0, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6];
     assert!(m
         .lookahead(0.1, 40, &mut |k| Ok(nothing[k]))
         .unwrap()
         .is_none());
-    assert_eq!(m.lookahead_due(), None);
+    assert_eq!(m.lookahead_due(1000), None);
     assert_eq!(m.state(), ModState::Watching);
     // Off, or without a refit buffer to fit, or at n_max: never asked.
     for off in [
@@ -573,9 +577,12 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
             ..cfg()
         },
     ] {
-        assert_eq!(ModOrder::new(off, H, 4).unwrap().lookahead_due(), None);
+        assert_eq!(ModOrder::new(off, H, 4).unwrap().lookahead_due(1000), None);
     }
-    assert_eq!(ModOrder::new(cfg(), H, 10).unwrap().lookahead_due(), None);
+    assert_eq!(
+        ModOrder::new(cfg(), H, 10).unwrap().lookahead_due(1000),
+        None
+    );
     // A failing fit is passed on, and spends the epoch's check.
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
     let mut failing = |_k: usize| -> gpcmod::error::Result<f64> {
@@ -586,7 +593,7 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
         ))
     };
     assert!(m.lookahead(0.1, 40, &mut failing).is_err());
-    assert_eq!(m.lookahead_due(), None);
+    assert_eq!(m.lookahead_due(1000), None);
     assert_eq!(m.order(), 4);
 }
 
@@ -633,7 +640,7 @@ fn the_look_ahead_goes_to_the_first_order_that_explains_the_window_within_dum() 
     for k in 0..5 {
         assert!(m.step(0.6 + k as f64 * H, 0.0).is_none());
     }
-    assert_eq!(m.lookahead_due(), Some(10));
+    assert_eq!(m.lookahead_due(1000), Some(100));
 }
 
 #[test]
