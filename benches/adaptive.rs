@@ -1,14 +1,14 @@
-//! Adaptive GPC step and a full closed-loop scenario (issue targets: order
+//! Adaptive GPC step and a full closed-loop scenario (targets: order
 //! 10 / N2 100 / Nu 3 ≤ 5 µs; order 6 / N2 20 / Nu 1 ≤ 1 µs; 10 s
 //! flexible-link scenario ≤ 20 ms).
 
 mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gpcmod::adaptive::AdaptiveGpc;
-use gpcmod::closed_loop::simulate;
+use gpcmod::control::adaptive::AdaptiveGpc;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
+use gpcmod::sim::simulate;
 use std::hint::black_box;
 
 fn adaptive_step(c: &mut Criterion) {
@@ -51,16 +51,16 @@ fn adaptive_step(c: &mut Criterion) {
 
 /// MOD's configuration for an order-6 loop, its bounds pinned at 6 so that
 /// it only evaluates (no order change disturbs the timing).
-fn mod_pinned_at_6() -> gpcmod::mod_order::ModConfig {
-    gpcmod::mod_order::ModConfig {
+fn mod_pinned_at_6() -> gpcmod::order::machine::ModConfig {
+    gpcmod::order::machine::ModConfig {
         n_min: 6,
         n_max: 6,
         ..Default::default()
     }
 }
 
-fn mod_at_order_6() -> gpcmod::mod_order::ModOrder {
-    gpcmod::mod_order::ModOrder::new(mod_pinned_at_6(), 0.01, 6).unwrap()
+fn mod_at_order_6() -> gpcmod::order::machine::ModOrder {
+    gpcmod::order::machine::ModOrder::new(mod_pinned_at_6(), 0.01, 6).unwrap()
 }
 
 fn mod_overhead(c: &mut Criterion) {
@@ -68,7 +68,7 @@ fn mod_overhead(c: &mut Criterion) {
     // the FMU run it (ModGpc: the adaptive step, MOD, its recent-data ring and
     // the once-per-epoch over-parametrisation check).
     let cfg = common::controller_config(6, 20, 1);
-    let mut ctrl = gpcmod::mod_gpc::ModGpc::new(cfg, Some(mod_pinned_at_6())).unwrap();
+    let mut ctrl = gpcmod::order::controller::ModGpc::new(cfg, Some(mod_pinned_at_6())).unwrap();
     let mut link = FlexibleLink::new(
         &FlexibleLinkConfig {
             modes: 2,
@@ -117,7 +117,7 @@ fn mod_overhead(c: &mut Criterion) {
 /// 100-sample window of the presets (`Rls::refit`), on PRBS data of the
 /// 2-mode link.
 fn refit_at_a_change(c: &mut Criterion) {
-    use gpcmod::rls::{Rls, RlsConfig};
+    use gpcmod::estimate::rls::{Rls, RlsConfig};
     let mut link = FlexibleLink::new(
         &FlexibleLinkConfig {
             modes: 2,
@@ -126,7 +126,7 @@ fn refit_at_a_change(c: &mut Criterion) {
         0.01,
     )
     .unwrap();
-    let mut u = gpcmod::signal::Signal::Prbs {
+    let mut u = gpcmod::sim::signal::Signal::Prbs {
         amplitude: 1.0,
         hold: 3,
         seed: 3,
@@ -163,16 +163,18 @@ fn refit_at_a_change(c: &mut Criterion) {
     c.bench_function("lookahead_orders6_and_12_window100", |b| {
         b.iter(|| {
             let low =
-                gpcmod::least_squares::arx_loss(black_box(&ys), black_box(&us), 6, 100).unwrap();
+                gpcmod::estimate::least_squares::arx_loss(black_box(&ys), black_box(&us), 6, 100)
+                    .unwrap();
             let high =
-                gpcmod::least_squares::arx_loss(black_box(&ys), black_box(&us), 12, 100).unwrap();
+                gpcmod::estimate::least_squares::arx_loss(black_box(&ys), black_box(&us), 12, 100)
+                    .unwrap();
             black_box((low.loss, high.loss))
         })
     });
 }
 
 fn scenario(c: &mut Criterion) {
-    let cfg = gpcmod::scenario::find("fig3.2").unwrap().config;
+    let cfg = gpcmod::sim::scenario::find("fig3.2").unwrap().config;
     c.bench_function("scenario_fig3.2_10s", |b| {
         b.iter(|| simulate(black_box(&cfg)).unwrap())
     });

@@ -1,4 +1,4 @@
-//! The FMUs through the C ABI (issue targets: `fmi2DoStep` of GpcMod, order
+//! The FMUs through the C ABI (targets: `fmi2DoStep` of GpcMod, order
 //! 6 / N2 20 / Nu 1, ≤ 1.2× the native adaptive step; a 10 s GpcMod +
 //! FlexibleLink loop from the Rust libloading master ≤ 10 ms).
 //!
@@ -8,14 +8,14 @@
 mod common;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
+use gpcmod::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
 use gpcmod::fmi::ffi::import::Library;
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::gpc_mod;
 use gpcmod::fmi::setup::cosim_setup;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
-use gpcmod::scenario;
+use gpcmod::sim::scenario;
 use std::hint::black_box;
 
 fn controller_config() -> AdaptiveGpcConfig {

@@ -1,10 +1,10 @@
-//! AUD against the RLS bank (issue target: AUD over orders 1..12 ≤ 1.5× one
+//! AUD against the RLS bank (target: AUD over orders 1..12 ≤ 1.5× one
 //! RLS step of dimension 25; report both for n_max = 4, 8, 12, 16, 20).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use gpcmod::aud::Aud;
-use gpcmod::order_criteria::RlsBank;
-use gpcmod::rls::{Rls, RlsConfig};
+use gpcmod::estimate::aud::Aud;
+use gpcmod::estimate::order_criteria::RlsBank;
+use gpcmod::estimate::rls::{Rls, RlsConfig};
 use std::hint::black_box;
 
 /// A bounded, persistently exciting test signal pair.
@@ -62,8 +62,8 @@ fn aud_vs_bank(c: &mut Criterion) {
 }
 
 fn open_loop_study(c: &mut Criterion) {
-    use gpcmod::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
-    // The issue's case: orders 1..20, 2000 samples (targets: 10 ms bank, 3 ms AUD).
+    use gpcmod::study::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
+    // The reference case: orders 1..20, 2000 samples (targets: 10 ms bank, 3 ms AUD).
     let data: Vec<(f64, f64)> = (0..2000u64).map(sample).collect();
     for (name, method) in [
         ("open_loop_study_2000x20_bank", StudyMethod::Bank),

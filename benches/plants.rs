@@ -1,4 +1,4 @@
-//! Plant sample steps (issue targets: flexible link, 5 modes ≤ 0.2 µs;
+//! Plant sample steps (targets: flexible link, 5 modes ≤ 0.2 µs;
 //! hydraulic arm, one 5 ms sample with its RK4 sub-steps ≤ 5 µs).
 
 use criterion::{criterion_group, criterion_main, Criterion};

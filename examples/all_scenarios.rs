@@ -5,7 +5,7 @@
 fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
     let filter = std::env::var("ONLY").ok();
-    for mut s in gpcmod::scenario::builtin() {
+    for mut s in gpcmod::sim::scenario::builtin() {
         if let Some(f) = &filter {
             if !s.name.starts_with(f.as_str()) {
                 continue;
@@ -13,10 +13,10 @@ fn main() {
         }
         for kv in &sets {
             let (k, v) = kv.split_once('=').unwrap();
-            gpcmod::scenario::set(&mut s.config, k, v).unwrap();
+            gpcmod::params::set(&mut s.config, k, v).unwrap();
         }
         let t0 = std::time::Instant::now();
-        let o = gpcmod::closed_loop::simulate(&s.config).unwrap();
+        let o = gpcmod::sim::simulate(&s.config).unwrap();
         let m = &o.summary;
         let rms: Vec<String> = m
             .loops

@@ -3,9 +3,9 @@
 //! fixed estimator order: the LS loss V_k and PLS of every order on the same
 //! closed-loop data (docs/mod.md, "What the closed loop can see").
 //! Run: `cargo run --release --example closed_loop_bank -- NAME ORDER T`
-use gpcmod::closed_loop::simulate;
-use gpcmod::order_criteria::RlsBank;
-use gpcmod::scenario::find;
+use gpcmod::estimate::order_criteria::RlsBank;
+use gpcmod::sim::scenario::find;
+use gpcmod::sim::simulate;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

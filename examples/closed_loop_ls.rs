@@ -3,9 +3,10 @@
 //! can tell about the model order (docs/mod.md, "What the closed loop can
 //! see"). Run:
 //! `cargo run --release --example closed_loop_ls -- NAME K0 K1 N1,N2,… [key=value …]`
-use gpcmod::closed_loop::simulate;
-use gpcmod::least_squares::arx_loss;
-use gpcmod::scenario::{find, set};
+use gpcmod::estimate::least_squares::arx_loss;
+use gpcmod::params::set;
+use gpcmod::sim::scenario::find;
+use gpcmod::sim::simulate;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -1,4 +1,4 @@
-//! The MOD issue's acceptance over every built-in scenario with MOD on: no
+//! MOD's acceptance rule over every built-in scenario with MOD on: no
 //! divergence; each MOD loop's final order in [plant order, plant order + 2];
 //! RMS tracking error over the last 2 s below the scenario family's bound
 //! (0.05 for the link, 0.025 rad for the arm). Beside the plant's order it
@@ -7,8 +7,9 @@
 //! and how many scenarios would pass against that order instead.
 //! Run: `cargo run --release --example mod_acceptance -- [key=value …]`
 //! (the overrides apply to every scenario, e.g. `mod.k_wait=5`).
-use gpcmod::closed_loop::simulate;
-use gpcmod::scenario::{builtin, mod_acceptance, set};
+use gpcmod::params::set;
+use gpcmod::sim::scenario::{builtin, mod_acceptance};
+use gpcmod::sim::simulate;
 
 fn main() {
     let sets: Vec<String> = std::env::args().skip(1).collect();
@@ -39,7 +40,7 @@ fn main() {
         total += 1;
         accepted += ok as usize;
         all_changes += changes;
-        let bound = gpcmod::scenario::mod_rms_bound(&s.config.plant);
+        let bound = gpcmod::sim::scenario::mod_rms_bound(&s.config.plant);
         let tracks = !o.summary.diverged
             && mod_loops
                 .iter()

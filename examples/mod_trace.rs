@@ -2,12 +2,12 @@
 //! Run: `cargo run --release --example mod_trace -- NAME [key=value …]`
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let mut s = gpcmod::scenario::find(&args[1]).unwrap();
+    let mut s = gpcmod::sim::scenario::find(&args[1]).unwrap();
     for kv in &args[2..] {
         let (k, v) = kv.split_once('=').unwrap();
-        gpcmod::scenario::set(&mut s.config, k, v).unwrap();
+        gpcmod::params::set(&mut s.config, k, v).unwrap();
     }
-    let o = gpcmod::closed_loop::simulate(&s.config).unwrap();
+    let o = gpcmod::sim::simulate(&s.config).unwrap();
     for (i, l) in o.summary.loops.iter().enumerate() {
         for c in &l.order_changes {
             println!(

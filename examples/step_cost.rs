@@ -5,8 +5,8 @@
 #[path = "../benches/common/mod.rs"]
 mod common;
 
-use gpcmod::adaptive::AdaptiveGpc;
-use gpcmod::mod_gpc::ModGpc;
+use gpcmod::control::adaptive::AdaptiveGpc;
+use gpcmod::order::controller::ModGpc;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
 
@@ -23,7 +23,7 @@ fn main() {
     let n: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000);
     let mut cfg = common::controller_config(6, 20, 1);
     if args.get(2).map(String::as_str) == Some("live") {
-        let plant = gpcmod::closed_loop::PlantSpec::FlexibleLink {
+        let plant = gpcmod::sim::PlantSpec::FlexibleLink {
             link: FlexibleLinkConfig {
                 modes: 2,
                 ..Default::default()
@@ -31,16 +31,11 @@ fn main() {
             h: 0.01,
             mode_change: None,
         };
-        cfg.estimator.theta0 = gpcmod::closed_loop::initial_theta(
-            &plant,
-            0,
-            6,
-            gpcmod::closed_loop::EstimatorInit::PlantFamily,
-            1.0,
-        )
-        .expect("plant model");
+        cfg.estimator.theta0 =
+            gpcmod::sim::initial_theta(&plant, 0, 6, gpcmod::sim::EstimatorInit::PlantFamily, 1.0)
+                .expect("plant model");
     }
-    let pinned = gpcmod::mod_order::ModConfig {
+    let pinned = gpcmod::order::machine::ModConfig {
         n_min: 6,
         n_max: 6,
         ..Default::default()

@@ -3,8 +3,9 @@
 //! built-in tuning of `src/scenario.rs` was chosen.
 //!
 //! Run: `cargo run --release --example tune_flexible_link`
-use gpcmod::closed_loop::simulate;
-use gpcmod::scenario::{builtin, set, Expectation};
+use gpcmod::params::set;
+use gpcmod::sim::scenario::{builtin, Expectation};
+use gpcmod::sim::simulate;
 
 fn matches(e: Expectation, diverged: bool, rms: f64) -> bool {
     e.holds(diverged, rms)
@@ -13,12 +14,7 @@ fn matches(e: Expectation, diverged: bool, rms: f64) -> bool {
 fn main() {
     let scenarios: Vec<_> = builtin()
         .into_iter()
-        .filter(|s| {
-            matches!(
-                s.config.plant,
-                gpcmod::closed_loop::PlantSpec::FlexibleLink { .. }
-            )
-        })
+        .filter(|s| matches!(s.config.plant, gpcmod::sim::PlantSpec::FlexibleLink { .. }))
         .collect();
     let mut results = vec![];
     for n2 in ["25", "30", "40"] {

@@ -3,13 +3,50 @@
 //! Adaptive Generalized Predictive Control with on-line Model Order
 //! Determination (MOD), after the thesis in `shared/seed/`.
 //!
-//! This crate's core knows nothing of files, FFI or the command line:
+//! ## One sample of the loop, and where each block lives
 //!
-//! - [`plant`]: the thesis's plants — the flexible link (ch. 3, App. B) and
-//!   the two-link hydraulic arm (ch. 4) — and their exact sampled models;
+//! ```text
+//!  plant ──y──▶ measurement ──y_m──▶ estimator ──Â,B̂──▶ GPC ──u──▶ limits ──u──▶ plant
+//!  plant/       (+ noise, sim/)      estimate/rls        control/gpc   control/adaptive
+//!                                      │ ŷ, e = y_m − ŷ
+//!                                      ▼
+//!                                   J, J̇ (control/cost) ──▶ MOD (order/machine)
+//!                                                              │ ΔN
+//!                                      ◀── order change ───────┘ (order/controller)
+//! ```
+//!
+//! The core — everything below except [`fmi`] and the `gpcmod` binary —
+//! does no I/O: it takes samples and configurations and returns values.
+//!
+//! - [`plant`]: the thesis's plants — the flexible link (ch. 3, App. B),
+//!   the two-link hydraulic arm (ch. 4), an ARX twin — and their integrator;
 //! - [`discrete`]: matrix exponential, ZOH sampling, ARX conversion;
-//! - [`ode`], [`signal`], [`units`]: integration, test signals, unit conversion.
+//! - [`estimate`]: RLS (ch. 5.3), batch least squares, the order criteria
+//!   MOD is compared with (PLS, AIC, BIC, FPE) and Niu–Fisher AUD;
+//! - [`control`]: the Diophantine recursion, GPC (ch. 2.3), the adaptive
+//!   controller with its limits and N2 schedule (4.3.3), the cost J, J̇
+//!   (5.1, 5.29) and the closed-loop poles (5.3);
+//! - [`order`]: MOD's state machine (5.4, ch. 6) and the controller that
+//!   runs it;
+//! - [`sim`]: the closed-loop simulator, in-loop selectors, records and
+//!   summary, the thesis's scenarios, test signals;
+//! - [`study`]: the open-loop order study of Appendix A on logged data, and
+//!   the simulated 215B-style datasets;
+//! - [`params`]: the registry of every tunable parameter — `--set` key, FMU
+//!   name, unit, range, default, description — that the command line, the
+//!   FMU variable table and `docs/parameters.md` read;
+//! - [`snapshot`], [`units`], [`error`]: saved state, unit conversion, the
+//!   crate's typed error.
 //!
+//! Shells around the core:
+//!
+//! - [`fmi`]: the FMI 2.0 Co-Simulation FMUs (`GpcMod`, `FlexibleLink`,
+//!   `HydraulicArm`) from one library; its C ABI in `fmi/ffi/` is the only
+//!   `unsafe` code;
+//! - `src/bin/gpcmod/`: the command line (simulate, compare, replay, fmu,
+//!   demo), which reads files and writes traces, summaries and plots.
+//!
+//! `docs/architecture.md` draws the same map with the rules that keep it.
 //! Units are SI throughout unless a function says otherwise
 //! (the `thesis` parameter sources reproduce the thesis's mixed units).
 #![warn(missing_docs)]
@@ -17,28 +54,17 @@
 // over several equal-length buffers read better than zipped iterators here.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
-pub mod adaptive;
-pub mod aud;
-pub mod closed_loop;
-pub mod cost;
-pub mod datasets;
-pub mod diophantine;
+pub mod control;
 pub mod discrete;
 pub mod error;
+pub mod estimate;
 pub mod fmi;
-pub mod gpc;
-pub mod least_squares;
-pub mod mod_gpc;
-pub mod mod_order;
-pub mod ode;
-pub mod order_criteria;
-pub mod order_study;
+pub mod order;
+pub mod params;
 pub mod plant;
-pub mod poles;
-pub mod rls;
-pub mod scenario;
-pub mod signal;
+pub mod sim;
 pub mod snapshot;
+pub mod study;
 pub mod units;
 
 pub use error::{Error, Result};

@@ -1,23 +1,12 @@
 //! The `gpcmod plant …` contract: JSON shapes, printed numbers, and clear
 //! errors with a non-zero exit for bad input.
 
-use std::process::Command;
+mod cli_common;
 
-fn gpcmod(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gpcmod"))
-        .args(args)
-        .output()
-        .expect("run gpcmod")
-}
+use cli_common::{gpcmod, succeeds};
 
 fn json(args: &[&str]) -> serde_json::Value {
-    let out = gpcmod(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("valid JSON")
+    serde_json::from_slice(&succeeds(args).stdout).expect("valid JSON")
 }
 
 fn fails_naming(args: &[&str], needle: &str) {
@@ -109,7 +98,7 @@ fn plant_arx_hydraulic_linear_reproduces_eq_4_21() {
 fn plant_simulate_writes_a_trace() {
     let dir = std::env::temp_dir().join(format!("gpcmod-cli-sim-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = gpcmod(&[
+    succeeds(&[
         "plant",
         "simulate",
         "flexible-link",
@@ -120,16 +109,11 @@ fn plant_simulate_writes_a_trace() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(lines.next().unwrap(), "t,tau,y_tip,theta,q1,q2");
     assert_eq!(lines.count(), 100);
-    let out = gpcmod(&[
+    succeeds(&[
         "plant",
         "simulate",
         "hydraulic-arm",
@@ -143,11 +127,6 @@ fn plant_simulate_writes_a_trace() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     assert!(text.starts_with("t,xv1,xv2,theta1,theta2,p1_in,p1_out,p2_in,p2_out,omega1,omega2\n"));
     assert_eq!(text.lines().count(), 101);
@@ -241,8 +220,7 @@ fn a_failed_simulation_writes_nothing() {
 
 #[test]
 fn scenarios_lists_the_figures() {
-    let out = gpcmod(&["scenarios"]);
-    assert!(out.status.success());
+    let out = succeeds(&["scenarios"]);
     let text = String::from_utf8_lossy(&out.stdout);
     for name in ["fig3.2", "fig3.7", "fig4.4", "fig5.22"] {
         assert!(
@@ -256,7 +234,7 @@ fn scenarios_lists_the_figures() {
 fn simulate_writes_trace_summary_and_plot() {
     let dir = std::env::temp_dir().join(format!("gpcmod-cli-closed-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = gpcmod(&[
+    succeeds(&[
         "simulate",
         "fig4.4",
         "--duration",
@@ -266,11 +244,6 @@ fn simulate_writes_trace_summary_and_plot() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     assert!(trace.starts_with(
         "t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,w_2,"
@@ -306,33 +279,15 @@ fn simulate_rejects_bad_input_and_writes_nothing() {
     let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_str().unwrap();
     fails_naming(&["simulate", "fig9.9", "--out", d], "fig3.2");
-    fails_naming(
-        &["simulate", "fig3.2", "--set", "gpc.lamda=1", "--out", d],
-        "gpc.lamda",
-    );
-    fails_naming(
-        &["simulate", "fig3.2", "--set", "gpc.lambda", "--out", d],
-        "key=value",
-    );
-    fails_naming(
-        &["simulate", "fig3.2", "--set", "gpc.nu=50", "--out", d],
-        "gpc.nu",
-    );
-    fails_naming(
-        &[
-            "simulate",
-            "fig3.2",
-            "--set",
-            "estimator.order=0",
-            "--out",
-            d,
-        ],
-        "estimator.order",
-    );
-    fails_naming(
-        &["simulate", "fig3.2", "--set", "gpc.lambda=-1", "--out", d],
-        "gpc.lambda",
-    );
+    for (set, needle) in [
+        ("gpc.lamda=1", "gpc.lamda"),
+        ("gpc.lambda", "key=value"),
+        ("gpc.nu=50", "gpc.nu"),
+        ("estimator.order=0", "estimator.order"),
+        ("gpc.lambda=-1", "gpc.lambda"),
+    ] {
+        fails_naming(&["simulate", "fig3.2", "--set", set, "--out", d], needle);
+    }
     fails_naming(
         &["simulate", "fig3.2", "--duration", "-1", "--out", d],
         "duration",
@@ -394,7 +349,7 @@ fn compare_runs_every_method_and_reports_the_table() {
 fn fmu_build_writes_three_complete_fmus() {
     let lib = gpcmod::fmi::master::find_fresh_library().unwrap();
     let dir = std::env::temp_dir().join(format!("gpcmod-fmu-build-{}", std::process::id()));
-    let out = gpcmod(&[
+    succeeds(&[
         "fmu",
         "build",
         "--out",
@@ -402,11 +357,6 @@ fn fmu_build_writes_three_complete_fmus() {
         "--library",
         lib.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     for id in ["GpcMod", "FlexibleLink", "HydraulicArm"] {
         let f = std::fs::File::open(dir.join(format!("{id}.fmu"))).unwrap();
         let mut z = zip::ZipArchive::new(f).unwrap();

@@ -279,7 +279,7 @@ fn sampled_plant_agrees_with_continuous_simulation() {
     let ss = link.model().state_space.clone();
     let n = ss.order();
     let mut x = vec![0.0; n];
-    let mut rk = gpcmod::ode::Rk4::new(n);
+    let mut rk = gpcmod::plant::ode::Rk4::new(n);
     let sub = 4000;
     for k in 0..100 {
         let u = [if (k / 25) % 2 == 0 { 0.2 } else { -0.2 }];
@@ -436,7 +436,7 @@ fn sampled_links_have_the_documented_near_pole_zero_cancellations() {
         .unwrap()
         .arx(0.01)
         .unwrap();
-        let pairs = gpcmod::poles::near_cancellations(&arx.a, &arx.b, 0.1).unwrap();
+        let pairs = gpcmod::control::poles::near_cancellations(&arx.a, &arx.b, 0.1).unwrap();
         // Conjugate pairs: count each once, by its upper half-plane pole.
         let mut d: Vec<f64> = pairs
             .iter()

@@ -1,12 +1,12 @@
 //! The FMUs driven through the C ABI, as a master drives them: the shared
 //! library is loaded with libloading (`gpcmod::fmi::ffi::import`).
 
-use gpcmod::closed_loop::simulate;
 use gpcmod::fmi::ffi::import::{Library, Slave, FUNCTION_NAMES};
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::{self, gpc_mod, KINDS};
 use gpcmod::fmi::setup::cosim_setup;
-use gpcmod::scenario;
+use gpcmod::sim::scenario;
+use gpcmod::sim::simulate;
 use std::sync::OnceLock;
 
 const OK: i32 = 0;
@@ -145,7 +145,7 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
     // The table's ranges are the library's: refitWindow ≤ MAX_REFIT_WINDOW,
     // overSaturationLimit and lookaheadRatio fractions.
     let window = vr("GpcMod", "refitWindow");
-    let max = gpcmod::mod_order::MAX_REFIT_WINDOW as i32;
+    let max = gpcmod::order::machine::MAX_REFIT_WINDOW as i32;
     assert_eq!(s.set_integer(&[window], &[max + 1]), ERROR);
     assert!(last_error(&s).contains("refitWindow"), "{}", last_error(&s));
     assert_eq!(s.set_integer(&[window], &[max]), OK);

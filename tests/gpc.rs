@@ -4,9 +4,9 @@
 use approx::assert_relative_eq;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
-use gpcmod::diophantine::{a_tilde, recurse};
-use gpcmod::gpc::{Gpc, GpcConfig};
-use gpcmod::poles::{closed_loop_poles, closed_loop_polynomial, gpc_rst, poly_mul, roots};
+use gpcmod::control::diophantine::{a_tilde, recurse};
+use gpcmod::control::gpc::{Gpc, GpcConfig};
+use gpcmod::control::poles::{closed_loop_poles, closed_loop_polynomial, gpc_rst, poly_mul, roots};
 
 /// Diophantine recursion outputs (E_j from the g's is implicit) for j = 1..n2.
 fn dioph(a: &[f64], b: &[f64], n2: usize) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {

@@ -2,7 +2,7 @@
 //! loss is known exactly.
 
 use approx::assert_relative_eq;
-use gpcmod::least_squares::arx_loss;
+use gpcmod::estimate::least_squares::arx_loss;
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + u(t−1) + 0.5 u(t−2), driven by a
 /// deterministic rich input; newest first.

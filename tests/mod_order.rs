@@ -2,7 +2,7 @@
 //! synthetic prediction errors so that J and J̇ are known exactly.
 
 use approx::assert_relative_eq;
-use gpcmod::mod_order::{LoopSample, ModConfig, ModOrder, ModState, Modelling};
+use gpcmod::order::machine::{LoopSample, ModConfig, ModOrder, ModState, Modelling};
 
 const H: f64 = 0.01;
 
@@ -355,7 +355,7 @@ fn a_stable_loop_that_keeps_an_under_modelling_level_of_error_after_t_c_grows_th
 fn over_with_saturation(
     c: ModConfig,
     saturated: impl Fn(usize) -> bool,
-) -> (usize, gpcmod::mod_order::OrderChange, ModOrder) {
+) -> (usize, gpcmod::order::machine::OrderChange, ModOrder) {
     let mut m = ModOrder::new(c, H, 8).unwrap();
     for k in 0..100 {
         let e = if k < 60 { 0.0 } else { err_for(1e-4) };
@@ -543,7 +543,10 @@ const WEAK_MODE: [f64; 11] = [
 
 /// A fresh MOD at order 4 (`cfg()`) that has run the look-ahead over
 /// `rows` rows whose least losses V_k are `v[k]` (the caller's side).
-fn look_ahead_from_4(v: &[f64], rows: usize) -> (ModOrder, Option<gpcmod::mod_order::OrderChange>) {
+fn look_ahead_from_4(
+    v: &[f64],
+    rows: usize,
+) -> (ModOrder, Option<gpcmod::order::machine::OrderChange>) {
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
     let change = m.lookahead(0.59, rows, &mut |k| Ok(v[k])).unwrap();
     (m, change)

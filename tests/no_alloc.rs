@@ -1,9 +1,9 @@
 //! The adaptive step (RLS update + GPC law) allocates nothing after
 //! construction: checked with a counting global allocator.
 
-use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
-use gpcmod::gpc::GpcConfig;
-use gpcmod::rls::RlsConfig;
+use gpcmod::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
+use gpcmod::control::gpc::GpcConfig;
+use gpcmod::estimate::rls::RlsConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -2,10 +2,10 @@
 //! known order.
 
 use approx::assert_relative_eq;
-use gpcmod::aud::Aud;
-use gpcmod::order_criteria::{Criterion, RlsBank};
-use gpcmod::rls::{Rls, RlsConfig};
-use gpcmod::signal::Signal;
+use gpcmod::estimate::aud::Aud;
+use gpcmod::estimate::order_criteria::{Criterion, RlsBank};
+use gpcmod::estimate::rls::{Rls, RlsConfig};
+use gpcmod::sim::signal::Signal;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 

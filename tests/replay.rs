@@ -2,14 +2,9 @@
 //! failing with file, line and column named and nothing written.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+mod cli_common;
 
-fn gpcmod(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gpcmod"))
-        .args(args)
-        .output()
-        .expect("run gpcmod")
-}
+use cli_common::{gpcmod, succeeds};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gpcmod-replay-{}-{name}", std::process::id()));
@@ -48,7 +43,7 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     let log = d.join("log.csv");
     std::fs::write(&log, arx_log(2500, ",", "\n")).unwrap();
     let out = d.join("out");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         log.to_str().unwrap(),
         "--orders",
@@ -57,7 +52,6 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     for f in [
         "study.csv",
         "study.json",
@@ -80,7 +74,7 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     );
     // AUD gives the same BIC pick.
     let out2 = d.join("aud");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         log.to_str().unwrap(),
         "--orders",
@@ -91,7 +85,6 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
         out2.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&out2)["picks"]["bic"], 3);
 }
 
@@ -102,7 +95,7 @@ fn crlf_bom_quotes_and_semicolons_are_read() {
     let text = arx_log(2100, ";", "\r\n").replacen("t;u;y", "\u{feff}\"t\";\"u\";\"y\"", 1);
     std::fs::write(&log, text).unwrap();
     let out = d.join("out");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         log.to_str().unwrap(),
         "--delimiter",
@@ -113,7 +106,6 @@ fn crlf_bom_quotes_and_semicolons_are_read() {
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&out)["picks"]["bic"], 3);
 }
 
@@ -129,7 +121,7 @@ fn several_channels_give_one_study_each() {
     let log = d.join("log.csv");
     std::fs::write(&log, text).unwrap();
     let out = d.join("out");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         log.to_str().unwrap(),
         "--u",
@@ -142,7 +134,6 @@ fn several_channels_give_one_study_each() {
         out.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(out.join("u1__y1/study.json").exists() && out.join("u2__y2/study.json").exists());
 }
 
@@ -250,7 +241,7 @@ fn the_public_logs_run_when_present() {
         return;
     }
     let d = tmp("public");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         motor.to_str().unwrap(),
         "--orders",
@@ -259,12 +250,11 @@ fn the_public_logs_run_when_present() {
         d.join("motor").to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j = json(&d.join("motor"));
     assert_eq!(j["samples"], 15246);
     assert!((j["ts"].as_f64().unwrap() - 0.02).abs() < 1e-9);
     let arm = shared.join("robot_arm_daisy/robot_arm.csv");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         arm.to_str().unwrap(),
         "--ts",
@@ -277,15 +267,13 @@ fn the_public_logs_run_when_present() {
         d.join("arm").to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&d.join("arm"))["samples"], 1024);
 }
 
 #[test]
 fn committed_datasets_regenerate_bit_for_bit() {
     let d = tmp("datasets");
-    let r = gpcmod(&["datasets", "generate", "--out", d.to_str().unwrap()]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    succeeds(&["datasets", "generate", "--out", d.to_str().unwrap()]);
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets");
     for f in [
         "S1f.csv",
@@ -307,7 +295,7 @@ fn committed_datasets_regenerate_bit_for_bit() {
 fn closed_loop_logs_are_studied_as_such() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/closed_loop_boom.csv");
     let d = tmp("closed");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         repo.to_str().unwrap(),
         "--w",
@@ -318,7 +306,6 @@ fn closed_loop_logs_are_studied_as_such() {
         d.to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(json(&d)["data"], "closed-loop");
 }
 
@@ -326,7 +313,7 @@ fn closed_loop_logs_are_studied_as_such() {
 fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/S2f.csv");
     let d = tmp("contrast");
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         repo.to_str().unwrap(),
         "--orders",
@@ -337,7 +324,6 @@ fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
         d.join("boom").to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j = json(&d.join("boom"));
     let c = &j["closed_loop"];
     assert_eq!(c["twin"], "hydraulic-boom");
@@ -356,7 +342,7 @@ fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
     // ARX twin of a known 3rd-order log: the correct order survives in closed loop.
     let log = d.join("arx.csv");
     std::fs::write(&log, arx_log(2500, ",", "\n")).unwrap();
-    let r = gpcmod(&[
+    succeeds(&[
         "replay",
         log.to_str().unwrap(),
         "--orders",
@@ -367,7 +353,6 @@ fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
         d.join("twin").to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let c = &json(&d.join("twin"))["closed_loop"];
     assert_eq!(c["twin"], "arx-twin");
     let o3 = &c["orders"][2];

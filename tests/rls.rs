@@ -2,10 +2,10 @@
 //! on-line resizing, and the adaptive controller around it.
 
 use approx::assert_relative_eq;
-use gpcmod::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
-use gpcmod::gpc::GpcConfig;
-use gpcmod::rls::{Rls, RlsConfig};
-use gpcmod::signal::Signal;
+use gpcmod::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
+use gpcmod::control::gpc::GpcConfig;
+use gpcmod::estimate::rls::{Rls, RlsConfig};
+use gpcmod::sim::signal::Signal;
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + 1.0 u(t−1) + 0.5 u(t−2): θ = [−1.5, 0.7, 1.0, 0.5].
 const TRUE: [f64; 4] = [-1.5, 0.7, 1.0, 0.5];

@@ -1,8 +1,9 @@
 //! Every built-in scenario shows the outcome it states (`ours`); where that
 //! differs from the thesis the scenario says why (docs/thesis-errata.md, S*).
 
-use gpcmod::closed_loop::simulate;
-use gpcmod::scenario::{builtin, find, set};
+use gpcmod::params::set;
+use gpcmod::sim::scenario::{builtin, find};
+use gpcmod::sim::simulate;
 
 #[test]
 fn every_scenario_shows_its_stated_outcome() {
@@ -151,14 +152,14 @@ fn delayed_exchange_shifts_the_input_by_one_sample() {
     let delayed = simulate(&c).unwrap();
     // The first output moves one sample later.
     let first_move =
-        |o: &gpcmod::closed_loop::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
+        |o: &gpcmod::sim::Outcome| o.records.iter().position(|r| r[0].y != 0.0).unwrap();
     assert_eq!(first_move(&delayed), first_move(&immediate) + 1);
 }
 
 #[test]
 fn pls_selector_switches_to_the_bank_member_it_picks() {
-    use gpcmod::closed_loop::OrderSelector;
-    use gpcmod::order_criteria::Criterion;
+    use gpcmod::estimate::order_criteria::Criterion;
+    use gpcmod::sim::OrderSelector;
     let mut c = find("fig6.4-B").unwrap().config;
     c.loops[0].mod_config = None;
     c.loops[0].selector = Some(OrderSelector {
@@ -189,8 +190,8 @@ fn pls_selector_switches_to_the_bank_member_it_picks() {
 
 #[test]
 fn aud_selector_raises_an_under_modelled_order_and_refuses_pls() {
-    use gpcmod::closed_loop::{OrderSelector, SelectorEngine};
-    use gpcmod::order_criteria::Criterion;
+    use gpcmod::estimate::order_criteria::Criterion;
+    use gpcmod::sim::{OrderSelector, SelectorEngine};
     let mut c = find("fig6.4-B").unwrap().config;
     c.loops[0].mod_config = None;
     let sel = OrderSelector {
@@ -246,7 +247,7 @@ fn mod_acceptance_holds_exactly_for_the_documented_scenarios() {
     let mut passing = vec![];
     for s in builtin() {
         let o = simulate(&s.config).unwrap();
-        if gpcmod::scenario::mod_acceptance(&s.config, &o.summary) == Some(true) {
+        if gpcmod::sim::scenario::mod_acceptance(&s.config, &o.summary) == Some(true) {
             passing.push(s.name);
         }
     }
@@ -259,7 +260,7 @@ fn the_least_squares_look_ahead_finds_the_weak_mode_the_cost_function_misses() {
     // mode pair lies 2.5e-3 from a zero pair; after the step transient an
     // order-4 model predicts as well as order 6, so J alone stops at 4.
     let run = |ratio: &str| {
-        let mut s = gpcmod::scenario::find("fig6.2-B").unwrap();
+        let mut s = gpcmod::sim::scenario::find("fig6.2-B").unwrap();
         set(&mut s.config, "mod.lookahead_ratio", ratio).unwrap();
         let o = simulate(&s.config).unwrap();
         assert!(!o.summary.diverged);
@@ -325,7 +326,8 @@ fn telling_mod_the_measurement_noise_keeps_more_scenarios_within_the_acceptance(
                 set(&mut s.config, "mod.noise_std", "1e-4").unwrap();
             }
             let o = simulate(&s.config).unwrap();
-            n += (gpcmod::scenario::mod_acceptance(&s.config, &o.summary) == Some(true)) as usize;
+            n += (gpcmod::sim::scenario::mod_acceptance(&s.config, &o.summary) == Some(true))
+                as usize;
         }
         n
     };

@@ -1,8 +1,8 @@
 //! Shared by the benches: the controller tuning the step benchmarks use.
 
-use gpcmod::adaptive::AdaptiveGpcConfig;
-use gpcmod::gpc::GpcConfig;
-use gpcmod::rls::RlsConfig;
+use gpcmod::control::adaptive::AdaptiveGpcConfig;
+use gpcmod::control::gpc::GpcConfig;
+use gpcmod::estimate::rls::RlsConfig;
 
 /// Flexible-link controller at `order`, N2 = `n2`, Nu = `nu`, λ = 1e-3,
 /// P₀ = 1e3, |u| ≤ 50.

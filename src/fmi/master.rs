@@ -5,16 +5,16 @@
 //!
 //! - [`Algorithm::GaussSeidel`]: per step, each controller reads the plant's
 //!   output, steps, and its `u` goes to the plant before the plant steps —
-//!   the semantics of [`crate::closed_loop::Exchange::Immediate`];
+//!   the semantics of [`crate::sim::Exchange::Immediate`];
 //! - [`Algorithm::Jacobi`]: every FMU steps with the inputs of the last
 //!   exchange, then all values are exchanged (libcosim's fixed-step
 //!   algorithm): the plant sees u one step late, as
-//!   [`crate::closed_loop::Exchange::Delayed`].
+//!   [`crate::sim::Exchange::Delayed`].
 
 use super::ffi::import::{Library, Slave};
 use super::models;
 use super::setup::CosimSetup;
-use crate::closed_loop::{ClosedLoopConfig, Exchange};
+use crate::sim::{ClosedLoopConfig, Exchange};
 
 /// Exchange order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -179,10 +179,7 @@ pub fn run(
 
 /// Largest |difference| of (w, y, u) between a master's samples and the
 /// closed-loop simulator's records, over the samples both have.
-pub fn max_deviation(
-    master: &[Vec<Sample>],
-    records: &[Vec<crate::closed_loop::LoopRecord>],
-) -> f64 {
+pub fn max_deviation(master: &[Vec<Sample>], records: &[Vec<crate::sim::LoopRecord>]) -> f64 {
     let mut worst = 0.0f64;
     for (m, r) in master.iter().zip(records) {
         for (s, rec) in m.iter().zip(r) {

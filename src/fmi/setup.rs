@@ -1,9 +1,9 @@
 //! How a closed-loop scenario maps onto the FMUs: which instances, with which
 //! parameters, connected how. Masters (the Rust one in [`crate::fmi::master`],
 //! the Python ones in `tools/`) build the co-simulation from this, so that
-//! it reproduces [`crate::closed_loop::simulate`] exactly.
+//! it reproduces [`crate::sim::simulate`] exactly.
 
-use crate::closed_loop::{initial_theta, ClosedLoopConfig, PlantSpec};
+use crate::sim::{initial_theta, ClosedLoopConfig, PlantSpec};
 use serde::Serialize;
 
 /// One FMU instance and the parameter values to set before initialisation.

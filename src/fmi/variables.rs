@@ -173,6 +173,42 @@ impl Variable {
         self
     }
 
+    /// The FMU parameter of registry entry `p` (which has an FMU name),
+    /// its start value read from `defaults`: Real, Integer (counts and
+    /// choices) or Boolean, with the range the entry declares for the FMU.
+    ///
+    /// # Panics
+    /// If `p` has no FMU name: a programming error in a model's table.
+    pub fn from_param<T>(p: &crate::params::Param<T>, defaults: &T) -> Self {
+        use crate::params::Kind;
+        let fmu = p.fmu.expect("an FMU parameter");
+        let variability = if fmu.tunable {
+            Variability::Tunable
+        } else {
+            Variability::Fixed
+        };
+        let ty = match p.kind {
+            Kind::Real => VarType::Real,
+            Kind::Count | Kind::Choice(_) | Kind::Preset(_) => VarType::Integer,
+            Kind::Flag => VarType::Boolean,
+        };
+        let range = p.fmu_range_or_own();
+        let bounded = ty != VarType::Boolean;
+        let mut v = Variable {
+            start: (p.get)(defaults),
+            min: (bounded && range.min.is_finite()).then_some(range.min),
+            max: (bounded && range.max.is_finite()).then_some(range.max),
+            allow_infinite: range.infinite,
+            unit: p.unit,
+            description: p.doc.to_string(),
+            ..Variable::new(fmu.name, ty, Causality::Parameter, variability)
+        };
+        if v.unit == Some("") {
+            v.unit = None;
+        }
+        v
+    }
+
     /// Checks a value the master writes: finite (unless allowed), integral
     /// for Integer types, within [min, max], a declared item for enumerations.
     pub fn check(&self, value: f64, enums: &[EnumType]) -> Result<()> {
@@ -370,4 +406,26 @@ impl Values {
     pub fn by_name(&self, spec: &ModelSpec, name: &str) -> f64 {
         self.get(spec.vr(name))
     }
+}
+
+/// `target` with every FMU parameter of `table` set to its value in `values`.
+pub fn apply_params<T>(
+    table: &[crate::params::Param<T>],
+    spec: &ModelSpec,
+    values: &Values,
+    target: &mut T,
+) {
+    for p in table {
+        if let Some(f) = p.fmu {
+            (p.set)(target, values.by_name(spec, f.name));
+        }
+    }
+}
+
+/// The values of every FMU parameter of `table` as `target` has them.
+pub fn params_of<T>(table: &[crate::params::Param<T>], target: &T) -> Vec<(&'static str, f64)> {
+    table
+        .iter()
+        .filter_map(|p| p.fmu.map(|f| (f.name, (p.get)(target))))
+        .collect()
 }

@@ -28,7 +28,7 @@
 
 use super::{check_inputs, Plant};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::ode::Rk4;
+use crate::plant::ode::Rk4;
 use crate::units::{CM, CM3, KGF_PER_CM2, STANDARD_GRAVITY};
 use serde::Serialize;
 

@@ -4,12 +4,19 @@
 //! - [`flexible_link`]: single flexible link, 0–5 cantilever modes (ch. 3, App. B).
 //! - [`hydraulic_arm`]: rigid two-link arm on hydraulic motors (ch. 4), nonlinear.
 //! - [`hydraulic_linear`]: the linearised single-joint model of eqs 4.17–4.21.
+//! - [`arx_twin`]: an ARX model with a replayed disturbance, a logged machine's twin.
+//! - [`cantilever`]: the beam's mode shapes and modal integrals (App. B).
+//! - [`ode`]: the fixed-step Runge–Kutta integrator the hydraulic arm runs on.
+//!
+//! Every plant implements [`Plant`]: inputs held over one sample, outputs at
+//! the sample instants.
 
 pub mod arx_twin;
 pub mod cantilever;
 pub mod flexible_link;
 pub mod hydraulic_arm;
 pub mod hydraulic_linear;
+pub mod ode;
 
 use crate::error::{Error, Result};
 use serde::Serialize;

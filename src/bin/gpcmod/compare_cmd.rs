@@ -3,9 +3,9 @@
 use crate::cli_error::{CliError, Result};
 use crate::sim_cmd;
 use clap::Args;
-use gpcmod::closed_loop::{simulate, OrderSelector};
-use gpcmod::mod_order::ModConfig;
-use gpcmod::order_criteria::Criterion;
+use gpcmod::estimate::order_criteria::Criterion;
+use gpcmod::order::machine::ModConfig;
+use gpcmod::sim::{simulate, OrderSelector};
 use serde::Serialize;
 
 #[derive(Args)]
@@ -59,7 +59,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
                 ModConfig::flexible_link()
             };
             let m = l.mod_config.unwrap_or(preset);
-            use gpcmod::closed_loop::SelectorEngine::{Aud, Bank};
+            use gpcmod::sim::SelectorEngine::{Aud, Bank};
             let criterion = match method {
                 "mod" => None,
                 "pls" => Some((Criterion::Pls, Bank)),

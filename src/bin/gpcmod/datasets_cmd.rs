@@ -3,7 +3,7 @@
 use crate::cli_error::Result;
 use crate::output::Staged;
 use clap::{Args, Subcommand};
-use gpcmod::datasets::{closed_loop_boom, open_loop_trial, TRIALS};
+use gpcmod::study::datasets::{closed_loop_boom, open_loop_trial, TRIALS};
 use std::path::PathBuf;
 
 #[derive(Subcommand)]

@@ -5,12 +5,12 @@ use crate::output::write_atomic;
 use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, ArxPlant};
 use crate::sim_cmd;
 use clap::Args;
-use gpcmod::closed_loop::simulate;
 use gpcmod::fmi::master::Algorithm;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use gpcmod::plant::hydraulic_linear::Link;
 use gpcmod::plant::{open_loop, ParameterSource, Plant};
+use gpcmod::sim::simulate;
 use gpcmod::units::pa_to_kgf_cm2;
 use std::path::PathBuf;
 
@@ -97,7 +97,9 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
 
 /// Open- against closed-loop order study on the simulated 215B-style trials.
 fn open_vs_closed() -> Result<()> {
-    use gpcmod::order_study::{closed_loop_contrast, ContrastTwin, OpenLoopStudy, StudyConfig};
+    use gpcmod::study::order_study::{
+        closed_loop_contrast, ContrastTwin, OpenLoopStudy, StudyConfig,
+    };
     println!("\n== Open loop vs closed loop: J after 2000 samples, orders 1..8, simulated 215B-style boom trials ==");
     println!(
         "  {:5} {:>18} {:>12} {:>22} {:>12}",
@@ -110,9 +112,9 @@ fn open_vs_closed() -> Result<()> {
         ..StudyConfig::default()
     };
     let mut closed = None;
-    for trial in &gpcmod::datasets::TRIALS {
-        let mut study = OpenLoopStudy::new(cfg, Some(gpcmod::datasets::SAMPLES))?;
-        for r in gpcmod::datasets::open_loop_trial(trial)? {
+    for trial in &gpcmod::study::datasets::TRIALS {
+        let mut study = OpenLoopStudy::new(cfg, Some(gpcmod::study::datasets::SAMPLES))?;
+        for r in gpcmod::study::datasets::open_loop_trial(trial)? {
             study.push(r[2], r[1])?;
         }
         let result = study.finish()?;

@@ -6,12 +6,12 @@ use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use crate::sim_cmd;
 use clap::{Args, Subcommand, ValueEnum};
-use gpcmod::closed_loop::simulate;
 use gpcmod::fmi::description::{documentation, model_description};
 use gpcmod::fmi::ffi::import::Library;
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::KINDS;
 use gpcmod::fmi::setup::cosim_setup;
+use gpcmod::sim::simulate;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

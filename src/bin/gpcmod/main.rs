@@ -42,6 +42,8 @@ enum Command {
     /// FMI 2.0 Co-Simulation FMUs: build them, print a scenario's co-simulation set-up, run it through them.
     #[command(subcommand)]
     Fmu(fmu_cmd::FmuCommand),
+    /// Every tunable parameter: --set key, FMU name, unit, range, default, description (Markdown; docs/parameters.md).
+    Params,
     /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
     Replay(replay_cmd::ReplayArgs),
 }
@@ -57,6 +59,10 @@ fn main() -> ExitCode {
         Command::Datasets(cmd) => datasets_cmd::run(cmd),
         Command::Compare(args) => compare_cmd::run(&args),
         Command::Fmu(cmd) => fmu_cmd::run(cmd),
+        Command::Params => {
+            print!("{}", gpcmod::params::markdown());
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

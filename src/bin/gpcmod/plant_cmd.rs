@@ -8,7 +8,7 @@ use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig, ServoValve, ValveModel};
 use gpcmod::plant::hydraulic_linear::{HydraulicLinearParameters, Link};
 use gpcmod::plant::{open_loop, ParameterSource, Plant};
-use gpcmod::signal::Signal;
+use gpcmod::sim::signal::Signal;
 use serde::Serialize;
 use std::path::PathBuf;
 

@@ -87,26 +87,7 @@ pub fn render_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Strin
                     .y_label_formatter(&|v| format!("{v:.0e}"))
                     .draw()
                     .map_err(|e| err(&e))?;
-                for (i, s) in panel.series.iter().enumerate() {
-                    let c = COLORS[i % COLORS.len()];
-                    chart
-                        .draw_series(LineSeries::new(
-                            s.points
-                                .iter()
-                                .filter(|p| p.1 > 0.0 && p.1.is_finite())
-                                .cloned(),
-                            c.stroke_width(1),
-                        ))
-                        .map_err(|e| err(&e))?
-                        .label(s.label.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
-                }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(|e| err(&e))?;
+                draw_curves(&mut chart, panel, |y| y > 0.0 && y.is_finite(), &err)?;
             } else {
                 let mut chart = builder
                     .build_cartesian_2d(x0..x1, y0..y1)
@@ -116,26 +97,42 @@ pub fn render_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Strin
                     .x_desc(panel.x_label)
                     .draw()
                     .map_err(|e| err(&e))?;
-                for (i, s) in panel.series.iter().enumerate() {
-                    let c = COLORS[i % COLORS.len()];
-                    chart
-                        .draw_series(LineSeries::new(
-                            s.points.iter().filter(|p| p.1.is_finite()).cloned(),
-                            c.stroke_width(1),
-                        ))
-                        .map_err(|e| err(&e))?
-                        .label(s.label.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
-                }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(|e| err(&e))?;
+                draw_curves(&mut chart, panel, f64::is_finite, &err)?;
             }
         }
         root.present().map_err(|e| err(&e))?;
     }
     Ok(svg)
+}
+
+/// Draws a panel's curves (the points whose y `keep` accepts) and their legend.
+fn draw_curves<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    keep: fn(f64) -> bool,
+    err: &dyn Fn(&dyn std::fmt::Display) -> CliError,
+) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    for (i, s) in panel.series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                s.points.iter().filter(|p| keep(p.1)).cloned(),
+                c.stroke_width(1),
+            ))
+            .map_err(|e| err(&e))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    Ok(())
 }

@@ -1,5 +1,5 @@
 //! `gpcmod replay`: RLS order studies on logged machine data (thesis
-//! Appendix A, Fig. 5.1). The study itself is `gpcmod::order_study`; this
+//! Appendix A, Fig. 5.1). The study itself is `gpcmod::study::order_study`; this
 //! shell streams the log, checks it and writes the results.
 
 use crate::cli_error::{CliError, Result};
@@ -7,7 +7,7 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Panel, Series};
 use clap::{Args, ValueEnum};
-use gpcmod::order_study::{
+use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
     StudyResult,
 };

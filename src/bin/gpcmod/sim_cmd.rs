@@ -4,22 +4,28 @@ use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use crate::plot::{render_panels, Panel, Series};
 use clap::Args;
-use gpcmod::closed_loop::{simulate, Outcome, Summary};
-use gpcmod::scenario::{self, Expectation, Scenario};
+use gpcmod::sim::scenario::{self, Expectation, Scenario};
+use gpcmod::sim::{simulate, Outcome, Summary};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// The `--set` paths of [`scenario::KEYS`], one line per group.
+/// The `--set` keys of the parameter registry, one line per group.
 fn set_keys_help() -> String {
-    let mut help = String::from(
-        "Parameter paths for --set (estimator.*, gpc.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one):",
-    );
-    let mut group = "";
-    for key in scenario::KEYS {
+    let mut groups: Vec<(&str, Vec<&str>)> = vec![];
+    for key in gpcmod::params::keys() {
         let prefix = key.split('.').next().unwrap_or(key);
-        help.push_str(if prefix == group { " " } else { "\n  " });
-        group = prefix;
-        help.push_str(key);
+        match groups.iter_mut().find(|(g, _)| *g == prefix) {
+            Some((_, keys)) => keys.push(key),
+            None => groups.push((prefix, vec![key])),
+        }
+    }
+    let mut help = String::from(
+        "Parameter keys for --set (estimator.*, gpc.*, mod.*, setpoint.* apply to every loop; estimator2.*, gpc1.* … to one; \
+         `gpcmod params` lists each with its unit, range, default and meaning):",
+    );
+    for (_, keys) in groups {
+        help.push_str("\n  ");
+        help.push_str(&keys.join(" "));
     }
     help
 }
@@ -53,7 +59,7 @@ pub fn configure(name: &str, sets: &[String], duration: Option<f64>) -> Result<S
         let (k, v) = kv
             .split_once('=')
             .ok_or_else(|| CliError(format!("invalid --set `{kv}`: expected key=value")))?;
-        scenario::set(&mut s.config, k.trim(), v.trim())?;
+        gpcmod::params::set(&mut s.config, k.trim(), v.trim())?;
     }
     if let Some(d) = duration {
         s.config.duration = d;
@@ -94,7 +100,7 @@ struct SummaryJson<'a> {
     note: &'a str,
     #[serde(flatten)]
     summary: &'a Summary,
-    config: &'a gpcmod::closed_loop::ClosedLoopConfig,
+    config: &'a gpcmod::sim::ClosedLoopConfig,
 }
 
 /// Whether a run shows the outcome `e`.
@@ -211,7 +217,7 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
 
 fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
     let loops = s.config.loops.len();
-    let col = |i: usize, f: &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64| -> Vec<(f64, f64)> {
+    let col = |i: usize, f: &dyn Fn(&gpcmod::sim::LoopRecord) -> f64| -> Vec<(f64, f64)> {
         o.records
             .iter()
             .filter_map(|r| r.get(i))
@@ -229,8 +235,7 @@ fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
         for (name, f) in [
             (
                 "w",
-                &(|r: &gpcmod::closed_loop::LoopRecord| r.w)
-                    as &dyn Fn(&gpcmod::closed_loop::LoopRecord) -> f64,
+                &(|r: &gpcmod::sim::LoopRecord| r.w) as &dyn Fn(&gpcmod::sim::LoopRecord) -> f64,
             ),
             ("y", &|r| r.y),
             ("u", &|r| r.control.u),

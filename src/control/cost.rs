@@ -18,7 +18,7 @@ impl EstimatorCost {
     /// Adds the prediction error of one sample; `dt` is ΔT \[s\].
     ///
     /// ```
-    /// let mut c = gpcmod::cost::EstimatorCost::default();
+    /// let mut c = gpcmod::control::cost::EstimatorCost::default();
     /// c.push(0.1, 0.01);
     /// c.push(0.2, 0.01);
     /// assert!((c.j - 0.05).abs() < 1e-15 && (c.j_dot - 4.0).abs() < 1e-12);

@@ -26,7 +26,7 @@ impl Rk4 {
     /// Advances `x` by `dt` for ẋ = f(x), `f(x, dx)` writing the derivative.
     ///
     /// ```
-    /// let mut rk = gpcmod::ode::Rk4::new(1);
+    /// let mut rk = gpcmod::plant::ode::Rk4::new(1);
     /// let mut x = [1.0];
     /// for _ in 0..100 { rk.step(&mut x, 0.01, |x, dx| dx[0] = -x[0]); }
     /// assert!((x[0] - (-1.0f64).exp()).abs() < 1e-10);

@@ -13,9 +13,9 @@
 //! P_cl = A_p Δ R + q⁻¹ B_p S. With the estimated model as the plant, P_cl
 //! has the na + 1 GPC poles plus roots at the origin (C = 1).
 
-use crate::diophantine::{a_tilde, recurse};
+use crate::control::diophantine::{a_tilde, recurse};
+use crate::control::gpc::GpcConfig;
 use crate::error::{Error, Result};
-use crate::gpc::GpcConfig;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 use serde::Serialize;
@@ -217,7 +217,7 @@ pub struct NearCancellation {
 /// // (1 − 0.5q⁻¹)(1 − 0.9q⁻¹) over q⁻¹(1 − 0.501q⁻¹): the pole at 0.5 nearly cancels.
 /// let a = [1.0, -1.4, 0.45];
 /// let b = [1.0, -0.501];
-/// let pairs = gpcmod::poles::near_cancellations(&a, &b, 0.01).unwrap();
+/// let pairs = gpcmod::control::poles::near_cancellations(&a, &b, 0.01).unwrap();
 /// assert_eq!(pairs.len(), 1);
 /// assert!((pairs[0].pole.re - 0.5).abs() < 1e-9 && (pairs[0].distance - 0.001).abs() < 1e-9);
 /// ```

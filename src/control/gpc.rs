@@ -2,7 +2,7 @@
 //! eqs 2.6–2.13) on the CARIMA model A y(t) = B u(t−1) + ξ/Δ, C = 1.
 //!
 //! Predictions ŷ = G Δu + f (2.11) for j = N1..N2 come from the Diophantine
-//! recursion of [`crate::diophantine`]; the control increments minimise
+//! recursion of [`crate::control::diophantine`]; the control increments minimise
 //!
 //! ```text
 //! J_gpc = Σ_{j=N1}^{N2} (ŷ(t+j) − w(t+j))² + λ Σ_{k=1}^{Nu} Δu(t+k−1)²      (2.7)
@@ -14,7 +14,7 @@
 //! Nu × Nu system is solved by an in-place Cholesky factorisation on
 //! preallocated buffers, so [`Gpc::compute`] never allocates.
 
-use crate::diophantine::{a_tilde, recurse};
+use crate::control::diophantine::{a_tilde, recurse};
 use crate::error::{Error, Result};
 use serde::Serialize;
 

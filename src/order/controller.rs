@@ -9,9 +9,9 @@
 //! bit for bit.
 //!
 //! ```
-//! use gpcmod::adaptive::AdaptiveGpcConfig;
-//! use gpcmod::mod_gpc::ModGpc;
-//! use gpcmod::mod_order::ModConfig;
+//! use gpcmod::control::adaptive::AdaptiveGpcConfig;
+//! use gpcmod::order::controller::ModGpc;
+//! use gpcmod::order::machine::ModConfig;
 //! let mut c = ModGpc::new(AdaptiveGpcConfig::default(), Some(ModConfig { n_min: 1, ..ModConfig::default() })).unwrap();
 //! let w = vec![1.0; c.controller().config().max_n2()];
 //! let s = c.step(0.0, 0.0, 1.0, &w).unwrap();
@@ -19,10 +19,10 @@
 //! assert!(s.change.is_none());
 //! ```
 
-use crate::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
+use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
-use crate::least_squares::arx_loss;
-use crate::mod_order::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
+use crate::estimate::least_squares::arx_loss;
+use crate::order::machine::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
 /// What one sample did.
@@ -216,7 +216,7 @@ impl ModGpc {
                 let mut a = Vec::with_capacity(est.order() + 1);
                 a.push(1.0);
                 a.extend_from_slice(est.a());
-                let pairs = crate::poles::near_cancellations(
+                let pairs = crate::control::poles::near_cancellations(
                     &a,
                     est.b(),
                     m.config().cancellation_tolerance,

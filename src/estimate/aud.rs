@@ -53,11 +53,11 @@ pub struct Aud {
 impl Aud {
     /// Orders 1..=`n_max`, forgetting λ ∈ (0, 1], initial C = p₀ I.
     pub fn new(n_max: usize, forgetting: f64, p0: f64) -> Result<Self> {
-        if n_max == 0 || n_max > crate::rls::MAX_ORDER {
+        if n_max == 0 || n_max > crate::estimate::rls::MAX_ORDER {
             return Err(Error::invalid(
                 "aud.n_max",
                 n_max,
-                format!("must be 1..={}", crate::rls::MAX_ORDER),
+                format!("must be 1..={}", crate::estimate::rls::MAX_ORDER),
             ));
         }
         if !(forgetting > 0.0 && forgetting <= 1.0) {

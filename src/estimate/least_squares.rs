@@ -2,7 +2,7 @@
 //! the loss V_n = min_θ Σ (y(t) − φ(t)ᵀθ)² (eq. 5.3 with the model of
 //! eq. 5.5, na = nb = n) that an order-n model leaves on those data.
 //!
-//! MOD's look-ahead ([`ModConfig::lookahead_ratio`](crate::mod_order::ModConfig::lookahead_ratio))
+//! MOD's look-ahead ([`ModConfig::lookahead_ratio`](crate::order::machine::ModConfig::lookahead_ratio))
 //! compares V_n with V_{n_max} on the samples the loop has just produced.
 //! RLS cannot stand in for this: started from P₀ its estimate minimises
 //! Σe² + |θ − θ₀|²/P₀, and with P₀ = 1e6 that regularisation alone is
@@ -16,7 +16,7 @@
 //! over-parametrised model) still gives its least loss.
 //!
 //! ```
-//! use gpcmod::least_squares::arx_loss;
+//! use gpcmod::estimate::least_squares::arx_loss;
 //! // y(t) = 0.5 y(t−1) + u(t−1), newest first.
 //! let u: Vec<f64> = (0..40).map(|k| ((k * 7 % 5) as f64) - 2.0).collect();
 //! let mut y = vec![0.0; 40];

@@ -17,7 +17,7 @@
 //! PLS is the estimator cost J of eq. 5.1 for that order.
 
 use crate::error::{Error, Result};
-use crate::rls::{Rls, RlsConfig};
+use crate::estimate::rls::{Rls, RlsConfig};
 use serde::Serialize;
 
 /// The criteria of one order at one time.

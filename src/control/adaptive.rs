@@ -13,10 +13,10 @@
 //! `gpc.n2`; it switches to `n2_final` when the rule fires — a time since the
 //! change, or the tracking error falling below a fraction of the step.
 
-use crate::cost::EstimatorCost;
+use crate::control::cost::EstimatorCost;
+use crate::control::gpc::{Gpc, GpcConfig};
 use crate::error::{positive, Error, Result};
-use crate::gpc::{Gpc, GpcConfig};
-use crate::rls::{Rls, RlsConfig, MAX_ORDER};
+use crate::estimate::rls::{Rls, RlsConfig, MAX_ORDER};
 use serde::Serialize;
 
 /// When the N2 schedule switches from `gpc.n2` to `n2_final`.

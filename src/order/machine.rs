@@ -110,7 +110,7 @@ pub struct ModConfig {
     /// DOM: order removed at an over-modelling change.
     pub dom: usize,
     /// Samples of recent data the new model is re-estimated over when a
-    /// change is executed ([`Rls::refit`](crate::rls::Rls::refit)); 0 is the
+    /// change is executed ([`Rls::refit`](crate::estimate::rls::Rls::refit)); 0 is the
     /// thesis's change: the estimator keeps the shared coefficients and
     /// their covariance, new ones start at zero. Not in the thesis (ours,
     /// `docs/mod.md`); default 100 samples in both presets.
@@ -155,7 +155,7 @@ pub struct ModConfig {
     /// soon as the recent-data buffer holds [`LOOKAHEAD_ROWS_PER_PARAMETER`]
     /// rows per parameter of order n_max, the current order n and n_max are
     /// fitted by least squares over the last `refit_window` samples
-    /// ([`crate::least_squares`], [`ModOrder::lookahead`]): if V_n exceeds
+    /// ([`crate::estimate::least_squares`], [`ModOrder::lookahead`]): if V_n exceeds
     /// the correct-modelling bound max(J_Zm, J_Znl) (on the noise floor) and
     /// V_{n_max} < ratio·V_n, the data the loop has just produced say the
     /// model is too small, and the order goes at once to the first one that
@@ -320,11 +320,11 @@ impl ModConfig {
                 format!("must be 1..=mod.n_max = {}", self.n_max),
             ));
         }
-        if self.n_max > crate::rls::MAX_ORDER {
+        if self.n_max > crate::estimate::rls::MAX_ORDER {
             return Err(Error::invalid(
                 "mod.n_max",
                 self.n_max,
-                format!("must be ≤ {}", crate::rls::MAX_ORDER),
+                format!("must be ≤ {}", crate::estimate::rls::MAX_ORDER),
             ));
         }
         positive("mod.t_c_min", self.t_c_min)?;
@@ -476,7 +476,7 @@ pub struct ModOrder {
     /// Σ of the noise floor over the current epoch.
     noise_j: f64,
     /// J and J̇ of the current epoch.
-    cost: crate::cost::EstimatorCost,
+    cost: crate::control::cost::EstimatorCost,
     /// T_C of the current epoch, once detected.
     t_c: Option<f64>,
     modelling: Modelling,
@@ -563,7 +563,7 @@ impl ModOrder {
     }
 
     /// J and J̇ of the current epoch.
-    pub fn cost(&self) -> crate::cost::EstimatorCost {
+    pub fn cost(&self) -> crate::control::cost::EstimatorCost {
         self.cost
     }
 

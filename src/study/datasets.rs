@@ -11,10 +11,10 @@
 //! are sines of the printed amplitude and period ("frequency of 4 seconds");
 //! the R trials hold uniform random voltages in [−max, max] for 0.1 s each.
 
-use crate::closed_loop::{simulate, LoopRecord};
 use crate::error::Result;
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use crate::plant::Plant;
+use crate::sim::{simulate, LoopRecord};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 
@@ -142,13 +142,13 @@ pub fn open_loop_trial(trial: &Trial) -> Result<Vec<[f64; 3]>> {
 /// hydraulic tuning (scenario fig4.4, loop 1) tracking a ±0.3 rad square wave
 /// of period 5 s, the stick held at 0.05 rad by its own loop, 2000 samples.
 pub fn closed_loop_boom() -> Result<Vec<[f64; 4]>> {
-    let mut s = crate::scenario::find("fig4.4")?;
-    crate::scenario::set(&mut s.config, "setpoint1.amplitude", "0.3")?;
-    crate::scenario::set(&mut s.config, "setpoint1.period", "5")?;
-    crate::scenario::set(&mut s.config, "setpoint2.kind", "step")?;
-    crate::scenario::set(&mut s.config, "setpoint2.amplitude", "0.05")?;
-    crate::scenario::set(&mut s.config, "noise.std", &ANGLE_NOISE.to_string())?;
-    crate::scenario::set(&mut s.config, "noise.seed", "7")?;
+    let mut s = crate::sim::scenario::find("fig4.4")?;
+    crate::params::set(&mut s.config, "setpoint1.amplitude", "0.3")?;
+    crate::params::set(&mut s.config, "setpoint1.period", "5")?;
+    crate::params::set(&mut s.config, "setpoint2.kind", "step")?;
+    crate::params::set(&mut s.config, "setpoint2.amplitude", "0.05")?;
+    crate::params::set(&mut s.config, "noise.std", &ANGLE_NOISE.to_string())?;
+    crate::params::set(&mut s.config, "noise.seed", "7")?;
     s.config.duration = SAMPLES as f64 * s.config.plant.h();
     let scale = s.config.loops[0].input_scale;
     let o = simulate(&s.config)?;

@@ -6,15 +6,15 @@
 //! Per order it reports J (eq. 5.1: the accumulated a-priori prediction
 //! error, i.e. PLS) at sample `at` and at the end, J(t) at up to
 //! `history_points` instants, the final parameters, AIC, BIC/MDL and FPE (see
-//! [`crate::order_criteria`]), and which order each criterion picks.
+//! [`crate::estimate::order_criteria`]), and which order each criterion picks.
 //!
 //! With [`StudyMethod::Aud`] one Niu–Fisher recursion gives every order; J is
 //! then the AUD loss (the a-posteriori residual sum, prior included), and its
-//! order-k parameters lag by n_max − k samples ([`crate::aud`]).
+//! order-k parameters lag by n_max − k samples ([`crate::estimate::aud`]).
 
-use crate::aud::Aud;
 use crate::error::{Error, Result};
-use crate::order_criteria::{best_of, Criteria, Criterion, RlsBank};
+use crate::estimate::aud::Aud;
+use crate::estimate::order_criteria::{best_of, Criteria, Criterion, RlsBank};
 use serde::Serialize;
 
 /// Which estimator runs the study.
@@ -143,7 +143,7 @@ const BLOCK: usize = 1024;
 
 /// Identification of the ARX twin alongside the study.
 struct TwinId {
-    rls: crate::rls::Rls,
+    rls: crate::estimate::rls::Rls,
     /// The last `at` a-priori errors (ring).
     residuals: Vec<f64>,
     head: usize,
@@ -177,7 +177,7 @@ impl OpenLoopStudy {
         let every = expected_samples.map_or(10, |n| (n / cfg.history_points.max(1)).max(1));
         let twin = match cfg.twin_order {
             Some(order) => Some(TwinId {
-                rls: crate::rls::Rls::new(crate::rls::RlsConfig {
+                rls: crate::estimate::rls::Rls::new(crate::estimate::rls::RlsConfig {
                     order,
                     p0: cfg.p0,
                     max_trace: f64::MAX,
@@ -478,19 +478,19 @@ pub fn closed_loop_contrast(
     at: usize,
     open_loop: &StudyResult,
 ) -> Result<ContrastResult> {
-    use crate::closed_loop::{
+    use crate::sim::{
         simulate, ClosedLoopConfig, EstimatorInit, Exchange, LoopSpec, PlantSpec, Setpoint,
     };
     let mut orders = vec![];
     for k in n_min..=n_max {
         let cfg = match twin {
             ContrastTwin::HydraulicBoom => {
-                let mut s = crate::scenario::find("fig4.4")?;
-                crate::scenario::set(&mut s.config, "estimator1.order", &k.to_string())?;
-                crate::scenario::set(&mut s.config, "setpoint1.amplitude", "0.3")?;
-                crate::scenario::set(&mut s.config, "setpoint1.period", "5")?;
-                crate::scenario::set(&mut s.config, "setpoint2.kind", "step")?;
-                crate::scenario::set(&mut s.config, "setpoint2.amplitude", "0.05")?;
+                let mut s = crate::sim::scenario::find("fig4.4")?;
+                crate::params::set(&mut s.config, "estimator1.order", &k.to_string())?;
+                crate::params::set(&mut s.config, "setpoint1.amplitude", "0.3")?;
+                crate::params::set(&mut s.config, "setpoint1.period", "5")?;
+                crate::params::set(&mut s.config, "setpoint2.kind", "step")?;
+                crate::params::set(&mut s.config, "setpoint2.amplitude", "0.05")?;
                 s.config.duration = at as f64 * s.config.plant.h();
                 s.config
             }
@@ -515,16 +515,16 @@ pub fn closed_loop_contrast(
                         },
                     },
                     loops: vec![LoopSpec {
-                        controller: crate::adaptive::AdaptiveGpcConfig {
+                        controller: crate::control::adaptive::AdaptiveGpcConfig {
                             h: model.h,
-                            estimator: crate::rls::RlsConfig {
+                            estimator: crate::estimate::rls::RlsConfig {
                                 order: k,
                                 p0: 1.0,
                                 max_trace: 1e12,
                                 theta0: theta,
                                 ..Default::default()
                             },
-                            gpc: crate::gpc::GpcConfig {
+                            gpc: crate::control::gpc::GpcConfig {
                                 n1: 1,
                                 n2: 15,
                                 nu: 1,

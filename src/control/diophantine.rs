@@ -42,7 +42,7 @@ pub fn a_tilde(a: &[f64], out: &mut [f64]) {
 /// (j, g_{j−1}, F_j, H_j).
 ///
 /// ```
-/// use gpcmod::diophantine::{a_tilde, recurse};
+/// use gpcmod::control::diophantine::{a_tilde, recurse};
 /// // A = 1 − 0.8q⁻¹, B = 0.4: step response 0.4, 0.72, 0.976, 1.1808; F₄ = [3.3616, −2.3616].
 /// let mut at = [0.0; 3];
 /// a_tilde(&[-0.8], &mut at);

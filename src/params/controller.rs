@@ -1,0 +1,202 @@
+//! The controller's parameters: the adaptive GPC (estimator, GPC law,
+//! limits, N2 schedule) and MOD. Table order is `GpcMod.fmu`'s value
+//! reference order (after its inputs and outputs).
+
+use super::{Kind, Param, Range};
+use crate::control::adaptive::{AdaptiveGpcConfig, N2Schedule, N2Switch};
+use crate::order::machine::{ModConfig, MAX_REFIT_WINDOW};
+
+/// Everything one loop's controller is configured by: the adaptive GPC
+/// and MOD. `Default`: [`AdaptiveGpcConfig::default`] and
+/// [`ModConfig::default`] (the `flexible-link` preset).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Tuning {
+    /// Estimator, GPC law, limits, N2 schedule.
+    pub controller: AdaptiveGpcConfig,
+    /// MOD.
+    pub mod_config: ModConfig,
+}
+
+type Target = Tuning;
+
+/// Largest initial order whose θ₀ `GpcMod.fmu` takes (`theta0[1..=2·MAX_ORDER0]`).
+pub const FMU_MAX_ORDER0: usize = 16;
+/// Largest order MOD may reach in `GpcMod.fmu`.
+pub const FMU_MAX_ORDER: usize = 32;
+/// Upper bound of MOD's sample counts that have no tighter one.
+const COUNT_MAX: f64 = 1e6;
+/// The model orders the library accepts.
+const ORDERS: Range = Range::new(1.0, crate::estimate::rls::MAX_ORDER as f64);
+/// GPC's horizons.
+const HORIZON: Range = Range::new(1.0, crate::control::gpc::MAX_HORIZON as f64);
+
+/// The N2 switch rule's number: 1 none, 2 after a time, 3 on the tracking error.
+fn n2_switch(c: &AdaptiveGpcConfig) -> f64 {
+    match c.n2_schedule.map(|s| s.switch) {
+        None => 1.0,
+        Some(N2Switch::AfterTime { .. }) => 2.0,
+        Some(N2Switch::TrackingError { .. }) => 3.0,
+    }
+}
+
+/// The switch rule's value (seconds or fraction); 1 without a schedule.
+fn n2_switch_value(c: &AdaptiveGpcConfig) -> f64 {
+    match c.n2_schedule.map(|s| s.switch) {
+        None => 1.0,
+        Some(N2Switch::AfterTime { seconds }) => seconds,
+        Some(N2Switch::TrackingError { fraction }) => fraction,
+    }
+}
+
+/// Sets the final N2, starting a schedule (0.5 s after each setpoint
+/// change) if there is none; 0 removes the schedule.
+fn set_n2_final(c: &mut AdaptiveGpcConfig, v: f64) {
+    let n2_final = v as usize;
+    let switch = c
+        .n2_schedule
+        .map_or(N2Switch::AfterTime { seconds: 0.5 }, |s| s.switch);
+    c.n2_schedule = (n2_final != 0).then_some(N2Schedule { n2_final, switch });
+}
+
+/// Sets the switch rule by number, keeping N2_final and the rule's value.
+fn set_n2_switch(c: &mut AdaptiveGpcConfig, v: f64) {
+    let value = n2_switch_value(c);
+    let n2_final = c.n2_schedule.map_or(c.gpc.n2, |s| s.n2_final);
+    let switch = match v as i32 {
+        2 => N2Switch::AfterTime { seconds: value },
+        3 => N2Switch::TrackingError { fraction: value },
+        _ => {
+            c.n2_schedule = None;
+            return;
+        }
+    };
+    c.n2_schedule = Some(N2Schedule { n2_final, switch });
+}
+
+/// Sets the switch rule's value (no effect without a schedule).
+fn set_n2_switch_value(c: &mut AdaptiveGpcConfig, v: f64) {
+    if let Some(s) = &mut c.n2_schedule {
+        match &mut s.switch {
+            N2Switch::AfterTime { seconds } => *seconds = v,
+            N2Switch::TrackingError { fraction } => *fraction = v,
+        }
+    }
+}
+
+/// Sets an after-time switch of `v` seconds, keeping (or starting at the
+/// current N2) the final N2.
+fn set_n2_switch_time(c: &mut AdaptiveGpcConfig, v: f64) {
+    let n2_final = c.n2_schedule.map_or(c.gpc.n2, |s| s.n2_final);
+    c.n2_schedule = Some(N2Schedule {
+        n2_final,
+        switch: N2Switch::AfterTime { seconds: v },
+    });
+}
+
+/// Every parameter of the controller and MOD.
+pub static CONTROLLER: &[Param<Tuning>] = &[
+    real!(controller.h).fmu_fixed("h").unit("s").range(Range::new(1e-6, 10.0))
+        .doc("Sample period"),
+    count!(controller.gpc.n1).key("gpc.n1").fmu_tunable("N1").range(HORIZON)
+        .doc("Minimum output horizon N1"),
+    count!(controller.gpc.n2).key("gpc.n2").fmu_tunable("N2").range(HORIZON)
+        .doc("Maximum output horizon N2 (initial N2 of a schedule)"),
+    count!(controller.gpc.nu).key("gpc.nu").fmu_tunable("Nu").range(HORIZON)
+        .doc("Control horizon Nu"),
+    real!(controller.gpc.lambda).key("gpc.lambda").fmu_tunable("lambda").range(Range::NON_NEGATIVE)
+        .doc("Control weighting lambda"),
+    Param::<Target>::new(Kind::Count, |t| t.controller.n2_schedule.map_or(t.controller.gpc.n2, |s| s.n2_final) as f64, |t, v| set_n2_final(&mut t.controller, v))
+        .key("gpc.n2_final").fmu_tunable("N2_final").range(Range::new(0.0, crate::control::gpc::MAX_HORIZON as f64)).fmu_range(HORIZON)
+        .doc("N2 once the switch rule fires (on-line change of N2, thesis 4.3.3); on the command line 0 removes the schedule and another value starts one that switches 0.5 s after each setpoint change"),
+    Param::<Target>::new(Kind::Choice(&["none", "after-time", "tracking-error"]), |t| n2_switch(&t.controller), |t, v| set_n2_switch(&mut t.controller, v))
+        .key("gpc.n2_switch").fmu_tunable("N2_switch")
+        .doc("When N2 switches to N2_final: 1 none, 2 afterTime (N2_switchValue seconds after each setpoint change), 3 trackingError (|w - y| < N2_switchValue x the last setpoint step)"),
+    Param::<Target>::new(Kind::Real, |t| n2_switch_value(&t.controller), |t, v| set_n2_switch_value(&mut t.controller, v))
+        .key("gpc.n2_switch_value").fmu_tunable("N2_switchValue").range(Range::NON_NEGATIVE)
+        .doc("Seconds (afterTime) or fraction of the step in (0, 1) (trackingError)"),
+    Param::<Target>::new(Kind::Real, |t| n2_switch_value(&t.controller), |t, v| set_n2_switch_time(&mut t.controller, v))
+        .key("gpc.n2_switch_time").unit("s").range(Range::NON_NEGATIVE)
+        .doc("Switch N2 to N2_final this many seconds after each setpoint change (starts a schedule at the current N2 if there is none)"),
+    real!(controller.u_min).key("gpc.u_min").fmu_tunable("uMin").range(Range::ANY.or_infinite())
+        .doc("Lower input limit (-INF: none)"),
+    real!(controller.u_max).key("gpc.u_max").fmu_tunable("uMax").range(Range::ANY.or_infinite())
+        .doc("Upper input limit (INF: none)"),
+    real!(controller.du_max).key("gpc.du_max").fmu_tunable("duMax").range(Range::ANY.or_infinite())
+        .doc("Rate limit |du| per sample (INF: none)"),
+    count!(controller.estimator.order).key("estimator.order").fmu_fixed("order0").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER0 as f64))
+        .doc("Initial model order N0 (na = nb)"),
+    count!(mod_config.n_min).key("mod.n_min").fmu_fixed("orderMin").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER as f64))
+        .doc("Smallest order MOD may choose"),
+    count!(mod_config.n_max).key("mod.n_max").fmu_fixed("orderMax").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER as f64))
+        .doc("Largest order MOD may choose"),
+    flag!(mod_config.enabled).key("mod.enabled").fmu_fixed("modEnabled")
+        .doc("Whether MOD changes the order on line"),
+    flag!(mod_config.under_after_t_c).key("mod.under_after_t_c").fmu_tunable("underAfterTC")
+        .doc("Whether J >= J_RU with dJ > max(dJ_Zm, dJ_Znl) at t >= T_C indicates under-modelling"),
+    flag!(mod_config.runaway_guard).key("mod.runaway_guard").fmu_tunable("runawayGuard")
+        .doc("Whether kWait samples with u held at the same limit while |w - y| grows indicate under-modelling"),
+    real!(controller.estimator.forgetting).key("estimator.forgetting").fmu_tunable("forgetting").range(Range::new(1e-6, 1.0))
+        .doc("RLS forgetting factor"),
+    real!(controller.estimator.p0).key("estimator.p0").fmu_fixed("P0").range(Range::NON_NEGATIVE)
+        .doc("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
+    real!(controller.estimator.alpha).key("estimator.alpha").fmu_fixed("alpha").range(Range::NON_NEGATIVE)
+        .doc("RLS gain alpha (eq. 5.8), in (0, deltaT]"),
+    real!(controller.estimator.gamma).key("estimator.gamma").fmu_fixed("gamma").range(Range::NON_NEGATIVE)
+        .doc("RLS normalisation gamma (eq. 5.8)"),
+    real!(controller.estimator.delta_t).key("estimator.delta_t").fmu_fixed("deltaT").range(Range::NON_NEGATIVE)
+        .doc("RLS deltaT (eqs 5.8/5.9)"),
+    real!(controller.estimator.max_trace).key("estimator.max_trace").fmu_fixed("maxTrace").range(Range::NON_NEGATIVE)
+        .doc("Upper bound on tr P (windup guard)"),
+    real!(mod_config.t_c_min).key("mod.t_c_min").fmu_tunable("tCmin").unit("s").range(Range::NON_NEGATIVE)
+        .doc("T_Cmin: earliest change time to zero slope [s]"),
+    real!(mod_config.t_c_max).key("mod.t_c_max").fmu_tunable("tCmax").unit("s").range(Range::NON_NEGATIVE)
+        .doc("T_Cmax: latest change time to zero slope [s]"),
+    real!(mod_config.t_u).key("mod.t_u").fmu_tunable("tU").unit("s").range(Range::NON_NEGATIVE)
+        .doc("T_U: end of the under-modelling window [s]"),
+    real!(mod_config.j_rm).key("mod.j_rm").fmu_tunable("J_Rm").range(Range::NON_NEGATIVE)
+        .doc("J_Rm: max J for correct modelling, t <= T_C"),
+    real!(mod_config.jdot_rm).key("mod.jdot_rm").fmu_tunable("dJ_Rm").range(Range::NON_NEGATIVE)
+        .doc("dJ_Rm: max dJ/dt for correct modelling, t <= T_C"),
+    real!(mod_config.j_zm).key("mod.j_zm").fmu_tunable("J_Zm").range(Range::NON_NEGATIVE)
+        .doc("J_Zm: max J for correct modelling, t >= T_C"),
+    real!(mod_config.jdot_zm).key("mod.jdot_zm").fmu_tunable("dJ_Zm").range(Range::NON_NEGATIVE)
+        .doc("dJ_Zm: max dJ/dt (zero slope) for correct modelling, t >= T_C"),
+    real!(mod_config.j_znl).key("mod.j_znl").fmu_tunable("J_Znl").range(Range::NON_NEGATIVE)
+        .doc("J_Znl: nonlinearity allowance on J_Zm"),
+    real!(mod_config.jdot_znl).key("mod.jdot_znl").fmu_tunable("dJ_Znl").range(Range::NON_NEGATIVE)
+        .doc("dJ_Znl: nonlinearity allowance on dJ_Zm"),
+    real!(mod_config.j_ru).key("mod.j_ru").fmu_tunable("J_RU").range(Range::NON_NEGATIVE)
+        .doc("J_RU: min J for under-modelling, t <= T_U"),
+    real!(mod_config.jdot_ru).key("mod.jdot_ru").fmu_tunable("dJ_RU").range(Range::NON_NEGATIVE)
+        .doc("dJ_RU: min dJ/dt for under-modelling, t <= T_U"),
+    real!(mod_config.j_ro).key("mod.j_ro").fmu_tunable("J_RO").range(Range::NON_NEGATIVE)
+        .doc("J_RO: min J for over-modelling, t <= T_C"),
+    real!(mod_config.jdot_ro).key("mod.jdot_ro").fmu_tunable("dJ_RO").range(Range::NON_NEGATIVE)
+        .doc("dJ_RO: min dJ/dt for over-modelling, t <= T_C"),
+    real!(mod_config.j_zo).key("mod.j_zo").fmu_tunable("J_ZO").range(Range::NON_NEGATIVE)
+        .doc("J_ZO: min J for over-modelling, t >= T_C"),
+    real!(mod_config.jdot_zo).key("mod.jdot_zo").fmu_tunable("dJ_ZO").range(Range::NON_NEGATIVE)
+        .doc("dJ_ZO: min dJ/dt for over-modelling, t >= T_C"),
+    real!(mod_config.cancellation_tolerance).key("mod.cancellation_tolerance").fmu_tunable("cancellationTolerance").range(Range::NON_NEGATIVE)
+        .doc("Pole-zero distance below which the converged model counts as over-parametrised (0: no check)"),
+    real!(mod_config.noise_std).key("mod.noise_std").fmu_tunable("noiseStd").range(Range::NON_NEGATIVE)
+        .doc("Standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)"),
+    real!(mod_config.reference_amplitude).key("mod.reference_amplitude").fmu_tunable("referenceAmplitude").range(Range::NON_NEGATIVE)
+        .doc("Setpoint amplitude the J and dJ thresholds are calibrated for: they are scaled by (max|w| / referenceAmplitude)^2 (0: the thesis's absolute thresholds)"),
+    real!(mod_config.lookahead_ratio).key("mod.lookahead_ratio").fmu_tunable("lookaheadRatio").range(Range::FRACTION)
+        .doc("Least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)"),
+    real!(mod_config.over_saturation_limit).key("mod.over_saturation_limit").fmu_tunable("overSaturationLimit").range(Range::FRACTION)
+        .doc("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)"),
+    count!(mod_config.k_wait).key("mod.k_wait").fmu_tunable("kWait").range(Range::new(1.0, COUNT_MAX))
+        .doc("K_wait: samples an indication must persist"),
+    count!(mod_config.nudt).key("mod.nudt").fmu_tunable("NUDT").range(Range::new(0.0, COUNT_MAX))
+        .doc("NUDT: samples to wait after an increase"),
+    count!(mod_config.nodt).key("mod.nodt").fmu_tunable("NODT").range(Range::new(0.0, COUNT_MAX))
+        .doc("NODT: samples to wait after a decrease"),
+    count!(mod_config.dum).key("mod.dum").fmu_tunable("DUM").range(Range::new(1.0, COUNT_MAX))
+        .doc("DUM: order added at an under-modelling change"),
+    count!(mod_config.dom).key("mod.dom").fmu_tunable("DOM").range(Range::new(1.0, COUNT_MAX))
+        .doc("DOM: order removed at an over-modelling change"),
+    count!(mod_config.refit_window).key("mod.refit_window").fmu_tunable("refitWindow").range(Range::new(0.0, MAX_REFIT_WINDOW as f64))
+        .doc("Samples of recent data the new model is re-estimated over at an order change (0: keep the shared coefficients)"),
+];

@@ -1,0 +1,129 @@
+//! The plants' parameters: the `plant.*` keys of a scenario and the
+//! parameters of `FlexibleLink.fmu` and `HydraulicArm.fmu`. Table order is
+//! each FMU's value reference order (after its inputs and outputs).
+
+use super::{Kind, Param, Range};
+use crate::plant::flexible_link::{FlexibleLinkConfig, MAX_MODES};
+use crate::plant::hydraulic_arm::{HydraulicArmConfig, ServoValve, ValveModel};
+use crate::plant::ParameterSource;
+
+/// The flexible link and the period it is sampled at. `Default`: the
+/// default link at h = 0.01 s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledLink {
+    /// The link.
+    pub link: FlexibleLinkConfig,
+    /// Sample period \[s\].
+    pub h: f64,
+}
+
+impl Default for SampledLink {
+    fn default() -> Self {
+        SampledLink {
+            link: FlexibleLinkConfig::default(),
+            h: 0.01,
+        }
+    }
+}
+
+/// The hydraulic arm and the spool position per unit of its FMU's input.
+/// `Default`: the default arm, input in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmSettings {
+    /// The arm (its `h` is the sample period).
+    pub arm: HydraulicArmConfig,
+    /// Spool position \[m\] per unit of input.
+    pub input_scale: f64,
+}
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        ArmSettings {
+            arm: HydraulicArmConfig::default(),
+            input_scale: 1.0,
+        }
+    }
+}
+
+type Target = SampledLink;
+
+/// The flexible link's parameters.
+pub static FLEXIBLE_LINK: &[Param<SampledLink>] = &[
+    real!(h).key("plant.h").fmu_fixed("h").unit("s").range(Range::new(1e-6, 1.0))
+        .doc("Sample period; every communication step must be a whole multiple of it"),
+    count!(link.modes).key("plant.modes").fmu_fixed("modes").range(Range::new(0.0, MAX_MODES as f64))
+        .doc("Number of vibration modes (plant order 2 + 2*modes)"),
+    Param::<Target>::new(
+        Kind::Choice(&["physics", "thesis"]),
+        |t| if t.link.source == ParameterSource::Thesis { 2.0 } else { 1.0 },
+        |t, v| t.link.source = if v == 2.0 { ParameterSource::Thesis } else { ParameterSource::Physics },
+    )
+    .key("plant.source").fmu_fixed("source")
+    .doc("Where the modal parameters come from: 1 physics (exact, SI), 2 thesis (Table B.1 as printed, misprints included)"),
+    real!(link.damping).key("plant.damping").fmu_fixed("damping").unit("N.m.s/rad").range(Range::NON_NEGATIVE)
+        .doc("Viscous damping on the hub and on each mode"),
+    real!(link.hub_inertia).key("plant.hub_inertia").fmu_fixed("hubInertia").unit("kg.m2").range(Range::NON_NEGATIVE)
+        .doc("Hub and motor inertia added to the beam's (physics source)"),
+];
+
+/// The hydraulic arm's parameters.
+pub static HYDRAULIC_ARM: &[Param<ArmSettings>] = &[
+    real!(ArmSettings; arm.h)
+        .fmu_fixed("h")
+        .unit("s")
+        .range(Range::new(1e-6, 1.0))
+        .doc("Sample period; every communication step must be a whole multiple of it"),
+    count!(ArmSettings; arm.substeps)
+        .key("plant.substeps")
+        .fmu_fixed("substeps")
+        .range(Range::new(1.0, 10000.0))
+        .doc("RK4 sub-steps per sample"),
+    real!(ArmSettings; arm.supply_pressure)
+        .key("plant.supply_pressure")
+        .fmu_fixed("supplyPressure")
+        .unit("Pa")
+        .range(Range::new(1.0, f64::INFINITY))
+        .doc("Supply pressure P_sup (thesis: 65-250 kgf/cm2)"),
+    Param::<ArmSettings>::new(
+        Kind::Flag,
+        |t| (t.arm.valve == ValveModel::Linear) as i32 as f64,
+        |t, v| {
+            t.arm.valve = if v != 0.0 {
+                ValveModel::Linear
+            } else {
+                ValveModel::SquareRoot
+            }
+        },
+    )
+    .key("plant.linear_valve")
+    .fmu_fixed("linearValve")
+    .doc("Linearised valve flow (eqs 4.11/4.12) instead of the square-root law"),
+    Param::<ArmSettings>::new(
+        Kind::Flag,
+        |t| t.arm.servo_valve.is_some() as i32 as f64,
+        |t, v| t.arm.servo_valve = (v != 0.0).then(ServoValve::default),
+    )
+    .key("plant.servo_valve")
+    .fmu_fixed("servoValve")
+    .doc("Second-order servovalve spool dynamics, 20 Hz, damping 0.6 (adds order 2 per joint)"),
+    count!(ArmSettings; arm.delay_steps)
+        .key("plant.delay_steps")
+        .fmu_fixed("delaySteps")
+        .range(Range::new(0.0, 1000.0))
+        .doc("Transport delay of the spool command in samples"),
+    real!(ArmSettings; arm.gravity)
+        .key("plant.gravity")
+        .fmu_fixed("gravity")
+        .unit("m/s2")
+        .range(Range::NON_NEGATIVE)
+        .doc("Gravitational acceleration; 0 turns gravity off"),
+    flag!(ArmSettings; arm.relief_valves)
+        .key("plant.relief_valves")
+        .fmu_fixed("reliefValves")
+        .doc("Relief/anti-cavitation valves keep pressures in [P_res, P_sup]"),
+    real!(ArmSettings; input_scale)
+        .fmu_fixed("inputScale")
+        .unit("m")
+        .range(Range::new(1e-12, 1e12))
+        .doc("Spool position per unit of input (0.01 when a controller works in cm)"),
+];
