@@ -622,11 +622,18 @@ fn the_look_ahead_goes_to_the_first_order_that_explains_the_window_within_dum() 
     assert_eq!(m.modelling(), Modelling::Under);
     assert_eq!(m.state(), ModState::Settling { remaining: 5 });
     assert_eq!(m.proven_order(), 6);
-    // The first adequate order below n + DUM is taken: 4 → 5.
+    // The first adequate order below n + DUM is taken: 4 → 5, when V_5 is
+    // within the bound and 1e-3·V_4 = 7.7e-11 both.
     let v5 = [
-        1.0, 1.0, 1.0, 1.0, 7.7e-8, 1e-10, 1e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 5e-11, 1e-28, 1e-29, 1e-29, 1e-29, 1e-29,
     ];
     assert_eq!(look_ahead_from_4(&v5, 54).1.unwrap().to, 5);
+    // Within the absolute bound but not a ratio better than V_4: a window
+    // small in absolute terms still needs the order that explains it.
+    let v5_small = [
+        1.0, 1.0, 1.0, 1.0, 7.7e-8, 1e-10, 1e-28, 1e-29, 1e-29, 1e-29, 1e-29,
+    ];
+    assert_eq!(look_ahead_from_4(&v5_small, 54).1.unwrap().to, 6);
     // None within DUM: the thesis's step, +DUM, and that much is proven.
     let far = [
         1.0, 1.0, 1.0, 1.0, 7.7e-8, 5e-8, 3e-8, 1e-8, 1e-29, 1e-29, 1e-29,

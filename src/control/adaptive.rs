@@ -15,6 +15,7 @@
 
 use crate::control::cost::EstimatorCost;
 use crate::control::gpc::{Gpc, GpcConfig};
+use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
 use crate::estimate::rls::{Rls, RlsConfig, MAX_ORDER};
 use serde::Serialize;
@@ -62,6 +63,9 @@ pub struct AdaptiveGpcConfig {
     pub u_max: f64,
     /// Rate limit |Δu| ≤ du_max per sample. Default +∞.
     pub du_max: f64,
+    /// Start-up without a model ([`crate::control::probing`]). Default on,
+    /// automatic amplitude.
+    pub probing: ProbingConfig,
 }
 
 impl Default for AdaptiveGpcConfig {
@@ -74,6 +78,7 @@ impl Default for AdaptiveGpcConfig {
             u_min: f64::NEG_INFINITY,
             u_max: f64::INFINITY,
             du_max: f64::INFINITY,
+            probing: ProbingConfig::default(),
         }
     }
 }
@@ -94,6 +99,7 @@ impl AdaptiveGpcConfig {
         if !(self.du_max > 0.0) {
             return Err(Error::invalid("du_max", self.du_max, "must be > 0"));
         }
+        self.probing.validate(self.u_min, self.u_max)?;
         if let Some(s) = self.n2_schedule {
             GpcConfig {
                 n2: s.n2_final,
@@ -151,6 +157,8 @@ pub struct ControlStep {
     pub gpc_cost: f64,
     /// Σ of `gpc_cost` so far (thesis 3.3.5: "GPC cost function" accumulated).
     pub gpc_cost_total: f64,
+    /// Probing or control ([`crate::control::probing`]).
+    pub phase: Phase,
     /// Model order in use.
     pub order: usize,
     /// N2 in use.
@@ -179,6 +187,9 @@ pub struct AdaptiveGpc {
     step_size: f64,
     since_change: f64,
     n2_now: usize,
+    probing: Probing,
+    /// The input level probing holds (the PRBS is added to it).
+    u_hold: f64,
 }
 
 impl AdaptiveGpc {
@@ -193,7 +204,15 @@ impl AdaptiveGpc {
             ..cfg.gpc
         })?;
         gpc.set_config(cfg.gpc)?;
+        let prior = cfg
+            .estimator
+            .theta0
+            .as_ref()
+            .filter(|t| t.iter().any(|v| *v != 0.0));
+        let prior_gain = prior.map_or(0.0, |t| t[n..].iter().sum());
         Ok(AdaptiveGpc {
+            probing: Probing::new(cfg.probing, prior.is_some(), prior_gain),
+            u_hold: 0.0,
             n2_now: cfg.gpc.n2,
             rls,
             gpc,
@@ -240,6 +259,12 @@ impl AdaptiveGpc {
         self.u_prev
     }
 
+    /// The start-up state: the phase, the time to the first informative
+    /// estimate.
+    pub fn probing(&self) -> &Probing {
+        &self.probing
+    }
+
     /// Changes the model order on line (the estimator keeps the shared
     /// coefficients, see [`Rls::resize`]); the regressor is rebuilt from the
     /// controller's own history, so the next prediction uses the true past.
@@ -250,6 +275,7 @@ impl AdaptiveGpc {
         self.rls
             .set_history(&self.y_hist[..order], &self.u_hist[..order]);
         self.cfg.estimator.order = order;
+        self.probing.restart_window();
         Ok(())
     }
 
@@ -265,6 +291,7 @@ impl AdaptiveGpc {
     ) -> Result<()> {
         self.rls.refit(order, y, u, window)?;
         self.cfg.estimator.order = order;
+        self.probing.restart_window();
         Ok(())
     }
 
@@ -274,6 +301,7 @@ impl AdaptiveGpc {
     pub fn replace_estimator(&mut self, rls: Rls) {
         self.cfg.estimator.order = rls.order();
         self.rls = rls;
+        self.probing.restart_window();
     }
 
     /// Changes the tuning between samples: GPC horizons and λ, the N2
@@ -300,6 +328,7 @@ impl AdaptiveGpc {
         };
         self.gpc.set_config(GpcConfig { n2, ..cfg.gpc })?;
         self.rls.retune(cfg.estimator.clone())?;
+        self.probing.set_config(cfg.probing);
         self.n2_now = n2;
         self.cfg = cfg;
         Ok(())
@@ -332,23 +361,40 @@ impl AdaptiveGpc {
         self.y_hist[0] = y;
         self.update_n2(y, w_now)?;
         let n = self.rls.order();
-        let plan = self.gpc.compute(
-            self.rls.a(),
-            self.rls.b(),
-            &self.y_hist[..n + 1],
-            &self.du_hist[..n],
-            w_future,
-        )?;
-        let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
-        let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
-        let du = u - self.u_prev;
+        let was = self.probing.phase();
+        let gain: f64 = self.rls.b().iter().sum();
+        let phase = self.probing.observe(y, est.error, gain, 2 * n);
+        let (u, du, gpc_cost) = if phase == Phase::Control {
+            let plan = self.gpc.compute(
+                self.rls.a(),
+                self.rls.b(),
+                &self.y_hist[..n + 1],
+                &self.du_hist[..n],
+                w_future,
+            )?;
+            let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
+            let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
+            (u, u - self.u_prev, plan.cost)
+        } else {
+            if was == Phase::Control {
+                self.u_hold = self.u_prev;
+            }
+            let a = self
+                .cfg
+                .probing
+                .amplitude_for(self.cfg.u_min, self.cfg.u_max);
+            let target = self.u_hold + self.probing.signal(a);
+            let du = (target - self.u_prev).clamp(-self.cfg.du_max, self.cfg.du_max);
+            let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
+            (u, u - self.u_prev, 0.0)
+        };
         self.rls.push(y, u);
         self.u_hist.rotate_right(1);
         self.u_hist[0] = u;
         self.du_hist.rotate_right(1);
         self.du_hist[0] = du;
         self.u_prev = u;
-        self.gpc_cost_total += plan.cost;
+        self.gpc_cost_total += gpc_cost;
         Ok(ControlStep {
             u,
             du,
@@ -356,10 +402,11 @@ impl AdaptiveGpc {
             error: est.error,
             j: self.cost.j,
             j_dot: self.cost.j_dot,
-            gpc_cost: plan.cost,
+            gpc_cost,
             gpc_cost_total: self.gpc_cost_total,
             order: n,
             n2: self.n2_now,
+            phase,
         })
     }
 
@@ -413,6 +460,8 @@ impl crate::snapshot::Save for AdaptiveGpc {
         w.f64(self.step_size);
         w.f64(self.since_change);
         w.usize(self.n2_now);
+        self.probing.save(w);
+        w.f64(self.u_hold);
     }
 }
 
@@ -432,6 +481,15 @@ impl crate::snapshot::Restore for AdaptiveGpc {
         let n2 = r.usize()?;
         self.gpc.set_config(GpcConfig { n2, ..self.cfg.gpc })?;
         self.n2_now = n2;
+        self.probing.restore(r)?;
+        self.u_hold = r.f64()?;
+        if !self.u_hold.is_finite() {
+            return Err(Error::invalid(
+                "snapshot.controller.u_hold",
+                self.u_hold,
+                "must be finite",
+            ));
+        }
         Ok(())
     }
 }

@@ -6,6 +6,8 @@
 //! - [`adaptive`]: estimator + GPC + input and rate limits + the N2
 //!   schedule — one sample of the adaptive controller;
 //! - [`cost`]: the estimator cost J and its slope J̇ (eqs 5.1, 5.29);
+//! - [`probing`]: start-up without a model — probing until the estimate is
+//!   informative, the hand-over to GPC, the gain guard;
 //! - [`poles`]: the closed-loop poles of the estimated model under the GPC
 //!   law (5.3), and near pole–zero cancellations.
 
@@ -14,3 +16,4 @@ pub mod cost;
 pub mod diophantine;
 pub mod gpc;
 pub mod poles;
+pub mod probing;

@@ -725,8 +725,8 @@ impl ModOrder {
     /// - under-modelling when V_n > V_ok and V_{n_max} < ratio·V_n: the
     ///   largest model MOD may use explains the window `1/ratio` times
     ///   better than the current one;
-    /// - the order needed is the smallest k > n with V_k ≤ max(V_ok,
-    ///   V_{n_max}/ratio); the change goes to min(k, n + DUM) at once (a
+    /// - the order needed is the smallest k > n with V_k ≤
+    ///   max(min(V_ok, ratio·V_n), V_{n_max}/ratio); the change goes to min(k, n + DUM) at once (a
     ///   finding on a window of data, not a run of samples: there is no
     ///   K_wait to run; the thesis's DUM stays the largest step);
     /// - that order is *proven*: no later decrease goes below it (it acts
@@ -752,7 +752,12 @@ impl ModOrder {
         if !(v_n > floor && v_max < c.lookahead_ratio * v_n) {
             return Ok(None);
         }
-        let enough = floor.max(v_max / c.lookahead_ratio);
+        // Within the bound, and a ratio better than the current order: a
+        // window whose loss is tiny in absolute terms (a small step, a
+        // probing signal) still needs the order that explains it.
+        let enough = floor
+            .min(c.lookahead_ratio * v_n)
+            .max(v_max / c.lookahead_ratio);
         let cap = (n + c.dum).min(c.n_max);
         let mut to = cap;
         let mut v_to = None;

@@ -199,4 +199,28 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .doc("DOM: order removed at an over-modelling change"),
     count!(mod_config.refit_window).key("mod.refit_window").fmu_tunable("refitWindow").range(Range::new(0.0, MAX_REFIT_WINDOW as f64))
         .doc("Samples of recent data the new model is re-estimated over at an order change (0: keep the shared coefficients)"),
+    flag!(controller.probing.enabled)
+        .key("probe.enabled")
+        .fmu_fixed("probing")
+        .doc("Whether a loop without a model (theta0 = 0) probes: holds u and adds a PRBS of amplitude probeAmplitude until the estimate is informative, then hands over to GPC"),
+    real!(controller.probing.amplitude)
+        .key("probe.amplitude")
+        .fmu_tunable("probeAmplitude")
+        .range(Range::NON_NEGATIVE)
+        .doc("Amplitude of the probing PRBS in u's units (0: automatic, 10 % of (uMax - uMin)/2 with finite limits, else 1); 2 x amplitude must fit in [uMin, uMax]"),
+    real!(controller.probing.informative_ratio)
+        .key("probe.informative_ratio")
+        .fmu_tunable("informativeRatio")
+        .range(Range::new(0.0, 1.0).open())
+        .doc("The estimate is informative when the a-priori prediction errors over the last 2 x (parameters) samples satisfy sum e^2 <= informativeRatio x sum (dy)^2"),
+    real!(controller.probing.gain_floor)
+        .key("probe.gain_floor")
+        .fmu_tunable("gainFloor")
+        .range(Range::new(0.0, 1.0))
+        .doc("After a hand-over from probing, control hands back to probing when the estimated B(1) falls below gainFloor x its value at the hand-over or changes sign (0: sign only)"),
+    count!(controller.probing.period)
+        .key("probe.period")
+        .fmu_tunable("probePeriod")
+        .range(Range::new(1.0, COUNT_MAX))
+        .doc("Samples each bit of the probing PRBS is held"),
 ];

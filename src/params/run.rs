@@ -180,7 +180,7 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
     match base {
         "plant" => set_plant(&mut cfg.plant, &canonical, key, value),
         "sim" | "noise" => apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value),
-        "estimator" | "gpc" | "setpoint" | "mod" => {
+        "estimator" | "gpc" | "setpoint" | "mod" | "probe" => {
             if let Some(p) = find(LOOP, &canonical) {
                 for i in loops {
                     apply(p, &mut cfg.loops[i], key, value)?;

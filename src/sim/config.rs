@@ -55,6 +55,13 @@ impl Setpoint {
         }
     }
 
+    /// The step height, or the square wave's half peak-to-peak.
+    pub fn amplitude(&self) -> f64 {
+        match *self {
+            Setpoint::Square { amplitude, .. } | Setpoint::Step { amplitude, .. } => amplitude,
+        }
+    }
+
     /// The largest |w| the profile reaches.
     pub fn peak(&self) -> f64 {
         match *self {

@@ -8,6 +8,8 @@
 //! - `selector`: the criterion selectors (PLS, AIC, BIC, FPE over an RLS
 //!   bank or AUD) run inside the loop;
 //! - [`record`]: the per-sample records and the run's summary;
+//! - [`robustness`]: the robustness matrix — every MOD scenario under a cold
+//!   start, delayed exchange, dead time, other amplitudes;
 //! - [`scenario`]: the built-in scenarios, one per thesis figure, and
 //!   MOD's acceptance rule;
 //! - [`signal`]: the test signals of open-loop runs.
@@ -16,6 +18,7 @@
 
 pub mod config;
 pub mod record;
+pub mod robustness;
 pub mod runner;
 pub mod scenario;
 mod selector;

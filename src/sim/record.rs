@@ -32,6 +32,14 @@ pub struct LoopSummary {
     pub max_abs_error: f64,
     /// Largest overshoot past a setpoint step, relative to the step (0 = none).
     pub overshoot: f64,
+    /// Time to track \[s\]: the first instant from which |w − y| stays
+    /// below [`TRACKING_BAND`] × the setpoint's amplitude until the setpoint
+    /// next changes (or the run ends), in the first setpoint segment that
+    /// ends so; `None` if none does.
+    pub time_to_track: Option<f64>,
+    /// Time to the first informative estimate \[s\] (0 with a prior;
+    /// `None` if the loop never left probing; see [`crate::control::probing`]).
+    pub time_to_informative: Option<f64>,
     /// Final model order.
     pub final_order: usize,
     /// Final estimator cost J.
@@ -172,6 +180,8 @@ fn summarise(
                 },
                 max_abs_error,
                 overshoot: overshoot(&series),
+                time_to_track: time_to_track(&series, cfg.loops[i].setpoint.amplitude()),
+                time_to_informative: c.probing().first_informative().map(|k| k as f64 * h),
                 final_order: c.order(),
                 final_j: c.cost().j,
                 gpc_cost_total: c.gpc_cost_total(),
@@ -195,6 +205,28 @@ fn summarise(
         final_order: loops.first().map_or(0, |l| l.final_order),
         loops,
     }
+}
+
+/// The band around the setpoint that counts as tracking: 5 % of the
+/// setpoint's amplitude (the step, or the square wave's half peak-to-peak).
+pub const TRACKING_BAND: f64 = 0.05;
+
+/// See [`LoopSummary::time_to_track`].
+fn time_to_track(series: &[&LoopRecord], amplitude: f64) -> Option<f64> {
+    let band = TRACKING_BAND * amplitude.abs();
+    let mut start = 0;
+    while start < series.len() {
+        let w = series[start].w;
+        let end = start + series[start..].iter().take_while(|r| r.w == w).count();
+        let segment = &series[start..end];
+        let outside = segment.iter().rposition(|r| !((r.w - r.y).abs() < band));
+        match outside {
+            None => return Some(segment[0].t),
+            Some(k) if k + 1 < segment.len() => return Some(segment[k + 1].t),
+            Some(_) => start = end,
+        }
+    }
+    None
 }
 
 /// Largest excursion past the new level after each setpoint step, relative

@@ -10,6 +10,7 @@ mod output;
 mod plant_cmd;
 mod plot;
 mod replay_cmd;
+mod robustness_cmd;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -42,6 +43,8 @@ enum Command {
     /// FMI 2.0 Co-Simulation FMUs: build them, print a scenario's co-simulation set-up, run it through them.
     #[command(subcommand)]
     Fmu(fmu_cmd::FmuCommand),
+    /// Every MOD scenario under each robustness condition (cold start, delayed exchange, dead time, amplitudes): accepted / track / diverged.
+    Robustness(robustness_cmd::RobustnessArgs),
     /// Every tunable parameter: --set key, FMU name, unit, range, default, description (Markdown; docs/parameters.md).
     Params,
     /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Datasets(cmd) => datasets_cmd::run(cmd),
         Command::Compare(args) => compare_cmd::run(&args),
         Command::Fmu(cmd) => fmu_cmd::run(cmd),
+        Command::Robustness(args) => robustness_cmd::run(&args),
         Command::Params => {
             print!("{}", gpcmod::params::markdown());
             Ok(())

@@ -159,6 +159,7 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
                 "gpc_cost_total",
                 "order",
                 "N2",
+                "phase",
             ] {
                 header.push(format!("{c}{}", suffix(i)));
             }
@@ -184,6 +185,7 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
                 }
                 rec.push(c.order.to_string());
                 rec.push(c.n2.to_string());
+                rec.push(c.phase.code().to_string());
             }
             csv.write_record(&rec)?;
         }

@@ -25,6 +25,9 @@ use std::sync::OnceLock;
 
 pub use crate::params::controller::{FMU_MAX_ORDER as MAX_ORDER, FMU_MAX_ORDER0 as MAX_ORDER0};
 
+/// The registry's FMU parameter after which `theta0[…]` is declared.
+const LAST_BEFORE_THETA0: &str = "refitWindow";
+
 /// The table; start values are the library's defaults
 /// ([`AdaptiveGpcConfig::default`], [`ModConfig::default`]).
 pub fn spec() -> &'static ModelSpec {
@@ -44,13 +47,20 @@ pub fn spec() -> &'static ModelSpec {
             disc("modeling", VarType::Integer, "MOD's indication: 0 correct/undecided, 1 under-modelling, 2 over-modelling"),
             disc("orderChanges", VarType::Integer, "Number of order changes MOD executed"),
         ];
-        v.extend(CONTROLLER.iter().filter(|p| p.fmu.is_some()).map(|p| Variable::from_param(p, &defaults)));
+        // theta0 follows the parameters the first version of the FMU had;
+        // those declared after them come after it, so that no value
+        // reference moves.
+        let params: Vec<_> = CONTROLLER.iter().filter(|p| p.fmu.is_some()).collect();
+        let before_theta0 = params.iter().position(|p| p.fmu.is_some_and(|f| f.name == LAST_BEFORE_THETA0)).map_or(params.len(), |i| i + 1);
+        v.extend(params[..before_theta0].iter().map(|p| Variable::from_param(p, &defaults)));
         for i in 1..=2 * MAX_ORDER0 {
             let what = if i <= MAX_ORDER0 { format!("a{i} if order0 = {MAX_ORDER0}") } else { format!("b{} if order0 = {MAX_ORDER0}", i - MAX_ORDER0) };
             v.push(Variable::real_parameter(&format!("theta0[{i}]"), Fixed, 0.0).describe(format!(
                 "Initial estimate: theta0[1..order0] = a1..a_order0, theta0[order0+1..2 order0] = b1..b_order0 ({what})"
             )));
         }
+        v.extend(params[before_theta0..].iter().map(|p| Variable::from_param(p, &defaults)));
+        v.push(disc("phase", VarType::Integer, "Start-up phase: 0 probing (input held plus a PRBS, the estimate not yet informative), 1 control (GPC acts)"));
         ModelSpec::new(
             "GpcMod",
             "Adaptive Generalized Predictive Control (RLS-estimated CARIMA model) with on-line Model Order Determination (MOD): the model order follows the estimator's cost function J and its slope while the loop runs.",
@@ -180,6 +190,7 @@ struct Vrs {
     dj: u32,
     modeling: u32,
     changes: u32,
+    phase: u32,
 }
 
 /// Builds the controller at rest (u = 0).
@@ -196,6 +207,7 @@ pub fn build(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
         dj: s.vr("dJ"),
         modeling: s.vr("modeling"),
         changes: s.vr("orderChanges"),
+        phase: s.vr("phase"),
     };
     let rt = GpcModRuntime {
         w_future: vec![0.0; cfg.max_n2()],
@@ -211,6 +223,10 @@ pub fn build(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
     for o in [vr.yhat, vr.j, vr.dj, vr.modeling, vr.changes] {
         values.set(o, 0.0);
     }
+    values.set(
+        vr.phase,
+        rt.controller.controller().probing().phase().code() as f64,
+    );
     Ok(Box::new(rt))
 }
 
@@ -262,6 +278,7 @@ impl Runtime for GpcModRuntime {
                 },
             );
             values.set(self.vr.changes, self.changes as f64);
+            values.set(self.vr.phase, c.phase.code() as f64);
         }
         Ok(())
     }

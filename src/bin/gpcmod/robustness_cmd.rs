@@ -1,0 +1,139 @@
+//! `gpcmod robustness`: the robustness matrix of the MOD scenarios.
+
+use crate::cli_error::{CliError, Result};
+use crate::output::Staged;
+use clap::Args;
+use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, ConditionResult};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct RobustnessArgs {
+    /// Scenarios, comma-separated (default: every scenario with MOD on).
+    #[arg(long, value_delimiter = ',')]
+    scenarios: Vec<String>,
+    /// Conditions, comma-separated (default: all; see the table for names).
+    #[arg(long, value_delimiter = ',')]
+    conditions: Vec<String>,
+    /// Override a parameter of every scenario before each condition: --set key=value (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print the whole result (counts and every run) as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Also write DIR/robustness.json and DIR/robustness.md.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Threads (default: the machine's); the result does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// The counts as a Markdown table.
+fn table(results: &[ConditionResult]) -> String {
+    let mut s = String::from(
+        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | what |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in results {
+        let seeds = r.accepted.len();
+        let counts = |v: &[usize]| {
+            if seeds == 1 {
+                v[0].to_string()
+            } else {
+                let mean = v.iter().sum::<usize>() as f64 / seeds as f64;
+                format!("{mean:.1} (worst {})", v.iter().min().unwrap_or(&0))
+            }
+        };
+        let mut times: Vec<f64> = r
+            .runs
+            .iter()
+            .flat_map(|run| run.time_to_track.iter().map(|t| t.unwrap_or(f64::INFINITY)))
+            .collect();
+        times.sort_by(f64::total_cmp);
+        let time = if times.is_empty() {
+            "—".to_string()
+        } else {
+            let fmt = |t: f64| {
+                if t.is_finite() {
+                    format!("{t:.2}")
+                } else {
+                    "never".into()
+                }
+            };
+            format!(
+                "{}, {}",
+                fmt(times[times.len() / 2]),
+                fmt(times[times.len() - 1])
+            )
+        };
+        let mut what = r.condition.description.to_string();
+        if let Some(d) = r.condition.min_duration {
+            what.push_str(&format!("; runs ≥ {d} s"));
+        }
+        if r.condition.judge == gpcmod::sim::robustness::Judge::Tracks {
+            what.push_str("; judged on tracking only");
+        }
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {time} | {what} |\n",
+            r.condition.name,
+            r.scenarios * seeds,
+            counts(&r.accepted),
+            counts(&r.track),
+            counts(&r.diverged),
+        ));
+    }
+    s
+}
+
+pub fn run(a: &RobustnessArgs) -> Result<()> {
+    let mut scenarios = mod_scenarios(&a.scenarios)?;
+    for s in &mut scenarios {
+        for kv in &a.sets {
+            let (k, v) = kv
+                .split_once('=')
+                .ok_or_else(|| CliError(format!("--set {kv}: expected key=value")))?;
+            gpcmod::params::set(&mut s.config, k.trim(), v.trim())?;
+        }
+    }
+    let all = conditions();
+    for name in &a.conditions {
+        if !all.iter().any(|c| c.name == name) {
+            let known: Vec<&str> = all.iter().map(|c| c.name).collect();
+            return Err(CliError(format!(
+                "--conditions: unknown condition `{name}`; known: {}",
+                known.join(", ")
+            )));
+        }
+    }
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let mut results = vec![];
+    for c in all
+        .iter()
+        .filter(|c| a.conditions.is_empty() || a.conditions.iter().any(|n| n == c.name))
+    {
+        if !a.json {
+            eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
+        }
+        results.push(run_condition(&scenarios, c, threads)?);
+    }
+    let md = table(&results);
+    if let Some(dir) = &a.out {
+        let mut staged = Staged::default();
+        staged.write(&dir.join("robustness.json"), |w| {
+            serde_json::to_writer_pretty(&mut *w, &results)?;
+            Ok(())
+        })?;
+        staged.write(&dir.join("robustness.md"), |w| {
+            w.write_all(md.as_bytes())
+                .map_err(|e| CliError::io(&dir.join("robustness.md"), e))
+        })?;
+        staged.commit()?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&results)?);
+    } else {
+        print!("{md}");
+    }
+    Ok(())
+}

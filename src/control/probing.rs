@@ -1,0 +1,328 @@
+//! Start-up without a model: probing (persistent excitation) while the
+//! estimate is not informative, and the hand-over to GPC once it is
+//! (Åström & Wittenmark, *Adaptive Control*, the practical issues of
+//! start-up, excitation and safety nets).
+//!
+//! **Phases.** A controller whose estimator starts from a prior (θ₀ given)
+//! starts in [`Phase::Control`]; one that starts from θ₀ = 0 knows nothing,
+//! GPC's law on a zero B̂ gives Δu = 0 for ever, and it starts in
+//! [`Phase::Probing`]: the input is held at its level u_h and a
+//! pseudo-random binary sequence of amplitude a is added, u = u_h ± a
+//! (within the input and rate limits), GPC's Δu is not applied.
+//!
+//! **Informative** (measured, not timed): over the last W samples the
+//! estimator's a-priori prediction errors e explain the output's
+//! increments Δy: Σe² ≤ ε·Σ(Δy)² (ε = `informative_ratio`), with at least
+//! W = 2·(number of parameters) samples probed at the current order and an
+//! estimated B̂(1) = Σb̂ that is not zero. A model that predicts one step
+//! ahead better than "y does not move" by that factor has seen the input's
+//! effect. The hand-over is bumpless: GPC's incremental law continues from
+//! the last applied u. B̂(1)'s sign at the hand-over is the loop's sign.
+//!
+//! **Gain guard.** In control, a B̂(1) whose sign is not the loop's, or
+//! whose magnitude falls below `gain_floor` × its value at the hand-over,
+//! would make GPC's gain huge or of the wrong sign: the controller goes
+//! back to probing (u held at its last value) until the estimate is
+//! informative again.
+
+use crate::error::{Error, Result};
+use serde::Serialize;
+
+/// Probing configuration. `Default`: on, amplitude 0 (automatic), ε = 0.01,
+/// gain floor 0.1, a new PRBS bit every sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ProbingConfig {
+    /// Whether a loop without a model probes (off: it waits for a
+    /// setpoint-driven excitation that GPC on a zero model never makes).
+    pub enabled: bool,
+    /// Amplitude a of the probing signal, in u's units; 0 chooses
+    /// [`AUTO_RANGE_FRACTION`] of the input range when both limits are
+    /// finite, else [`AUTO_AMPLITUDE`].
+    pub amplitude: f64,
+    /// ε of the informativeness test Σe² ≤ ε·Σ(Δy)², in (0, 1).
+    pub informative_ratio: f64,
+    /// Fraction of the hand-over's |B̂(1)| below which control hands back
+    /// to probing, in [0, 1) (0: only a sign change does).
+    pub gain_floor: f64,
+    /// Samples each PRBS bit is held (≥ 1).
+    pub period: usize,
+}
+
+/// Automatic amplitude, as a fraction of (u_max − u_min)/2.
+pub const AUTO_RANGE_FRACTION: f64 = 0.1;
+/// Automatic amplitude without finite input limits (u's units).
+pub const AUTO_AMPLITUDE: f64 = 1.0;
+
+impl Default for ProbingConfig {
+    fn default() -> Self {
+        ProbingConfig {
+            enabled: true,
+            amplitude: 0.0,
+            informative_ratio: 0.01,
+            gain_floor: 0.1,
+            period: 1,
+        }
+    }
+}
+
+impl ProbingConfig {
+    /// Checks every parameter, naming the offending one; `u_min`, `u_max`
+    /// are the input limits the amplitude must fit in.
+    pub fn validate(&self, u_min: f64, u_max: f64) -> Result<()> {
+        if !(self.amplitude >= 0.0 && self.amplitude.is_finite()) {
+            return Err(Error::invalid(
+                "probe.amplitude",
+                self.amplitude,
+                "must be finite and ≥ 0 (0: automatic)",
+            ));
+        }
+        if self.amplitude > 0.0
+            && u_min.is_finite()
+            && u_max.is_finite()
+            && 2.0 * self.amplitude > u_max - u_min
+        {
+            return Err(Error::invalid(
+                "probe.amplitude",
+                self.amplitude,
+                format!("must fit in the input range [{u_min}, {u_max}]: 2a ≤ u_max − u_min"),
+            ));
+        }
+        if !(self.informative_ratio > 0.0 && self.informative_ratio < 1.0) {
+            return Err(Error::invalid(
+                "probe.informative_ratio",
+                self.informative_ratio,
+                "must be in (0, 1)",
+            ));
+        }
+        if !(self.gain_floor >= 0.0 && self.gain_floor < 1.0) {
+            return Err(Error::invalid(
+                "probe.gain_floor",
+                self.gain_floor,
+                "must be in [0, 1)",
+            ));
+        }
+        if self.period == 0 {
+            return Err(Error::invalid("probe.period", self.period, "must be ≥ 1"));
+        }
+        Ok(())
+    }
+
+    /// The amplitude in use for input limits `u_min`, `u_max`.
+    pub fn amplitude_for(&self, u_min: f64, u_max: f64) -> f64 {
+        if self.amplitude > 0.0 {
+            self.amplitude
+        } else if u_min.is_finite() && u_max.is_finite() {
+            AUTO_RANGE_FRACTION * 0.5 * (u_max - u_min)
+        } else {
+            AUTO_AMPLITUDE
+        }
+    }
+}
+
+/// What the controller is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    /// Input held, PRBS added; the estimate is not informative yet.
+    Probing,
+    /// GPC acts.
+    Control,
+}
+
+impl Phase {
+    /// 0 probing, 1 control (the trace column and FMU output).
+    pub fn code(self) -> u8 {
+        match self {
+            Phase::Probing => 0,
+            Phase::Control => 1,
+        }
+    }
+}
+
+/// The probing state of one loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probing {
+    cfg: ProbingConfig,
+    phase: Phase,
+    /// 16-bit Fibonacci LFSR (taps 16, 14, 13, 11): period 65 535.
+    lfsr: u16,
+    /// Samples the current bit has been held.
+    held: usize,
+    /// Σe² and Σ(Δy)² over the current window (exponentially weighted).
+    sum_e2: f64,
+    sum_dy2: f64,
+    /// Samples seen at the current order since probing (re)started.
+    samples: usize,
+    y_prev: Option<f64>,
+    /// B̂(1) at the hand-over (its sign is the loop's).
+    gain_ref: f64,
+    /// Samples since start until the first hand-over.
+    first_informative: Option<u64>,
+    t: u64,
+}
+
+/// The LFSR's start state.
+const LFSR_SEED: u16 = 0xACE1;
+
+impl Probing {
+    /// The probing state of a controller whose estimate starts informative
+    /// (a prior) or not.
+    pub fn new(cfg: ProbingConfig, informative: bool, gain: f64) -> Self {
+        Probing {
+            cfg,
+            phase: if informative || !cfg.enabled {
+                Phase::Control
+            } else {
+                Phase::Probing
+            },
+            lfsr: LFSR_SEED,
+            held: 0,
+            sum_e2: 0.0,
+            sum_dy2: 0.0,
+            samples: 0,
+            y_prev: None,
+            gain_ref: gain,
+            first_informative: informative.then_some(0),
+            t: 0,
+        }
+    }
+
+    /// The phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ProbingConfig {
+        &self.cfg
+    }
+
+    /// Replaces the configuration (between samples).
+    pub fn set_config(&mut self, cfg: ProbingConfig) {
+        self.cfg = cfg;
+    }
+
+    /// Samples from the start to the first informative estimate (0 with a
+    /// prior), if reached.
+    pub fn first_informative(&self) -> Option<u64> {
+        self.first_informative
+    }
+
+    /// Restarts the informativeness window (e.g. at an order change: the
+    /// new model's errors are a new test).
+    pub fn restart_window(&mut self) {
+        self.sum_e2 = 0.0;
+        self.sum_dy2 = 0.0;
+        self.samples = 0;
+    }
+
+    /// Takes one sample — the estimator's a-priori error `error` on the
+    /// measurement `y`, the current B̂(1) `gain` of a model with `params`
+    /// parameters — and decides the phase for this sample's input.
+    pub fn observe(&mut self, y: f64, error: f64, gain: f64, params: usize) -> Phase {
+        self.t += 1;
+        let dy = self.y_prev.map_or(0.0, |p| y - p);
+        self.y_prev = Some(y);
+        if !self.cfg.enabled {
+            self.phase = Phase::Control;
+            return self.phase;
+        }
+        let window = 2 * params.max(1);
+        let keep = 1.0 - 1.0 / window as f64;
+        self.sum_e2 = keep * self.sum_e2 + error * error;
+        self.sum_dy2 = keep * self.sum_dy2 + dy * dy;
+        self.samples += 1;
+        match self.phase {
+            Phase::Probing => {
+                let informative = self.samples >= window
+                    && self.sum_dy2 > 0.0
+                    && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2
+                    && gain != 0.0
+                    && gain.is_finite();
+                if informative {
+                    self.phase = Phase::Control;
+                    self.gain_ref = gain;
+                    self.first_informative.get_or_insert(self.t);
+                }
+            }
+            Phase::Control => {
+                let wrong_sign = gain * self.gain_ref <= 0.0 && self.gain_ref != 0.0;
+                let too_small = gain.abs() < self.cfg.gain_floor * self.gain_ref.abs();
+                if self.first_informative.is_some_and(|t| t > 0) && (wrong_sign || too_small) {
+                    self.phase = Phase::Probing;
+                    self.restart_window();
+                }
+            }
+        }
+        self.phase
+    }
+
+    /// The probing signal's next value, ±amplitude (0 in control).
+    pub fn signal(&mut self, amplitude: f64) -> f64 {
+        if self.phase != Phase::Probing {
+            return 0.0;
+        }
+        if self.held >= self.cfg.period {
+            self.held = 0;
+            let bit = (self.lfsr ^ (self.lfsr >> 2) ^ (self.lfsr >> 3) ^ (self.lfsr >> 5)) & 1;
+            self.lfsr = (self.lfsr >> 1) | (bit << 15);
+        }
+        self.held += 1;
+        if self.lfsr & 1 == 1 {
+            amplitude
+        } else {
+            -amplitude
+        }
+    }
+}
+
+impl crate::snapshot::Save for Probing {
+    fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
+        w.usize(self.phase.code() as usize);
+        w.usize(self.lfsr as usize);
+        w.usize(self.held);
+        w.f64(self.sum_e2);
+        w.f64(self.sum_dy2);
+        w.usize(self.samples);
+        w.opt_f64(self.y_prev);
+        w.f64(self.gain_ref);
+        w.opt_f64(self.first_informative.map(|t| t as f64));
+        w.usize(self.t as usize);
+    }
+}
+
+impl crate::snapshot::Restore for Probing {
+    fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
+        let bad = |what: &str, v: String| {
+            Error::invalid(format!("snapshot.probing.{what}"), v, "out of range")
+        };
+        self.phase = match r.usize()? {
+            0 => Phase::Probing,
+            1 => Phase::Control,
+            p => return Err(bad("phase", p.to_string())),
+        };
+        let lfsr = r.usize()?;
+        self.lfsr = u16::try_from(lfsr)
+            .ok()
+            .filter(|l| *l != 0)
+            .ok_or_else(|| bad("lfsr", lfsr.to_string()))?;
+        self.held = r.usize()?;
+        self.sum_e2 = r.f64()?;
+        self.sum_dy2 = r.f64()?;
+        self.samples = r.usize()?;
+        self.y_prev = r.opt_f64()?;
+        self.gain_ref = r.f64()?;
+        self.first_informative = r.opt_f64()?.map(|t| t as u64);
+        self.t = r.usize()? as u64;
+        for (name, v) in [
+            ("sum_e2", self.sum_e2),
+            ("sum_dy2", self.sum_dy2),
+            ("gain_ref", self.gain_ref),
+        ] {
+            if !v.is_finite() || (name != "gain_ref" && v < 0.0) {
+                return Err(bad(name, v.to_string()));
+            }
+        }
+        Ok(())
+    }
+}

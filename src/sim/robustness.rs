@@ -1,0 +1,346 @@
+//! The robustness matrix: every built-in scenario with MOD on, run under
+//! each of a list of conditions the thesis never tried (a cold start, a
+//! co-simulation master's extra sample of delay, plant dead time, other
+//! setpoint amplitudes), judged by MOD's acceptance rule.
+//!
+//! A condition is a set of `--set` overrides ([`crate::params::set`]) with
+//! the scenarios it applies to and how a run is judged. Conditions with a
+//! random element (noise) run once per seed; the counts are reported per
+//! seed, with their mean and worst.
+//!
+//! **Judging a run.** With [`Judge::Acceptance`] a run is *accepted* when it
+//! does not diverge, every MOD loop ends at an order in [plant order,
+//! plant order + 2] ([`PlantSpec::loop_orders`](crate::sim::PlantSpec::loop_orders)),
+//! and every MOD loop's RMS error over the last 2 s is below 5 % of its
+//! setpoint amplitude (the scenarios' 0.05 for the link's unit square wave
+//! and 0.025 rad for the arm's 0.5 rad step, scaled with the amplitude). A
+//! run *tracks* when it meets the RMS bound without diverging, whatever the
+//! order. With [`Judge::Tracks`] a run is accepted when it tracks (the
+//! order window does not apply: e.g. with unmodelled dead time the plant's
+//! order is not the controller's business).
+
+use crate::error::Result;
+use crate::sim::record::TRACKING_BAND;
+use crate::sim::scenario::{builtin, Scenario};
+use crate::sim::{simulate, PlantSpec};
+use serde::Serialize;
+
+/// How a condition's runs are judged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Judge {
+    /// MOD's acceptance rule: no divergence, final order in [plant, plant + 2], RMS bound.
+    Acceptance,
+    /// Tracking only: no divergence and the RMS bound.
+    Tracks,
+}
+
+/// Which scenarios a condition applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Applies {
+    /// Every MOD scenario.
+    All,
+    /// The MOD scenarios on the hydraulic arm.
+    HydraulicArm,
+}
+
+/// One condition of the matrix.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition {
+    /// Short name (`baseline`, `cold-start`, …).
+    pub name: &'static str,
+    /// One line.
+    pub description: &'static str,
+    /// `--set` overrides applied to the scenario.
+    pub sets: Vec<(&'static str, String)>,
+    /// A run at least this long \[s\] (the scenario's duration if longer).
+    pub min_duration: Option<f64>,
+    /// The scenarios it applies to.
+    pub applies: Applies,
+    /// How runs are judged.
+    pub judge: Judge,
+    /// Seeds to run (`noise.seed`); one run without a seed if empty.
+    pub seeds: Vec<u64>,
+}
+
+impl Condition {
+    fn new(name: &'static str, description: &'static str, sets: &[(&'static str, &str)]) -> Self {
+        Condition {
+            name,
+            description,
+            sets: sets.iter().map(|(k, v)| (*k, v.to_string())).collect(),
+            min_duration: None,
+            applies: Applies::All,
+            judge: Judge::Acceptance,
+            seeds: vec![],
+        }
+    }
+}
+
+/// Duration of the cold-start runs \[s\]: at least this long, so that the
+/// probing phase does not eat into the last 2 s the acceptance judges.
+pub const COLD_START_DURATION: f64 = 10.0;
+
+/// The conditions `gpcmod robustness` runs by default.
+pub fn conditions() -> Vec<Condition> {
+    let cold = |mut c: Condition| {
+        c.min_duration = Some(COLD_START_DURATION);
+        c
+    };
+    let arm = |mut c: Condition| {
+        c.applies = Applies::HydraulicArm;
+        c.judge = Judge::Tracks;
+        c
+    };
+    vec![
+        Condition::new("baseline", "the scenarios as the thesis runs them", &[]),
+        cold(Condition::new(
+            "cold-start",
+            "estimator started from θ₀ = 0 (no plant-family prior)",
+            &[("estimator.init", "zero")],
+        )),
+        Condition::new(
+            "delayed-exchange",
+            "u reaches the plant one sample later (a step-all-then-exchange master)",
+            &[("sim.exchange", "delayed")],
+        ),
+        cold(Condition::new(
+            "cold-start+delayed",
+            "both: θ₀ = 0 and the master's extra sample of delay",
+            &[("estimator.init", "zero"), ("sim.exchange", "delayed")],
+        )),
+        arm(Condition::new(
+            "arm-dead-time-1",
+            "hydraulic arm with 1 sample of transport delay, unknown to the controller",
+            &[("plant.delay_steps", "1")],
+        )),
+        arm(Condition::new(
+            "arm-dead-time-3",
+            "hydraulic arm with 3 samples of transport delay, unknown to the controller",
+            &[("plant.delay_steps", "3")],
+        )),
+        Condition::new(
+            "amplitude-0.1",
+            "every setpoint amplitude 0.1 (rad)",
+            &[("setpoint.amplitude", "0.1")],
+        ),
+        Condition::new(
+            "amplitude-5",
+            "every setpoint amplitude 5 (rad)",
+            &[("setpoint.amplitude", "5")],
+        ),
+    ]
+}
+
+/// One scenario under one condition and seed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Run {
+    /// Scenario name.
+    pub scenario: &'static str,
+    /// `noise.seed`, if the condition has seeds.
+    pub seed: Option<u64>,
+    /// Accepted by the condition's judge.
+    pub accepted: bool,
+    /// Tracks: no divergence, every MOD loop within its RMS bound.
+    pub tracks: bool,
+    /// Diverged.
+    pub diverged: bool,
+    /// Why the run stopped early, if it did.
+    pub stop_reason: Option<String>,
+    /// Simulated duration \[s\].
+    pub duration: f64,
+    /// Per MOD loop: final order.
+    pub final_orders: Vec<usize>,
+    /// Per MOD loop: the plant's order.
+    pub plant_orders: Vec<usize>,
+    /// Per MOD loop: RMS error over the last 2 s.
+    pub rms_last_2s: Vec<f64>,
+    /// Per MOD loop: the RMS bound (5 % of the setpoint amplitude).
+    pub rms_bounds: Vec<f64>,
+    /// Per MOD loop: time to track \[s\] (|w − y| < 5 % of the step, held).
+    pub time_to_track: Vec<Option<f64>>,
+    /// Per MOD loop: time to the first informative estimate \[s\].
+    pub time_to_informative: Vec<Option<f64>>,
+    /// Order changes in all MOD loops.
+    pub order_changes: usize,
+}
+
+/// A condition's runs and counts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionResult {
+    /// The condition.
+    pub condition: Condition,
+    /// Scenarios it applied to.
+    pub scenarios: usize,
+    /// Accepted runs, per seed (one entry without seeds).
+    pub accepted: Vec<usize>,
+    /// Tracking runs, per seed.
+    pub track: Vec<usize>,
+    /// Diverged runs, per seed.
+    pub diverged: Vec<usize>,
+    /// Every run.
+    pub runs: Vec<Run>,
+}
+
+impl ConditionResult {
+    /// Mean accepted count over the seeds.
+    pub fn mean_accepted(&self) -> f64 {
+        self.accepted.iter().sum::<usize>() as f64 / self.accepted.len().max(1) as f64
+    }
+    /// Fewest accepted over the seeds.
+    pub fn worst_accepted(&self) -> usize {
+        self.accepted.iter().copied().min().unwrap_or(0)
+    }
+}
+
+/// The MOD scenarios called `names` (all of them if empty).
+pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
+    let all: Vec<Scenario> = builtin()
+        .into_iter()
+        .filter(|s| {
+            s.config
+                .loops
+                .iter()
+                .any(|l| l.mod_config.is_some_and(|m| m.enabled))
+        })
+        .collect();
+    if names.is_empty() {
+        return Ok(all);
+    }
+    names
+        .iter()
+        .map(|n| {
+            let s = crate::sim::scenario::find(n)?;
+            if s.config
+                .loops
+                .iter()
+                .any(|l| l.mod_config.is_some_and(|m| m.enabled))
+            {
+                Ok(s)
+            } else {
+                Err(crate::Error::invalid("scenarios", n, "has no MOD loop"))
+            }
+        })
+        .collect()
+}
+
+/// Runs `scenario` under `condition` (with `seed`, if given).
+pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) -> Result<Run> {
+    let mut cfg = scenario.config.clone();
+    for (k, v) in &condition.sets {
+        crate::params::set(&mut cfg, k, v)?;
+    }
+    if let Some(seed) = seed {
+        crate::params::set(&mut cfg, "noise.seed", &seed.to_string())?;
+    }
+    if let Some(d) = condition.min_duration {
+        cfg.duration = cfg.duration.max(d);
+    }
+    let o = simulate(&cfg)?;
+    let mod_loops: Vec<usize> = (0..cfg.loops.len())
+        .filter(|&i| cfg.loops[i].mod_config.is_some_and(|m| m.enabled))
+        .collect();
+    let plant = cfg.plant.loop_orders();
+    let pick = |f: &dyn Fn(usize) -> f64| mod_loops.iter().map(|&i| f(i)).collect::<Vec<_>>();
+    let rms = pick(&|i| o.summary.loops[i].rms_error_last_2s);
+    let bounds = pick(&|i| TRACKING_BAND * cfg.loops[i].setpoint.amplitude().abs());
+    let final_orders: Vec<usize> = mod_loops
+        .iter()
+        .map(|&i| o.summary.loops[i].final_order)
+        .collect();
+    let plant_orders: Vec<usize> = mod_loops.iter().map(|&i| plant[i]).collect();
+    let tracks = !o.summary.diverged && rms.iter().zip(&bounds).all(|(r, b)| r <= b);
+    let in_window = final_orders
+        .iter()
+        .zip(&plant_orders)
+        .all(|(n, p)| n >= p && *n <= p + 2);
+    Ok(Run {
+        scenario: scenario.name,
+        seed,
+        accepted: match condition.judge {
+            Judge::Acceptance => tracks && in_window,
+            Judge::Tracks => tracks,
+        },
+        tracks,
+        diverged: o.summary.diverged,
+        stop_reason: o.summary.stop_reason.clone(),
+        duration: cfg.duration,
+        final_orders,
+        plant_orders,
+        rms_last_2s: rms,
+        rms_bounds: bounds,
+        time_to_track: mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].time_to_track)
+            .collect(),
+        time_to_informative: mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].time_to_informative)
+            .collect(),
+        order_changes: mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].order_changes.len())
+            .sum(),
+    })
+}
+
+/// Runs every scenario of `scenarios` that `condition` applies to, on up
+/// to `threads` threads; the result does not depend on the thread count.
+pub fn run_condition(
+    scenarios: &[Scenario],
+    condition: &Condition,
+    threads: usize,
+) -> Result<ConditionResult> {
+    let applicable: Vec<&Scenario> = scenarios
+        .iter()
+        .filter(|s| match condition.applies {
+            Applies::All => true,
+            Applies::HydraulicArm => matches!(s.config.plant, PlantSpec::HydraulicArm { .. }),
+        })
+        .collect();
+    let seeds: Vec<Option<u64>> = if condition.seeds.is_empty() {
+        vec![None]
+    } else {
+        condition.seeds.iter().map(|s| Some(*s)).collect()
+    };
+    let jobs: Vec<(&Scenario, Option<u64>)> = seeds
+        .iter()
+        .flat_map(|seed| applicable.iter().map(move |s| (*s, *seed)))
+        .collect();
+    let threads = threads.clamp(1, jobs.len().max(1));
+    let chunk = jobs.len().div_ceil(threads).max(1);
+    let runs: Vec<Run> = std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .chunks(chunk)
+            .map(|part| {
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|(s, seed)| run_one(s, condition, *seed))
+                        .collect::<Result<Vec<_>>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a scenario run panicked"))
+            .collect::<Result<Vec<Vec<Run>>>>()
+    })?
+    .into_iter()
+    .flatten()
+    .collect();
+    let count = |f: fn(&Run) -> bool| -> Vec<usize> {
+        seeds
+            .iter()
+            .map(|seed| runs.iter().filter(|r| r.seed == *seed && f(r)).count())
+            .collect()
+    };
+    Ok(ConditionResult {
+        condition: condition.clone(),
+        scenarios: applicable.len(),
+        accepted: count(|r| r.accepted),
+        track: count(|r| r.tracks),
+        diverged: count(|r| r.diverged),
+        runs,
+    })
+}
