@@ -1,7 +1,7 @@
 //! The `adaptive` bench's order-6 loop (benches/adaptive.rs, `mod_overhead`)
 //! run for N samples with or without MOD, for counting instructions where
 //! wall-clock benches are too noisy (docs/performance.md):
-//! `valgrind --tool=callgrind target/release/examples/step_cost with|without N`.
+//! `valgrind --tool=callgrind target/release/examples/step_cost with|without N [live] [probe]`.
 #[path = "../benches/common/mod.rs"]
 mod common;
 
@@ -22,6 +22,8 @@ fn main() {
     };
     let n: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(5000);
     let mut cfg = common::controller_config(6, 20, 1);
+    // `probe`: start-up probing's per-sample test on (it is off in the benches' loop at rest).
+    cfg.probing.enabled = args.iter().any(|a| a == "probe");
     if args.get(2).map(String::as_str) == Some("live") {
         let plant = gpcmod::sim::PlantSpec::FlexibleLink {
             link: FlexibleLinkConfig {

@@ -9,8 +9,12 @@
 4. libcosimpy (libcosim's fixed-step algorithm: step all, then exchange,
    i.e. Jacobi) against `gpcmod simulate --exchange delayed`: the
    flexible link with one controller and the hydraulic arm with two.
+5. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
+   hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
+   masters.
 
-Every comparison asserts max |difference| <= 1e-9 on w, y, u.
+Every comparison asserts max |difference| <= 1e-9 on w, y, u; the cold
+start asserts an RMS error over the last 2 s below 5 % of the setpoint.
 """
 
 import argparse
@@ -176,20 +180,17 @@ def fmpy_master(gpcmod, fmus, work, name):
     check(f"{name}: fmpy master vs gpcmod simulate (immediate)", dev)
 
 
-def libcosim_master(gpcmod, fmus, work, name):
+def libcosim_execution(fmus, setup):
+    """A libcosim execution of `setup`'s instances, parameters and connections,
+    with an override manipulator and a last-value observer."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimSlave import CosimLocalSlave
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
-    print(f"libcosimpy master (step all, then exchange), {name}")
-    setup = setup_of(gpcmod, name)
-    rows = native_trace(gpcmod, name, "delayed", work)
-    h = setup["step"]
-    h_ns = int(round(h * 1e9))
-    ex = CosimExecution.from_step_size(step_size=h_ns)
     from fmpy import read_model_description
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_step_size(step_size=int(round(setup["step"] * 1e9)))
     index, vrs, types = {}, {}, {}
     for inst in setup["instances"]:
         path = os.path.abspath(os.path.join(fmus, inst["model"] + ".fmu"))
@@ -212,6 +213,14 @@ def libcosim_master(gpcmod, fmus, work, name):
     ex.add_manipulator(manip)
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
+    return ex, index, vrs, manip, obs
+
+
+def libcosim_master(gpcmod, fmus, work, name):
+    print(f"libcosimpy master (step all, then exchange), {name}")
+    setup = setup_of(gpcmod, name)
+    rows = native_trace(gpcmod, name, "delayed", work)
+    ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
     ctrls = [c["name"] for c in setup["instances"] if c["model"] == "GpcMod"]
     loops = len(ctrls)
     w = [col(rows, "w", i, loops) for i in range(loops)]
@@ -231,6 +240,81 @@ def libcosim_master(gpcmod, fmus, work, name):
     check(f"{name}: libcosim vs gpcmod simulate (delayed)", dev)
 
 
+def link_loop_from_nothing(modes):
+    """GpcMod with nothing but h set, around FlexibleLink with `modes` modes."""
+    return {
+        "step": 0.01,
+        "instances": [
+            {"name": "controller", "model": "GpcMod", "parameters": [["h", 0.01]]},
+            {"name": "plant", "model": "FlexibleLink", "parameters": [["modes", modes]]},
+        ],
+        "connections": [
+            {"from": "controller", "output": "u", "to": "plant", "input": "tau"},
+            {"from": "plant", "output": "y_tip", "to": "controller", "input": "y"},
+        ],
+    }
+
+
+COLD_SECONDS = 20.0
+
+
+def square(t):
+    """The scenarios' setpoint: +1 for 5 s, -1 for 5 s."""
+    return 1.0 if (t / 10.0 + 1e-9) % 1.0 < 0.5 else -1.0
+
+
+def rms_last_2s(w, y, h):
+    n = int(round(2.0 / h))
+    e = np.array(w[-n:]) - np.array(y[-n:])
+    return float(np.sqrt(np.mean(e * e)))
+
+
+def cold_start(fmus, work):
+    """GpcMod from its defaults (theta0 = 0) tracks the flexible link under
+    the fmpy-API master (Gauss-Seidel) and libcosim (Jacobi): RMS error over
+    the last 2 s below 5 % of the unit square wave."""
+    print(f"cold start: GpcMod with only h set around FlexibleLink, square wave, {COLD_SECONDS:.0f} s")
+    for modes in [1, 2]:
+        setup = link_loop_from_nothing(modes)
+        h = setup["step"]
+        steps = int(round(COLD_SECONDS / h))
+        slaves = load_slaves(fmus, setup, os.path.join(work, f"cold-{modes}"))
+        (c, cvr), (p, pvr) = slaves["controller"], slaves["plant"]
+        w, y, phase = [], [], []
+        for k in range(steps):
+            t = k * h
+            yk = p.getReal([pvr["y_tip"]])[0]
+            c.setReal([cvr["w"], cvr["y"]], [square(t), yk])
+            c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            p.setReal([pvr["tau"]], c.getReal([cvr["u"]]))
+            p.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            w.append(square(t))
+            y.append(yk)
+            phase.append(c.getInteger([cvr["phase"]])[0])
+        order = c.getInteger([cvr["order"]])[0]
+        for s, _ in slaves.values():
+            s.terminate()
+            s.freeInstance()
+        rms = rms_last_2s(w, y, h)
+        handover = phase.index(1) * h if 1 in phase else None
+        print(f"  fmpy, {modes} mode(s): probing until {handover} s, final order {order}, RMS error (last 2 s) = {rms:.2e}")
+        if not (rms < 0.05 and np.all(np.isfinite(y))):
+            raise SystemExit(f"cold start, fmpy, {modes} mode(s): RMS {rms:.3e} >= 0.05")
+
+        ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
+        ci, cv = index["controller"], vrs["controller"]
+        w, y = [], []
+        for k in range(steps):
+            manip.slave_real_values(ci, [cv["w"]], [square(k * h)])
+            assert ex.step(), f"libcosim step {k} failed"
+            w.append(square(k * h))
+            y.append(obs.last_real_values(ci, [cv["y"]])[0])
+        rms = rms_last_2s(w, y, h)
+        print(f"  libcosim, {modes} mode(s): RMS error (last 2 s) = {rms:.2e}")
+        if not (rms < 0.05 and np.all(np.isfinite(y))):
+            raise SystemExit(f"cold start, libcosim, {modes} mode(s): RMS {rms:.3e} >= 0.05")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--gpcmod", default="target/release/gpcmod")
@@ -247,6 +331,7 @@ def main():
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
+    cold_start(a.fmus, a.work)
     print("all FMU checks passed")
 
 

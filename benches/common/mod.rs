@@ -23,6 +23,13 @@ pub fn controller_config(order: usize, n2: usize, nu: usize) -> AdaptiveGpcConfi
         },
         u_min: -50.0,
         u_max: 50.0,
+        // The loop runs at rest (θ₀ = 0): measured is GPC's step, not the
+        // start-up probing a cold loop would do (examples/step_cost counts
+        // probing's per-sample test).
+        probing: gpcmod::control::probing::ProbingConfig {
+            enabled: false,
+            ..Default::default()
+        },
         ..Default::default()
     }
 }

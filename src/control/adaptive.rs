@@ -66,7 +66,14 @@ pub struct AdaptiveGpcConfig {
     /// Start-up without a model ([`crate::control::probing`]). Default on,
     /// automatic amplitude.
     pub probing: ProbingConfig,
+    /// Dead time d \[samples\] between u and y (Clarke et al. 1987): the
+    /// estimator's regressor holds u(t−1−d) … and GPC's model is
+    /// B(q⁻¹) = q^{−d}·B̂(q⁻¹). Default 0.
+    pub delay: usize,
 }
+
+/// Largest dead time accepted \[samples\].
+pub const MAX_DELAY: usize = 32;
 
 impl Default for AdaptiveGpcConfig {
     fn default() -> Self {
@@ -79,6 +86,7 @@ impl Default for AdaptiveGpcConfig {
             u_max: f64::INFINITY,
             du_max: f64::INFINITY,
             probing: ProbingConfig::default(),
+            delay: 0,
         }
     }
 }
@@ -100,6 +108,13 @@ impl AdaptiveGpcConfig {
             return Err(Error::invalid("du_max", self.du_max, "must be > 0"));
         }
         self.probing.validate(self.u_min, self.u_max)?;
+        if self.delay > MAX_DELAY {
+            return Err(Error::invalid(
+                "estimator.delay",
+                self.delay,
+                format!("must be ≤ {MAX_DELAY} samples"),
+            ));
+        }
         if let Some(s) = self.n2_schedule {
             GpcConfig {
                 n2: s.n2_final,
@@ -165,8 +180,8 @@ pub struct ControlStep {
     pub n2: usize,
 }
 
-/// Past samples kept for resizing: enough for the largest order.
-const HISTORY: usize = MAX_ORDER + 1;
+/// Past samples kept for resizing: enough for the largest order and delay.
+const HISTORY: usize = MAX_ORDER + MAX_DELAY + 1;
 
 /// RLS + GPC.
 #[derive(Debug, Clone)]
@@ -190,6 +205,10 @@ pub struct AdaptiveGpc {
     probing: Probing,
     /// The input level probing holds (the PRBS is added to it).
     u_hold: f64,
+    /// The dead time in use.
+    delay: usize,
+    /// GPC's B = [0 … 0 (delay), b̂₁ … b̂_n] (preallocated).
+    b_delayed: Vec<f64>,
 }
 
 impl AdaptiveGpc {
@@ -213,6 +232,8 @@ impl AdaptiveGpc {
         Ok(AdaptiveGpc {
             probing: Probing::new(cfg.probing, prior.is_some(), prior_gain),
             u_hold: 0.0,
+            delay: cfg.delay,
+            b_delayed: Vec::with_capacity(MAX_ORDER + MAX_DELAY),
             n2_now: cfg.gpc.n2,
             rls,
             gpc,
@@ -272,9 +293,35 @@ impl AdaptiveGpc {
     pub fn set_order(&mut self, order: usize) -> Result<()> {
         self.rls.resize(order)?;
         // y_hist[0] is y(t) of the last step, already pushed into φ.
+        let d = self.delay;
         self.rls
-            .set_history(&self.y_hist[..order], &self.u_hist[..order]);
+            .set_history(&self.y_hist[..order], &self.u_hist[d..d + order]);
         self.cfg.estimator.order = order;
+        self.probing.restart_window();
+        Ok(())
+    }
+
+    /// The dead time in use \[samples\].
+    pub fn delay(&self) -> usize {
+        self.delay
+    }
+
+    /// Changes the dead time on line: the regressor is rebuilt from the
+    /// controller's own history with the new delay; θ and P are kept (see
+    /// [`set_order_refit`](Self::set_order_refit) to re-estimate). u and Δu
+    /// are untouched: the change is bumpless in the input.
+    pub fn set_delay(&mut self, delay: usize) -> Result<()> {
+        if delay > MAX_DELAY {
+            return Err(Error::invalid(
+                "estimator.delay",
+                delay,
+                format!("must be ≤ {MAX_DELAY}"),
+            ));
+        }
+        self.delay = delay;
+        let n = self.order();
+        self.rls
+            .set_history(&self.y_hist[..n], &self.u_hist[delay..delay + n]);
         self.probing.restart_window();
         Ok(())
     }
@@ -365,11 +412,20 @@ impl AdaptiveGpc {
         let gain: f64 = self.rls.b().iter().sum();
         let phase = self.probing.observe(y, est.error, gain, 2 * n);
         let (u, du, gpc_cost) = if phase == Phase::Control {
+            let d = self.delay;
+            let b: &[f64] = if d == 0 {
+                self.rls.b()
+            } else {
+                self.b_delayed.clear();
+                self.b_delayed.resize(d, 0.0);
+                self.b_delayed.extend_from_slice(self.rls.b());
+                &self.b_delayed
+            };
             let plan = self.gpc.compute(
                 self.rls.a(),
-                self.rls.b(),
+                b,
                 &self.y_hist[..n + 1],
-                &self.du_hist[..n],
+                &self.du_hist[..n + d],
                 w_future,
             )?;
             let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
@@ -388,9 +444,10 @@ impl AdaptiveGpc {
             let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
             (u, u - self.u_prev, 0.0)
         };
-        self.rls.push(y, u);
         self.u_hist.rotate_right(1);
         self.u_hist[0] = u;
+        // The input whose effect the next sample's y shows first: u(t − d).
+        self.rls.push(y, self.u_hist[self.delay]);
         self.du_hist.rotate_right(1);
         self.du_hist[0] = du;
         self.u_prev = u;
@@ -462,6 +519,7 @@ impl crate::snapshot::Save for AdaptiveGpc {
         w.usize(self.n2_now);
         self.probing.save(w);
         w.f64(self.u_hold);
+        w.usize(self.delay);
     }
 }
 
@@ -490,6 +548,15 @@ impl crate::snapshot::Restore for AdaptiveGpc {
                 "must be finite",
             ));
         }
+        let delay = r.usize()?;
+        if delay > MAX_DELAY {
+            return Err(Error::invalid(
+                "snapshot.controller.delay",
+                delay,
+                format!("must be ≤ {MAX_DELAY}"),
+            ));
+        }
+        self.delay = delay;
         Ok(())
     }
 }

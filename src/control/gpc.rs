@@ -18,12 +18,12 @@ use crate::control::diophantine::{a_tilde, recurse};
 use crate::error::{Error, Result};
 use serde::Serialize;
 
-/// GPC design parameters. `Default`: N1 = 1, N2 = 10, Nu = 1, λ = 0.1.
+/// GPC design parameters. `Default`: N1 = 1, N2 = 30, Nu = 1, λ = 0.1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GpcConfig {
     /// Minimum output horizon N1 ≥ 1. Default 1.
     pub n1: usize,
-    /// Maximum output horizon N2 ≥ N1. Default 10.
+    /// Maximum output horizon N2 ≥ N1. Default 30.
     pub n2: usize,
     /// Control horizon 1 ≤ Nu ≤ N2 − N1 + 1. Default 1.
     pub nu: usize,
@@ -35,7 +35,7 @@ impl Default for GpcConfig {
     fn default() -> Self {
         GpcConfig {
             n1: 1,
-            n2: 10,
+            n2: 30,
             nu: 1,
             lambda: 0.1,
         }

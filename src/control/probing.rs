@@ -49,7 +49,7 @@ pub struct ProbingConfig {
 }
 
 /// Automatic amplitude, as a fraction of (u_max − u_min)/2.
-pub const AUTO_RANGE_FRACTION: f64 = 0.1;
+pub const AUTO_RANGE_FRACTION: f64 = 0.05;
 /// Automatic amplitude without finite input limits (u's units).
 pub const AUTO_AMPLITUDE: f64 = 1.0;
 

@@ -40,7 +40,7 @@ use crate::error::{positive, Error, Result};
 use serde::Serialize;
 
 /// Estimator configuration. `Default`: order 2, classical RLS (α = γ = ΔT = 1),
-/// no forgetting, P₀ = 1000, tr P ≤ 1e8, θ₀ = 0.
+/// no forgetting, P₀ = 10⁶ (a vague prior: the data decide within a few samples), tr P ≤ 1e12, θ₀ = 0.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RlsConfig {
     /// Model order n (na = nb = n). Default 2.
@@ -53,9 +53,9 @@ pub struct RlsConfig {
     pub delta_t: f64,
     /// Forgetting factor λ in (0, 1]. Default 1.
     pub forgetting: f64,
-    /// Initial covariance P₀ = p0 · I, also for coefficients added by a resize. Default 1000.
+    /// Initial covariance P₀ = p0 · I, also for coefficients added by a resize. Default 1e6.
     pub p0: f64,
-    /// Upper bound on tr P (windup guard). Default 1e8.
+    /// Upper bound on tr P (windup guard). Default 1e12.
     pub max_trace: f64,
     /// Initial parameters [a₁ … a_n, b₁ … b_n]; `None` = zeros. Default `None`.
     pub theta0: Option<Vec<f64>>,
@@ -69,8 +69,8 @@ impl Default for RlsConfig {
             gamma: 1.0,
             delta_t: 1.0,
             forgetting: 1.0,
-            p0: 1000.0,
-            max_trace: 1e8,
+            p0: 1e6,
+            max_trace: 1e12,
             theta0: None,
         }
     }

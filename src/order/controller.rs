@@ -34,6 +34,9 @@ pub struct ModGpcStep {
     pub change: Option<OrderChange>,
     /// What MOD's guards indicated at this sample (`Undecided` without MOD).
     pub modelling: Modelling,
+    /// The dead-time change the on-line delay estimate made after this
+    /// sample, if any (`from`, `to` are delays in samples).
+    pub delay_change: Option<OrderChange>,
 }
 
 /// Adaptive GPC with optional MOD.
@@ -87,7 +90,7 @@ impl RecentData {
         if m.refit_window == 0 {
             0
         } else {
-            m.refit_window + m.n_max
+            m.refit_window + m.n_max + m.delay_max
         }
     }
 
@@ -131,6 +134,7 @@ impl RecentData {
 impl ModGpc {
     /// A controller at rest. `mod_config` = `None` or disabled keeps the order.
     pub fn new(cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<Self> {
+        check_delays(&cfg, mod_config.as_ref())?;
         let mod_order = mod_config
             .filter(|m| m.enabled)
             .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
@@ -166,6 +170,7 @@ impl ModGpc {
     /// Changes the tuning between samples (see [`AdaptiveGpc::retune`] and
     /// [`ModOrder::set_config`]); nothing changes if either is rejected.
     pub fn retune(&mut self, cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<()> {
+        check_delays(&cfg, mod_config.as_ref())?;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_ref(), mod_config) {
             let mut probe = m.clone();
             probe.set_config(cfg)?;
@@ -186,6 +191,7 @@ impl ModGpc {
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
         let control = self.controller.step(y, w_now, w_future)?;
         let mut change = None;
+        let mut delay_change = None;
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {
             self.recent.push(y, control.u);
@@ -225,9 +231,13 @@ impl ModGpc {
                 change = m.structure(t, pairs.len(), closest);
             }
             if change.is_none() {
-                if let Some(rows) = m.lookahead_due(self.recent.len) {
+                let spare = m.config().delay_max;
+                if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
-                    change = m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, us, k, rows)?.loss))?;
+                    delay_change = search_delay(&mut self.controller, m.config(), t, ys, us, rows)?;
+                    let d = self.controller.delay();
+                    change =
+                        m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss))?;
                 }
             }
             modelling = m.modelling();
@@ -240,7 +250,9 @@ impl ModGpc {
                 let enough = m.config().noise_std == 0.0 || self.recent.len.min(window) >= 4 * c.to;
                 if window > 0 && enough {
                     let (ys, us) = self.recent.newest_first();
-                    self.controller.set_order_refit(c.to, ys, us, window)?;
+                    let d = self.controller.delay();
+                    self.controller
+                        .set_order_refit(c.to, ys, &us[d.min(us.len())..], window)?;
                 } else {
                     self.controller.set_order(c.to)?;
                 }
@@ -252,8 +264,69 @@ impl ModGpc {
             control,
             change,
             modelling,
+            delay_change,
         })
     }
+}
+
+/// A delay search's range must hold the configured delay.
+fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
+    match m {
+        Some(m) if m.delay_max > 0 && m.delay_max < cfg.delay => Err(crate::error::Error::invalid(
+            "mod.delay_max",
+            m.delay_max,
+            format!("must be 0 (no search) or ≥ estimator.delay = {}", cfg.delay),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The on-line delay estimate ([`ModConfig::delay_max`]): the current
+/// order fitted over the last `rows` samples (`ys`, `us` newest first) for
+/// each delay from the configured one to `delay_max`; the best becomes the
+/// controller's when its loss is below `lookahead_ratio` × the current
+/// delay's, and the model is re-estimated over the window with it.
+fn search_delay(
+    controller: &mut AdaptiveGpc,
+    m: &ModConfig,
+    t: f64,
+    ys: &[f64],
+    us: &[f64],
+    rows: usize,
+) -> Result<Option<OrderChange>> {
+    let lowest = controller.config().delay;
+    if m.delay_max <= lowest || m.lookahead_ratio == 0.0 {
+        return Ok(None);
+    }
+    let n = controller.order();
+    let current = controller.delay();
+    let loss = |d: usize| -> Result<f64> { Ok(arx_loss(ys, &us[d..], n, rows)?.loss) };
+    let v_current = loss(current)?;
+    let mut best = (current, v_current);
+    for d in lowest..=m.delay_max {
+        if d != current {
+            let v = loss(d)?;
+            if v < best.1 {
+                best = (d, v);
+            }
+        }
+    }
+    if best.0 == current || !(best.1 < m.lookahead_ratio * v_current) {
+        return Ok(None);
+    }
+    controller.set_delay(best.0)?;
+    if m.refit_window > 0 {
+        controller.set_order_refit(n, ys, &us[best.0..], m.refit_window)?;
+    }
+    Ok(Some(OrderChange {
+        t,
+        from: current,
+        to: best.0,
+        reason: format!(
+            "dead time (least squares over the last {rows} samples at order {n}): V(d = {}) = {:.3e} < {:e}·V(d = {current}) = {v_current:.3e}",
+            best.0, best.1, m.lookahead_ratio
+        ),
+    }))
 }
 
 impl Save for ModGpc {

@@ -174,6 +174,14 @@ pub struct ModConfig {
     /// (the thesis's unit step) for `flexible-link`; 0 for `hydraulic`,
     /// whose J does not scale so.
     pub reference_amplitude: f64,
+    /// Largest dead time \[samples\] the on-line delay estimate may choose
+    /// (ours, `docs/robustness.md`): once per epoch, with the look-ahead,
+    /// the current order is fitted by least squares over the recent window
+    /// for every delay from the estimator's own `delay` to `delay_max`; a
+    /// delay whose loss is below `lookahead_ratio` × the current delay's
+    /// becomes the controller's (bumpless, re-estimated over the window).
+    /// 0 (the default): the delay stays as configured.
+    pub delay_max: usize,
 }
 
 /// The smallest setpoint amplitude, as a fraction of
@@ -247,6 +255,7 @@ impl ModConfig {
             runaway_guard: true,
             lookahead_ratio: 1e-3,
             reference_amplitude: 1.0,
+            delay_max: 0,
         }
     }
 
@@ -394,6 +403,13 @@ impl ModConfig {
                 "mod.over_saturation_limit",
                 self.over_saturation_limit,
                 "must be a fraction in [0, 1] (1 = off)",
+            ));
+        }
+        if self.delay_max > crate::control::adaptive::MAX_DELAY {
+            return Err(Error::invalid(
+                "mod.delay_max",
+                self.delay_max,
+                format!("must be ≤ {}", crate::control::adaptive::MAX_DELAY),
             ));
         }
         if self.refit_window > MAX_REFIT_WINDOW {

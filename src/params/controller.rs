@@ -207,7 +207,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("probe.amplitude")
         .fmu_tunable("probeAmplitude")
         .range(Range::NON_NEGATIVE)
-        .doc("Amplitude of the probing PRBS in u's units (0: automatic, 10 % of (uMax - uMin)/2 with finite limits, else 1); 2 x amplitude must fit in [uMin, uMax]"),
+        .doc("Amplitude of the probing PRBS in u's units (0: automatic, 5 % of (uMax - uMin)/2 with finite limits, else 1); 2 x amplitude must fit in [uMin, uMax]"),
     real!(controller.probing.informative_ratio)
         .key("probe.informative_ratio")
         .fmu_tunable("informativeRatio")
@@ -223,4 +223,14 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_tunable("probePeriod")
         .range(Range::new(1.0, COUNT_MAX))
         .doc("Samples each bit of the probing PRBS is held"),
+    count!(controller.delay)
+        .key("estimator.delay")
+        .fmu_fixed("delay")
+        .range(Range::new(0.0, crate::control::adaptive::MAX_DELAY as f64))
+        .doc("Known dead time d [samples] between u and y: the estimator's regressor holds u(t-1-d), ... and GPC's model is q^-d B(q^-1)"),
+    count!(mod_config.delay_max)
+        .key("mod.delay_max")
+        .fmu_tunable("delayMax")
+        .range(Range::new(0.0, crate::control::adaptive::MAX_DELAY as f64))
+        .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search)"),
 ];

@@ -50,6 +50,10 @@ pub struct LoopSummary {
     pub poles: Vec<Pole>,
     /// Order changes made by MOD, in time order.
     pub order_changes: Vec<OrderChange>,
+    /// Dead-time changes of the on-line delay estimate (`from`, `to` in samples).
+    pub delay_changes: Vec<OrderChange>,
+    /// The dead time in use at the end \[samples\].
+    pub final_delay: usize,
     /// Time of the last MOD order change \[s\], if any.
     pub time_to_last_order_change: Option<f64>,
     /// Wall time of the criterion selector per sample \[µs\] (0 without one).
@@ -92,6 +96,7 @@ pub struct Outcome {
 pub(crate) struct Recorder {
     records: Vec<Vec<LoopRecord>>,
     changes: Vec<Vec<OrderChange>>,
+    delay_changes: Vec<Vec<OrderChange>>,
     selector_time: Vec<std::time::Duration>,
 }
 
@@ -101,6 +106,7 @@ impl Recorder {
         Recorder {
             records: Vec::with_capacity(steps),
             changes: vec![vec![]; loops],
+            delay_changes: vec![vec![]; loops],
             selector_time: vec![std::time::Duration::ZERO; loops],
         }
     }
@@ -113,6 +119,11 @@ impl Recorder {
     /// An order change of loop `index`.
     pub fn order_change(&mut self, index: usize, change: OrderChange) {
         self.changes[index].push(change);
+    }
+
+    /// A dead-time change of loop `index`.
+    pub fn delay_change(&mut self, index: usize, change: OrderChange) {
+        self.delay_changes[index].push(change);
     }
 
     /// Wall time loop `index`'s selector took at one sample.
@@ -144,6 +155,9 @@ impl Recorder {
             } else {
                 st.as_secs_f64() * 1e6 / records.len() as f64
             };
+        }
+        for (l, d) in summary.loops.iter_mut().zip(self.delay_changes) {
+            l.delay_changes = d;
         }
         summary.stop_reason = stop_reason;
         Outcome { records, summary }
@@ -187,6 +201,8 @@ fn summarise(
                 gpc_cost_total: c.gpc_cost_total(),
                 poles,
                 order_changes: vec![],
+                delay_changes: vec![],
+                final_delay: c.delay(),
                 time_to_last_order_change: None,
                 selector_us_per_step: 0.0,
             }

@@ -103,6 +103,9 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
             if let Some(change) = sample.change {
                 recorder.order_change(i, change);
             }
+            if let Some(change) = sample.delay_change {
+                recorder.delay_change(i, change);
+            }
             u_next[i] = step.u * l.input_scale;
             if let Some(selector) = selectors[i].as_mut() {
                 let t0 = std::time::Instant::now();

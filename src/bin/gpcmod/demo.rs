@@ -25,6 +25,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     plants(args)?;
     closed_loop(args)?;
     mod_headline(args)?;
+    cold_start(args)?;
     fmus(args)?;
     open_vs_closed()
 }
@@ -92,6 +93,44 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
     println!("  The same case with the comparison methods (gpcmod compare fig6.4-B):");
     crate::compare_cmd::print_table("fig6.4-B", "mod,pls,aic,bic,fpe,aud")?;
     println!("  (MOD's status and its open problems: docs/mod.md)");
+    Ok(())
+}
+
+/// The 2-mode link from θ₀ = 0: probing, the hand-over, MOD, tracking.
+fn cold_start(args: &DemoArgs) -> Result<()> {
+    println!("\n== Cold start: 2-mode link, MOD from order 2, estimator started from θ₀ = 0 (no model) ==");
+    let sets = ["estimator.init=zero".to_string()];
+    let s = sim_cmd::configure("fig6.2-B", &sets, None)?;
+    let o = simulate(&s.config)?;
+    sim_cmd::write_outputs(&s, &o, &args.out.join("cold-start"))?;
+    let l = &o.summary.loops[0];
+    let handover = o
+        .records
+        .iter()
+        .position(|r| r[0].control.phase == gpcmod::control::probing::Phase::Control);
+    let probe_u = o.records[..handover.unwrap_or(0)]
+        .iter()
+        .map(|r| r[0].control.u.abs())
+        .fold(0.0, f64::max);
+    let changes: Vec<String> = l
+        .order_changes
+        .iter()
+        .map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t))
+        .collect();
+    let secs = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{t:.2} s"));
+    println!(
+        "  probing (PRBS, |u| ≤ {probe_u:.2} N·m) until the estimate is informative at {}; GPC from then on",
+        secs(l.time_to_informative)
+    );
+    println!(
+        "  MOD: {}; final order {}, tracks (|w − y| < 5 %) from {}, RMS error (last 2 s) {:.1e}, diverged {}",
+        if changes.is_empty() { "no change".to_string() } else { changes.join(", ") },
+        l.final_order,
+        secs(l.time_to_track),
+        l.rms_error_last_2s,
+        o.summary.diverged
+    );
+    println!("  (every MOD scenario under a cold start, delayed exchange, dead time: gpcmod robustness; docs/robustness.md)");
     Ok(())
 }
 

@@ -263,6 +263,12 @@ impl Runtime for GpcModRuntime {
                     c.t, c.from, c.to, c.reason
                 ));
             }
+            if let Some(c) = &s.delay_change {
+                events.push(format!(
+                    "t = {:.6} s: dead time {} → {} samples ({})",
+                    c.t, c.from, c.to, c.reason
+                ));
+            }
             let c = s.control;
             values.set(self.vr.u, c.u);
             values.set(self.vr.order, c.order as f64);

@@ -1,0 +1,136 @@
+//! Start-up without a model (probing, hand-over, gain guard), the known
+//! dead time, and the robustness matrix's counts.
+
+use gpcmod::control::probing::Phase;
+use gpcmod::params::set;
+use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition};
+use gpcmod::sim::scenario::find;
+use gpcmod::sim::simulate;
+
+fn run(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::Outcome {
+    let mut s = find(name).unwrap().config;
+    for (k, v) in sets {
+        set(&mut s, k, v).unwrap();
+    }
+    simulate(&s).unwrap()
+}
+
+#[test]
+fn a_cold_started_link_probes_hands_over_and_tracks() {
+    let o = run("fig6.2-B", &[("estimator.init", "zero")]);
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged);
+    let informative = l.time_to_informative.expect("hands over");
+    assert!(informative > 0.0 && informative < 2.0, "{informative}");
+    let track = l.time_to_track.expect("tracks");
+    assert!(track <= 3.0, "time to track {track}");
+    assert!(l.rms_error_last_2s < 0.05);
+    // Probing first, then control for the rest of the run.
+    let phases: Vec<Phase> = o.records.iter().map(|r| r[0].control.phase).collect();
+    let k = phases.iter().position(|p| *p == Phase::Control).unwrap();
+    assert!(k > 0 && phases[..k].iter().all(|p| *p == Phase::Probing));
+    assert!(phases[k..].iter().all(|p| *p == Phase::Control));
+    // The probing input is the held level ± the automatic amplitude (1 without limits).
+    assert!(o.records[..k]
+        .iter()
+        .all(|r| (r[0].control.u.abs() - 1.0).abs() < 1e-12));
+    // The hand-over is bumpless: GPC's first move starts from the last probing input.
+    let first = &o.records[k][0].control;
+    assert_eq!(first.u - first.du, o.records[k - 1][0].control.u);
+}
+
+#[test]
+fn a_loop_with_a_prior_never_probes() {
+    let o = run("fig3.2", &[]);
+    assert!(o
+        .records
+        .iter()
+        .all(|r| r[0].control.phase == Phase::Control));
+    assert_eq!(o.summary.loops[0].time_to_informative, Some(0.0));
+}
+
+#[test]
+fn without_probing_a_cold_loop_never_moves() {
+    let o = run(
+        "fig6.2-B",
+        &[("estimator.init", "zero"), ("probe.enabled", "false")],
+    );
+    assert!(o.records.iter().all(|r| r[0].control.u == 0.0));
+    assert!(o.summary.loops[0].time_to_track.is_none());
+}
+
+#[test]
+fn probing_respects_the_input_and_rate_limits() {
+    let o = run(
+        "fig6.18-C",
+        &[("estimator.init", "zero"), ("gpc.du_max", "0.02")],
+    );
+    for row in &o.records {
+        for r in row {
+            assert!(r.control.u.abs() <= 0.5 + 1e-12, "u = {}", r.control.u);
+            assert!(r.control.du.abs() <= 0.02 + 1e-12, "du = {}", r.control.du);
+        }
+    }
+}
+
+#[test]
+fn a_known_dead_time_keeps_the_arm_from_diverging() {
+    let told = run(
+        "fig4.4",
+        &[("plant.delay_steps", "3"), ("estimator.delay", "3")],
+    );
+    assert!(!told.summary.diverged, "{:?}", told.summary.stop_reason);
+    let untold = run("fig4.4", &[("plant.delay_steps", "3")]);
+    assert!(untold.summary.diverged);
+}
+
+#[test]
+fn bad_start_up_and_delay_parameters_are_refused_by_name() {
+    let mut c = find("fig6.18-C").unwrap().config;
+    for (key, value, needle) in [
+        ("probe.amplitude", "-1", "probe.amplitude"),
+        ("probe.informative_ratio", "0", "probe.informative_ratio"),
+        ("probe.period", "0", "probe.period"),
+        ("estimator.delay", "33", "estimator.delay"),
+    ] {
+        let err = set(&mut c, key, value).unwrap_err().to_string();
+        assert!(err.contains(needle), "{key}={value}: {err}");
+    }
+    // Beyond the input range (±0.5): refused when the run starts.
+    let mut c = find("fig6.18-C").unwrap().config;
+    set(&mut c, "probe.amplitude", "0.6").unwrap();
+    let err = simulate(&c).unwrap_err().to_string();
+    assert!(err.contains("probe.amplitude"), "{err}");
+    let mut c = find("fig6.18-C").unwrap().config;
+    set(&mut c, "estimator.delay", "3").unwrap();
+    set(&mut c, "mod.delay_max", "2").unwrap();
+    let err = simulate(&c).unwrap_err().to_string();
+    assert!(err.contains("mod.delay_max"), "{err}");
+}
+
+/// The matrix's current counts (docs/robustness.md): baseline unchanged,
+/// the cold start tracking everywhere.
+#[test]
+fn robustness_counts() {
+    let scenarios = mod_scenarios(&[]).unwrap();
+    assert_eq!(scenarios.len(), 20);
+    let all = conditions();
+    let get = |name: &str| {
+        let c = all.iter().find(|c| c.name == name).unwrap();
+        run_condition(&scenarios, c, 2).unwrap()
+    };
+    let baseline = get("baseline");
+    assert_eq!((baseline.accepted[0], baseline.diverged[0]), (20, 0));
+    let cold = get("cold-start");
+    assert_eq!((cold.track[0], cold.diverged[0]), (20, 0));
+    assert!(cold.accepted[0] >= 16, "{:?}", cold.accepted);
+    let cold_delayed = get("cold-start+delayed");
+    assert!(
+        cold_delayed.accepted[0] >= 16,
+        "{:?}",
+        cold_delayed.accepted
+    );
+    // The result does not depend on the thread count.
+    let c = all.iter().find(|c| c.name == "cold-start").unwrap();
+    assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);
+}
