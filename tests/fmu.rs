@@ -1,63 +1,16 @@
 //! The FMUs driven through the C ABI, as a master drives them: the shared
 //! library is loaded with libloading (`gpcmod::fmi::ffi::import`).
 
-use gpcmod::fmi::ffi::import::{Library, Slave, FUNCTION_NAMES};
+use gpcmod::fmi::ffi::import::{Slave, FUNCTION_NAMES};
 use gpcmod::fmi::master::{self, Algorithm};
-use gpcmod::fmi::models::{self, gpc_mod, KINDS};
+use gpcmod::fmi::models::{gpc_mod, KINDS};
 use gpcmod::fmi::setup::cosim_setup;
 use gpcmod::sim::scenario;
 use gpcmod::sim::simulate;
-use std::sync::OnceLock;
 
-const OK: i32 = 0;
-const DISCARD: i32 = 2;
-const ERROR: i32 = 3;
+mod fmu_common;
 
-fn lib() -> &'static Library {
-    static LIB: OnceLock<Library> = OnceLock::new();
-    LIB.get_or_init(|| {
-        let path = master::find_fresh_library().unwrap_or_else(|e| panic!("{e}"));
-        Library::load(&path).expect("all FMI functions resolve")
-    })
-}
-
-fn guid(model: &str) -> String {
-    (models::by_identifier(model).unwrap().spec)().guid.clone()
-}
-
-fn vr(model: &str, name: &str) -> u32 {
-    (models::by_identifier(model).unwrap().spec)().vr(name)
-}
-
-fn initialised<'a>(
-    model: &str,
-    name: &str,
-    reals: &[(&str, f64)],
-    ints: &[(&str, i32)],
-) -> Slave<'a> {
-    let mut s = lib()
-        .instantiate(name, &guid(model), Some("file:///tmp/gpcmod%20res/"), false)
-        .unwrap();
-    assert_eq!(s.setup_experiment(0.0, None), OK);
-    assert_eq!(s.enter_initialization_mode(), OK);
-    for (n, v) in reals {
-        assert_eq!(s.set_real(&[vr(model, n)], &[*v]), OK, "{n}");
-    }
-    for (n, v) in ints {
-        assert_eq!(s.set_integer(&[vr(model, n)], &[*v]), OK, "{n}");
-    }
-    assert_eq!(s.exit_initialization_mode(), OK, "{:?}", s.messages());
-    s
-}
-
-fn last_error(s: &Slave<'_>) -> String {
-    s.messages()
-        .into_iter()
-        .rev()
-        .find(|m| m.0 == ERROR)
-        .map(|m| m.2)
-        .unwrap_or_default()
-}
+use fmu_common::*;
 
 #[test]
 fn all_34_functions_are_exported() {

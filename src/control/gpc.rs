@@ -42,8 +42,12 @@ impl Default for GpcConfig {
     }
 }
 
-/// Largest output horizon accepted.
-pub const MAX_HORIZON: usize = 10_000;
+/// Largest output horizon accepted: with [`MAX_CONTROL_HORIZON`] it bounds
+/// one GPC evaluation to about 1.3 ms (N2 = 1000, Nu = 50; the thesis's
+/// longest is N2 = 200).
+pub const MAX_HORIZON: usize = 1_000;
+/// Largest control horizon accepted (the thesis's longest is Nu = 10).
+pub const MAX_CONTROL_HORIZON: usize = 50;
 
 impl GpcConfig {
     /// Checks N1 ≥ 1, N2 ≥ N1, 1 ≤ Nu ≤ N2 − N1 + 1, λ ≥ 0 finite.
@@ -58,11 +62,14 @@ impl GpcConfig {
                 format!("must be in gpc.n1 = {} ..= {MAX_HORIZON}", self.n1),
             ));
         }
-        if self.nu == 0 || self.nu > self.n2 - self.n1 + 1 {
+        if self.nu == 0 || self.nu > (self.n2 - self.n1 + 1).min(MAX_CONTROL_HORIZON) {
             return Err(Error::invalid(
                 "gpc.nu",
                 self.nu,
-                format!("must be 1..=N2 − N1 + 1 = {}", self.n2 - self.n1 + 1),
+                format!(
+                    "must be 1..=min(N2 − N1 + 1, {MAX_CONTROL_HORIZON}) = {}",
+                    (self.n2 - self.n1 + 1).min(MAX_CONTROL_HORIZON)
+                ),
             ));
         }
         if !(self.lambda >= 0.0 && self.lambda.is_finite()) {

@@ -181,7 +181,7 @@ impl Probing {
             sum_dy2: 0.0,
             samples: 0,
             y_prev: None,
-            gain_ref: gain,
+            gain_ref: if gain.is_finite() { gain } else { 0.0 },
             first_informative: informative.then_some(0),
             t: 0,
         }

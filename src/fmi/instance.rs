@@ -46,7 +46,28 @@ pub struct Snapshot {
     runtime: Option<Box<dyn Runtime>>,
 }
 
-const MAGIC: &[u8] = b"gpcmod-fmu-state-v1";
+/// The serialized state's format: this magic and version, the GUID, the
+/// instance's time and values, the model's dynamic state, then an FNV-1a
+/// checksum of everything before it.
+const MAGIC: &[u8] = b"gpcmod-fmu-state-v2";
+
+/// FNV-1a, 64 bits: detects any altered, truncated or extended blob (a
+/// flipped bit changes it; it is not a defence against forgery).
+fn checksum(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x100_0000_01b3)
+    })
+}
+
+/// The most work one `fmi2DoStep` may do, whatever the master asks, in
+/// plant sub-steps (a flexible-link sample is one, a hydraulic-arm sample
+/// `substeps`): about 0.5 s for the link, 1.7 s for the arm on the
+/// project's machine. A longer communication step is refused up front.
+pub const MAX_PLANT_WORK_PER_STEP: f64 = 1e7;
+/// The same bound for `GpcMod`, in GPC row operations: samples × N2 ×
+/// (Nu + 1); about 2.5 s at the largest horizons (N2 = 1000, Nu = 50, 1960
+/// samples), 1.6·10⁶ samples at the defaults.
+pub const MAX_CONTROLLER_WORK_PER_STEP: f64 = 1e8;
 
 /// An instance.
 pub struct Instance {
@@ -277,7 +298,22 @@ impl Instance {
 
     fn build(&mut self) -> Result<(), Status> {
         let mut values = self.values.clone();
-        match (self.kind.build)(&mut values, self.start_time) {
+        let built = (self.kind.build)(&mut values, self.start_time).and_then(|rt| {
+            let spec = self.spec();
+            match spec
+                .variables
+                .iter()
+                .zip(&values.0)
+                .find(|(v, x)| v.causality == Causality::Output && !x.is_finite())
+            {
+                Some((v, x)) => Err(crate::Error::Numerical {
+                    context: "initialisation",
+                    reason: format!("the initial {} is {x}", v.name),
+                }),
+                None => Ok(rt),
+            }
+        });
+        match built {
             Ok(rt) => {
                 self.values = values;
                 self.runtime = Some(rt);
@@ -410,10 +446,9 @@ impl Instance {
             for (vr, x) in vrs.iter().zip(vals) {
                 values.set(*vr, *x);
             }
-            let rt = self
-                .runtime
-                .as_mut()
-                .expect("a stepping instance has a model");
+            let Some(rt) = self.runtime.as_mut() else {
+                return self.error(format!("{function}: the instance has no model"));
+            };
             let mut probe = rt.clone_box();
             if let Err(e) = probe.retune(&values) {
                 return self.error(format!(
@@ -470,8 +505,16 @@ impl Instance {
                 "fmi2DoStep: communicationStepSize = {dt} must be finite and > 0"
             ));
         }
+        let end = t + dt;
+        if !end.is_finite() || end <= t {
+            return self.error(format!(
+                "fmi2DoStep: t + h = {t} + {dt} is not a later finite time (the step is below the time resolution at t)"
+            ));
+        }
         if let Some(stop) = self.stop_time {
-            if t + dt > stop + tol {
+            // Rounding of the two times only: at t = -1e308 a tolerance of
+            // 1e-9·|t| (or of the step) would let any step pass.
+            if end > stop + 1e-12 * end.abs().max(stop.abs()) {
                 return self.error(format!(
                     "fmi2DoStep: t + h = {} is past stopTime = {stop}",
                     t + dt
@@ -479,10 +522,9 @@ impl Instance {
             }
         }
         let mut events = Vec::new();
-        let rt = self
-            .runtime
-            .as_mut()
-            .expect("a stepping instance has a model");
+        let Some(rt) = self.runtime.as_mut() else {
+            return self.error("fmi2DoStep: the instance has no model (not initialised)");
+        };
         // The models check the step before they change anything, so a
         // refused step leaves the outputs as they were.
         let result = rt.do_step(&mut self.values, t, dt, &mut events);
@@ -556,7 +598,10 @@ impl Instance {
         if let Some(rt) = &s.runtime {
             rt.save(&mut w);
         }
-        w.into_bytes()
+        let mut bytes = w.into_bytes();
+        let sum = checksum(&bytes);
+        bytes.extend_from_slice(&sum.to_le_bytes());
+        bytes
     }
 
     /// `fmi2DeSerializeFMUstate`: rebuilds the model from the stored
@@ -568,9 +613,15 @@ impl Instance {
             let bad = |what: &str| {
                 crate::Error::invalid("serialized FMU state", what, "not a state of this FMU")
             };
-            let mut r = SnapshotReader::new(bytes);
+            let Some((payload, sum)) = bytes.split_last_chunk::<8>() else {
+                return Err(bad("too short"));
+            };
+            if checksum(payload) != u64::from_le_bytes(*sum) {
+                return Err(bad("checksum (altered, truncated or extended)"));
+            }
+            let mut r = SnapshotReader::new(payload);
             if r.bytes()? != MAGIC {
-                return Err(bad("magic"));
+                return Err(bad("magic or format version"));
             }
             if r.bytes()? != spec.guid.as_bytes() {
                 return Err(bad("GUID differs"));
@@ -581,7 +632,35 @@ impl Instance {
             if values.0.len() != spec.variables.len() {
                 return Err(bad("variable count"));
             }
-            let runtime = if r.bool()? {
+            // Whatever the setters would refuse is refused here too.
+            for (v, x) in spec.variables.iter().zip(&values.0) {
+                if v.causality == Causality::Output {
+                    if !x.is_finite() {
+                        return Err(crate::Error::invalid(
+                            v.name.clone(),
+                            x,
+                            "an output must be finite",
+                        ));
+                    }
+                } else {
+                    v.check(*x, &spec.enums)?;
+                }
+            }
+            if !(time.is_finite() && start_time.is_finite() && time >= start_time)
+                || stop_time.is_some_and(|s| !(s.is_finite() && s >= start_time))
+            {
+                return Err(bad("times"));
+            }
+            let has_model = r.bool()?;
+            let needs_model = matches!(
+                state,
+                FmuState::StepComplete | FmuState::StepFailed | FmuState::Terminated
+            );
+            let without_model = matches!(state, FmuState::Instantiated);
+            if (needs_model && !has_model) || (without_model && has_model) {
+                return Err(bad("state code and model disagree"));
+            }
+            let runtime = if has_model {
                 let mut v = values.clone();
                 let mut rt = (self.kind.build)(&mut v, start_time)?;
                 rt.restore(&mut r)?;

@@ -184,6 +184,9 @@ pub struct ModConfig {
     pub delay_max: usize,
 }
 
+/// The largest factor the thresholds are scaled by.
+pub const MAX_THRESHOLD_SCALE: f64 = 1e100;
+
 /// The smallest setpoint amplitude, as a fraction of
 /// [`ModConfig::reference_amplitude`], that the thresholds are scaled to (a
 /// tiny step does not get thresholds of zero).
@@ -683,7 +686,10 @@ impl ModOrder {
     fn compute_scale(&self) -> f64 {
         let a_ref = self.cfg.reference_amplitude;
         if a_ref > 0.0 && self.setpoint_peak > 0.0 {
-            (self.setpoint_peak.max(MIN_AMPLITUDE_FRACTION * a_ref) / a_ref).powi(2)
+            // Saturated: an absurd ratio must not make the thresholds infinite.
+            (self.setpoint_peak.max(MIN_AMPLITUDE_FRACTION * a_ref) / a_ref)
+                .powi(2)
+                .min(MAX_THRESHOLD_SCALE)
         } else {
             1.0
         }

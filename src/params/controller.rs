@@ -27,8 +27,13 @@ pub const FMU_MAX_ORDER: usize = 32;
 const COUNT_MAX: f64 = 1e6;
 /// The model orders the library accepts.
 const ORDERS: Range = Range::new(1.0, crate::estimate::rls::MAX_ORDER as f64);
-/// GPC's horizons.
+/// GPC's output horizons.
 const HORIZON: Range = Range::new(1.0, crate::control::gpc::MAX_HORIZON as f64);
+/// GPC's control horizon.
+const CONTROL_HORIZON: Range = Range::new(1.0, crate::control::gpc::MAX_CONTROL_HORIZON as f64);
+/// The largest measurement, setpoint or noise level the controller takes:
+/// J = Σ e² stays far from overflow for 10⁹ samples.
+pub const MAX_SIGNAL: f64 = 1e15;
 
 /// The N2 switch rule's number: 1 none, 2 after a time, 3 on the tracking error.
 fn n2_switch(c: &AdaptiveGpcConfig) -> f64 {
@@ -101,7 +106,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .doc("Minimum output horizon N1"),
     count!(controller.gpc.n2).key("gpc.n2").fmu_tunable("N2").range(HORIZON)
         .doc("Maximum output horizon N2 (initial N2 of a schedule)"),
-    count!(controller.gpc.nu).key("gpc.nu").fmu_tunable("Nu").range(HORIZON)
+    count!(controller.gpc.nu).key("gpc.nu").fmu_tunable("Nu").range(CONTROL_HORIZON)
         .doc("Control horizon Nu"),
     real!(controller.gpc.lambda).key("gpc.lambda").fmu_tunable("lambda").range(Range::NON_NEGATIVE)
         .doc("Control weighting lambda"),
@@ -179,7 +184,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .doc("dJ_ZO: min dJ/dt for over-modelling, t >= T_C"),
     real!(mod_config.cancellation_tolerance).key("mod.cancellation_tolerance").fmu_tunable("cancellationTolerance").range(Range::NON_NEGATIVE)
         .doc("Pole-zero distance below which the converged model counts as over-parametrised (0: no check)"),
-    real!(mod_config.noise_std).key("mod.noise_std").fmu_tunable("noiseStd").range(Range::NON_NEGATIVE)
+    real!(mod_config.noise_std).key("mod.noise_std").fmu_tunable("noiseStd").range(Range::new(0.0, MAX_SIGNAL))
         .doc("Standard deviation of the measurement noise on y; MOD's thresholds stand on the noise floor sigma^2 (1 + sum a_i^2) it leaves (0: noise-free)"),
     real!(mod_config.reference_amplitude).key("mod.reference_amplitude").fmu_tunable("referenceAmplitude").range(Range::NON_NEGATIVE)
         .doc("Setpoint amplitude the J and dJ thresholds are calibrated for: they are scaled by (max|w| / referenceAmplitude)^2 (0: the thesis's absolute thresholds)"),

@@ -10,6 +10,10 @@ use crate::params::plant::{SampledLink, FLEXIBLE_LINK};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use std::sync::OnceLock;
 
+/// The largest hub torque the FMU takes \[N·m\] (the thesis's motor gives
+/// a few; the link's state stays finite for days of simulated time).
+pub const MAX_TORQUE: f64 = 1e9;
+
 /// The table.
 pub fn spec() -> &'static ModelSpec {
     static SPEC: OnceLock<ModelSpec> = OnceLock::new();
@@ -19,7 +23,7 @@ pub fn spec() -> &'static ModelSpec {
             "FlexibleLink",
             "Flexible one-link arm with 0-5 cantilever vibration modes (thesis ch. 3, App. B), torque in, tip position out; exact zero-order-hold sampling.",
             vec![
-                Variable::real_input("tau", 0.0).unit("N.m").describe("Hub torque, held over each sample"),
+                Variable::real_input("tau", 0.0).range(-MAX_TORQUE, MAX_TORQUE).unit("N.m").describe("Hub torque, held over each sample"),
                 Variable::output("y_tip", VarType::Real, Continuous).describe("Tip position theta + sum of modal coordinates (rad-equivalent)"),
                 Variable::output("theta", VarType::Real, Continuous).unit("rad").describe("Hub angle"),
             ]
@@ -69,6 +73,7 @@ pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> 
         spec(),
         &["tau"],
         &["y_tip", "theta"],
+        1.0,
         1.0,
         values,
     )))

@@ -18,12 +18,16 @@ use crate::fmi::variables::{
 };
 use crate::order::controller::ModGpc;
 use crate::order::machine::{ModConfig, Modelling};
-use crate::params::controller::{Tuning, CONTROLLER};
+use crate::params::controller::{Tuning, CONTROLLER, MAX_SIGNAL};
 use crate::sim::LoopSpec;
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 use std::sync::OnceLock;
 
 pub use crate::params::controller::{FMU_MAX_ORDER as MAX_ORDER, FMU_MAX_ORDER0 as MAX_ORDER0};
+
+/// The largest |θ₀| coefficient the FMU takes (a model's coefficients are
+/// far smaller; Σb̂ and the first predictions stay finite).
+pub const MAX_THETA0: f64 = 1e12;
 
 /// The registry's FMU parameter after which `theta0[…]` is declared.
 const LAST_BEFORE_THETA0: &str = "refitWindow";
@@ -37,8 +41,8 @@ pub fn spec() -> &'static ModelSpec {
         let defaults = Tuning::default();
         let disc = |name: &str, ty: VarType, desc: &str| Variable::output(name, ty, Discrete).describe(desc);
         let mut v = vec![
-            Variable::real_input("w", 0.0).describe("Setpoint w(t), sampled at each sample instant"),
-            Variable::real_input("y", 0.0).describe("Measured plant output y(t), sampled at each sample instant"),
+            Variable::real_input("w", 0.0).range(-MAX_SIGNAL, MAX_SIGNAL).describe("Setpoint w(t), sampled at each sample instant"),
+            Variable::real_input("y", 0.0).range(-MAX_SIGNAL, MAX_SIGNAL).describe("Measured plant output y(t), sampled at each sample instant"),
             disc("u", VarType::Real, "Control input u(t), held until the next sample"),
             disc("order", VarType::Integer, "Model order of the estimator that computed u"),
             disc("yhat", VarType::Real, "A-priori one-step prediction of y"),
@@ -55,7 +59,7 @@ pub fn spec() -> &'static ModelSpec {
         v.extend(params[..before_theta0].iter().map(|p| Variable::from_param(p, &defaults)));
         for i in 1..=2 * MAX_ORDER0 {
             let what = if i <= MAX_ORDER0 { format!("a{i} if order0 = {MAX_ORDER0}") } else { format!("b{} if order0 = {MAX_ORDER0}", i - MAX_ORDER0) };
-            v.push(Variable::real_parameter(&format!("theta0[{i}]"), Fixed, 0.0).describe(format!(
+            v.push(Variable::real_parameter(&format!("theta0[{i}]"), Fixed, 0.0).range(-MAX_THETA0, MAX_THETA0).describe(format!(
                 "Initial estimate: theta0[1..order0] = a1..a_order0, theta0[order0+1..2 order0] = b1..b_order0 ({what})"
             )));
         }
@@ -247,7 +251,39 @@ impl Runtime for GpcModRuntime {
         events: &mut Vec<String>,
     ) -> Result<()> {
         let end = t + dt - 1e-9 * self.h;
-        loop {
+        // The samples t_k = startTime + k·h in [t, t + dt), counted up front:
+        // at extreme times h may be below the resolution of t.
+        let first = self.next_sample as f64;
+        let last = ((end - self.start_time) / self.h).ceil();
+        let gpc = self.controller.controller().config().gpc;
+        let row_work =
+            self.controller.controller().config().max_n2() as f64 * (gpc.nu as f64 + 1.0);
+        let max = crate::fmi::instance::MAX_CONTROLLER_WORK_PER_STEP;
+        if !((last - first) * row_work <= max) {
+            return Err(Error::invalid(
+                "communicationStepSize",
+                dt,
+                format!(
+                    "{:e} samples of h = {} at N2 = {}, Nu = {} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
+                    last - first,
+                    self.h,
+                    self.controller.controller().config().max_n2(),
+                    gpc.nu
+                ),
+            ));
+        }
+        // One more than the count: the loop stops at t_k ≥ t + dt itself.
+        let due = (last - first).max(0.0) as u64 + 1;
+        if self.start_time + (self.next_sample + due) as f64 * self.h
+            == self.start_time + self.next_sample as f64 * self.h
+        {
+            return Err(Error::invalid(
+                "h",
+                self.h,
+                format!("is below the time resolution at t = {t}: the samples would not advance"),
+            ));
+        }
+        for _ in 0..due {
             let tk = self.start_time + self.next_sample as f64 * self.h;
             if tk >= end {
                 break;
@@ -270,6 +306,15 @@ impl Runtime for GpcModRuntime {
                 ));
             }
             let c = s.control;
+            if let Some((name, v)) = [("u", c.u), ("yhat", c.yhat), ("J", c.j), ("dJ", c.j_dot)]
+                .into_iter()
+                .find(|(_, v)| !v.is_finite())
+            {
+                return Err(Error::Numerical {
+                    context: "GpcMod step",
+                    reason: format!("{name} became {v} at t = {tk}"),
+                });
+            }
             values.set(self.vr.u, c.u);
             values.set(self.vr.order, c.order as f64);
             values.set(self.vr.yhat, c.yhat);

@@ -14,6 +14,10 @@ const OUTPUTS: [&str; 8] = [
     "theta1", "theta2", "p1_in", "p1_out", "p2_in", "p2_out", "omega1", "omega2",
 ];
 
+/// The largest spool command the FMU takes (before `inputScale`; the
+/// spool saturates long before).
+pub const MAX_SPOOL_COMMAND: f64 = 1e9;
+
 /// The table.
 pub fn spec() -> &'static ModelSpec {
     static SPEC: OnceLock<ModelSpec> = OnceLock::new();
@@ -26,8 +30,8 @@ pub fn spec() -> &'static ModelSpec {
             "HydraulicArm",
             "Rigid two-link arm driven by two hydraulic motors with square-root (or linearised) valve flow, optional servovalve dynamics and transport delay (thesis ch. 4); SI units.",
             vec![
-                Variable::real_input("xv1", 0.0).describe("Spool command of joint 1, times inputScale gives metres"),
-                Variable::real_input("xv2", 0.0).describe("Spool command of joint 2, times inputScale gives metres"),
+                Variable::real_input("xv1", 0.0).range(-MAX_SPOOL_COMMAND, MAX_SPOOL_COMMAND).describe("Spool command of joint 1, times inputScale gives metres (the spool saturates at 0.5 cm)"),
+                Variable::real_input("xv2", 0.0).range(-MAX_SPOOL_COMMAND, MAX_SPOOL_COMMAND).describe("Spool command of joint 2, times inputScale gives metres (the spool saturates at 0.5 cm)"),
                 out("theta1", "rad", "Joint 1 angle"),
                 out("theta2", "rad", "Joint 2 angle"),
                 out("p1_in", "Pa", "Motor 1 inlet line pressure"),
@@ -78,6 +82,7 @@ pub fn parameters_for(
 /// Builds the arm at rest in gravity equilibrium.
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
     let (cfg, scale) = config(values)?;
+    let work = cfg.substeps as f64;
     let plant = HydraulicArm::new(cfg)?;
     Ok(Box::new(PlantRuntime::new(
         plant,
@@ -86,6 +91,7 @@ pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> 
         &["xv1", "xv2"],
         &OUTPUTS,
         scale,
+        work,
         values,
     )))
 }

@@ -74,10 +74,21 @@ pub fn by_identifier(identifier: &str) -> Option<&'static ModelKind> {
     KINDS.iter().find(|k| (k.spec)().identifier == identifier)
 }
 
-/// `n` whole samples of period `h` in a communication step `dt`, or an
-/// error naming the model (plants advance in whole samples).
-pub(crate) fn whole_samples(model: &str, h: f64, dt: f64) -> Result<usize> {
+/// `n` whole samples of period `h` in a communication step `dt`, each
+/// costing `work` plant sub-steps, or an error naming the model (plants
+/// advance in whole samples; a step's work is bounded).
+pub(crate) fn whole_samples(model: &str, h: f64, dt: f64, work: f64) -> Result<usize> {
     let n = (dt / h).round();
+    let max = crate::fmi::instance::MAX_PLANT_WORK_PER_STEP;
+    if !(n * work <= max) {
+        return Err(crate::error::Error::invalid(
+            "communicationStepSize",
+            dt,
+            format!(
+                "{model}: {n:e} samples of h = {h} × {work} sub-steps in one step; at most {max:e} sub-steps: use a shorter step"
+            ),
+        ));
+    }
     if n < 1.0 || (n * h - dt).abs() > 1e-9 * h {
         return Err(crate::error::Error::invalid(
             "communicationStepSize",
@@ -98,6 +109,8 @@ pub(crate) struct PlantRuntime<P> {
     pub inputs: Vec<u32>,
     pub outputs: Vec<u32>,
     pub input_scale: f64,
+    /// Sub-steps per sample (the bound on a step's work).
+    pub work_per_sample: f64,
     /// Scratch for the inputs and outputs of one sample.
     pub u: Vec<f64>,
     pub y: Vec<f64>,
@@ -112,6 +125,7 @@ impl<P: Plant> PlantRuntime<P> {
         inputs: &[&str],
         outputs: &[&str],
         input_scale: f64,
+        work_per_sample: f64,
         values: &mut Values,
     ) -> Self {
         let mut rt = PlantRuntime {
@@ -122,6 +136,7 @@ impl<P: Plant> PlantRuntime<P> {
             inputs: inputs.iter().map(|n| spec.vr(n)).collect(),
             outputs: outputs.iter().map(|n| spec.vr(n)).collect(),
             input_scale,
+            work_per_sample,
         };
         rt.write_outputs(values);
         rt
@@ -151,12 +166,27 @@ where
         dt: f64,
         _events: &mut Vec<String>,
     ) -> Result<()> {
-        let n = whole_samples(self.model, self.plant.sample_period(), dt)?;
+        let n = whole_samples(
+            self.model,
+            self.plant.sample_period(),
+            dt,
+            self.work_per_sample,
+        )?;
         for (u, vr) in self.u.iter_mut().zip(&self.inputs) {
             *u = values.get(*vr) * self.input_scale;
         }
         for _ in 0..n {
             self.plant.step(&self.u)?;
+        }
+        self.plant.outputs(&mut self.y);
+        if let Some(v) = self.y.iter().find(|v| !v.is_finite()) {
+            return Err(crate::error::Error::Numerical {
+                context: "plant step",
+                reason: format!(
+                    "{}: an output became {v} (the input drove the state beyond f64)",
+                    self.model
+                ),
+            });
         }
         self.write_outputs(values);
         Ok(())

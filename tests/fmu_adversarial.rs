@@ -1,0 +1,330 @@
+//! The FMUs under adversarial use, through the C ABI: the defects a random
+//! call-sequence test found, each pinned (every one of these failed before
+//! the fix), and the state blob's integrity.
+
+mod fmu_common;
+
+use fmu_common::*;
+use gpcmod::fmi::ffi::import::Slave;
+use std::time::{Duration, Instant};
+
+/// A call must return within this long (the hangs were unbounded).
+const BOUND: Duration = Duration::from_secs(2);
+
+fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
+    let t0 = Instant::now();
+    let out = f();
+    assert!(t0.elapsed() < BOUND, "{what} took {:?}", t0.elapsed());
+    out
+}
+
+fn real(s: &mut Slave<'_>, model: &str, name: &str) -> f64 {
+    let mut v = [0.0];
+    assert_eq!(s.get_real(&[vr(model, name)], &mut v), OK);
+    v[0]
+}
+
+#[test]
+fn finding_1_a_huge_torque_gives_an_error_not_nan_behind_ok() {
+    let mut p = initialised("FlexibleLink", "p", &[], &[]);
+    // Beyond the declared input range: refused at once.
+    assert_eq!(p.set_real(&[vr("FlexibleLink", "tau")], &[1e308]), ERROR);
+    assert!(last_error(&p).contains("tau"), "{}", last_error(&p));
+    // The largest torque allowed, for as long as the master likes: every
+    // step that returns fmi2OK leaves finite outputs.
+    assert_eq!(p.set_real(&[vr("FlexibleLink", "tau")], &[1e9]), OK);
+    for k in 0..2000 {
+        let status = p.do_step(k as f64 * 0.1, 0.1);
+        if status != OK {
+            assert!(
+                last_error(&p).contains("output became"),
+                "{}",
+                last_error(&p)
+            );
+            break;
+        }
+        for out in ["y_tip", "theta"] {
+            assert!(
+                real(&mut p, "FlexibleLink", out).is_finite(),
+                "{out} after step {k}"
+            );
+        }
+    }
+}
+
+#[test]
+fn finding_2_an_infinite_cost_is_refused_not_returned() {
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    let (w, y) = (vr("GpcMod", "w"), vr("GpcMod", "y"));
+    assert_eq!(c.set_real(&[w, y], &[1e154, 1e154]), ERROR);
+    assert_eq!(c.set_real(&[w, y], &[1e15, -1e15]), OK);
+    for k in 0..100 {
+        if c.do_step(k as f64 * 0.01, 0.01) != OK {
+            break;
+        }
+        for out in ["u", "J", "dJ", "yhat"] {
+            assert!(real(&mut c, "GpcMod", out).is_finite(), "{out} at step {k}");
+        }
+    }
+}
+
+#[test]
+fn finding_3_what_a_setter_accepts_round_trips() {
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    assert_eq!(c.set_real(&[vr("GpcMod", "noiseStd")], &[1e160]), ERROR);
+    // The largest accepted value, stepped, serialized and restored.
+    assert_eq!(c.set_real(&[vr("GpcMod", "noiseStd")], &[1e15]), OK);
+    assert_eq!(
+        c.set_real(&[vr("GpcMod", "referenceAmplitude")], &[1e-300]),
+        OK
+    );
+    assert_eq!(
+        c.set_real(&[vr("GpcMod", "w"), vr("GpcMod", "y")], &[1e15, 0.5]),
+        OK
+    );
+    for k in 0..5 {
+        assert_eq!(c.do_step(k as f64 * 0.01, 0.01), OK, "{}", last_error(&c));
+    }
+    let state = c.get_state().unwrap();
+    let bytes = c.serialize(&state).unwrap();
+    let restored = c.deserialize(&bytes);
+    assert!(restored.is_ok(), "{}", last_error(&c));
+}
+
+#[test]
+fn finding_4_a_step_past_stop_time_is_refused_and_nothing_hangs() {
+    let mut c = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(c.setup_experiment(-1e308, Some(-1e15)), OK);
+    assert_eq!(c.enter_initialization_mode(), OK);
+    assert_eq!(c.exit_initialization_mode(), OK);
+    assert_eq!(
+        timed("GpcMod step past stopTime", || c.do_step(-1e308, 1e308)),
+        ERROR
+    );
+    assert!(last_error(&c).contains("stopTime"), "{}", last_error(&c));
+    // Without a stop time: more samples than a step may run are refused up front.
+    let mut c = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(c.setup_experiment(-1e308, None), OK);
+    assert_eq!(c.enter_initialization_mode(), OK);
+    assert_eq!(c.exit_initialization_mode(), OK);
+    assert_eq!(
+        timed("GpcMod huge step", || c.do_step(-1e308, 1e308)),
+        ERROR
+    );
+    let mut p = lib()
+        .instantiate("p", &guid("HydraulicArm"), None, false)
+        .unwrap();
+    assert_eq!(p.setup_experiment(-1e308, None), OK);
+    assert_eq!(p.enter_initialization_mode(), OK);
+    assert_eq!(
+        p.set_real(&[vr("HydraulicArm", "h")], &[0.767824783473282]),
+        OK
+    );
+    assert_eq!(p.exit_initialization_mode(), OK);
+    assert_eq!(
+        timed("HydraulicArm huge step", || p.do_step(-1e308, 1e308)),
+        ERROR
+    );
+    // At a time whose resolution is coarser than h the sample count still
+    // bounds the work: the step returns, its outputs finite.
+    let mut c = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(c.setup_experiment(1e12, None), OK);
+    assert_eq!(c.enter_initialization_mode(), OK);
+    assert_eq!(c.set_real(&[vr("GpcMod", "h")], &[1e-6]), OK);
+    assert_eq!(c.exit_initialization_mode(), OK);
+    if timed("GpcMod unresolved h", || c.do_step(1e12, 1e-3)) == OK {
+        assert!(real(&mut c, "GpcMod", "u").is_finite());
+    }
+    // A step too small to move t at all is refused.
+    let mut c = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert_eq!(c.setup_experiment(1e12, None), OK);
+    assert_eq!(c.enter_initialization_mode(), OK);
+    assert_eq!(c.exit_initialization_mode(), OK);
+    assert_eq!(
+        timed("GpcMod step below the resolution", || c
+            .do_step(1e12, 1e-30)),
+        ERROR
+    );
+    assert!(last_error(&c).contains("resolution"), "{}", last_error(&c));
+}
+
+#[test]
+fn finding_6_the_horizons_bound_a_steps_work() {
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    let (n2, nu) = (vr("GpcMod", "N2"), vr("GpcMod", "Nu"));
+    assert_eq!(c.set_integer(&[n2, nu], &[10_000, 1000]), ERROR);
+    assert_eq!(c.set_integer(&[n2, nu], &[1000, 50]), OK);
+    timed("the largest horizons", || {
+        for k in 0..10 {
+            assert_eq!(c.do_step(k as f64 * 0.01, 0.01), OK);
+        }
+    });
+    // A communication step of many samples at the largest horizons: refused up front.
+    assert_eq!(timed("a long step", || c.do_step(0.1, 100.0)), ERROR);
+    assert!(
+        last_error(&c).contains("use a shorter step"),
+        "{}",
+        last_error(&c)
+    );
+    // The arm at its smallest h and most sub-steps: 5000 samples × 10⁴
+    // sub-steps in a 5 ms step would take seconds; refused up front.
+    let mut p = lib()
+        .instantiate("p", &guid("HydraulicArm"), None, false)
+        .unwrap();
+    assert_eq!(p.setup_experiment(0.0, None), OK);
+    assert_eq!(p.enter_initialization_mode(), OK);
+    assert_eq!(p.set_real(&[vr("HydraulicArm", "h")], &[1e-6]), OK);
+    assert_eq!(
+        p.set_integer(&[vr("HydraulicArm", "substeps")], &[10_000]),
+        OK
+    );
+    assert_eq!(p.exit_initialization_mode(), OK);
+    assert_eq!(
+        timed("the arm's finest step", || p.do_step(0.0, 0.005)),
+        ERROR
+    );
+    assert_eq!(
+        timed("the arm's finest step, one sample", || p.do_step(0.0, 1e-6)),
+        OK
+    );
+}
+
+/// A stepped GpcMod loop's state blob.
+fn gpcmod_blob() -> (Slave<'static>, Vec<u8>) {
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    assert_eq!(
+        c.set_real(&[vr("GpcMod", "w"), vr("GpcMod", "y")], &[1.0, 0.1]),
+        OK
+    );
+    for k in 0..30 {
+        assert_eq!(c.do_step(k as f64 * 0.01, 0.01), OK);
+    }
+    let s = c.get_state().unwrap();
+    let bytes = c.serialize(&s).unwrap();
+    (c, bytes)
+}
+
+#[test]
+fn findings_7_to_10_an_altered_blob_is_refused_and_the_instance_stays_usable() {
+    let (mut c, bytes) = gpcmod_blob();
+    let mut fresh = lib()
+        .instantiate("fresh", &guid("GpcMod"), None, false)
+        .unwrap();
+    assert!(fresh.deserialize(&bytes).is_ok(), "{}", last_error(&fresh));
+    // Every byte flipped in turn, every 8-byte word set to 10⁶ and to an
+    // altered state code: all refused, quickly, no panic, no abort.
+    let mut refused = 0;
+    for i in 0..bytes.len() {
+        let mut b = bytes.clone();
+        b[i] ^= 0x5a;
+        assert_eq!(
+            timed("deserialize", || fresh.deserialize(&b)).err(),
+            Some(ERROR),
+            "byte {i}"
+        );
+        refused += 1;
+    }
+    for i in (0..bytes.len().saturating_sub(8)).step_by(8) {
+        let mut b = bytes.clone();
+        b[i..i + 8].copy_from_slice(&1_000_000u64.to_le_bytes());
+        assert_eq!(
+            timed("deserialize", || fresh.deserialize(&b)).err(),
+            Some(ERROR),
+            "word {i}"
+        );
+    }
+    // Truncated, extended, another model's.
+    assert_eq!(
+        fresh.deserialize(&bytes[..bytes.len() - 1]).err(),
+        Some(ERROR)
+    );
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert_eq!(fresh.deserialize(&longer).err(), Some(ERROR));
+    let mut p = initialised("FlexibleLink", "p", &[], &[]);
+    let ps = p.get_state().unwrap();
+    let pbytes = p.serialize(&ps).unwrap();
+    assert_eq!(fresh.deserialize(&pbytes).err(), Some(ERROR));
+    assert!(refused > 100);
+    // The instance that refused them all still works.
+    let good = fresh.deserialize(&bytes).unwrap();
+    assert_eq!(fresh.set_state(&good), OK);
+    assert_eq!(fresh.do_step(0.3, 0.01), OK, "{}", last_error(&fresh));
+    assert_eq!(c.do_step(0.3, 0.01), OK);
+}
+
+/// Builds a blob whose payload is altered but whose checksum is made to
+/// fit, as a blob from another build or a careless tool would be: the
+/// values are still checked by the setters' rules.
+fn resealed(bytes: &[u8], edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let mut payload = bytes[..bytes.len() - 8].to_vec();
+    edit(&mut payload);
+    let sum = payload.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x100_0000_01b3)
+    });
+    payload.extend_from_slice(&sum.to_le_bytes());
+    payload
+}
+
+/// The byte offset of value reference `vr` in a blob's values section.
+fn value_offset(bytes: &[u8], vr: u32) -> usize {
+    let magic = b"gpcmod-fmu-state-v2";
+    let guid_len =
+        u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
+    // magic (len + bytes), GUID (len + bytes), state code, time, start, stop (flag + f64), value count.
+    let values = 8 + magic.len() + 8 + guid_len + 8 + 8 + 8 + 1 + 8 + 8;
+    values + 8 * vr as usize
+}
+
+#[test]
+fn findings_8_and_9_restored_values_obey_the_setters_rules() {
+    let (_c, bytes) = gpcmod_blob();
+    let mut fresh = lib()
+        .instantiate("fresh", &guid("GpcMod"), None, false)
+        .unwrap();
+    for (name, value) in [
+        ("order0", 17.0),
+        ("h", 2.2e-308),
+        ("h", f64::INFINITY),
+        ("N2", 1e6),
+        ("lambda", f64::NAN),
+        ("w", f64::INFINITY),
+    ] {
+        let at = value_offset(&bytes, vr("GpcMod", name));
+        let b = resealed(&bytes, |p| {
+            p[at..at + 8].copy_from_slice(&value.to_bits().to_le_bytes())
+        });
+        assert_eq!(
+            timed(name, || fresh.deserialize(&b)).err(),
+            Some(ERROR),
+            "{name} = {value}"
+        );
+        assert!(
+            last_error(&fresh).contains(name),
+            "{name}: {}",
+            last_error(&fresh)
+        );
+    }
+    // A state code that claims an initialised instance without a model.
+    let magic = b"gpcmod-fmu-state-v2";
+    let guid_len =
+        u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
+    let state_at = 8 + magic.len() + 8 + guid_len;
+    let mut c = lib()
+        .instantiate("c", &guid("GpcMod"), None, false)
+        .unwrap();
+    let s = c.get_state().unwrap();
+    let instantiated = c.serialize(&s).unwrap();
+    let b = resealed(&instantiated, |p| {
+        p[state_at..state_at + 8].copy_from_slice(&2u64.to_le_bytes())
+    });
+    assert_eq!(fresh.deserialize(&b).err(), Some(ERROR));
+}
