@@ -76,7 +76,13 @@ fn do_step(c: &mut Criterion) {
         ),
         0
     );
-    assert_eq!(slave.set_boolean(&[spec.vr("modEnabled")], &[false]), 0);
+    assert_eq!(
+        slave.set_boolean(
+            &[spec.vr("modEnabled"), spec.vr("probing")],
+            &[false, false]
+        ),
+        0
+    );
     assert_eq!(slave.exit_initialization_mode(), 0);
     let (w_vr, y_vr, u_vr) = (spec.vr("w"), spec.vr("y"), spec.vr("u"));
     let mut plant = link();
@@ -101,5 +107,67 @@ fn do_step(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, do_step);
+/// A HydraulicArm step alone, and right after a GpcMod step in the same
+/// thread (masters step many FMUs in one thread): the arm's SSE code must
+/// not pay for the controller's wide vector registers.
+fn interleaved(c: &mut Criterion) {
+    let lib = Library::load(&master::find_fresh_library().unwrap()).unwrap();
+    let arm_spec = gpcmod::fmi::models::hydraulic_arm::spec();
+    let mut arm = lib.instantiate("arm", &arm_spec.guid, None, false).unwrap();
+    assert_eq!(arm.setup_experiment(0.0, None), 0);
+    assert_eq!(arm.enter_initialization_mode(), 0);
+    assert_eq!(arm.set_real(&[arm_spec.vr("inputScale")], &[0.01]), 0);
+    assert_eq!(arm.exit_initialization_mode(), 0);
+    let spec = gpc_mod::spec();
+    let mut ctrl = lib.instantiate("ctrl", &spec.guid, None, false).unwrap();
+    assert_eq!(ctrl.setup_experiment(0.0, None), 0);
+    assert_eq!(ctrl.enter_initialization_mode(), 0);
+    assert_eq!(
+        ctrl.set_real(
+            &[spec.vr("h"), spec.vr("uMin"), spec.vr("uMax")],
+            &[0.005, -0.5, 0.5]
+        ),
+        0
+    );
+    assert_eq!(
+        ctrl.set_integer(&[spec.vr("order0"), spec.vr("orderMin")], &[3, 1]),
+        0
+    );
+    assert_eq!(ctrl.exit_initialization_mode(), 0);
+    let (xv1, theta1) = (arm_spec.vr("xv1"), arm_spec.vr("theta1"));
+    let (w, y, u) = (spec.vr("w"), spec.vr("y"), spec.vr("u"));
+    let (mut th, mut uv) = ([0.0], [0.0]);
+    let mut t_arm = 0.0;
+    let mut t_ctrl = 0.0;
+    let h = 0.005;
+    c.bench_function("fmi2DoStep_hydraulic_arm_alone", |b| {
+        b.iter(|| {
+            arm.set_real(&[xv1], &[black_box(0.0)]);
+            arm.do_step(t_arm, h);
+            t_arm += h;
+        })
+    });
+    c.bench_function("fmi2DoStep_gpcmod_then_hydraulic_arm", |b| {
+        b.iter(|| {
+            arm.get_real(&[theta1], &mut th);
+            ctrl.set_real(&[w, y], &[0.5, th[0]]);
+            ctrl.do_step(t_ctrl, h);
+            t_ctrl += h;
+            ctrl.get_real(&[u], &mut uv);
+            arm.set_real(&[xv1], &[black_box(0.0)]);
+            arm.do_step(t_arm, h);
+            t_arm += h;
+        })
+    });
+    c.bench_function("fmi2DoStep_gpcmod_alone_for_arm", |b| {
+        b.iter(|| {
+            ctrl.set_real(&[w, y], &[0.5, black_box(th[0])]);
+            ctrl.do_step(t_ctrl, h);
+            t_ctrl += h;
+            ctrl.get_real(&[u], &mut uv);
+        })
+    });
+}
+
+criterion_group!(benches, do_step, interleaved);
 criterion_main!(benches);

@@ -27,6 +27,9 @@ pub enum Error {
         /// What went wrong.
         reason: String,
     },
+    /// A shell's record sink (a trace writer) failed; the run stopped.
+    #[error("writing the run's records: {0}")]
+    Sink(String),
     /// An input sample (control or measurement) is not finite.
     #[error("non-finite input `{name}` = {value}")]
     NonFiniteInput {

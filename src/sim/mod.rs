@@ -25,5 +25,5 @@ mod selector;
 pub mod signal;
 
 pub use config::*;
-pub use record::{LoopRecord, LoopSummary, Outcome, Summary};
-pub use runner::simulate;
+pub use record::{LoopRecord, LoopSummary, Outcome, RecordSink, Summary};
+pub use runner::{simulate, simulate_into};

@@ -85,26 +85,100 @@ pub struct Summary {
 /// Records of every loop at every sample, and the summary.
 #[derive(Debug, Clone)]
 pub struct Outcome {
-    /// `records[k][i]`: loop i at sample k.
+    /// `records[k][i]`: loop i at sample k (empty when the records went to
+    /// a sink, [`crate::sim::simulate_into`]).
     pub records: Vec<Vec<LoopRecord>>,
     /// Summary.
     pub summary: Summary,
 }
 
-/// Collects a run's records, order changes and selector time as the run
-/// goes, and makes the summary at its end.
-pub(crate) struct Recorder {
+/// Receives every sample's records as the run makes them (a trace writer, a
+/// plot's decimator), so that a long run keeps nothing per sample.
+pub type RecordSink<'a> = dyn FnMut(&[LoopRecord]) -> crate::error::Result<()> + 'a;
+
+/// One loop's statistics, kept as the run goes: the last 2 s of squared
+/// errors (a ring), the largest error, the overshoot and the time to track.
+#[derive(Debug, Clone)]
+struct LoopStats {
+    /// Squared errors of the last `window` samples, oldest at `head` once full.
+    ring: Vec<f64>,
+    head: usize,
+    window: usize,
+    max_abs_error: f64,
+    overshoot: Overshoot,
+    track: Track,
+}
+
+impl LoopStats {
+    fn new(window: usize, band: f64) -> Self {
+        LoopStats {
+            ring: Vec::with_capacity(window),
+            head: 0,
+            window,
+            max_abs_error: 0.0,
+            overshoot: Overshoot::default(),
+            track: Track::new(band),
+        }
+    }
+
+    fn push(&mut self, r: &LoopRecord) {
+        let e = r.w - r.y;
+        if self.window > 0 {
+            if self.ring.len() < self.window {
+                self.ring.push(e.powi(2));
+            } else {
+                self.ring[self.head] = e.powi(2);
+                self.head = (self.head + 1) % self.window;
+            }
+        }
+        self.max_abs_error = self.max_abs_error.max(e.abs());
+        self.overshoot.push(r);
+        self.track.push(r);
+    }
+
+    /// RMS over the ring, summed oldest first (as over the records' tail).
+    fn rms(&self) -> f64 {
+        if self.ring.is_empty() {
+            return f64::NAN;
+        }
+        let n = self.ring.len();
+        let sum: f64 = (0..n).map(|k| self.ring[(self.head + k) % n]).sum();
+        (sum / n as f64).sqrt()
+    }
+}
+
+/// Collects a run's records (or hands them to a sink), its statistics,
+/// order changes and selector time as the run goes, and makes the summary
+/// at its end.
+pub(crate) struct Recorder<'s> {
     records: Vec<Vec<LoopRecord>>,
+    sink: Option<&'s mut RecordSink<'s>>,
+    stats: Vec<LoopStats>,
+    steps: usize,
     changes: Vec<Vec<OrderChange>>,
     delay_changes: Vec<Vec<OrderChange>>,
     selector_time: Vec<std::time::Duration>,
 }
 
-impl Recorder {
-    /// Room for `steps` samples of `loops` loops.
-    pub fn new(loops: usize, steps: usize) -> Self {
+impl<'s> Recorder<'s> {
+    /// For a run of `steps` samples of `cfg`; records go to `sink` if given,
+    /// else they are kept.
+    pub fn new(cfg: &ClosedLoopConfig, steps: usize, sink: Option<&'s mut RecordSink<'s>>) -> Self {
+        let loops = cfg.loops.len();
+        let window = (2.0 / cfg.plant.h()).round() as usize;
         Recorder {
-            records: Vec::with_capacity(steps),
+            records: if sink.is_some() {
+                vec![]
+            } else {
+                Vec::with_capacity(steps)
+            },
+            sink,
+            stats: cfg
+                .loops
+                .iter()
+                .map(|l| LoopStats::new(window, TRACKING_BAND * l.setpoint.amplitude().abs()))
+                .collect(),
+            steps: 0,
             changes: vec![vec![]; loops],
             delay_changes: vec![vec![]; loops],
             selector_time: vec![std::time::Duration::ZERO; loops],
@@ -112,8 +186,18 @@ impl Recorder {
     }
 
     /// Every loop's record of one sample.
-    pub fn push(&mut self, row: Vec<LoopRecord>) {
-        self.records.push(row);
+    pub fn push(&mut self, row: Vec<LoopRecord>) -> crate::error::Result<()> {
+        for (st, r) in self.stats.iter_mut().zip(&row) {
+            st.push(r);
+        }
+        self.steps += 1;
+        match self.sink.as_mut() {
+            Some(sink) => sink(&row),
+            None => {
+                self.records.push(row);
+                Ok(())
+            }
+        }
     }
 
     /// An order change of loop `index`.
@@ -131,8 +215,8 @@ impl Recorder {
         self.selector_time[index] += elapsed;
     }
 
-    /// The outcome: the records and their summary, with the controllers'
-    /// final state, where the run diverged and why it stopped.
+    /// The outcome: the records (if kept) and the summary, with the
+    /// controllers' final state, where the run diverged and why it stopped.
     pub fn finish(
         self,
         cfg: &ClosedLoopConfig,
@@ -140,8 +224,8 @@ impl Recorder {
         diverged_at: Option<f64>,
         stop_reason: Option<String>,
     ) -> Outcome {
-        let records = self.records;
-        let mut summary = summarise(cfg, &records, ctrls, diverged_at);
+        let steps = self.steps;
+        let mut summary = summarise(cfg, &self.stats, steps, ctrls, diverged_at);
         for ((l, ch), st) in summary
             .loops
             .iter_mut()
@@ -150,38 +234,34 @@ impl Recorder {
         {
             l.time_to_last_order_change = ch.last().map(|c| c.t);
             l.order_changes = ch;
-            l.selector_us_per_step = if records.is_empty() {
+            l.selector_us_per_step = if steps == 0 {
                 0.0
             } else {
-                st.as_secs_f64() * 1e6 / records.len() as f64
+                st.as_secs_f64() * 1e6 / steps as f64
             };
         }
         for (l, d) in summary.loops.iter_mut().zip(self.delay_changes) {
             l.delay_changes = d;
         }
         summary.stop_reason = stop_reason;
-        Outcome { records, summary }
+        Outcome {
+            records: self.records,
+            summary,
+        }
     }
 }
 
 fn summarise(
     cfg: &ClosedLoopConfig,
-    records: &[Vec<LoopRecord>],
+    stats: &[LoopStats],
+    steps: usize,
     ctrls: &[ModGpc],
     diverged_at: Option<f64>,
 ) -> Summary {
     let h = cfg.plant.h();
-    let last = ((2.0 / h).round() as usize).min(records.len());
     let loops: Vec<LoopSummary> = (0..cfg.loops.len())
         .map(|i| {
-            let series: Vec<&LoopRecord> = records.iter().filter_map(|r| r.get(i)).collect();
-            let tail = &series[series.len().saturating_sub(last)..];
-            let rms = if tail.is_empty() {
-                f64::NAN
-            } else {
-                (tail.iter().map(|r| (r.w - r.y).powi(2)).sum::<f64>() / tail.len() as f64).sqrt()
-            };
-            let max_abs_error = series.iter().map(|r| (r.w - r.y).abs()).fold(0.0, f64::max);
+            let st = &stats[i];
             let c = ctrls[i].controller();
             let est = c.estimator();
             let poles = closed_loop_poles(est.a(), est.b(), &c.config().gpc, est.a(), est.b())
@@ -190,11 +270,11 @@ fn summarise(
                 rms_error_last_2s: if diverged_at.is_some() {
                     f64::INFINITY
                 } else {
-                    rms
+                    st.rms()
                 },
-                max_abs_error,
-                overshoot: overshoot(&series),
-                time_to_track: time_to_track(&series, cfg.loops[i].setpoint.amplitude()),
+                max_abs_error: st.max_abs_error,
+                overshoot: st.overshoot.worst(),
+                time_to_track: st.track.time(),
                 time_to_informative: c.probing().first_informative().map(|k| k as f64 * h),
                 final_order: c.order(),
                 final_j: c.cost().j,
@@ -212,7 +292,7 @@ fn summarise(
         diverged: diverged_at.is_some(),
         diverged_at,
         stop_reason: None,
-        steps: records.len(),
+        steps,
         rms_error_last_2s: loops
             .iter()
             .map(|l| l.rms_error_last_2s)
@@ -227,42 +307,86 @@ fn summarise(
 /// setpoint's amplitude (the step, or the square wave's half peak-to-peak).
 pub const TRACKING_BAND: f64 = 0.05;
 
-/// See [`LoopSummary::time_to_track`].
-fn time_to_track(series: &[&LoopRecord], amplitude: f64) -> Option<f64> {
-    let band = TRACKING_BAND * amplitude.abs();
-    let mut start = 0;
-    while start < series.len() {
-        let w = series[start].w;
-        let end = start + series[start..].iter().take_while(|r| r.w == w).count();
-        let segment = &series[start..end];
-        let outside = segment.iter().rposition(|r| !((r.w - r.y).abs() < band));
-        match outside {
-            None => return Some(segment[0].t),
-            Some(k) if k + 1 < segment.len() => return Some(segment[k + 1].t),
-            Some(_) => start = end,
+/// [`LoopSummary::time_to_track`], sample by sample: per setpoint segment
+/// the first sample after its last one outside the band.
+#[derive(Debug, Clone)]
+struct Track {
+    band: f64,
+    /// The current segment's setpoint, and the time of its first sample
+    /// after the last one outside the band (None while the last is outside).
+    segment: Option<(f64, Option<f64>)>,
+    found: Option<f64>,
+}
+
+impl Track {
+    fn new(band: f64) -> Self {
+        Track {
+            band,
+            segment: None,
+            found: None,
         }
     }
-    None
+
+    fn push(&mut self, r: &LoopRecord) {
+        if self.found.is_some() {
+            return;
+        }
+        let inside = (r.w - r.y).abs() < self.band;
+        match &mut self.segment {
+            Some((w, since)) if *w == r.w => {
+                if !inside {
+                    *since = None;
+                } else if since.is_none() {
+                    *since = Some(r.t);
+                }
+            }
+            _ => {
+                // A new segment: the one that ended inside the band settles.
+                if let Some((_, Some(t))) = self.segment {
+                    self.found = Some(t);
+                    return;
+                }
+                self.segment = Some((r.w, inside.then_some(r.t)));
+            }
+        }
+    }
+
+    fn time(&self) -> Option<f64> {
+        self.found.or(self.segment.and_then(|(_, since)| since))
+    }
 }
 
 /// Largest excursion past the new level after each setpoint step, relative
-/// to the step height.
-fn overshoot(series: &[&LoopRecord]) -> f64 {
-    let mut worst = 0.0f64;
-    let mut from = series.first().map_or(0.0, |r| r.y);
-    let mut target = series.first().map_or(0.0, |r| r.w);
-    let mut peak_excess = 0.0f64;
-    for r in series {
-        if r.w != target {
-            worst = worst.max(peak_excess);
-            from = target;
-            target = r.w;
-            peak_excess = 0.0;
+/// to the step height, sample by sample.
+#[derive(Debug, Clone, Default)]
+struct Overshoot {
+    started: bool,
+    worst: f64,
+    from: f64,
+    target: f64,
+    peak_excess: f64,
+}
+
+impl Overshoot {
+    fn push(&mut self, r: &LoopRecord) {
+        if !self.started {
+            self.started = true;
+            self.from = r.y;
+            self.target = r.w;
         }
-        let step = target - from;
+        if r.w != self.target {
+            self.worst = self.worst.max(self.peak_excess);
+            self.from = self.target;
+            self.target = r.w;
+            self.peak_excess = 0.0;
+        }
+        let step = self.target - self.from;
         if step.abs() > 1e-12 {
-            peak_excess = peak_excess.max((r.y - target) / step);
+            self.peak_excess = self.peak_excess.max((r.y - self.target) / step);
         }
     }
-    worst.max(peak_excess)
+
+    fn worst(&self) -> f64 {
+        self.worst.max(self.peak_excess)
+    }
 }

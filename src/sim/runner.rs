@@ -9,7 +9,7 @@
 use crate::error::{Error, Result};
 use crate::order::controller::ModGpc;
 use crate::sim::config::{initial_theta, ClosedLoopConfig, Exchange};
-use crate::sim::record::{LoopRecord, Outcome, Recorder};
+use crate::sim::record::{LoopRecord, Outcome, RecordSink, Recorder};
 use crate::sim::selector::InLoopSelector;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -20,8 +20,20 @@ struct Stop {
     reason: String,
 }
 
-/// Runs the closed loop.
+/// Runs the closed loop; the outcome holds every record.
 pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
+    run(cfg, None)
+}
+
+/// Runs the closed loop, handing every sample's records to `sink` as they
+/// are made instead of keeping them: memory stays flat however long the run
+/// (the summary's statistics are kept as the run goes). The outcome's
+/// `records` is empty; an error of the sink stops the run and is returned.
+pub fn simulate_into<'s>(cfg: &ClosedLoopConfig, sink: &'s mut RecordSink<'s>) -> Result<Outcome> {
+    run(cfg, Some(sink))
+}
+
+fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Result<Outcome> {
     cfg.validate()?;
     let mut plant = cfg.plant.build()?;
     let h = cfg.plant.h();
@@ -48,7 +60,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
         .map(|l| l.setpoint.peak().max(1e-12))
         .collect();
     let mut next_switch = vec![0usize; cfg.loops.len()];
-    let mut recorder = Recorder::new(cfg.loops.len(), steps);
+    let mut recorder = Recorder::new(cfg, steps, sink);
     let mut stop = None;
     'run: for k in 0..steps {
         let t = k as f64 * h;
@@ -121,7 +133,7 @@ pub fn simulate(cfg: &ClosedLoopConfig) -> Result<Outcome> {
                 control: step,
             });
         }
-        recorder.push(row);
+        recorder.push(row)?;
         if cfg.exchange == Exchange::Immediate {
             u.copy_from_slice(&u_next);
         }

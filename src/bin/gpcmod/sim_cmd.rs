@@ -5,7 +5,7 @@ use crate::output::Staged;
 use crate::plot::{render_panels, Panel, Series};
 use clap::Args;
 use gpcmod::sim::scenario::{self, Expectation, Scenario};
-use gpcmod::sim::{simulate, Outcome, Summary};
+use gpcmod::sim::{Outcome, Summary};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -114,8 +114,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         sets.push(format!("sim.exchange={e}"));
     }
     let s = configure(&a.name, &sets, a.duration)?;
-    let outcome = simulate(&s.config)?;
-    write_outputs(&s, &outcome, &a.out)?;
+    // Streamed: the trace goes to disk and the plot's series are decimated
+    // as the run goes, so a run of any length keeps nothing per sample.
+    let outcome = write_run(&s, &a.out, |sink| {
+        Ok(gpcmod::sim::simulate_into(&s.config, sink)?)
+    })?;
     let m = &outcome.summary;
     println!(
         "{}: diverged = {}{}, rms error (last 2 s) = {:.3e}, max |error| = {:.3e}, final order = {}, {} steps -> {}",
@@ -131,8 +134,93 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes trace.csv, summary.json and plot.svg of a run into `dir`, all or nothing.
+/// Writes trace.csv, summary.json and plot.svg of a run whose records are
+/// kept in `o` into `dir`, all or nothing.
 pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
+    write_run(s, dir, |sink| {
+        for row in &o.records {
+            sink(row)?;
+        }
+        Ok(o.clone())
+    })
+    .map(|_| ())
+}
+
+/// The quantities plotted per loop, in panel order: w, y, u, J, dJ/dt, order, Σ GPC cost.
+const PLOTTED: [&str; 7] = ["w", "y", "u", "J", "dJ/dt", "order", "GPC cost Σ"];
+
+fn plotted(r: &gpcmod::sim::LoopRecord) -> [f64; 7] {
+    let c = &r.control;
+    [
+        r.w,
+        r.y,
+        c.u,
+        c.j,
+        c.j_dot,
+        c.order as f64,
+        c.gpc_cost_total,
+    ]
+}
+
+/// A plotted point (t, value).
+type Point = (f64, f64);
+
+/// Pixel columns a series is decimated to.
+const PLOT_COLUMNS: usize = 1000;
+
+/// One series reduced to its minimum and maximum in each of
+/// [`PLOT_COLUMNS`] time columns, so that a spike survives any run length.
+#[derive(Clone)]
+struct Decimated {
+    t_end: f64,
+    /// Per column: (t, min), (t, max).
+    bins: Vec<Option<(Point, Point)>>,
+}
+
+impl Decimated {
+    fn new(t_end: f64) -> Self {
+        Decimated {
+            t_end: t_end.max(f64::MIN_POSITIVE),
+            bins: vec![None; PLOT_COLUMNS],
+        }
+    }
+
+    fn push(&mut self, t: f64, v: f64) {
+        if !v.is_finite() {
+            return;
+        }
+        let k = ((t / self.t_end * PLOT_COLUMNS as f64) as usize).min(PLOT_COLUMNS - 1);
+        let bin = self.bins[k].get_or_insert(((t, v), (t, v)));
+        if v < bin.0 .1 {
+            bin.0 = (t, v);
+        }
+        if v > bin.1 .1 {
+            bin.1 = (t, v);
+        }
+    }
+
+    /// The kept points in time order.
+    fn points(&self) -> Vec<(f64, f64)> {
+        let mut p = Vec::with_capacity(2 * PLOT_COLUMNS);
+        for (lo, hi) in self.bins.iter().flatten() {
+            let (a, b) = if lo.0 <= hi.0 { (lo, hi) } else { (hi, lo) };
+            p.push(*a);
+            if b != a {
+                p.push(*b);
+            }
+        }
+        p
+    }
+}
+
+/// Runs `produce` with a sink that streams every sample into trace.csv and
+/// the plot's decimated series, then writes summary.json and plot.svg; all
+/// three files appear together or none does.
+fn write_run(
+    s: &Scenario,
+    dir: &Path,
+    produce: impl FnOnce(&mut gpcmod::sim::RecordSink<'_>) -> Result<Outcome>,
+) -> Result<Outcome> {
     let loops = s.config.loops.len();
     let suffix = |i: usize| {
         if loops == 1 {
@@ -141,6 +229,8 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
             format!("_{}", i + 1)
         }
     };
+    let mut series = vec![Decimated::new(s.config.duration); loops * PLOTTED.len()];
+    let mut outcome = None;
     let mut staged = Staged::default();
     staged.write(&dir.join("trace.csv"), |w| {
         let mut csv = csv::Writer::from_writer(w);
@@ -165,9 +255,11 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
             }
         }
         csv.write_record(&header)?;
-        for row in &o.records {
-            let mut rec = vec![row[0].t.to_string()];
-            for r in row {
+        let mut rec: Vec<String> = Vec::with_capacity(header.len());
+        let mut sink = |row: &[gpcmod::sim::LoopRecord]| -> gpcmod::Result<()> {
+            rec.clear();
+            rec.push(row[0].t.to_string());
+            for (i, r) in row.iter().enumerate() {
                 let c = &r.control;
                 for v in [
                     r.w,
@@ -186,12 +278,18 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
                 rec.push(c.order.to_string());
                 rec.push(c.n2.to_string());
                 rec.push(c.phase.code().to_string());
+                for (k, v) in plotted(r).into_iter().enumerate() {
+                    series[i * PLOTTED.len() + k].push(r.t, v);
+                }
             }
-            csv.write_record(&rec)?;
-        }
+            csv.write_record(&rec)
+                .map_err(|e| gpcmod::Error::Sink(e.to_string()))
+        };
+        outcome = Some(produce(&mut sink)?);
         csv.flush()?;
         Ok(())
     })?;
+    let o = outcome.expect("the run produced an outcome");
     let json = SummaryJson {
         scenario: s.name,
         figures: s.figures,
@@ -209,50 +307,32 @@ pub fn write_outputs(s: &Scenario, o: &Outcome, dir: &Path) -> Result<()> {
         Ok(())
     })?;
     let svg_path = dir.join("plot.svg");
-    let svg = plot(s, o, &svg_path)?;
+    let svg = plot(s, &series, &svg_path)?;
     staged.write(&svg_path, |w| {
         w.write_all(svg.as_bytes())?;
         Ok(())
     })?;
-    staged.commit()
+    staged.commit()?;
+    Ok(o)
 }
 
-fn plot(s: &Scenario, o: &Outcome, path: &Path) -> Result<String> {
+fn plot(s: &Scenario, series: &[Decimated], path: &Path) -> Result<String> {
     let loops = s.config.loops.len();
-    let col = |i: usize, f: &dyn Fn(&gpcmod::sim::LoopRecord) -> f64| -> Vec<(f64, f64)> {
-        o.records
-            .iter()
-            .filter_map(|r| r.get(i))
-            .map(|r| (r.t, f(r)))
-            .collect()
-    };
-    let mut data: Vec<Vec<(f64, f64)>> = vec![];
-    let mut labels = vec![];
-    for i in 0..loops {
-        let n = if loops == 1 {
-            String::new()
-        } else {
-            format!(" {}", i + 1)
-        };
-        for (name, f) in [
-            (
-                "w",
-                &(|r: &gpcmod::sim::LoopRecord| r.w) as &dyn Fn(&gpcmod::sim::LoopRecord) -> f64,
-            ),
-            ("y", &|r| r.y),
-            ("u", &|r| r.control.u),
-            ("J", &|r| r.control.j),
-            ("dJ/dt", &|r| r.control.j_dot),
-            ("order", &|r| r.control.order as f64),
-            ("GPC cost Σ", &|r| r.control.gpc_cost_total),
-        ] {
-            data.push(col(i, f));
-            labels.push(format!("{name}{n}"));
-        }
-    }
+    let data: Vec<Vec<(f64, f64)>> = series.iter().map(Decimated::points).collect();
+    let labels: Vec<String> = (0..loops)
+        .flat_map(|i| {
+            PLOTTED.iter().map(move |name| {
+                if loops == 1 {
+                    name.to_string()
+                } else {
+                    format!("{name} {}", i + 1)
+                }
+            })
+        })
+        .collect();
     let pick = |kinds: &[usize]| -> Vec<Series> {
         (0..loops)
-            .flat_map(|i| kinds.iter().map(move |k| i * 7 + k))
+            .flat_map(|i| kinds.iter().map(move |k| i * PLOTTED.len() + k))
             .map(|k| Series {
                 label: labels[k].clone(),
                 points: &data[k],

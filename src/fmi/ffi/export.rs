@@ -75,6 +75,30 @@ fn string_arg<'a>(p: *const c_char) -> Option<&'a str> {
     unsafe { CStr::from_ptr(p) }.to_str().ok()
 }
 
+/// Returns the CPU's wide vector registers to their clean state before
+/// control goes back to the master: the linear algebra may run AVX code
+/// (faer dispatches on the CPU), and an upper YMM state left dirty makes
+/// the SSE code of whatever FMU the master steps next in this thread
+/// several times slower on x86-64 (a false dependency on every SSE
+/// instruction). One `vzeroupper`, ~1 ns.
+#[inline]
+fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU supports AVX (detected just above), which is all
+        // vzeroupper needs; it only zeroes the upper halves of YMM0–15,
+        // which hold no value across this call boundary (the SysV ABI has
+        // no callee-saved vector registers).
+        unsafe { zero_upper() }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn zero_upper() {
+    std::arch::x86_64::_mm256_zeroupper();
+}
+
 /// Runs `f` on the instance behind `c`, catching panics; traces the call
 /// (category `logCalls`).
 fn with(
@@ -97,10 +121,12 @@ fn with(
         );
         return FATAL;
     }
-    match catch_unwind(AssertUnwindSafe(|| {
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
         comp.inst.trace(|| function.to_string());
         f(&mut comp.inst)
-    })) {
+    }));
+    clear_upper_vector_state();
+    match outcome {
         Ok(s) => s as c_int,
         Err(p) => {
             comp.poisoned = true;

@@ -1,7 +1,7 @@
 //! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
 //! sampled exactly (ZOH) at its period `h`.
 
-use super::{PlantRuntime, Runtime};
+use super::{PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
@@ -67,14 +67,12 @@ pub fn parameters_for(cfg: &FlexibleLinkConfig, h: f64) -> Option<Vec<(&'static 
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
     let (cfg, h) = config(values)?;
     let plant = FlexibleLink::new(&cfg, h)?;
-    Ok(Box::new(PlantRuntime::new(
-        plant,
-        "FlexibleLink",
-        spec(),
-        &["tau"],
-        &["y_tip", "theta"],
-        1.0,
-        1.0,
-        values,
-    )))
+    let io = PlantIo {
+        model: "FlexibleLink",
+        inputs: &["tau"],
+        outputs: &["y_tip", "theta"],
+        input_scale: 1.0,
+        work_per_sample: 1.0,
+    };
+    Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

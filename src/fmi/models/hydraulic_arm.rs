@@ -1,7 +1,7 @@
 //! `HydraulicArm.fmu`: the rigid two-link arm on nonlinear hydraulic motors
 //! (thesis ch. 4), integrated by RK4 with sub-steps.
 
-use super::{PlantRuntime, Runtime};
+use super::{PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
@@ -84,14 +84,12 @@ pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> 
     let (cfg, scale) = config(values)?;
     let work = cfg.substeps as f64;
     let plant = HydraulicArm::new(cfg)?;
-    Ok(Box::new(PlantRuntime::new(
-        plant,
-        "HydraulicArm",
-        spec(),
-        &["xv1", "xv2"],
-        &OUTPUTS,
-        scale,
-        work,
-        values,
-    )))
+    let io = PlantIo {
+        model: "HydraulicArm",
+        inputs: &["xv1", "xv2"],
+        outputs: &OUTPUTS,
+        input_scale: scale,
+        work_per_sample: work,
+    };
+    Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

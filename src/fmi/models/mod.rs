@@ -116,27 +116,32 @@ pub(crate) struct PlantRuntime<P> {
     pub y: Vec<f64>,
 }
 
+/// How a plant FMU connects to its variables.
+pub(crate) struct PlantIo<'a> {
+    /// The model's identifier (for messages).
+    pub model: &'static str,
+    /// Input variables, in the plant's input order.
+    pub inputs: &'a [&'a str],
+    /// Output variables, in the plant's output order.
+    pub outputs: &'a [&'a str],
+    /// Plant input = variable × `input_scale`.
+    pub input_scale: f64,
+    /// Sub-steps per sample (the bound on a step's work).
+    pub work_per_sample: f64,
+}
+
 impl<P: Plant> PlantRuntime<P> {
     /// The runtime, with the plant's initial outputs written to `values`.
-    pub fn new(
-        plant: P,
-        model: &'static str,
-        spec: &ModelSpec,
-        inputs: &[&str],
-        outputs: &[&str],
-        input_scale: f64,
-        work_per_sample: f64,
-        values: &mut Values,
-    ) -> Self {
+    pub fn new(plant: P, spec: &ModelSpec, io: PlantIo<'_>, values: &mut Values) -> Self {
         let mut rt = PlantRuntime {
-            u: vec![0.0; inputs.len()],
-            y: vec![0.0; plant.output_names().len().max(outputs.len())],
+            u: vec![0.0; io.inputs.len()],
+            y: vec![0.0; plant.output_names().len().max(io.outputs.len())],
             plant,
-            model,
-            inputs: inputs.iter().map(|n| spec.vr(n)).collect(),
-            outputs: outputs.iter().map(|n| spec.vr(n)).collect(),
-            input_scale,
-            work_per_sample,
+            model: io.model,
+            inputs: io.inputs.iter().map(|n| spec.vr(n)).collect(),
+            outputs: io.outputs.iter().map(|n| spec.vr(n)).collect(),
+            input_scale: io.input_scale,
+            work_per_sample: io.work_per_sample,
         };
         rt.write_outputs(values);
         rt
