@@ -328,3 +328,58 @@ fn findings_8_and_9_restored_values_obey_the_setters_rules() {
     });
     assert_eq!(fresh.deserialize(&b).err(), Some(ERROR));
 }
+
+/// The fastest of five timings of `f` (the least disturbed by the machine).
+fn fastest(mut f: impl FnMut()) -> Duration {
+    (0..5)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed()
+        })
+        .min()
+        .unwrap()
+}
+
+#[test]
+fn finding_5_a_gpcmod_step_does_not_slow_the_next_fmus_step() {
+    // Before the fix, the arm's step right after GpcMod's took 14 × as long
+    // as alone (the upper YMM state left dirty); the bound here is loose
+    // enough for a busy machine, the benchmark gives the figure
+    // (docs/performance.md).
+    let mut arm = initialised("HydraulicArm", "arm", &[], &[]);
+    let mut ctrl = initialised(
+        "GpcMod",
+        "ctrl",
+        &[("h", 0.005), ("uMin", -0.5), ("uMax", 0.5)],
+        &[],
+    );
+    let (mut ta, mut tc) = (0.0, 0.0);
+    let n = 2000;
+    let arm_steps = |arm: &mut Slave<'_>, ta: &mut f64, k: usize| {
+        for _ in 0..k {
+            assert_eq!(arm.do_step(*ta, 0.005), OK);
+            *ta += 0.005;
+        }
+    };
+    let alone = fastest(|| arm_steps(&mut arm, &mut ta, n));
+    let ctrl_alone = fastest(|| {
+        for _ in 0..n {
+            assert_eq!(ctrl.do_step(tc, 0.005), OK);
+            tc += 0.005;
+        }
+    });
+    let both = fastest(|| {
+        for _ in 0..n {
+            assert_eq!(ctrl.do_step(tc, 0.005), OK);
+            tc += 0.005;
+            arm_steps(&mut arm, &mut ta, 1);
+        }
+    });
+    let arm_interleaved = both.saturating_sub(ctrl_alone);
+    let ratio = arm_interleaved.as_secs_f64() / alone.as_secs_f64();
+    assert!(
+        ratio < 3.0,
+        "the arm's step after GpcMod's: {ratio:.1} × alone ({arm_interleaved:?} / {alone:?})"
+    );
+}

@@ -1,5 +1,6 @@
 //! Random call sequences over the three FMUs through the C ABI, with an
-//! oracle: no fmi2Fatal (a panic caught at the boundary), every call
+//! oracle: no fmi2Fatal and no panic (caught at the boundary and logged as
+//! an internal error), every call
 //! bounded in time, finite outputs after every fmi2DoStep that returned
 //! fmi2OK, no altered state blob accepted, and a state restored from its
 //! blob continuing bit-identically.
@@ -69,6 +70,11 @@ impl Fuzz<'_> {
             FATAL,
             "sequence {seq}: {what} returned fmi2Fatal: {}",
             last_error(&self.slave)
+        );
+        let bug = last_error(&self.slave);
+        assert!(
+            !bug.contains("internal error"),
+            "sequence {seq}: {what} panicked: {bug}"
         );
         assert!(
             t0.elapsed() < BOUND,

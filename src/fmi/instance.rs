@@ -337,6 +337,13 @@ impl Instance {
         Status::Ok
     }
 
+    /// Moves to the error state (after an internal failure the shell
+    /// caught): only getters, fmi2Reset, fmi2SetFMUstate and
+    /// fmi2FreeInstance are allowed.
+    pub fn fail(&mut self) {
+        self.state = FmuState::Error;
+    }
+
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Status {
         self.transition(Call::Terminate, "fmi2Terminate", FmuState::Terminated)

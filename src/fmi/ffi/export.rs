@@ -1,8 +1,9 @@
 //! The exported FMI 2.0 functions. Each converts its pointers, runs the safe
 //! [`Instance`] method inside `catch_unwind`, and maps the outcome to an
-//! `fmi2Status`. A panic (a bug) poisons the instance: it is reported through
-//! the master's logger and every later call but `fmi2FreeInstance` returns
-//! fmi2Fatal.
+//! `fmi2Status`. A panic (a bug) is reported through the master's logger
+//! as fmi2Error and leaves the instance in the error state (fmi2Reset or
+//! fmi2SetFMUstate bring it back); no function returns fmi2Fatal, which
+//! would declare every instance corrupt.
 
 use super::{CallbackFunctions, FMI2_CO_SIMULATION};
 use crate::fmi::instance::{Instance, Logger, Snapshot, Status};
@@ -15,7 +16,6 @@ type Component = *mut c_void;
 type FmuStatePtr = *mut c_void;
 
 const ERROR: Fmi2Status = Status::Error as c_int;
-const FATAL: Fmi2Status = Status::Fatal as c_int;
 
 /// The master's logger with its environment and our instance name.
 struct MasterLogger {
@@ -55,7 +55,6 @@ impl MasterLogger {
 struct ComponentBox {
     inst: Instance,
     fatal_logger: MasterLogger,
-    poisoned: bool,
 }
 
 const STATE_TAG: u64 = 0x6770_636d_6f64_5354;
@@ -113,14 +112,6 @@ fn with(
     // fmi2FreeInstance has not freed (FMI 2.0, 2.1.5); FMI forbids
     // concurrent calls on one instance, so this &mut is unique.
     let comp = unsafe { &mut *(c as *mut ComponentBox) };
-    if comp.poisoned {
-        comp.fatal_logger.log(
-            Status::Fatal,
-            "logStatusError",
-            "the instance is unusable after an internal error; free it",
-        );
-        return FATAL;
-    }
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         comp.inst.trace(|| function.to_string());
         f(&mut comp.inst)
@@ -129,18 +120,24 @@ fn with(
     match outcome {
         Ok(s) => s as c_int,
         Err(p) => {
-            comp.poisoned = true;
+            // fmi2Fatal would declare every instance corrupt; a panic here
+            // concerns this one, whose model state is then unknown: it goes
+            // to the error state, from which fmi2Reset rebuilds it from
+            // scratch and fmi2SetFMUstate restores a saved state.
+            comp.inst.fail();
             let why = p
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
             comp.fatal_logger.log(
-                Status::Fatal,
+                Status::Error,
                 "logStatusError",
-                &format!("internal error (bug): {why}"),
+                &format!(
+                    "{function}: internal error (bug): {why}; the instance is in the error state (fmi2Reset or fmi2SetFMUstate)"
+                ),
             );
-            FATAL
+            ERROR
         }
     }
 }
@@ -244,7 +241,6 @@ pub extern "C" fn fmi2Instantiate(
             Some(inst) => Box::into_raw(Box::new(ComponentBox {
                 inst,
                 fatal_logger: logger,
-                poisoned: false,
             })) as Component,
             None => std::ptr::null_mut(),
         }
