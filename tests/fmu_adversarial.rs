@@ -93,61 +93,37 @@ fn finding_3_what_a_setter_accepts_round_trips() {
 
 #[test]
 fn finding_4_a_step_past_stop_time_is_refused_and_nothing_hangs() {
-    let mut c = lib()
-        .instantiate("c", &guid("GpcMod"), None, false)
-        .unwrap();
-    assert_eq!(c.setup_experiment(-1e308, Some(-1e15)), OK);
-    assert_eq!(c.enter_initialization_mode(), OK);
-    assert_eq!(c.exit_initialization_mode(), OK);
+    let mut c = initialised_at("GpcMod", "c", (-1e308, Some(-1e15)), &[], &[]);
     assert_eq!(
         timed("GpcMod step past stopTime", || c.do_step(-1e308, 1e308)),
         ERROR
     );
     assert!(last_error(&c).contains("stopTime"), "{}", last_error(&c));
     // Without a stop time: more samples than a step may run are refused up front.
-    let mut c = lib()
-        .instantiate("c", &guid("GpcMod"), None, false)
-        .unwrap();
-    assert_eq!(c.setup_experiment(-1e308, None), OK);
-    assert_eq!(c.enter_initialization_mode(), OK);
-    assert_eq!(c.exit_initialization_mode(), OK);
+    let mut c = initialised_at("GpcMod", "c", (-1e308, None), &[], &[]);
     assert_eq!(
         timed("GpcMod huge step", || c.do_step(-1e308, 1e308)),
         ERROR
     );
-    let mut p = lib()
-        .instantiate("p", &guid("HydraulicArm"), None, false)
-        .unwrap();
-    assert_eq!(p.setup_experiment(-1e308, None), OK);
-    assert_eq!(p.enter_initialization_mode(), OK);
-    assert_eq!(
-        p.set_real(&[vr("HydraulicArm", "h")], &[0.767824783473282]),
-        OK
+    let mut p = initialised_at(
+        "HydraulicArm",
+        "p",
+        (-1e308, None),
+        &[("h", 0.767824783473282)],
+        &[],
     );
-    assert_eq!(p.exit_initialization_mode(), OK);
     assert_eq!(
         timed("HydraulicArm huge step", || p.do_step(-1e308, 1e308)),
         ERROR
     );
     // At a time whose resolution is coarser than h the sample count still
     // bounds the work: the step returns, its outputs finite.
-    let mut c = lib()
-        .instantiate("c", &guid("GpcMod"), None, false)
-        .unwrap();
-    assert_eq!(c.setup_experiment(1e12, None), OK);
-    assert_eq!(c.enter_initialization_mode(), OK);
-    assert_eq!(c.set_real(&[vr("GpcMod", "h")], &[1e-6]), OK);
-    assert_eq!(c.exit_initialization_mode(), OK);
+    let mut c = initialised_at("GpcMod", "c", (1e12, None), &[("h", 1e-6)], &[]);
     if timed("GpcMod unresolved h", || c.do_step(1e12, 1e-3)) == OK {
         assert!(real(&mut c, "GpcMod", "u").is_finite());
     }
     // A step too small to move t at all is refused.
-    let mut c = lib()
-        .instantiate("c", &guid("GpcMod"), None, false)
-        .unwrap();
-    assert_eq!(c.setup_experiment(1e12, None), OK);
-    assert_eq!(c.enter_initialization_mode(), OK);
-    assert_eq!(c.exit_initialization_mode(), OK);
+    let mut c = initialised_at("GpcMod", "c", (1e12, None), &[], &[]);
     assert_eq!(
         timed("GpcMod step below the resolution", || c
             .do_step(1e12, 1e-30)),
@@ -176,17 +152,13 @@ fn finding_6_the_horizons_bound_a_steps_work() {
     );
     // The arm at its smallest h and most sub-steps: 5000 samples × 10⁴
     // sub-steps in a 5 ms step would take seconds; refused up front.
-    let mut p = lib()
-        .instantiate("p", &guid("HydraulicArm"), None, false)
-        .unwrap();
-    assert_eq!(p.setup_experiment(0.0, None), OK);
-    assert_eq!(p.enter_initialization_mode(), OK);
-    assert_eq!(p.set_real(&[vr("HydraulicArm", "h")], &[1e-6]), OK);
-    assert_eq!(
-        p.set_integer(&[vr("HydraulicArm", "substeps")], &[10_000]),
-        OK
+    let mut p = initialised_at(
+        "HydraulicArm",
+        "p",
+        (0.0, None),
+        &[("h", 1e-6)],
+        &[("substeps", 10_000)],
     );
-    assert_eq!(p.exit_initialization_mode(), OK);
     assert_eq!(
         timed("the arm's finest step", || p.do_step(0.0, 0.005)),
         ERROR
@@ -276,7 +248,7 @@ fn resealed(bytes: &[u8], edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
 
 /// The byte offset of value reference `vr` in a blob's values section.
 fn value_offset(bytes: &[u8], vr: u32) -> usize {
-    let magic = b"gpcmod-fmu-state-v2";
+    let magic = b"gpcmod-fmu-state-v3";
     let guid_len =
         u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
     // magic (len + bytes), GUID (len + bytes), state code, time, start, stop (flag + f64), value count.
@@ -314,7 +286,7 @@ fn findings_8_and_9_restored_values_obey_the_setters_rules() {
         );
     }
     // A state code that claims an initialised instance without a model.
-    let magic = b"gpcmod-fmu-state-v2";
+    let magic = b"gpcmod-fmu-state-v3";
     let guid_len =
         u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
     let state_at = 8 + magic.len() + 8 + guid_len;

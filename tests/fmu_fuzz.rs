@@ -264,14 +264,8 @@ fn sequence(seq: u64, rng: &mut ChaCha8Rng) {
 
 #[test]
 fn random_call_sequences_keep_the_oracle() {
-    let n: u64 = std::env::var("FMU_FUZZ_SEQUENCES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2000);
-    let seed: u64 = std::env::var("FMU_FUZZ_SEED")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1);
+    let n: u64 = env_or("FMU_FUZZ_SEQUENCES", 2000);
+    let seed: u64 = env_or("FMU_FUZZ_SEED", 1);
     let only: Option<u64> = std::env::var("FMU_FUZZ_ONLY")
         .ok()
         .and_then(|v| v.parse().ok());

@@ -22,10 +22,7 @@ fn rss_kb() -> u64 {
 
 #[test]
 fn ten_million_steps_stay_finite_and_flat() {
-    let steps: u64 = std::env::var("FMU_SOAK_STEPS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(200_000);
+    let steps: u64 = env_or("FMU_SOAK_STEPS", 200_000);
     let h = 0.01;
     let mut c = initialised("GpcMod", "c", &[("h", h), ("forgetting", 0.999)], &[]);
     let mut p = initialised("FlexibleLink", "p", &[], &[("modes", 1)]);

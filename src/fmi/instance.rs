@@ -47,9 +47,10 @@ pub struct Snapshot {
 }
 
 /// The serialized state's format: this magic and version, the GUID, the
-/// instance's time and values, the model's dynamic state, then an FNV-1a
-/// checksum of everything before it.
-const MAGIC: &[u8] = b"gpcmod-fmu-state-v2";
+/// instance's state code, times and values, the model's dynamic state as a
+/// length-prefixed section, then an FNV-1a checksum of everything before
+/// it. The version changes whenever a model's state layout does.
+const MAGIC: &[u8] = b"gpcmod-fmu-state-v3";
 
 /// FNV-1a, 64 bits: detects any altered, truncated or extended blob (a
 /// flipped bit changes it; it is not a defence against forgery).
@@ -603,7 +604,10 @@ impl Instance {
         w.f64s(&s.values.0);
         w.bool(s.runtime.is_some());
         if let Some(rt) = &s.runtime {
-            rt.save(&mut w);
+            // The model's dynamic state as its own length-prefixed section.
+            let mut section = SnapshotWriter::default();
+            rt.save(&mut section);
+            w.bytes(&section.into_bytes());
         }
         let mut bytes = w.into_bytes();
         let sum = checksum(&bytes);
@@ -668,9 +672,11 @@ impl Instance {
                 return Err(bad("state code and model disagree"));
             }
             let runtime = if has_model {
+                let mut section = SnapshotReader::new(r.bytes()?);
                 let mut v = values.clone();
                 let mut rt = (self.kind.build)(&mut v, start_time)?;
-                rt.restore(&mut r)?;
+                rt.restore(&mut section)?;
+                section.finish()?;
                 Some(rt)
             } else {
                 None

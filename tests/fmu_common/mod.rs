@@ -33,10 +33,22 @@ pub fn initialised<'a>(
     reals: &[(&str, f64)],
     ints: &[(&str, i32)],
 ) -> Slave<'a> {
+    initialised_at(model, name, (0.0, None), reals, ints)
+}
+
+/// An instance set up for an experiment over `(start, stop)`, its
+/// parameters set, initialised.
+pub fn initialised_at<'a>(
+    model: &str,
+    name: &str,
+    (start, stop): (f64, Option<f64>),
+    reals: &[(&str, f64)],
+    ints: &[(&str, i32)],
+) -> Slave<'a> {
     let mut s = lib()
         .instantiate(name, &guid(model), Some("file:///tmp/gpcmod%20res/"), false)
         .unwrap();
-    assert_eq!(s.setup_experiment(0.0, None), OK);
+    assert_eq!(s.setup_experiment(start, stop), OK);
     assert_eq!(s.enter_initialization_mode(), OK);
     for (n, v) in reals {
         assert_eq!(s.set_real(&[vr(model, n)], &[*v]), OK, "{n}");
@@ -46,6 +58,14 @@ pub fn initialised<'a>(
     }
     assert_eq!(s.exit_initialization_mode(), OK, "{:?}", s.messages());
     s
+}
+
+/// The environment variable `name` parsed, or `default`.
+pub fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
 
 pub fn last_error(s: &Slave<'_>) -> String {
