@@ -416,3 +416,35 @@ fn fmu_setup_names_instances_and_refuses_what_the_fmus_cannot_do() {
         "preview",
     );
 }
+
+#[test]
+fn every_json_output_is_one_json_document_on_stdout() {
+    for args in [
+        &["compare", "fig6.12-A", "--methods", "mod,bic", "--json"][..],
+        &["plant", "modes", "--count", "3", "--json"],
+        &[
+            "plant",
+            "arx",
+            "flexible-link",
+            "--modes",
+            "2",
+            "--h",
+            "0.01",
+            "--json",
+        ],
+        &["plant", "arx", "hydraulic-linear", "--h", "0.005", "--json"],
+        &[
+            "robustness",
+            "--conditions",
+            "baseline",
+            "--scenarios",
+            "fig6.12-A",
+            "--json",
+        ],
+        &["fmu", "setup", "fig6.12-A"],
+    ] {
+        let out = succeeds(args);
+        serde_json::from_slice::<serde_json::Value>(&out.stdout)
+            .unwrap_or_else(|e| panic!("{args:?}: stdout is not one JSON document: {e}"));
+    }
+}

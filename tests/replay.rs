@@ -359,3 +359,44 @@ fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
     assert_eq!(o3["order"], 3);
     assert_eq!(o3["diverged"], false);
 }
+
+#[test]
+fn a_log_shorter_than_2000_samples_reports_at_its_end_unless_at_is_given() {
+    let d = tmp("short");
+    let log = d.join("log.csv");
+    std::fs::write(&log, arx_log(800, ",", "\n")).unwrap();
+    let out = d.join("out");
+    // Without --quiet the human summary goes to stderr: stdout is one JSON document.
+    let r = succeeds(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..6",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_slice(&r.stdout).expect("stdout is one JSON document");
+    assert_eq!(v["samples"], 800);
+    assert_eq!(v["at"], 800);
+    assert_eq!(v["at_rule"], "default: min(2000, samples)");
+    assert_eq!(json(&out)["at"], 800);
+    assert!(String::from_utf8_lossy(&r.stderr).contains("picks order"));
+    // A given --at beyond the log is an error, and nothing is written.
+    let out2 = d.join("out2");
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..6",
+        "--at",
+        "2000",
+        "--out",
+        out2.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("--at 2000"));
+    assert!(!out2.exists());
+}

@@ -40,6 +40,10 @@ pub struct StudyConfig {
     pub delay: usize,
     /// Sample count at which J is reported (the thesis: 2000).
     pub at: usize,
+    /// Whether a log shorter than `at` reports J at its end instead of
+    /// failing (the default `at` is min(2000, samples)); an `at` the user
+    /// gives must lie within the log.
+    pub at_or_end: bool,
     /// Forgetting factor λ.
     pub forgetting: f64,
     /// Initial covariance P₀ = p0·I.
@@ -59,6 +63,7 @@ impl Default for StudyConfig {
             n_max: 12,
             delay: 0,
             at: 2000,
+            at_or_end: false,
             forgetting: 1.0,
             p0: 1000.0,
             method: StudyMethod::Bank,
@@ -102,6 +107,9 @@ pub struct Picks {
 /// The result of a study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyResult {
+    /// The sample J is reported at (the configured `at`, or the log's end
+    /// when it is shorter and `at_or_end` allows).
+    pub at: usize,
     /// Samples processed.
     pub samples: usize,
     /// Per order, ascending.
@@ -354,7 +362,12 @@ impl OpenLoopStudy {
     /// the largest order needs, or if the input never changed.
     pub fn finish(mut self) -> Result<StudyResult> {
         self.flush()?;
-        let needed = self.cfg.at.max(4 * self.cfg.n_max + 1);
+        let for_orders = 4 * self.cfg.n_max + 1;
+        let needed = if self.cfg.at_or_end {
+            for_orders
+        } else {
+            self.cfg.at.max(for_orders)
+        };
         if self.samples < needed {
             return Err(Error::invalid("samples", self.samples, format!("too few: the study needs at least {needed} (--at {} and 4 × the largest order + 1)", self.cfg.at)));
         }
@@ -411,6 +424,7 @@ impl OpenLoopStudy {
             fpe: best_of(&criteria, Criterion::Fpe),
         };
         Ok(StudyResult {
+            at: self.cfg.at.min(self.samples),
             samples: self.samples,
             orders,
             picks,

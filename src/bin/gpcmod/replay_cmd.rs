@@ -64,9 +64,10 @@ pub struct ReplayArgs {
     /// Extra input delay in samples.
     #[arg(long, default_value_t = 0)]
     delay: usize,
-    /// Report J after this many samples (the thesis: 2000).
-    #[arg(long, default_value_t = 2000)]
-    at: usize,
+    /// Report J after this many samples [default: min(2000, the log's
+    /// samples); the thesis: 2000]. A given value beyond the log is an error.
+    #[arg(long)]
+    at: Option<usize>,
     /// Forgetting factor λ in (0, 1].
     #[arg(long, default_value_t = 1.0)]
     forgetting: f64,
@@ -92,6 +93,9 @@ pub struct ReplayArgs {
     #[arg(long)]
     quiet: bool,
 }
+
+/// `--at` when not given (the excavator's 2000, or the log's end if shorter).
+const DEFAULT_AT: usize = 2000;
 
 fn parse_orders(s: &str) -> Result<(usize, usize)> {
     let bad = || {
@@ -122,7 +126,8 @@ struct StudyJson<'a> {
     method: &'static str,
     orders: (usize, usize),
     delay: usize,
-    at: usize,
+    /// How `at` (in the result) was chosen.
+    at_rule: &'static str,
     forgetting: f64,
     #[serde(flatten)]
     result: &'a StudyResult,
@@ -177,7 +182,8 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         n_min,
         n_max,
         delay: a.delay,
-        at: a.at,
+        at: a.at.unwrap_or(DEFAULT_AT),
+        at_or_end: a.at.is_none(),
         forgetting: a.forgetting,
         p0: a.p0,
         method: if a.method == Method::Aud {
@@ -247,7 +253,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             .map_err(|e| CliError(format!("{}: {e}", a.log.display())))?;
         let contrast = match &twin {
             Some(t) => Some(
-                closed_loop_contrast(t, n_min, n_max, a.at, &result).map_err(|e| {
+                closed_loop_contrast(t, n_min, n_max, result.at, &result).map_err(|e| {
                     CliError(format!("{}: closed-loop contrast: {e}", a.log.display()))
                 })?,
             ),
@@ -271,13 +277,20 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             },
             orders: (n_min, n_max),
             delay: a.delay,
-            at: a.at,
+            at_rule: if a.at.is_some() {
+                "given (--at)"
+            } else {
+                "default: min(2000, samples)"
+            },
             forgetting: a.forgetting,
             result: &result,
             closed_loop: contrast.as_ref(),
         };
         write_study(&mut staged, &dir, &json, ts)?;
-        print_summary(&json);
+        if !a.quiet {
+            // Human lines go to stderr: stdout is the JSON channel.
+            print_summary(&json);
+        }
         jsons.push(serde_json::to_value(&json)?);
     }
     staged.commit()?;
@@ -311,9 +324,9 @@ fn progress_bar(path: &Path, quiet: bool) -> indicatif::ProgressBar {
 
 fn print_summary(j: &StudyJson) {
     let r = j.result;
-    println!(
+    eprintln!(
         "{} ({} → {}, {} data, {} samples, Ts = {} s): J at {} picks order {} (separation {:.3}); PLS {}, AIC {}, BIC {}, FPE {}",
-        j.log, j.input, j.output, j.data, r.samples, j.ts, j.at, r.picks.j_at, r.separation, r.picks.pls, r.picks.aic, r.picks.bic, r.picks.fpe
+        j.log, j.input, j.output, j.data, r.samples, j.ts, r.at, r.picks.j_at, r.separation, r.picks.pls, r.picks.aic, r.picks.bic, r.picks.fpe
     );
 }
 
@@ -424,7 +437,7 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
         &dir.join("cost_vs_order.svg"),
         &format!(
             "{}: J after {} samples vs model order ({} data; Fig. A.8/A.9 view)",
-            j.log, j.at, j.data
+            j.log, j.result.at, j.data
         ),
         &[Panel {
             title: "J / min J over the orders (log)".into(),
