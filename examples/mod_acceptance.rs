@@ -26,9 +26,7 @@ fn main() {
         };
         let plant = s.config.plant.loop_orders();
         let io = s.config.plant.loop_io_orders(0.02).expect("plant model");
-        let mod_loops: Vec<usize> = (0..s.config.loops.len())
-            .filter(|&i| s.config.loops[i].mod_config.is_some_and(|m| m.enabled))
-            .collect();
+        let mod_loops = s.config.mod_loops();
         let finals: Vec<usize> = mod_loops
             .iter()
             .map(|&i| o.summary.loops[i].final_order)

@@ -293,12 +293,19 @@ impl AdaptiveGpc {
     pub fn set_order(&mut self, order: usize) -> Result<()> {
         self.rls.resize(order)?;
         // y_hist[0] is y(t) of the last step, already pushed into φ.
-        let d = self.delay;
-        self.rls
-            .set_history(&self.y_hist[..order], &self.u_hist[d..d + order]);
         self.cfg.estimator.order = order;
-        self.probing.restart_window();
+        self.rebuild_regressor();
         Ok(())
+    }
+
+    /// The estimator's regressor from the controller's own history, at the
+    /// current order and delay (the next prediction uses the true past); a
+    /// new model's informativeness test starts over.
+    fn rebuild_regressor(&mut self) {
+        let (n, d) = (self.order(), self.delay);
+        self.rls
+            .set_history(&self.y_hist[..n], &self.u_hist[d..d + n]);
+        self.probing.restart_window();
     }
 
     /// The dead time in use \[samples\].
@@ -319,10 +326,7 @@ impl AdaptiveGpc {
             ));
         }
         self.delay = delay;
-        let n = self.order();
-        self.rls
-            .set_history(&self.y_hist[..n], &self.u_hist[delay..delay + n]);
-        self.probing.restart_window();
+        self.rebuild_regressor();
         Ok(())
     }
 
@@ -409,9 +413,11 @@ impl AdaptiveGpc {
         self.update_n2(y, w_now)?;
         let n = self.rls.order();
         let was = self.probing.phase();
-        let gain: f64 = self.rls.b().iter().sum();
-        let phase = self.probing.observe(y, est.error, gain, 2 * n);
-        let (u, du, gpc_cost) = if phase == Phase::Control {
+        let b = self.rls.b();
+        let phase = self.probing.observe(y, est.error, || b.iter().sum(), 2 * n);
+        // The increment asked for: GPC's in control; in probing the step to
+        // the held level plus the PRBS. Both are limited alike.
+        let (du_wanted, gpc_cost) = if phase == Phase::Control {
             let d = self.delay;
             let b: &[f64] = if d == 0 {
                 self.rls.b()
@@ -428,9 +434,7 @@ impl AdaptiveGpc {
                 &self.du_hist[..n + d],
                 w_future,
             )?;
-            let du = plan.du.clamp(-self.cfg.du_max, self.cfg.du_max);
-            let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
-            (u, u - self.u_prev, plan.cost)
+            (plan.du, plan.cost)
         } else {
             if was == Phase::Control {
                 self.u_hold = self.u_prev;
@@ -439,11 +443,11 @@ impl AdaptiveGpc {
                 .cfg
                 .probing
                 .amplitude_for(self.cfg.u_min, self.cfg.u_max);
-            let target = self.u_hold + self.probing.signal(a);
-            let du = (target - self.u_prev).clamp(-self.cfg.du_max, self.cfg.du_max);
-            let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
-            (u, u - self.u_prev, 0.0)
+            (self.u_hold + self.probing.signal(a) - self.u_prev, 0.0)
         };
+        let du = du_wanted.clamp(-self.cfg.du_max, self.cfg.du_max);
+        let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);
+        let du = u - self.u_prev;
         self.u_hist.rotate_right(1);
         self.u_hist[0] = u;
         // The input whose effect the next sample's y shows first: u(t − d).

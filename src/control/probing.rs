@@ -217,16 +217,29 @@ impl Probing {
     }
 
     /// Takes one sample — the estimator's a-priori error `error` on the
-    /// measurement `y`, the current B̂(1) `gain` of a model with `params`
-    /// parameters — and decides the phase for this sample's input.
-    pub fn observe(&mut self, y: f64, error: f64, gain: f64, params: usize) -> Phase {
-        self.t += 1;
-        let dy = self.y_prev.map_or(0.0, |p| y - p);
-        self.y_prev = Some(y);
+    /// measurement `y`, the current B̂(1) (`gain`, evaluated only when it is
+    /// needed) of a model with `params` parameters — and decides the phase
+    /// for this sample's input.
+    pub fn observe(
+        &mut self,
+        y: f64,
+        error: f64,
+        gain: impl FnOnce() -> f64,
+        params: usize,
+    ) -> Phase {
         if !self.cfg.enabled {
             self.phase = Phase::Control;
             return self.phase;
         }
+        if self.phase == Phase::Control && self.first_informative == Some(0) {
+            // Started from a prior: it never goes back to probing, and
+            // nothing here needs to be tracked.
+            return self.phase;
+        }
+        let gain = gain();
+        self.t += 1;
+        let dy = self.y_prev.map_or(0.0, |p| y - p);
+        self.y_prev = Some(y);
         let window = 2 * params.max(1);
         let keep = 1.0 - 1.0 / window as f64;
         self.sum_e2 = keep * self.sum_e2 + error * error;
@@ -248,7 +261,7 @@ impl Probing {
             Phase::Control => {
                 let wrong_sign = gain * self.gain_ref <= 0.0 && self.gain_ref != 0.0;
                 let too_small = gain.abs() < self.cfg.gain_floor * self.gain_ref.abs();
-                if self.first_informative.is_some_and(|t| t > 0) && (wrong_sign || too_small) {
+                if wrong_sign || too_small {
                     self.phase = Phase::Probing;
                     self.restart_window();
                 }

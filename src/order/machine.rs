@@ -310,6 +310,16 @@ impl ModConfig {
         }
     }
 
+    /// The preset for a loop sampled at `h`: the hydraulic one at the
+    /// arm's 5 ms period (below 8 ms), else the flexible link's.
+    pub fn preset_for_period(h: f64) -> Self {
+        if h < 0.008 {
+            Self::hydraulic()
+        } else {
+            Self::flexible_link()
+        }
+    }
+
     /// The preset called `name` (`flexible-link` or `hydraulic`).
     pub fn preset(name: &str) -> Result<Self> {
         match name {

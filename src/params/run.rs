@@ -51,14 +51,9 @@ fn set_setpoint(l: &mut LoopSpec, change: impl FnOnce(&mut (bool, f64, f64, f64,
 /// hydraulic one at the arm's 5 ms period, else the flexible link's; off
 /// until `mod.enabled` says otherwise.
 fn default_mod(l: &LoopSpec) -> ModConfig {
-    let preset = if l.controller.h < 0.008 {
-        ModConfig::hydraulic()
-    } else {
-        ModConfig::flexible_link()
-    };
     ModConfig {
         enabled: false,
-        ..preset
+        ..ModConfig::preset_for_period(l.controller.h)
     }
 }
 

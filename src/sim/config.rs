@@ -373,6 +373,13 @@ pub struct ClosedLoopConfig {
 }
 
 impl ClosedLoopConfig {
+    /// The loops whose order MOD decides (MOD configured and enabled).
+    pub fn mod_loops(&self) -> Vec<usize> {
+        (0..self.loops.len())
+            .filter(|&i| self.loops[i].mod_config.is_some_and(|m| m.enabled))
+            .collect()
+    }
+
     /// Checks the whole configuration.
     pub fn validate(&self) -> Result<()> {
         positive("duration", self.duration)?;

@@ -198,12 +198,7 @@ impl ConditionResult {
 pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
     let all: Vec<Scenario> = builtin()
         .into_iter()
-        .filter(|s| {
-            s.config
-                .loops
-                .iter()
-                .any(|l| l.mod_config.is_some_and(|m| m.enabled))
-        })
+        .filter(|s| !s.config.mod_loops().is_empty())
         .collect();
     if names.is_empty() {
         return Ok(all);
@@ -212,11 +207,7 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
         .iter()
         .map(|n| {
             let s = crate::sim::scenario::find(n)?;
-            if s.config
-                .loops
-                .iter()
-                .any(|l| l.mod_config.is_some_and(|m| m.enabled))
-            {
+            if !s.config.mod_loops().is_empty() {
                 Ok(s)
             } else {
                 Err(crate::Error::invalid("scenarios", n, "has no MOD loop"))
@@ -238,9 +229,7 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         cfg.duration = cfg.duration.max(d);
     }
     let o = simulate(&cfg)?;
-    let mod_loops: Vec<usize> = (0..cfg.loops.len())
-        .filter(|&i| cfg.loops[i].mod_config.is_some_and(|m| m.enabled))
-        .collect();
+    let mod_loops = cfg.mod_loops();
     let plant = cfg.plant.loop_orders();
     let pick = |f: &dyn Fn(usize) -> f64| mod_loops.iter().map(|&i| f(i)).collect::<Vec<_>>();
     let rms = pick(&|i| o.summary.loops[i].rms_error_last_2s);

@@ -91,9 +91,7 @@ pub fn mod_rms_bound(plant: &PlantSpec) -> f64 {
 /// an RMS error over the last 2 s below 0.05 (flexible link) or 0.025 rad
 /// (hydraulic arm).
 pub fn mod_acceptance(config: &ClosedLoopConfig, summary: &crate::sim::Summary) -> Option<bool> {
-    let mod_loops: Vec<usize> = (0..config.loops.len())
-        .filter(|&i| config.loops[i].mod_config.is_some_and(|m| m.enabled))
-        .collect();
+    let mod_loops = config.mod_loops();
     if mod_loops.is_empty() {
         return None;
     }

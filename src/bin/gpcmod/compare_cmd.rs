@@ -53,12 +53,9 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         let mut s = base.clone();
         for l in &mut s.config.loops {
             // Candidate range: the scenario's MOD bounds, else the preset for this sample period.
-            let preset = if l.controller.h < 0.008 {
-                ModConfig::hydraulic()
-            } else {
-                ModConfig::flexible_link()
-            };
-            let m = l.mod_config.unwrap_or(preset);
+            let m = l
+                .mod_config
+                .unwrap_or_else(|| ModConfig::preset_for_period(l.controller.h));
             use gpcmod::sim::SelectorEngine::{Aud, Bank};
             let criterion = match method {
                 "mod" => None,

@@ -255,20 +255,17 @@ impl Runtime for GpcModRuntime {
         // at extreme times h may be below the resolution of t.
         let first = self.next_sample as f64;
         let last = ((end - self.start_time) / self.h).ceil();
-        let gpc = self.controller.controller().config().gpc;
-        let row_work =
-            self.controller.controller().config().max_n2() as f64 * (gpc.nu as f64 + 1.0);
+        let cfg = self.controller.controller().config();
+        let (n2, nu) = (cfg.max_n2(), cfg.gpc.nu);
         let max = crate::fmi::instance::MAX_CONTROLLER_WORK_PER_STEP;
-        if !((last - first) * row_work <= max) {
+        if !((last - first) * n2 as f64 * (nu as f64 + 1.0) <= max) {
             return Err(Error::invalid(
                 "communicationStepSize",
                 dt,
                 format!(
-                    "{:e} samples of h = {} at N2 = {}, Nu = {} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
+                    "{:e} samples of h = {} at N2 = {n2}, Nu = {nu} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
                     last - first,
                     self.h,
-                    self.controller.controller().config().max_n2(),
-                    gpc.nu
                 ),
             ));
         }
