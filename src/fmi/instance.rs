@@ -62,12 +62,14 @@ fn checksum(bytes: &[u8]) -> u64 {
 
 /// The most work one `fmi2DoStep` may do, whatever the master asks, in
 /// plant sub-steps (a flexible-link sample is one, a hydraulic-arm sample
-/// `substeps`): about 0.5 s for the link, 1.7 s for the arm on the
-/// project's machine. A longer communication step is refused up front.
+/// `substeps`): the largest allowed step takes 0.21 s for the link (h = 1 µs,
+/// a 10 s step) and 1.1 s for the arm (h = 1 µs, 1000 sub-steps, a 10 ms
+/// step) on the project's machine. A longer communication step is refused
+/// up front.
 pub const MAX_PLANT_WORK_PER_STEP: f64 = 1e7;
 /// The same bound for `GpcMod`, in GPC row operations: samples × N2 ×
-/// (Nu + 1); about 2.5 s at the largest horizons (N2 = 1000, Nu = 50, 1960
-/// samples), 1.6·10⁶ samples at the defaults.
+/// (Nu + 1); the largest allowed step at the largest horizons (N2 = 1000,
+/// Nu = 50: 1960 samples) takes 2.5 s; at the defaults 1.6·10⁶ samples.
 pub const MAX_CONTROLLER_WORK_PER_STEP: f64 = 1e8;
 
 /// An instance.
