@@ -1,5 +1,5 @@
-//! The FMUs through the C ABI (targets: `fmi2DoStep` of GpcMod, order
-//! 6 / N2 20 / Nu 1, ≤ 1.2× the native adaptive step; a 10 s GpcMod +
+//! The FMUs through the C ABI (targets: `fmi2DoStep` and `fmi3DoStep` of
+//! GpcMod, order 6 / N2 20 / Nu 1, ≤ 1.2× the native adaptive step; a 10 s GpcMod +
 //! FlexibleLink loop from the Rust libloading master ≤ 10 ms).
 //!
 //! Needs the release cdylib beside the bench binary, which `cargo bench`
@@ -10,6 +10,7 @@ mod common;
 use criterion::{criterion_group, criterion_main, Criterion};
 use gpcmod::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig};
 use gpcmod::fmi::ffi::import::Library;
+use gpcmod::fmi::ffi::import3::Library3;
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::gpc_mod;
 use gpcmod::fmi::setup::cosim_setup;
@@ -94,6 +95,42 @@ fn do_step(c: &mut Criterion) {
             slave.set_real(&[w_vr, y_vr], &[setpoint(k), black_box(y[0])]);
             slave.do_step(k as f64 * 0.01, 0.01);
             slave.get_real(&[u_vr], &mut u);
+            plant.step(&u).unwrap();
+            k += 1;
+        })
+    });
+    drop(slave);
+
+    // The same controller through the FMI 3 ABI.
+    let lib3 = Library3::load(&master::find_fresh_library().unwrap()).unwrap();
+    let mut slave = lib3.instantiate("bench", &spec.token3, false).unwrap();
+    assert_eq!(slave.enter_initialization_mode(0.0, None), 0);
+    for (n, v) in reals {
+        assert_eq!(slave.set_float64(&[spec.vr(n)], &[v]), 0);
+    }
+    assert_eq!(
+        slave.set_int32(
+            &[spec.vr("order0"), spec.vr("N2"), spec.vr("Nu")],
+            &[6, 20, 1]
+        ),
+        0
+    );
+    assert_eq!(
+        slave.set_boolean(
+            &[spec.vr("modEnabled"), spec.vr("probing")],
+            &[false, false]
+        ),
+        0
+    );
+    assert_eq!(slave.exit_initialization_mode(), 0);
+    let mut plant = link();
+    let mut k = 0u64;
+    c.bench_function("fmi3DoStep_gpcmod_order6_n2_20_nu1", |b| {
+        b.iter(|| {
+            plant.outputs(&mut y);
+            slave.set_float64(&[w_vr, y_vr], &[setpoint(k), black_box(y[0])]);
+            slave.do_step(k as f64 * 0.01, 0.01);
+            slave.get_float64(&[u_vr], &mut u);
             plant.step(&u).unwrap();
             k += 1;
         })

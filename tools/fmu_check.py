@@ -1,6 +1,7 @@
-"""Checks the three FMUs with third-party tools (run by tools/test-all.sh).
+"""Checks the FMUs with third-party tools (run by tools/test-all.sh).
 
-1. fmpy validate: every FMU, no problem reported.
+1. fmpy validate and fmutool -check: every FMU, FMI 2 and FMI 3, no
+   problem reported; every packaged binary needs at most GLIBC_2.17.
 2. fmpy simulate, each FMU alone: the plants under an input signal, the
    controller against the measurement recorded in a native closed-loop run
    (its u must reproduce the native u, one step later in fmpy's output grid).
@@ -9,11 +10,15 @@
 4. libcosimpy (libcosim's fixed-step algorithm: step all, then exchange,
    i.e. Jacobi) against `gpcmod simulate --exchange delayed`: the
    flexible link with one controller and the hydraulic arm with two.
-5. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
+5. The Gauss-Seidel loops of 3. through fmpy's FMU3Slave (FMI 3), and the
+   libcosim loops of 4. built from `gpcmod fmu setup NAME --ssp` packages
+   (their SSD valid against the SSP 1.0 schema), then the shipped example
+   fmu/examples/run_ssp.py.
+6. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
    hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
    masters.
 
-Every comparison asserts max |difference| <= 1e-9 on w, y, u; the cold
+Every comparison asserts bit-identical w, y, u (max |difference| = 0); the cold
 start asserts an RMS error over the last 2 s below 5 % of the setpoint.
 """
 
@@ -26,7 +31,9 @@ import sys
 
 import numpy as np
 
-TOL = 1e-9
+# Every FMU trace must equal the native one bit for bit.
+TOL = 0.0
+GLIBC_FLOOR = (2, 17)
 
 
 def native_trace(gpcmod, name, exchange, work):
@@ -49,22 +56,55 @@ def col(rows, name, loop, loops):
 
 
 def check(label, deviation):
-    status = "ok" if deviation <= TOL else "FAIL"
+    status = "ok, bit-identical" if deviation <= TOL else "FAIL"
     print(f"  {label}: max |difference| = {deviation:.3e} [{status}]")
     if deviation > TOL:
         raise SystemExit(f"{label}: deviation {deviation:.3e} > {TOL}")
 
 
+MODELS = ["GpcMod", "FlexibleLink", "HydraulicArm"]
+
+
+def all_fmus(fmus):
+    """The FMI 2 FMUs in `fmus`, the FMI 3 ones in `fmus`/fmi3."""
+    return [os.path.join(fmus, f"{m}.fmu") for m in MODELS] + \
+        [os.path.join(fmus, "fmi3", f"{m}.fmu") for m in MODELS]
+
+
 def validate(fmus):
+    """fmpy validate and fmutool -check (fmu-manipulation-toolbox): no
+    problem on any FMU, FMI 2 and FMI 3."""
     from fmpy.validation import validate_fmu
-    print("fmpy validate")
-    for name in ["GpcMod", "FlexibleLink", "HydraulicArm"]:
-        problems = validate_fmu(os.path.join(fmus, f"{name}.fmu"))
-        print(f"  {name}.fmu: {len(problems)} problems")
-        for p in problems:
-            print(f"    {p}")
-        if problems:
-            raise SystemExit(f"{name}.fmu does not validate")
+    fmutool = os.path.join(os.path.dirname(sys.executable), "fmutool")
+    print("fmpy validate, fmutool -check")
+    for path in all_fmus(fmus):
+        label = os.path.relpath(path, fmus)
+        problems = validate_fmu(path)
+        p = subprocess.run([fmutool, "-input", path, "-check"], capture_output=True, text=True)
+        errors = [line for line in p.stdout.splitlines() if line.startswith("ERROR")]
+        print(f"  {label}: fmpy {len(problems)} problems, fmutool exit {p.returncode} ({len(errors)} errors)")
+        for line in problems + errors:
+            print(f"    {line}")
+        if problems or p.returncode != 0:
+            raise SystemExit(f"{label} does not validate")
+
+
+def glibc(fmus, dev_library):
+    """Every packaged binary needs at most GLIBC_2.17 (tools/glibc_floor.py).
+    The development build, linked against this machine's glibc, shows the
+    check refusing what it should."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import glibc_floor
+    floor = ".".join(map(str, GLIBC_FLOOR))
+    print(f"glibc floor {floor}")
+    too_new = glibc_floor.check(all_fmus(fmus), GLIBC_FLOOR)
+    if too_new:
+        raise SystemExit(f"needs a glibc newer than {floor}: {', '.join(too_new)}")
+    if dev_library and os.path.exists(dev_library):
+        with open(dev_library, "rb") as f:
+            v = glibc_floor.glibc_version(f.read())
+        verdict = "refused" if v > GLIBC_FLOOR else "within the floor too"
+        print(f"  (development build {dev_library}: GLIBC_{glibc_floor.text(v)}, {verdict})")
 
 
 def documentation_example(fmus):
@@ -123,38 +163,84 @@ def simulate_alone(gpcmod, fmus, work):
     check(f"GpcMod.fmu against the measurement of {name}", float(np.max(np.abs(r["u"][1:] - u_native[:-1]))))
 
 
-def load_slaves(fmus, setup, work):
+def fmi3_slave_class():
+    """fmpy's FMU3Slave with the FMI 2 names the masters below call."""
+    from fmpy.fmi3 import FMU3Slave
+
+    class Slave3(FMU3Slave):
+        def getReal(self, vr):
+            return self.getFloat64(vr)
+
+        def setReal(self, vr, values):
+            self.setFloat64(vr, values)
+
+        def getInteger(self, vr):
+            return self.getInt32(vr)
+
+        def doStep(self, currentCommunicationPoint, communicationStepSize):
+            return super().doStep(currentCommunicationPoint, communicationStepSize)
+    return Slave3
+
+
+def fmi3_parameters(parameters, variables):
+    """The setup's (name, value) pairs with theta0[i] gathered into the
+    FMI 3 array theta0 (the rest at its start values)."""
+    out, arrays = [], {}
+    for name, value in parameters:
+        if "[" in name and name.split("[")[0] in variables:
+            base, index = name[:-1].split("[")
+            if base not in arrays:
+                arrays[base] = [float(x) for x in str(variables[base].start).split()]
+                out.append((base, arrays[base]))
+            arrays[base][int(index) - 1] = value
+        else:
+            out.append((name, value))
+    return out
+
+
+def load_slaves(fmus, setup, work, fmi=2):
+    """Instances of `setup` from the FMI 2 FMUs in `fmus` (or the FMI 3 ones
+    in `fmus`/fmi3), parameters set, initialised."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     slaves = {}
     for inst in setup["instances"]:
-        path = os.path.join(fmus, inst["model"] + ".fmu")
+        path = os.path.join(fmus, *(["fmi3"] if fmi == 3 else []), inst["model"] + ".fmu")
         md = read_model_description(path)
-        unzip = extract(path, unzipdir=os.path.join(work, "unzip-" + inst["name"]))
-        s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName=inst["name"])
+        unzip = extract(path, unzipdir=os.path.join(work, f"unzip{fmi}-" + inst["name"]))
+        cls = fmi3_slave_class() if fmi == 3 else FMU2Slave
+        s = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=inst["name"])
         vrs = {v.name: v for v in md.modelVariables}
         s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        for pname, value in inst["parameters"]:
+        if fmi == 3:
+            s.enterInitializationMode(startTime=0.0)
+            params = fmi3_parameters(inst["parameters"], vrs)
+        else:
+            s.setupExperiment(startTime=0.0)
+            s.enterInitializationMode()
+            params = inst["parameters"]
+        for pname, value in params:
             v = vrs[pname]
-            if v.type == "Real":
-                s.setReal([v.valueReference], [value])
+            values = value if isinstance(value, list) else [value]
+            if v.type in ("Real", "Float64"):
+                s.setReal([v.valueReference], values)
             elif v.type == "Boolean":
-                s.setBoolean([v.valueReference], [value != 0])
+                s.setBoolean([v.valueReference], [x != 0 for x in values])
+            elif v.type == "Int32":
+                s.setInt32([v.valueReference], [int(x) for x in values])
             else:
-                s.setInteger([v.valueReference], [int(value)])
+                s.setInteger([v.valueReference], [int(x) for x in values])
         s.exitInitializationMode()
         slaves[inst["name"]] = (s, {k: v.valueReference for k, v in vrs.items()})
     return slaves
 
 
-def fmpy_master(gpcmod, fmus, work, name):
-    print(f"fmpy-API master (Gauss-Seidel), {name}")
+def fmpy_master(gpcmod, fmus, work, name, fmi=2):
+    print(f"fmpy-API master (Gauss-Seidel, FMI {fmi}), {name}")
     setup = setup_of(gpcmod, name)
     rows = native_trace(gpcmod, name, "immediate", work)
-    slaves = load_slaves(fmus, setup, work)
+    slaves = load_slaves(fmus, setup, work, fmi)
     plant, pvr = slaves["plant"]
     ctrls = [c for c in setup["instances"] if c["model"] == "GpcMod"]
     wires = [(c["name"], next(x for x in setup["connections"] if x["from"] == c["name"])["input"],
@@ -177,7 +263,36 @@ def fmpy_master(gpcmod, fmus, work, name):
     for s, _ in slaves.values():
         s.terminate()
         s.freeInstance()
-    check(f"{name}: fmpy master vs gpcmod simulate (immediate)", dev)
+    check(f"{name}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
+
+
+def libcosim_observed(ex, index, vrs):
+    """`ex` with an override manipulator and a last-value observer."""
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    manip = CosimManipulator.create_override()
+    ex.add_manipulator(manip)
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    return ex, index, vrs, manip, obs
+
+
+def libcosim_from_ssp(fmus, setup, ssp):
+    """The libcosim execution of the SSP package `ssp` (its FMUs, connections
+    and parameter values), stepped at the setup's step."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from fmpy import read_model_description
+    # SSD parameters libcosim cannot apply are only logged as warnings.
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(os.path.abspath(ssp), step_size=int(round(setup["step"] * 1e9)))
+    log_output_level(CosimLogLevel.ERROR)
+    index = {i["name"]: ex.slave_index_from_instance_name(i["name"]) for i in setup["instances"]}
+    vrs = {}
+    for inst in setup["instances"]:
+        md = read_model_description(os.path.join(fmus, inst["model"] + ".fmu"))
+        vrs[inst["name"]] = {v.name: v.valueReference for v in md.modelVariables}
+    return libcosim_observed(ex, index, vrs)
 
 
 def libcosim_execution(fmus, setup):
@@ -185,8 +300,6 @@ def libcosim_execution(fmus, setup):
     with an override manipulator and a last-value observer."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimSlave import CosimLocalSlave
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
     from fmpy import read_model_description
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     log_output_level(CosimLogLevel.ERROR)
@@ -209,18 +322,36 @@ def libcosim_execution(fmus, setup):
             assert ok, f"libcosim refused {inst['name']}.{pname} = {value}"
     for c in setup["connections"]:
         ex.connect_real_variables(index[c["from"]], vrs[c["from"]][c["output"]], index[c["to"]], vrs[c["to"]][c["input"]])
-    manip = CosimManipulator.create_override()
-    ex.add_manipulator(manip)
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
-    return ex, index, vrs, manip, obs
+    return libcosim_observed(ex, index, vrs)
 
 
-def libcosim_master(gpcmod, fmus, work, name):
-    print(f"libcosimpy master (step all, then exchange), {name}")
+def write_ssp(gpcmod, name, work):
+    """`gpcmod fmu setup NAME --ssp`, its SSD validated against the SSP 1.0
+    schema (the copy fmpy ships, fmpy/ssp/schema)."""
+    import zipfile
+    import fmpy
+    from lxml import etree
+    ssp = os.path.join(work, f"{name}.ssp")
+    subprocess.run([gpcmod, "fmu", "setup", name, "--ssp", ssp], check=True, stdout=subprocess.DEVNULL)
+    schema_dir = os.path.join(os.path.dirname(fmpy.__file__), "ssp", "schema")
+    schema = etree.XMLSchema(etree.parse(os.path.join(schema_dir, "SystemStructureDescription.xsd")))
+    with zipfile.ZipFile(ssp) as z:
+        ssd = etree.fromstring(z.read("SystemStructure.ssd"))
+    if not schema.validate(ssd):
+        raise SystemExit(f"{ssp}: SystemStructure.ssd is not valid SSP 1.0: {schema.error_log}")
+    print(f"  {os.path.basename(ssp)}: SystemStructure.ssd valid against the SSP 1.0 schema")
+    return ssp
+
+
+def libcosim_master(gpcmod, fmus, work, name, ssp=False):
+    how = "from the SSP package" if ssp else "wired by hand"
+    print(f"libcosimpy master (step all, then exchange), {name}, {how}")
     setup = setup_of(gpcmod, name)
     rows = native_trace(gpcmod, name, "delayed", work)
-    ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
+    if ssp:
+        ex, index, vrs, manip, obs = libcosim_from_ssp(fmus, setup, write_ssp(gpcmod, name, work))
+    else:
+        ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
     ctrls = [c["name"] for c in setup["instances"] if c["model"] == "GpcMod"]
     loops = len(ctrls)
     w = [col(rows, "w", i, loops) for i in range(loops)]
@@ -237,7 +368,13 @@ def libcosim_master(gpcmod, fmus, work, name):
             # output u(t_k), which the plant applies over the next step.
             y, u = obs.last_real_values(index[cname], [vrs[cname]["y"], vrs[cname]["u"]])
             dev = max(dev, abs(u - u_native[i][k]), abs(y - y_native[i][k]))
-    check(f"{name}: libcosim vs gpcmod simulate (delayed)", dev)
+    check(f"{name}: libcosim ({how}) vs gpcmod simulate (delayed)", dev)
+    if ssp and name == "fig6.12-A":
+        # The shipped example's README line, second half.
+        example = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "fmu", "examples", "run_ssp.py")
+        p = subprocess.run([sys.executable, example, os.path.join(work, f"{name}.ssp")],
+                           check=True, capture_output=True, text=True)
+        print(f"  fmu/examples/run_ssp.py: {p.stdout.strip()}")
 
 
 def link_loop_from_nothing(modes):
@@ -320,17 +457,24 @@ def main():
     ap.add_argument("--gpcmod", default="target/release/gpcmod")
     ap.add_argument("--fmus", default="target/fmu")
     ap.add_argument("--work", default="target/fmu-check")
+    ap.add_argument("--dev-library", default="target/release/libgpcmod.so",
+                    help="the development build, to show the glibc check refusing it")
     a = ap.parse_args()
     a.work = os.path.abspath(a.work)
     a.fmus = os.path.abspath(a.fmus)
     os.makedirs(a.work, exist_ok=True)
     validate(a.fmus)
+    glibc(a.fmus, a.dev_library)
     documentation_example(a.fmus)
     simulate_alone(a.gpcmod, a.fmus, a.work)
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A")
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A")
+    fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", fmi=3)
+    fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", fmi=3)
+    libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", ssp=True)
+    libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
     cold_start(a.fmus, a.work)
     print("all FMU checks passed")
 

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Every test: the Rust tests (unit, integration incl. the FMUs loaded through
-# the C ABI, doctests), then the FMUs checked with third-party tools — fmpy
-# (validate, simulate, a plain fmpy-API master) and libcosim (libcosimpy) —
-# installed from PyPI into .venv/; and clippy with warnings as errors.
+# the C ABI, doctests) and clippy with warnings as errors; then the FMUs as
+# shipped (FMI 2 and FMI 3, the library linked against glibc 2.17 by
+# tools/build-fmus.sh) checked with third-party tools installed from PyPI
+# into .venv/: fmpy (validate, simulate, FMI 2 and FMI 3 masters),
+# fmu-manipulation-toolbox (fmutool -check), libcosimpy (hand-wired and
+# from SSP packages), and the glibc floor of every packaged binary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test
@@ -11,6 +14,7 @@ cargo build --release
 if [ ! -x .venv/bin/python ]; then
     python3 -m venv .venv
 fi
-.venv/bin/pip install --quiet --disable-pip-version-check fmpy==0.3.32 libcosimpy==0.0.6
-./target/release/gpcmod fmu build --out target/fmu
+.venv/bin/pip install --quiet --disable-pip-version-check fmpy==0.3.32 libcosimpy==0.0.6 \
+    fmu-manipulation-toolbox==2.0
+bash tools/build-fmus.sh target/fmu
 .venv/bin/python tools/fmu_check.py --gpcmod target/release/gpcmod --fmus target/fmu --work target/fmu-check

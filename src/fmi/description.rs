@@ -1,6 +1,7 @@
 //! `modelDescription.xml` and `documentation/index.html`, generated from a
 //! [`ModelSpec`] — the same table the runtime checks every call against.
 
+use super::instance::Api;
 use super::variables::{Causality, ModelSpec, VarType, Variability, LOG_CATEGORIES, UNITS};
 use std::fmt::Write;
 
@@ -16,14 +17,14 @@ pub fn xml_number(v: f64) -> String {
     }
 }
 
-fn escape(s: &str) -> String {
+pub(super) fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
 
-fn causality(c: Causality) -> &'static str {
+pub(super) fn causality(c: Causality) -> &'static str {
     match c {
         Causality::Parameter => "parameter",
         Causality::Input => "input",
@@ -31,7 +32,7 @@ fn causality(c: Causality) -> &'static str {
     }
 }
 
-fn variability(v: Variability) -> &'static str {
+pub(super) fn variability(v: Variability) -> &'static str {
     match v {
         Variability::Fixed => "fixed",
         Variability::Tunable => "tunable",
@@ -43,7 +44,6 @@ fn variability(v: Variability) -> &'static str {
 /// The FMI 2.0 model description of `spec` (with `spec.guid`).
 pub fn model_description(spec: &ModelSpec) -> String {
     let mut x = String::new();
-    let de = spec.default_experiment;
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         x,
@@ -58,28 +58,7 @@ pub fn model_description(spec: &ModelSpec) -> String {
         r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#,
         spec.identifier
     );
-    let used: Vec<_> = UNITS
-        .iter()
-        .filter(|u| spec.variables.iter().any(|v| v.unit == Some(u.name)))
-        .collect();
-    if !used.is_empty() {
-        x.push_str("  <UnitDefinitions>\n");
-        for u in used {
-            let names = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
-            let attrs: String = names
-                .iter()
-                .zip(u.exponents)
-                .filter(|(_, e)| *e != 0)
-                .map(|(n, e)| format!(r#" {n}="{e}""#))
-                .collect();
-            let _ = writeln!(
-                x,
-                r#"    <Unit name="{}"><BaseUnit{attrs}/></Unit>"#,
-                u.name
-            );
-        }
-        x.push_str("  </UnitDefinitions>\n");
-    }
+    unit_definitions(&mut x, spec, false);
     if !spec.enums.is_empty() {
         x.push_str("  <TypeDefinitions>\n");
         for e in &spec.enums {
@@ -97,22 +76,7 @@ pub fn model_description(spec: &ModelSpec) -> String {
         }
         x.push_str("  </TypeDefinitions>\n");
     }
-    x.push_str("  <LogCategories>\n");
-    for (name, desc) in LOG_CATEGORIES {
-        let _ = writeln!(
-            x,
-            r#"    <Category name="{name}" description="{}"/>"#,
-            escape(desc)
-        );
-    }
-    x.push_str("  </LogCategories>\n");
-    let _ = writeln!(
-        x,
-        r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#,
-        xml_number(de.start),
-        xml_number(de.stop),
-        xml_number(de.step)
-    );
+    log_categories_and_experiment(&mut x, spec);
     x.push_str("  <ModelVariables>\n");
     for (vr, v) in spec.variables.iter().enumerate() {
         let initial = match v.causality {
@@ -185,6 +149,56 @@ pub fn model_description(spec: &ModelSpec) -> String {
     x
 }
 
+/// `UnitDefinitions` of the units `spec`'s variables use (and seconds,
+/// the unit of FMI 3's `time`, if `with_time`).
+pub(super) fn unit_definitions(x: &mut String, spec: &ModelSpec, with_time: bool) {
+    let used: Vec<_> = UNITS
+        .iter()
+        .filter(|u| {
+            (with_time && u.name == "s") || spec.variables.iter().any(|v| v.unit == Some(u.name))
+        })
+        .collect();
+    if !used.is_empty() {
+        x.push_str("  <UnitDefinitions>\n");
+        for u in used {
+            let names = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
+            let attrs: String = names
+                .iter()
+                .zip(u.exponents)
+                .filter(|(_, e)| *e != 0)
+                .map(|(n, e)| format!(r#" {n}="{e}""#))
+                .collect();
+            let _ = writeln!(
+                x,
+                r#"    <Unit name="{}"><BaseUnit{attrs}/></Unit>"#,
+                u.name
+            );
+        }
+        x.push_str("  </UnitDefinitions>\n");
+    }
+}
+
+/// `LogCategories` and `DefaultExperiment`, the same in FMI 2 and 3.
+pub(super) fn log_categories_and_experiment(x: &mut String, spec: &ModelSpec) {
+    let de = spec.default_experiment;
+    x.push_str("  <LogCategories>\n");
+    for (name, desc) in LOG_CATEGORIES {
+        let _ = writeln!(
+            x,
+            r#"    <Category name="{name}" description="{}"/>"#,
+            escape(desc)
+        );
+    }
+    x.push_str("  </LogCategories>\n");
+    let _ = writeln!(
+        x,
+        r#"  <DefaultExperiment startTime="{}" stopTime="{}" stepSize="{}"/>"#,
+        xml_number(de.start),
+        xml_number(de.stop),
+        xml_number(de.step)
+    );
+}
+
 /// A GUID derived from the model description text (two FNV-1a 64 hashes):
 /// any change of the variable table changes it.
 pub fn guid_of(text: &str) -> String {
@@ -203,20 +217,29 @@ pub fn guid_of(text: &str) -> String {
     )
 }
 
-/// `documentation/index.html`: what the FMU does, its variables, an example loop.
-pub fn documentation(spec: &ModelSpec) -> String {
+/// `documentation/index.html`: what the FMU does, its variables, an example
+/// loop (the variables as FMI 2 numbers them; FMI 3 has `theta0` as one
+/// array and the independent variable `time`).
+pub fn documentation(spec: &ModelSpec, api: Api) -> String {
+    let version = match api {
+        Api::Fmi2 => format!("FMI 2.0 Co-Simulation, GUID <code>{}</code>", spec.guid),
+        Api::Fmi3 => format!(
+            "FMI 3.0 Co-Simulation, instantiationToken <code>{}</code>; <code>theta0</code> is one Float64 array, enumerations are Int64, <code>time</code> has value reference {}",
+            spec.token3,
+            super::variables::FMI3_TIME_VR
+        ),
+    };
     let mut h = String::new();
     let _ = write!(
         h,
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{id}</title>\
          <style>body{{font-family:sans-serif;max-width:60em;margin:2em auto}}\
          td,th{{border-bottom:1px solid #ddd;padding:2px 8px;text-align:left}}</style></head><body>\n\
-         <h1>{id}</h1>\n<p>{desc}</p>\n<p>FMI 2.0 Co-Simulation, GUID <code>{guid}</code>, generated by gpcmod {ver}.</p>\n\
+         <h1>{id}</h1>\n<p>{desc}</p>\n<p>{version}, generated by gpcmod {ver}.</p>\n\
          <h2>Using it</h2>\n<p>{usage}</p>\n<h2>Variables</h2>\n<table><tr><th>name</th><th>causality</th>\
          <th>variability</th><th>type</th><th>start</th><th>range</th><th>unit</th><th>description</th></tr>\n",
         id = spec.identifier,
         desc = escape(spec.description),
-        guid = spec.guid,
         ver = env!("CARGO_PKG_VERSION"),
         usage = spec.usage,
     );

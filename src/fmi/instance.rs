@@ -10,7 +10,7 @@
 
 use super::machine::{allowed, Call, FmuState};
 use super::models::{self, ModelKind, Runtime};
-use super::variables::{Causality, ModelSpec, Values, Variability, LOG_CATEGORIES};
+use super::variables::{Causality, ModelSpec, Values, Variability, FMI3_TIME_VR, LOG_CATEGORIES};
 use crate::snapshot::{SnapshotReader, SnapshotWriter};
 
 /// `fmi2Status`.
@@ -29,6 +29,34 @@ pub enum Status {
     Fatal = 4,
     /// fmi2Pending.
     Pending = 5,
+}
+
+/// The C API an instance was created through. It decides the function
+/// names in messages, the type each variable is read and written as, and
+/// the identifier its model is found by (FMI 2 GUID, FMI 3
+/// instantiation token); everything else is the same instance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Api {
+    /// FMI 2.0 Co-Simulation.
+    Fmi2,
+    /// FMI 3.0 Co-Simulation.
+    Fmi3,
+}
+
+impl Api {
+    /// The C function of this API named `base` without its prefix
+    /// ("DoStep" → "fmi2DoStep" / "fmi3DoStep"; FMI 3 spells FMUState and
+    /// Deserialize).
+    pub fn function(self, base: &str) -> String {
+        match self {
+            Api::Fmi2 => format!("fmi2{base}"),
+            Api::Fmi3 => format!(
+                "fmi3{}",
+                base.replace("FMUstate", "FMUState")
+                    .replace("DeSerialize", "Deserialize")
+            ),
+        }
+    }
 }
 
 /// Receives (status, category, message).
@@ -74,6 +102,7 @@ pub const MAX_CONTROLLER_WORK_PER_STEP: f64 = 1e8;
 
 /// An instance.
 pub struct Instance {
+    api: Api,
     kind: &'static ModelKind,
     name: String,
     state: FmuState,
@@ -135,30 +164,35 @@ impl Instance {
     /// `fmi2Instantiate` for Co-Simulation: the model is chosen by `guid`.
     /// Errors are reported through `logger` too.
     pub fn instantiate(
+        api: Api,
         name: &str,
-        guid: &str,
-        resource_location: Option<&str>,
+        token: &str,
+        resource_dir: Option<std::path::PathBuf>,
         logging_on: bool,
         mut logger: Logger,
     ) -> Option<Instance> {
-        let Some(kind) = models::by_guid(guid) else {
+        let Some(kind) = models::by_token(api, token) else {
             let known: Vec<String> = models::KINDS
                 .iter()
-                .map(|k| format!("{} {}", (k.spec)().identifier, (k.spec)().guid))
+                .map(|k| format!("{} {}", (k.spec)().identifier, (k.spec)().token(api)))
                 .collect();
+            let (function, what) = match api {
+                Api::Fmi2 => ("fmi2Instantiate", "GUID"),
+                Api::Fmi3 => ("fmi3InstantiateCoSimulation", "instantiationToken"),
+            };
             logger(
                 Status::Error,
                 "logStatusError",
                 &format!(
-                    "fmi2Instantiate: unknown GUID {guid}; this library provides {}",
+                    "{function}: unknown {what} {token}; this library provides {}",
                     known.join(", ")
                 ),
             );
             return None;
         };
-        let resource_dir = resource_location.and_then(decode_file_uri);
         let spec = (kind.spec)();
         let mut inst = Instance {
+            api,
             kind,
             name: name.to_string(),
             state: FmuState::Instantiated,
@@ -171,13 +205,27 @@ impl Instance {
             logger,
             resource_dir,
         };
-        inst.event(format!("instantiated {} ({})", spec.identifier, spec.guid));
+        inst.event(format!(
+            "instantiated {} ({})",
+            spec.identifier,
+            spec.token(api)
+        ));
         Some(inst)
     }
 
     /// The variable table.
     pub fn spec(&self) -> &'static ModelSpec {
         (self.kind.spec)()
+    }
+
+    /// The model's identifier in this instance's API (GUID or token).
+    pub fn token(&self) -> &'static str {
+        self.spec().token(self.api)
+    }
+
+    /// The C API this instance serves.
+    pub fn api(&self) -> Api {
+        self.api
     }
 
     /// Current state.
@@ -225,15 +273,28 @@ impl Instance {
         }
     }
 
-    fn check(&mut self, call: Call, function: &str) -> Result<(), Status> {
+    /// Checks `call` against the state table; `base` names the C function
+    /// without its prefix (see [`Api::function`]).
+    fn check(&mut self, call: Call, base: &str) -> Result<(), Status> {
         if allowed(call, self.state) {
             Ok(())
         } else {
-            Err(self.error(format!(
-                "{function} is not allowed in state {:?}",
-                self.state
-            )))
+            Err(self.refuse(base))
         }
+    }
+
+    /// Reports that the C function `base` is not allowed in this state.
+    fn refuse(&mut self, base: &str) -> Status {
+        let function = self.api.function(base);
+        self.error(format!(
+            "{function} is not allowed in state {:?}",
+            self.state
+        ))
+    }
+
+    /// The C function `base` of this instance's API, for messages.
+    fn function(&self, base: &str) -> String {
+        self.api.function(base)
     }
 
     /// `fmi2SetDebugLogging`: switches the listed categories to `on`, or all
@@ -246,8 +307,9 @@ impl Instance {
                 Some(i) => idx.push(i),
                 None => {
                     let known: Vec<&str> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
+                    let function = self.function("SetDebugLogging");
                     return self.error(format!(
-                        "fmi2SetDebugLogging: unknown category \"{c}\" (declared: {})",
+                        "{function}: unknown category \"{c}\" (declared: {})",
                         known.join(", ")
                     ));
                 }
@@ -265,12 +327,17 @@ impl Instance {
 
     /// `fmi2SetupExperiment` (the tolerance is not used: fixed-step models).
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Status {
-        if let Err(s) = self.check(Call::SetupExperiment, "fmi2SetupExperiment") {
+        if let Err(s) = self.check(Call::SetupExperiment, "SetupExperiment") {
             return s;
         }
+        self.set_experiment("SetupExperiment", start, stop)
+    }
+
+    fn set_experiment(&mut self, base: &str, start: f64, stop: Option<f64>) -> Status {
         if !start.is_finite() || stop.is_some_and(|s| !s.is_finite() || s < start) {
+            let function = self.function(base);
             return self.error(format!(
-                "fmi2SetupExperiment: startTime = {start}, stopTime = {stop:?}: need finite times with stopTime ≥ startTime"
+                "{function}: startTime = {start}, stopTime = {stop:?}: need finite times with stopTime ≥ startTime"
             ));
         }
         self.start_time = start;
@@ -279,9 +346,24 @@ impl Instance {
         Status::Ok
     }
 
+    /// `fmi3EnterInitializationMode`: FMI 3 sets the experiment's times
+    /// here (FMI 2 in `fmi2SetupExperiment`); the tolerance is not used.
+    pub fn enter_initialization_mode_at(&mut self, start: f64, stop: Option<f64>) -> Status {
+        if let Err(s) = self.check(Call::EnterInitializationMode, "EnterInitializationMode") {
+            return s;
+        }
+        match self.set_experiment("EnterInitializationMode", start, stop) {
+            Status::Ok => {
+                self.state = FmuState::InitializationMode;
+                Status::Ok
+            }
+            s => s,
+        }
+    }
+
     /// A call whose only effect is a state change.
-    fn transition(&mut self, call: Call, function: &str, to: FmuState) -> Status {
-        match self.check(call, function) {
+    fn transition(&mut self, call: Call, base: &str, to: FmuState) -> Status {
+        match self.check(call, base) {
             Ok(()) => {
                 self.state = to;
                 Status::Ok
@@ -294,7 +376,7 @@ impl Instance {
     pub fn enter_initialization_mode(&mut self) -> Status {
         self.transition(
             Call::EnterInitializationMode,
-            "fmi2EnterInitializationMode",
+            "EnterInitializationMode",
             FmuState::InitializationMode,
         )
     }
@@ -328,7 +410,7 @@ impl Instance {
 
     /// `fmi2ExitInitializationMode`: builds the model from its parameters.
     pub fn exit_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.check(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
+        if let Err(s) = self.check(Call::ExitInitializationMode, "ExitInitializationMode") {
             return s;
         }
         if let Err(s) = self.build() {
@@ -349,7 +431,7 @@ impl Instance {
 
     /// `fmi2Terminate`.
     pub fn terminate(&mut self) -> Status {
-        self.transition(Call::Terminate, "fmi2Terminate", FmuState::Terminated)
+        self.transition(Call::Terminate, "Terminate", FmuState::Terminated)
     }
 
     /// `fmi2Reset`: back to the state after fmi2Instantiate (start values,
@@ -365,36 +447,54 @@ impl Instance {
         Status::Ok
     }
 
+    /// The C getter or setter (`call` is [`Call::Get`] or [`Call::Set`])
+    /// of the FMI type `access`, for messages.
+    fn accessor(&self, call: Call, access: &str) -> String {
+        let verb = if call == Call::Get { "Get" } else { "Set" };
+        self.function(&format!("{verb}{access}"))
+    }
+
+    /// The FMI type a variable of type `ty` is read and written as in this
+    /// instance's API.
+    pub fn access_of(&self, ty: super::variables::VarType) -> &'static str {
+        match self.api {
+            Api::Fmi2 => ty.access(),
+            Api::Fmi3 => ty.access_fmi3(),
+        }
+    }
+
     fn variable_for(
         &mut self,
         vr: u32,
         access: &str,
-        function: &str,
+        call: Call,
     ) -> Result<&'static super::variables::Variable, Status> {
         let spec = self.spec();
         let Some(v) = spec.variables.get(vr as usize) else {
+            let function = self.accessor(call, access);
             return Err(self.error(format!(
                 "{function}: no variable with value reference {vr} ({} has 0..={})",
                 spec.identifier,
                 spec.variables.len() - 1
             )));
         };
-        if v.ty.access() != access {
+        let declared = self.access_of(v.ty);
+        if declared != access {
+            let function = self.accessor(call, access);
             return Err(self.error(format!(
-                "{function}: variable \"{}\" (vr {vr}) is {}, not {access}",
+                "{function}: variable \"{}\" (vr {vr}) is {declared}, not {access}",
                 v.name,
-                v.ty.access()
             )));
         }
         Ok(v)
     }
 
-    /// `fmi2Get{Real,Integer,Boolean}`: `access` is "Real", "Integer" or
-    /// "Boolean"; values are returned as f64.
+    /// `fmi2Get{Real,Integer,Boolean}`, `fmi3Get{Float64,Int32,Int64,Boolean}`:
+    /// `access` names the FMI type ([`access_of`](Self::access_of)); values
+    /// are returned as f64.
     pub fn get(&mut self, access: &str, vrs: &[u32], out: &mut [f64]) -> Status {
-        let function = api_name(Call::Get, access);
-        if let Err(s) = self.check(Call::Get, function) {
-            return s;
+        if !allowed(Call::Get, self.state) {
+            return self.refuse(&format!("Get{access}"));
         }
         if self.state == FmuState::InitializationMode && self.runtime.is_none() {
             // Outputs in initialization mode follow from the parameters set so far.
@@ -403,7 +503,7 @@ impl Instance {
             }
         }
         for (i, vr) in vrs.iter().enumerate() {
-            if let Err(s) = self.variable_for(*vr, access, function) {
+            if let Err(s) = self.variable_for(*vr, access, Call::Get) {
                 return s;
             }
             out[i] = self.values.get(*vr);
@@ -417,28 +517,33 @@ impl Instance {
     /// table (finite, range, integral, enumeration item); tunable changes
     /// while stepping are applied to the model at once. All or nothing.
     pub fn set(&mut self, access: &str, vrs: &[u32], vals: &[f64]) -> Status {
-        let function = api_name(Call::Set, access);
-        if let Err(s) = self.check(Call::Set, function) {
-            return s;
+        if !allowed(Call::Set, self.state) {
+            return self.refuse(&format!("Set{access}"));
         }
         let stepping = self.state == FmuState::StepComplete;
         let mut structural = false;
         let mut tunable = false;
         for (vr, x) in vrs.iter().zip(vals) {
-            let v = match self.variable_for(*vr, access, function) {
+            let v = match self.variable_for(*vr, access, Call::Set) {
                 Ok(v) => v,
                 Err(s) => return s,
             };
             match (v.causality, v.variability) {
                 (Causality::Output, _) => {
+                    let function = self.accessor(Call::Set, access);
                     return self.error(format!(
                         "{function}: \"{}\" is an output and cannot be set",
                         v.name
                     ));
                 }
                 (Causality::Parameter, Variability::Fixed) if stepping => {
+                    let (function, exit, reset) = (
+                        self.accessor(Call::Set, access),
+                        self.function("ExitInitializationMode"),
+                        self.function("Reset"),
+                    );
                     return self.error(format!(
-                        "{function}: \"{}\" is a fixed parameter: set it before fmi2ExitInitializationMode (or after fmi2Reset)",
+                        "{function}: \"{}\" is a fixed parameter: set it before {exit} (or after {reset})",
                         v.name
                     ));
                 }
@@ -448,6 +553,7 @@ impl Instance {
             }
             let spec = self.spec();
             if let Err(e) = v.check(*x, &spec.enums) {
+                let function = self.accessor(Call::Set, access);
                 return self.error(format!("{function}: {e}"));
             }
         }
@@ -457,10 +563,12 @@ impl Instance {
                 values.set(*vr, *x);
             }
             let Some(rt) = self.runtime.as_mut() else {
+                let function = self.accessor(Call::Set, access);
                 return self.error(format!("{function}: the instance has no model"));
             };
             let mut probe = rt.clone_box();
             if let Err(e) = probe.retune(&values) {
+                let function = self.accessor(Call::Set, access);
                 return self.error(format!(
                     "{function}: rejected, the model was left unchanged: {e}"
                 ));
@@ -477,63 +585,150 @@ impl Instance {
         Status::Ok
     }
 
-    /// `fmi2GetString`/`fmi2SetString` of `n` variables starting at vr
-    /// `first`: allowed as for the other types, but these FMUs have no
-    /// String variables, so any reference is an error.
-    pub fn string_access(
+    /// The value references `vrs` of an FMI 3 call that transfers
+    /// `n_values` values, as references of the table: `None` if every one
+    /// is a scalar of the table (then they are already), else each array
+    /// expanded to its elements and `time` kept as [`FMI3_TIME_VR`]. An
+    /// unknown reference or a count other than the elements' is an error.
+    fn fmi3_elements(
         &mut self,
         call: Call,
-        function: &str,
+        access: &str,
+        vrs: &[u32],
+        n_values: usize,
+    ) -> Result<Option<Vec<u32>>, Status> {
+        let lengths = &self.spec().fmi3_lengths;
+        if n_values == vrs.len() && vrs.iter().all(|vr| lengths.get(*vr as usize) == Some(&1)) {
+            return Ok(None);
+        }
+        let mut elements = Vec::with_capacity(n_values);
+        for &vr in vrs {
+            match lengths.get(vr as usize) {
+                _ if vr == FMI3_TIME_VR => elements.push(vr),
+                Some(&n) if n > 0 => elements.extend(vr..vr + n),
+                _ => {
+                    let function = self.accessor(call, access);
+                    return Err(self.error(format!(
+                        "{function}: no variable with value reference {vr} (an array is referenced by its first element's)"
+                    )));
+                }
+            }
+        }
+        if elements.len() != n_values {
+            let function = self.accessor(call, access);
+            return Err(self.error(format!(
+                "{function}: nValues = {n_values} but the {} value references hold {} values",
+                vrs.len(),
+                elements.len()
+            )));
+        }
+        Ok(Some(elements))
+    }
+
+    /// `fmi3Get{Float64,Int32,Int64,Boolean}`: `vrs` are FMI 3 value
+    /// references (an array's is that of its first element; `time` is
+    /// [`FMI3_TIME_VR`]), `out` holds `nValues` values.
+    pub fn get_fmi3(&mut self, access: &str, vrs: &[u32], out: &mut [f64]) -> Status {
+        let elements = match self.fmi3_elements(Call::Get, access, vrs, out.len()) {
+            Ok(None) => return self.get(access, vrs, out),
+            Ok(Some(e)) => e,
+            Err(s) => return s,
+        };
+        if !allowed(Call::Get, self.state) {
+            return self.refuse(&format!("Get{access}"));
+        }
+        for (k, vr) in elements.iter().enumerate() {
+            if *vr == FMI3_TIME_VR && access == "Float64" {
+                out[k] = self.time;
+                continue;
+            }
+            let s = self.get(access, std::slice::from_ref(vr), &mut out[k..k + 1]);
+            if s != Status::Ok {
+                return s;
+            }
+        }
+        Status::Ok
+    }
+
+    /// `fmi3Set{Float64,Int32,Int64,Boolean}`, as [`get_fmi3`](Self::get_fmi3)
+    /// for the references and as [`set`](Self::set) for the rules: all or
+    /// nothing.
+    pub fn set_fmi3(&mut self, access: &str, vrs: &[u32], vals: &[f64]) -> Status {
+        match self.fmi3_elements(Call::Set, access, vrs, vals.len()) {
+            Ok(None) => self.set(access, vrs, vals),
+            Ok(Some(e)) if e.contains(&FMI3_TIME_VR) => {
+                let function = self.accessor(Call::Set, access);
+                self.error(format!(
+                    "{function}: time (vr {FMI3_TIME_VR}) is the independent variable and cannot be set"
+                ))
+            }
+            Ok(Some(e)) => self.set(access, &e, vals),
+            Err(s) => s,
+        }
+    }
+
+    /// Getting or setting `n` variables of FMI type `ty` starting at vr
+    /// `first`, a type of which these FMUs have no variable (String;
+    /// in FMI 3 also Float32, the other integer widths, Binary, Clock):
+    /// allowed as for the other types, but any reference is an error.
+    pub fn absent_type_access(
+        &mut self,
+        call: Call,
+        ty: &str,
         n: usize,
         first: Option<u32>,
     ) -> Status {
-        if let Err(s) = self.check(call, function) {
-            return s;
+        if !allowed(call, self.state) {
+            let verb = if call == Call::Get { "Get" } else { "Set" };
+            return self.refuse(&format!("{verb}{ty}"));
         }
         if n == 0 {
             return Status::Ok;
         }
+        let function = self.accessor(call, ty);
         self.error(format!(
-            "{function}: no String variable (vr {first:?}); this FMU has none"
+            "{function}: no {ty} variable (vr {first:?}); this FMU has none"
         ))
     }
 
-    /// `fmi2DoStep` from `t` by `dt`.
+    /// `fmi2DoStep`/`fmi3DoStep` from `t` by `dt`.
     pub fn do_step(&mut self, t: f64, dt: f64) -> Status {
-        if let Err(s) = self.check(Call::DoStep, "fmi2DoStep") {
+        if let Err(s) = self.check(Call::DoStep, "DoStep") {
             return s;
         }
         let tol = 1e-9 * (1.0 + self.time.abs());
         if !t.is_finite() || (t - self.time).abs() > tol {
+            let f = self.function("DoStep");
             return self.error(format!(
-                "fmi2DoStep: currentCommunicationPoint = {t} but the FMU is at t = {}",
+                "{f}: currentCommunicationPoint = {t} but the FMU is at t = {}",
                 self.time
             ));
         }
         if !(dt > 0.0 && dt.is_finite()) {
+            let f = self.function("DoStep");
             return self.error(format!(
-                "fmi2DoStep: communicationStepSize = {dt} must be finite and > 0"
+                "{f}: communicationStepSize = {dt} must be finite and > 0"
             ));
         }
         let end = t + dt;
         if !end.is_finite() || end <= t {
+            let f = self.function("DoStep");
             return self.error(format!(
-                "fmi2DoStep: t + h = {t} + {dt} is not a later finite time (the step is below the time resolution at t)"
+                "{f}: t + h = {t} + {dt} is not a later finite time (the step is below the time resolution at t)"
             ));
         }
         if let Some(stop) = self.stop_time {
             // Rounding of the two times only: at t = -1e308 a tolerance of
             // 1e-9·|t| (or of the step) would let any step pass.
             if end > stop + 1e-12 * end.abs().max(stop.abs()) {
-                return self.error(format!(
-                    "fmi2DoStep: t + h = {} is past stopTime = {stop}",
-                    t + dt
-                ));
+                let f = self.function("DoStep");
+                return self.error(format!("{f}: t + h = {} is past stopTime = {stop}", t + dt));
             }
         }
         let mut events = Vec::new();
         let Some(rt) = self.runtime.as_mut() else {
-            return self.error("fmi2DoStep: the instance has no model (not initialised)");
+            let f = self.function("DoStep");
+            return self.error(format!("{f}: the instance has no model (not initialised)"));
         };
         // The models check the step before they change anything, so a
         // refused step leaves the outputs as they were.
@@ -548,22 +743,22 @@ impl Instance {
             }
             Err(e @ crate::Error::InvalidParameter { .. }) => {
                 // The step size did not suit the model: nothing happened.
-                self.error(format!("fmi2DoStep: {e}"))
+                let f = self.function("DoStep");
+                self.error(format!("{f}: {e}"))
             }
             Err(e) => {
                 self.state = FmuState::Error;
-                self.error(format!(
-                    "fmi2DoStep at t = {t}: {e}; the instance must be reset"
-                ))
+                let f = self.function("DoStep");
+                self.error(format!("{f} at t = {t}: {e}; the instance must be reset"))
             }
         }
     }
 
     /// `fmi2GetFMUstate`.
     pub fn get_fmu_state(&mut self) -> Result<Snapshot, Status> {
-        self.check(Call::StateSnapshot, "fmi2GetFMUstate")?;
+        self.check(Call::StateSnapshot, "GetFMUstate")?;
         Ok(Snapshot {
-            guid: self.spec().guid.clone(),
+            guid: self.token().to_string(),
             state: self.state,
             time: self.time,
             start_time: self.start_time,
@@ -575,12 +770,13 @@ impl Instance {
 
     /// `fmi2SetFMUstate`.
     pub fn set_fmu_state(&mut self, s: &Snapshot) -> Status {
-        if let Err(st) = self.check(Call::StateSnapshot, "fmi2SetFMUstate") {
+        if let Err(st) = self.check(Call::StateSnapshot, "SetFMUstate") {
             return st;
         }
-        if s.guid != self.spec().guid {
+        if s.guid != self.token() {
+            let f = self.function("SetFMUstate");
             return self.error(format!(
-                "fmi2SetFMUstate: the state belongs to another model (GUID {})",
+                "{f}: the state belongs to another model or FMI version ({})",
                 s.guid
             ));
         }
@@ -620,7 +816,7 @@ impl Instance {
     /// `fmi2DeSerializeFMUstate`: rebuilds the model from the stored
     /// parameters and restores its dynamic state.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, Status> {
-        self.check(Call::StateSnapshot, "fmi2DeSerializeFMUstate")?;
+        self.check(Call::StateSnapshot, "DeSerializeFMUstate")?;
         let spec = self.spec();
         let parsed = (|| -> crate::Result<Snapshot> {
             let bad = |what: &str| {
@@ -636,8 +832,8 @@ impl Instance {
             if r.bytes()? != MAGIC {
                 return Err(bad("magic or format version"));
             }
-            if r.bytes()? != spec.guid.as_bytes() {
-                return Err(bad("GUID differs"));
+            if r.bytes()? != self.token().as_bytes() {
+                return Err(bad("the model's GUID or instantiation token differs"));
             }
             let state = FmuState::from_code(r.usize()?).ok_or_else(|| bad("state code"))?;
             let (time, start_time, stop_time) = (r.f64()?, r.f64()?, r.opt_f64()?);
@@ -685,7 +881,7 @@ impl Instance {
             };
             r.finish()?;
             Ok(Snapshot {
-                guid: spec.guid.clone(),
+                guid: self.token().to_string(),
                 state,
                 time,
                 start_time,
@@ -694,43 +890,37 @@ impl Instance {
                 runtime,
             })
         })();
-        parsed.map_err(|e| self.error(format!("fmi2DeSerializeFMUstate: {e}")))
+        parsed.map_err(|e| {
+            let f = self.function("DeSerializeFMUstate");
+            self.error(format!("{f}: {e}"))
+        })
     }
 
     /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)`.
     pub fn last_successful_time(&mut self) -> Result<f64, Status> {
-        self.check(Call::GetStatus, "fmi2GetRealStatus")?;
+        self.check(Call::GetStatus, "GetRealStatus")?;
         Ok(self.time)
     }
 
-    /// A call these FMUs do not support (returns fmi2Error with a reason).
-    pub fn unsupported(&mut self, call: Call, function: &str, why: &str) -> Status {
-        if let Err(s) = self.check(call, function) {
+    /// A call these FMUs do not support (returns fmi2Error/fmi3Error with a
+    /// reason); `base` is the C function's name without its prefix.
+    pub fn unsupported(&mut self, call: Call, base: &str, why: &str) -> Status {
+        if let Err(s) = self.check(call, base) {
             return s;
         }
+        let function = self.function(base);
         self.error(format!("{function}: {why}"))
     }
 
     /// A status query these FMUs cannot answer (fmi2Discard, as FMI says).
-    pub fn discard(&mut self, function: &str, why: &str) -> Status {
-        if let Err(s) = self.check(Call::GetStatus, function) {
+    pub fn discard(&mut self, base: &str, why: &str) -> Status {
+        if let Err(s) = self.check(Call::GetStatus, base) {
             return s;
         }
+        let function = self.function(base);
         let msg = format!("{}: {function}: {why}", self.name);
         self.log(Status::Discard, "logStatusDiscard", &msg);
         Status::Discard
-    }
-}
-
-/// The FMI function that gets or sets variables of `access` type.
-fn api_name(call: Call, access: &str) -> &'static str {
-    match (call, access) {
-        (Call::Get, "Real") => "fmi2GetReal",
-        (Call::Get, "Integer") => "fmi2GetInteger",
-        (Call::Get, _) => "fmi2GetBoolean",
-        (_, "Real") => "fmi2SetReal",
-        (_, "Integer") => "fmi2SetInteger",
-        _ => "fmi2SetBoolean",
     }
 }
 

@@ -26,6 +26,17 @@ impl VarType {
             VarType::Boolean => "Boolean",
         }
     }
+
+    /// The FMI 3 type it is read and written with (FMI 3 enumerations
+    /// are Int64).
+    pub fn access_fmi3(&self) -> &'static str {
+        match self {
+            VarType::Real => "Float64",
+            VarType::Integer => "Int32",
+            VarType::Enumeration(_) => "Int64",
+            VarType::Boolean => "Boolean",
+        }
+    }
 }
 
 /// FMI causality (the subset these FMUs use).
@@ -338,8 +349,52 @@ pub struct ModelSpec {
     pub default_experiment: DefaultExperiment,
     /// A paragraph for `documentation/index.html`: how to connect it.
     pub usage: &'static str,
-    /// The GUID: a hash of the rest of the model description.
+    /// The FMI 2 GUID: a hash of the rest of the FMI 2 model description.
     pub guid: String,
+    /// The FMI 3 `instantiationToken`: the same hash of the FMI 3 one.
+    pub token3: String,
+    /// The FMI 3 view of the table, indexed by value reference: the
+    /// number of elements of the FMI 3 variable that starts at this
+    /// reference (1 for a scalar, n for the array `name[1]`…`name[n]`),
+    /// 0 for the later elements of an array, which FMI 3 does not name.
+    pub fmi3_lengths: Vec<u32>,
+}
+
+/// The FMI 3 value reference of the independent variable `time` (FMI 3
+/// requires one; FMI 2 has none): far above any table's references, so
+/// that variables appended to a table never move it.
+pub const FMI3_TIME_VR: u32 = 1 << 20;
+
+/// `("theta0", 3)` for the structured name `theta0[3]`.
+fn array_element(name: &str) -> Option<(&str, u32)> {
+    let (base, rest) = name.split_once('[')?;
+    let index = rest.strip_suffix(']')?.parse().ok()?;
+    Some((base, index))
+}
+
+/// [`ModelSpec::fmi3_lengths`] of `variables`: each run of `base[1]`,
+/// `base[2]`, … in consecutive references is one FMI 3 array.
+fn fmi3_lengths(variables: &[Variable]) -> Vec<u32> {
+    let mut lengths = vec![1; variables.len()];
+    let mut i = 0;
+    while i < variables.len() {
+        if let Some((base, 1)) = array_element(&variables[i].name) {
+            let mut n = 1;
+            while variables
+                .get(i + n)
+                .and_then(|v| array_element(&v.name))
+                .is_some_and(|(b, k)| b == base && k as usize == n + 1)
+            {
+                lengths[i + n] = 0;
+                n += 1;
+            }
+            lengths[i] = n as u32;
+            i += n;
+        } else {
+            i += 1;
+        }
+    }
+    lengths
 }
 
 impl ModelSpec {
@@ -360,9 +415,22 @@ impl ModelSpec {
             default_experiment,
             usage,
             guid: String::new(),
+            token3: String::new(),
+            fmi3_lengths: Vec::new(),
         };
+        spec.fmi3_lengths = fmi3_lengths(&spec.variables);
         spec.guid = super::description::guid_of(&super::description::model_description(&spec));
+        spec.token3 = super::description::guid_of(&super::description3::model_description(&spec));
         spec
+    }
+
+    /// The model's identifier in the FMI version of `api`: the GUID or the
+    /// instantiation token.
+    pub fn token(&self, api: super::instance::Api) -> &str {
+        match api {
+            super::instance::Api::Fmi2 => &self.guid,
+            super::instance::Api::Fmi3 => &self.token3,
+        }
     }
 
     /// The value reference of `name`.
@@ -380,6 +448,24 @@ impl ModelSpec {
             .iter()
             .position(|v| v.name == name)
             .map(|i| i as u32)
+    }
+
+    /// The FMI 3 variables: (name, value reference, element count), in
+    /// table order; an array is named without its index and has the value
+    /// reference of its first element.
+    pub fn fmi3_variables(&self) -> impl Iterator<Item = (&str, u32, u32)> + '_ {
+        self.variables
+            .iter()
+            .zip(&self.fmi3_lengths)
+            .enumerate()
+            .filter(|(_, (_, n))| **n > 0)
+            .map(|(vr, (v, n))| {
+                let name = match *n {
+                    1 => v.name.as_str(),
+                    _ => array_element(&v.name).map_or(v.name.as_str(), |(b, _)| b),
+                };
+                (name, vr as u32, *n)
+            })
     }
 
     /// The start values, indexed by value reference.

@@ -35,7 +35,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 fn fmus(args: &DemoArgs) -> Result<()> {
     println!("\n== FMI 2.0 Co-Simulation FMUs ==");
     let dir = args.out.join("fmu");
-    for p in crate::fmu_cmd::build(&dir, None)? {
+    for p in crate::fmu_cmd::build(&dir, None, crate::fmu_cmd::FmiVersions::Two)? {
         println!("  wrote {}", p.display());
     }
     // Load the binary the FMU ships, as a master would after unzipping it.

@@ -7,17 +7,20 @@ use crate::output::Staged;
 use crate::sim_cmd;
 use clap::{Args, Subcommand, ValueEnum};
 use gpcmod::fmi::description::{documentation, model_description};
+use gpcmod::fmi::description3;
 use gpcmod::fmi::ffi::import::Library;
+use gpcmod::fmi::instance::Api;
 use gpcmod::fmi::master::{self, Algorithm};
 use gpcmod::fmi::models::KINDS;
 use gpcmod::fmi::setup::cosim_setup;
+use gpcmod::fmi::ssp::system_structure;
 use gpcmod::sim::simulate;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Subcommand)]
 pub enum FmuCommand {
-    /// Write GpcMod.fmu, FlexibleLink.fmu and HydraulicArm.fmu (FMI 2.0 Co-Simulation, linux64).
+    /// Write GpcMod.fmu, FlexibleLink.fmu and HydraulicArm.fmu: FMI 2.0 into OUT/, FMI 3.0 into OUT/fmi3/ (Co-Simulation, x86-64 Linux).
     Build(BuildArgs),
     /// Print, as JSON, the FMU instances, parameters and connections that reproduce a scenario.
     Setup(SetupArgs),
@@ -30,9 +33,27 @@ pub struct BuildArgs {
     /// Output directory.
     #[arg(long, default_value = "target/fmu")]
     out: PathBuf,
-    /// The shared library to package [default: libgpcmod.so next to this executable].
+    /// The shared library to package [default: libgpcmod.so next to this
+    /// executable; `bash tools/build-fmus.sh` packages the glibc 2.17 build].
     #[arg(long)]
     library: Option<PathBuf>,
+    /// Which FMI versions to write: both by default (the same binary serves
+    /// both; FMI 2 is what libcosim and most masters load, FMI 3 what new
+    /// tools import first).
+    #[arg(long, value_enum, default_value = "all")]
+    fmi: FmiVersions,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FmiVersions {
+    /// FMI 2.0 only, into OUT/.
+    #[value(name = "2")]
+    Two,
+    /// FMI 3.0 only, into OUT/fmi3/.
+    #[value(name = "3")]
+    Three,
+    /// Both.
+    All,
 }
 
 #[derive(Args)]
@@ -42,6 +63,16 @@ pub struct SetupArgs {
     /// Override a parameter (as for `simulate`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Write an SSP 1.0 package (SystemStructure.ssd + the FMI 2 FMUs under
+    /// resources/) instead of printing the JSON; libcosim opens it with
+    /// `CosimExecution.from_ssp_file`. The setpoint w starts at its t = 0
+    /// value (a master may drive it).
+    #[arg(long, value_name = "OUT.ssp")]
+    ssp: Option<PathBuf>,
+    /// The shared library the SSP's FMUs carry [default: libgpcmod.so next
+    /// to this executable].
+    #[arg(long, requires = "ssp")]
+    library: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -69,7 +100,7 @@ pub struct RunArgs {
 
 pub fn run(cmd: FmuCommand) -> Result<()> {
     match cmd {
-        FmuCommand::Build(a) => build(&a.out, a.library.as_deref()).map(|paths| {
+        FmuCommand::Build(a) => build(&a.out, a.library.as_deref(), a.fmi).map(|paths| {
             for p in paths {
                 println!("{}", p.display());
             }
@@ -77,7 +108,35 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
         FmuCommand::Setup(a) => {
             let s = sim_cmd::configure(&a.name, &a.sets, None)?;
             let setup = cosim_setup(&s.config).map_err(|e| CliError(format!("{}: {e}", a.name)))?;
-            println!("{}", serde_json::to_string_pretty(&setup)?);
+            let Some(out) = a.ssp else {
+                println!("{}", serde_json::to_string_pretty(&setup)?);
+                return Ok(());
+            };
+            let w0: Vec<f64> = s.config.loops.iter().map(|l| l.setpoint.at(0.0)).collect();
+            let ssd = system_structure(&setup, &a.name, &w0)
+                .map_err(|e| CliError(format!("{}: {e}", a.name)))?;
+            let lib = library_path(a.library.as_deref())?;
+            let binary = std::fs::read(&lib).map_err(|e| CliError::io(&lib, e))?;
+            let mut staged = Staged::default();
+            staged.write(&out, |w| {
+                let mut files = vec![("SystemStructure.ssd".to_string(), ssd.into_bytes())];
+                let mut models: Vec<&str> = setup.instances.iter().map(|i| i.model).collect();
+                models.dedup();
+                for kind in KINDS
+                    .iter()
+                    .filter(|k| models.contains(&(k.spec)().identifier))
+                {
+                    let spec = (kind.spec)();
+                    files.push((
+                        format!("resources/{}.fmu", spec.identifier),
+                        fmu_bytes(spec, Api::Fmi2, &binary, &out)?,
+                    ));
+                }
+                w.write_all(&zip_of(&files, &out)?)?;
+                Ok(())
+            })?;
+            staged.commit()?;
+            println!("{}", out.display());
             Ok(())
         }
         FmuCommand::Run(a) => {
@@ -112,37 +171,68 @@ fn library_path(library: Option<&Path>) -> Result<PathBuf> {
     }
 }
 
-/// Writes the three FMUs into `out`; all or none.
-pub fn build(out: &Path, library: Option<&Path>) -> Result<Vec<PathBuf>> {
+/// Writes the three FMUs of each FMI version `versions` asks for (FMI 2
+/// into `out`, FMI 3 into `out/fmi3`); all or none.
+pub fn build(out: &Path, library: Option<&Path>, versions: FmiVersions) -> Result<Vec<PathBuf>> {
     let lib = library_path(library)?;
     let binary = std::fs::read(&lib).map_err(|e| CliError::io(&lib, e))?;
     let mut staged = Staged::default();
     let mut paths = Vec::new();
-    for kind in &KINDS {
-        let spec = (kind.spec)();
-        let path = out.join(format!("{}.fmu", spec.identifier));
-        staged.write(&path, |w| {
-            let mut buf = std::io::Cursor::new(Vec::new());
-            let mut zip = zip::ZipWriter::new(&mut buf);
-            let opts = zip::write::SimpleFileOptions::default()
-                .compression_method(zip::CompressionMethod::Deflated);
-            let z = |e: zip::result::ZipError| CliError(format!("{}: {e}", path.display()));
-            zip.start_file("modelDescription.xml", opts).map_err(z)?;
-            zip.write_all(model_description(spec).as_bytes())?;
-            zip.start_file(format!("binaries/linux64/{}.so", spec.identifier), opts)
-                .map_err(z)?;
-            zip.write_all(&binary)?;
-            zip.start_file("documentation/index.html", opts)
-                .map_err(z)?;
-            zip.write_all(documentation(spec).as_bytes())?;
-            zip.finish().map_err(z)?;
-            w.write_all(buf.get_ref())?;
-            Ok(())
-        })?;
-        paths.push(path);
+    let fmi2 = (versions != FmiVersions::Three).then(|| (out.to_path_buf(), Api::Fmi2));
+    let fmi3 = (versions != FmiVersions::Two).then(|| (out.join("fmi3"), Api::Fmi3));
+    for (dir, api) in fmi2.into_iter().chain(fmi3) {
+        for kind in &KINDS {
+            let spec = (kind.spec)();
+            let path = dir.join(format!("{}.fmu", spec.identifier));
+            let bytes = fmu_bytes(spec, api, &binary, &path)?;
+            staged.write(&path, |w| Ok(w.write_all(&bytes)?))?;
+            paths.push(path);
+        }
     }
     staged.commit()?;
     Ok(paths)
+}
+
+/// A zip archive of (name, contents), deflated; `path` names it in errors.
+fn zip_of(files: &[(String, Vec<u8>)], path: &Path) -> Result<Vec<u8>> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut zip = zip::ZipWriter::new(&mut buf);
+    let opts = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    let z = |e: zip::result::ZipError| CliError(format!("{}: {e}", path.display()));
+    for (name, bytes) in files {
+        zip.start_file(name.as_str(), opts).map_err(z)?;
+        zip.write_all(bytes)?;
+    }
+    zip.finish().map_err(z)?;
+    Ok(buf.into_inner())
+}
+
+/// The FMU of `spec` for the FMI version of `api`, carrying `binary`.
+fn fmu_bytes(
+    spec: &gpcmod::fmi::variables::ModelSpec,
+    api: Api,
+    binary: &[u8],
+    path: &Path,
+) -> Result<Vec<u8>> {
+    let (description, platform) = match api {
+        Api::Fmi2 => (model_description(spec), "linux64"),
+        Api::Fmi3 => (description3::model_description(spec), "x86_64-linux"),
+    };
+    zip_of(
+        &[
+            ("modelDescription.xml".into(), description.into_bytes()),
+            (
+                format!("binaries/{platform}/{}.so", spec.identifier),
+                binary.to_vec(),
+            ),
+            (
+                "documentation/index.html".into(),
+                documentation(spec, api).into_bytes(),
+            ),
+        ],
+        path,
+    )
 }
 
 /// How far a run through the FMUs is from the native simulation.

@@ -6,16 +6,16 @@
 //! would declare every instance corrupt.
 
 use super::{CallbackFunctions, FMI2_CO_SIMULATION};
-use crate::fmi::instance::{Instance, Logger, Snapshot, Status};
+use crate::fmi::instance::{decode_file_uri, Api, Instance, Logger, Snapshot, Status};
 use crate::fmi::machine::Call;
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 type Fmi2Status = c_int;
-type Component = *mut c_void;
-type FmuStatePtr = *mut c_void;
+pub(super) type Component = *mut c_void;
+pub(super) type FmuStatePtr = *mut c_void;
 
-const ERROR: Fmi2Status = Status::Error as c_int;
+pub(super) const ERROR: Fmi2Status = Status::Error as c_int;
 
 /// The master's logger with its environment and our instance name.
 struct MasterLogger {
@@ -51,22 +51,23 @@ impl MasterLogger {
     }
 }
 
-/// What `fmi2Component` points to.
-struct ComponentBox {
-    inst: Instance,
-    fatal_logger: MasterLogger,
+/// What `fmi2Component` and `fmi3Instance` point to.
+pub(super) struct ComponentBox {
+    pub(super) inst: Instance,
+    /// Reports a caught panic (the instance's own logger may be what panicked).
+    pub(super) fatal_logger: Logger,
 }
 
-const STATE_TAG: u64 = 0x6770_636d_6f64_5354;
+pub(super) const STATE_TAG: u64 = 0x6770_636d_6f64_5354;
 
-/// What `fmi2FMUstate` points to.
-struct StateBox {
+/// What `fmi2FMUstate` and `fmi3FMUState` point to.
+pub(super) struct StateBox {
     tag: u64,
     snapshot: Snapshot,
 }
 
 /// A string argument, or `None` for NULL or invalid UTF-8.
-fn string_arg<'a>(p: *const c_char) -> Option<&'a str> {
+pub(super) fn string_arg<'a>(p: *const c_char) -> Option<&'a str> {
     if p.is_null() {
         return None;
     }
@@ -81,7 +82,7 @@ fn string_arg<'a>(p: *const c_char) -> Option<&'a str> {
 /// several times slower on x86-64 (a false dependency on every SSE
 /// instruction). One `vzeroupper`, ~1 ns.
 #[inline]
-fn clear_upper_vector_state() {
+pub(super) fn clear_upper_vector_state() {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU supports AVX (detected just above), which is all
@@ -100,7 +101,7 @@ unsafe fn zero_upper() {
 
 /// Runs `f` on the instance behind `c`, catching panics; traces the call
 /// (category `logCalls`).
-fn with(
+pub(super) fn with(
     c: Component,
     function: &'static str,
     f: impl FnOnce(&mut Instance) -> Status,
@@ -125,16 +126,20 @@ fn with(
             // to the error state, from which fmi2Reset rebuilds it from
             // scratch and fmi2SetFMUstate restores a saved state.
             comp.inst.fail();
+            let (reset, set_state) = (
+                comp.inst.api().function("Reset"),
+                comp.inst.api().function("SetFMUstate"),
+            );
             let why = p
                 .downcast_ref::<&str>()
                 .map(|s| s.to_string())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
-            comp.fatal_logger.log(
+            (comp.fatal_logger)(
                 Status::Error,
                 "logStatusError",
                 &format!(
-                    "{function}: internal error (bug): {why}; the instance is in the error state (fmi2Reset or fmi2SetFMUstate)"
+                    "{function}: internal error (bug): {why}; the instance is in the error state ({reset} or {set_state})"
                 ),
             );
             ERROR
@@ -143,7 +148,7 @@ fn with(
 }
 
 /// A slice from (pointer, length); `None` if NULL with a non-zero length.
-fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+pub(super) fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     if n == 0 {
         return Some(&[]);
     }
@@ -154,7 +159,7 @@ fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     Some(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+pub(super) fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     if n == 0 {
         return Some(&mut []);
     }
@@ -232,15 +237,16 @@ pub extern "C" fn fmi2Instantiate(
         };
         let log: Logger = Box::new(move |s, c, m| inner.log(s, c, m));
         match Instance::instantiate(
+            Api::Fmi2,
             &name,
             guid,
-            string_arg(resource_location),
+            string_arg(resource_location).and_then(decode_file_uri),
             logging_on != 0,
             log,
         ) {
             Some(inst) => Box::into_raw(Box::new(ComponentBox {
                 inst,
-                fatal_logger: logger,
+                fatal_logger: Box::new(move |s, c, m| logger.log(s, c, m)),
             })) as Component,
             None => std::ptr::null_mut(),
         }
@@ -259,6 +265,29 @@ pub extern "C" fn fmi2FreeInstance(c: Component) {
     let _ = catch_unwind(AssertUnwindSafe(move || drop(b)));
 }
 
+/// `fmi2SetDebugLogging`/`fmi3SetDebugLogging`.
+pub(super) fn set_debug_logging(
+    c: Component,
+    function: &'static str,
+    on: bool,
+    n: usize,
+    categories: *const *const c_char,
+) -> c_int {
+    with(c, function, |inst| {
+        let Some(ptrs) = slice(categories, n) else {
+            return inst.error(format!("{function}: categories is NULL"));
+        };
+        let mut cats = Vec::with_capacity(n);
+        for p in ptrs {
+            match string_arg(*p) {
+                Some(s) => cats.push(s),
+                None => return inst.error(format!("{function}: a category is NULL")),
+            }
+        }
+        inst.set_debug_logging(on, &cats)
+    })
+}
+
 /// `fmi2SetDebugLogging`.
 #[no_mangle]
 pub extern "C" fn fmi2SetDebugLogging(
@@ -267,19 +296,7 @@ pub extern "C" fn fmi2SetDebugLogging(
     n: usize,
     categories: *const *const c_char,
 ) -> Fmi2Status {
-    with(c, "fmi2SetDebugLogging", |inst| {
-        let Some(ptrs) = slice(categories, n) else {
-            return inst.error("fmi2SetDebugLogging: categories is NULL");
-        };
-        let mut cats = Vec::with_capacity(n);
-        for p in ptrs {
-            match string_arg(*p) {
-                Some(s) => cats.push(s),
-                None => return inst.error("fmi2SetDebugLogging: a category is NULL"),
-            }
-        }
-        inst.set_debug_logging(logging_on != 0, &cats)
-    })
+    set_debug_logging(c, "fmi2SetDebugLogging", logging_on != 0, n, categories)
 }
 
 /// `fmi2SetupExperiment`.
@@ -421,7 +438,7 @@ pub extern "C" fn fmi2GetString(
 ) -> Fmi2Status {
     with(c, "fmi2GetString", |inst| {
         let first = slice(vr, n).and_then(|v| v.first().copied());
-        inst.string_access(Call::Get, "fmi2GetString", n, first)
+        inst.absent_type_access(Call::Get, "String", n, first)
     })
 }
 
@@ -475,12 +492,12 @@ pub extern "C" fn fmi2SetString(
 ) -> Fmi2Status {
     with(c, "fmi2SetString", |inst| {
         let first = slice(vr, n).and_then(|v| v.first().copied());
-        inst.string_access(Call::Set, "fmi2SetString", n, first)
+        inst.absent_type_access(Call::Set, "String", n, first)
     })
 }
 
 /// The snapshot behind an `fmi2FMUstate`, if it is one of ours.
-fn state_ref<'a>(p: FmuStatePtr) -> Option<&'a mut StateBox> {
+pub(super) fn state_ref<'a>(p: FmuStatePtr) -> Option<&'a mut StateBox> {
     if p.is_null() {
         return None;
     }
@@ -491,7 +508,7 @@ fn state_ref<'a>(p: FmuStatePtr) -> Option<&'a mut StateBox> {
     (b.tag == STATE_TAG).then_some(b)
 }
 
-fn store_state(out: *mut FmuStatePtr, snapshot: Snapshot) {
+pub(super) fn store_state(out: *mut FmuStatePtr, snapshot: Snapshot) {
     // SAFETY: `out` is non-null (checked by callers) and points to the
     // master's fmi2FMUstate variable.
     let slot = unsafe { &mut *out };
@@ -505,12 +522,12 @@ fn store_state(out: *mut FmuStatePtr, snapshot: Snapshot) {
     }
 }
 
-/// `fmi2GetFMUstate`: a new state, or overwrites `*state` if it is one.
-#[no_mangle]
-pub extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
-    with(c, "fmi2GetFMUstate", |inst| {
+/// `fmi2GetFMUstate`/`fmi3GetFMUState`: a new state, or overwrites
+/// `*state` if it is one.
+pub(super) fn get_state(c: Component, function: &'static str, state: *mut FmuStatePtr) -> c_int {
+    with(c, function, |inst| {
         if state.is_null() {
-            return inst.error("fmi2GetFMUstate: FMUstate is NULL");
+            return inst.error(format!("{function}: FMUstate is NULL"));
         }
         match inst.get_fmu_state() {
             Ok(s) => {
@@ -522,37 +539,124 @@ pub extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2
     })
 }
 
-/// `fmi2SetFMUstate`.
-#[no_mangle]
-pub extern "C" fn fmi2SetFMUstate(c: Component, state: FmuStatePtr) -> Fmi2Status {
-    with(c, "fmi2SetFMUstate", |inst| match state_ref(state) {
+/// `fmi2SetFMUstate`/`fmi3SetFMUState`.
+pub(super) fn set_state(c: Component, function: &'static str, state: FmuStatePtr) -> c_int {
+    with(c, function, |inst| match state_ref(state) {
         Some(b) => inst.set_fmu_state(&b.snapshot),
-        None => inst.error("fmi2SetFMUstate: not an FMU state of this library (NULL or freed)"),
+        None => inst.error(format!(
+            "{function}: not an FMU state of this library (NULL or freed)"
+        )),
     })
 }
 
-/// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
-#[no_mangle]
-// The FMI 2.0 C signature: the master owns the pointer; it is checked for NULL before use.
-#[allow(clippy::not_unsafe_ptr_arg_deref)]
-pub extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
-    with(c, "fmi2FreeFMUstate", |inst| {
+/// `fmi2FreeFMUstate`/`fmi3FreeFMUState`: frees `*state` and sets it to NULL.
+pub(super) fn free_state(c: Component, function: &'static str, state: *mut FmuStatePtr) -> c_int {
+    with(c, function, |inst| {
         if state.is_null() {
-            return inst.error("fmi2FreeFMUstate: FMUstate is NULL");
+            return inst.error(format!("{function}: FMUstate is NULL"));
         }
-        // SAFETY: non-null pointer to the master's fmi2FMUstate variable.
+        // SAFETY: non-null pointer to the master's FMU state variable.
         let slot = unsafe { &mut *state };
         if slot.is_null() {
             return Status::Ok;
         }
         if state_ref(*slot).is_none() {
-            return inst.error("fmi2FreeFMUstate: not an FMU state of this library");
+            return inst.error(format!("{function}: not an FMU state of this library"));
         }
         // SAFETY: checked to be one of our boxes; freed once, then cleared.
         drop(unsafe { Box::from_raw(*slot as *mut StateBox) });
         *slot = std::ptr::null_mut();
         Status::Ok
     })
+}
+
+/// `fmi2SerializedFMUstateSize`/`fmi3SerializedFMUStateSize`.
+pub(super) fn serialized_size(
+    c: Component,
+    function: &'static str,
+    state: FmuStatePtr,
+    size: *mut usize,
+) -> c_int {
+    with(c, function, |inst| {
+        let Some(b) = state_ref(state) else {
+            return inst.error(format!("{function}: not an FMU state of this library"));
+        };
+        let Some(out) = slice_mut(size, 1) else {
+            return inst.error(format!("{function}: size is NULL"));
+        };
+        out[0] = inst.serialize(&b.snapshot).len();
+        Status::Ok
+    })
+}
+
+/// `fmi2SerializeFMUstate`/`fmi3SerializeFMUState`.
+pub(super) fn serialize_state(
+    c: Component,
+    function: &'static str,
+    state: FmuStatePtr,
+    bytes: *mut u8,
+    size: usize,
+) -> c_int {
+    with(c, function, |inst| {
+        let Some(b) = state_ref(state) else {
+            return inst.error(format!("{function}: not an FMU state of this library"));
+        };
+        let data = inst.serialize(&b.snapshot);
+        if size < data.len() {
+            return inst.error(format!(
+                "{function}: size = {size} but the state needs {} bytes",
+                data.len()
+            ));
+        }
+        let Some(out) = slice_mut(bytes, data.len()) else {
+            return inst.error(format!("{function}: serializedState is NULL"));
+        };
+        out.copy_from_slice(&data);
+        Status::Ok
+    })
+}
+
+/// `fmi2DeSerializeFMUstate`/`fmi3DeserializeFMUState`.
+pub(super) fn deserialize_state(
+    c: Component,
+    function: &'static str,
+    bytes: *const u8,
+    size: usize,
+    state: *mut FmuStatePtr,
+) -> c_int {
+    with(c, function, |inst| {
+        let Some(data) = slice(bytes, size) else {
+            return inst.error(format!("{function}: serializedState is NULL"));
+        };
+        if state.is_null() {
+            return inst.error(format!("{function}: FMUstate is NULL"));
+        }
+        match inst.deserialize(data) {
+            Ok(s) => {
+                store_state(state, s);
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+/// `fmi2GetFMUstate`: a new state, or overwrites `*state` if it is one.
+#[no_mangle]
+pub extern "C" fn fmi2GetFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
+    get_state(c, "fmi2GetFMUstate", state)
+}
+
+/// `fmi2SetFMUstate`.
+#[no_mangle]
+pub extern "C" fn fmi2SetFMUstate(c: Component, state: FmuStatePtr) -> Fmi2Status {
+    set_state(c, "fmi2SetFMUstate", state)
+}
+
+/// `fmi2FreeFMUstate`: frees `*state` and sets it to NULL.
+#[no_mangle]
+pub extern "C" fn fmi2FreeFMUstate(c: Component, state: *mut FmuStatePtr) -> Fmi2Status {
+    free_state(c, "fmi2FreeFMUstate", state)
 }
 
 /// `fmi2SerializedFMUstateSize`.
@@ -562,16 +666,7 @@ pub extern "C" fn fmi2SerializedFMUstateSize(
     state: FmuStatePtr,
     size: *mut usize,
 ) -> Fmi2Status {
-    with(c, "fmi2SerializedFMUstateSize", |inst| {
-        let Some(b) = state_ref(state) else {
-            return inst.error("fmi2SerializedFMUstateSize: not an FMU state of this library");
-        };
-        let Some(out) = slice_mut(size, 1) else {
-            return inst.error("fmi2SerializedFMUstateSize: size is NULL");
-        };
-        out[0] = inst.serialize(&b.snapshot).len();
-        Status::Ok
-    })
+    serialized_size(c, "fmi2SerializedFMUstateSize", state, size)
 }
 
 /// `fmi2SerializeFMUstate`.
@@ -582,23 +677,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
     bytes: *mut c_char,
     size: usize,
 ) -> Fmi2Status {
-    with(c, "fmi2SerializeFMUstate", |inst| {
-        let Some(b) = state_ref(state) else {
-            return inst.error("fmi2SerializeFMUstate: not an FMU state of this library");
-        };
-        let data = inst.serialize(&b.snapshot);
-        if size < data.len() {
-            return inst.error(format!(
-                "fmi2SerializeFMUstate: size = {size} but the state needs {} bytes",
-                data.len()
-            ));
-        }
-        let Some(out) = slice_mut(bytes as *mut u8, data.len()) else {
-            return inst.error("fmi2SerializeFMUstate: serializedState is NULL");
-        };
-        out.copy_from_slice(&data);
-        Status::Ok
-    })
+    serialize_state(c, "fmi2SerializeFMUstate", state, bytes as *mut u8, size)
 }
 
 /// `fmi2DeSerializeFMUstate`.
@@ -609,21 +688,13 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut FmuStatePtr,
 ) -> Fmi2Status {
-    with(c, "fmi2DeSerializeFMUstate", |inst| {
-        let Some(data) = slice(bytes as *const u8, size) else {
-            return inst.error("fmi2DeSerializeFMUstate: serializedState is NULL");
-        };
-        if state.is_null() {
-            return inst.error("fmi2DeSerializeFMUstate: FMUstate is NULL");
-        }
-        match inst.deserialize(data) {
-            Ok(s) => {
-                store_state(state, s);
-                Status::Ok
-            }
-            Err(s) => s,
-        }
-    })
+    deserialize_state(
+        c,
+        "fmi2DeSerializeFMUstate",
+        bytes as *const u8,
+        size,
+        state,
+    )
 }
 
 /// `fmi2GetDirectionalDerivative`: not provided.
@@ -640,7 +711,7 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     with(c, "fmi2GetDirectionalDerivative", |inst| {
         inst.unsupported(
             Call::DirectionalDerivative,
-            "fmi2GetDirectionalDerivative",
+            "GetDirectionalDerivative",
             "not provided (providesDirectionalDerivative = false)",
         )
     })
@@ -658,7 +729,7 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     with(c, "fmi2SetRealInputDerivatives", |inst| {
         inst.unsupported(
             Call::SetInputDerivatives,
-            "fmi2SetRealInputDerivatives",
+            "SetRealInputDerivatives",
             "inputs are not interpolated (canInterpolateInputs = false)",
         )
     })
@@ -676,7 +747,7 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     with(c, "fmi2GetRealOutputDerivatives", |inst| {
         inst.unsupported(
             Call::GetOutputDerivatives,
-            "fmi2GetRealOutputDerivatives",
+            "GetRealOutputDerivatives",
             "no output derivatives (maxOutputDerivativeOrder = 0)",
         )
     })
@@ -694,7 +765,7 @@ pub extern "C" fn fmi2CancelStep(c: Component) -> Fmi2Status {
     with(c, "fmi2CancelStep", |inst| {
         inst.unsupported(
             Call::CancelStep,
-            "fmi2CancelStep",
+            "CancelStep",
             "steps are synchronous (canRunAsynchronuously = false)",
         )
     })
@@ -704,7 +775,7 @@ pub extern "C" fn fmi2CancelStep(c: Component) -> Fmi2Status {
 #[no_mangle]
 pub extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut c_int) -> Fmi2Status {
     with(c, "fmi2GetStatus", |inst| {
-        inst.discard("fmi2GetStatus", "no asynchronous step is pending")
+        inst.discard("GetStatus", "no asynchronous step is pending")
     })
 }
 
@@ -713,10 +784,7 @@ pub extern "C" fn fmi2GetStatus(c: Component, _kind: c_int, _value: *mut c_int) 
 pub extern "C" fn fmi2GetRealStatus(c: Component, kind: c_int, value: *mut f64) -> Fmi2Status {
     with(c, "fmi2GetRealStatus", |inst| {
         if kind != 2 {
-            return inst.discard(
-                "fmi2GetRealStatus",
-                "only fmi2LastSuccessfulTime is available",
-            );
+            return inst.discard("GetRealStatus", "only fmi2LastSuccessfulTime is available");
         }
         let Some(out) = slice_mut(value, 1) else {
             return inst.error("fmi2GetRealStatus: value is NULL");
@@ -739,7 +807,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
     _value: *mut c_int,
 ) -> Fmi2Status {
     with(c, "fmi2GetIntegerStatus", |inst| {
-        inst.discard("fmi2GetIntegerStatus", "no integer status is defined")
+        inst.discard("GetIntegerStatus", "no integer status is defined")
     })
 }
 
@@ -748,7 +816,7 @@ pub extern "C" fn fmi2GetIntegerStatus(
 pub extern "C" fn fmi2GetBooleanStatus(c: Component, kind: c_int, value: *mut c_int) -> Fmi2Status {
     with(c, "fmi2GetBooleanStatus", |inst| {
         if kind != 3 {
-            return inst.discard("fmi2GetBooleanStatus", "only fmi2Terminated is available");
+            return inst.discard("GetBooleanStatus", "only fmi2Terminated is available");
         }
         let Some(out) = slice_mut(value, 1) else {
             return inst.error("fmi2GetBooleanStatus: value is NULL");
@@ -771,6 +839,6 @@ pub extern "C" fn fmi2GetStringStatus(
     _value: *mut *const c_char,
 ) -> Fmi2Status {
     with(c, "fmi2GetStringStatus", |inst| {
-        inst.discard("fmi2GetStringStatus", "no asynchronous step is pending")
+        inst.discard("GetStringStatus", "no asynchronous step is pending")
     })
 }

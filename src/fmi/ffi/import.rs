@@ -18,14 +18,14 @@ macro_rules! functions {
             $(pub $field: unsafe extern "C" fn($($arg),*) $(-> $ret)?,)*
         }
 
-        /// The names of the functions a complete FMI 2.0 CS library exports.
+        /// The names of the functions resolved.
         pub const FUNCTION_NAMES: &[&str] = &[$($sym),*];
 
         fn resolve(lib: &libloading::Library) -> Result<Functions, String> {
             Ok(Functions {
                 $($field: {
                     // SAFETY: the symbol is declared with the signature of the
-                    // FMI 2.0 header fmi2FunctionTypes.h.
+                    // FMI header (fmi2FunctionTypes.h, fmi3FunctionTypes.h).
                     let s: libloading::Symbol<unsafe extern "C" fn($($arg),*) $(-> $ret)?> =
                         unsafe { lib.get(concat!($sym, "\0").as_bytes()) }
                             .map_err(|e| format!("undefined symbol {}: {e}", $sym))?;
@@ -35,6 +35,8 @@ macro_rules! functions {
         }
     };
 }
+
+pub(super) use functions;
 
 functions! {
     get_types_platform: "fmi2GetTypesPlatform": fn() -> *const c_char;
@@ -84,13 +86,20 @@ pub struct Library {
 pub struct LogSink(Mutex<Vec<(i32, String, String)>>);
 
 impl LogSink {
+    /// Records one message.
+    pub fn push(&self, status: i32, category: String, message: String) {
+        if let Ok(mut v) = self.0.lock() {
+            v.push((status, category, message));
+        }
+    }
+
     /// Takes the messages received so far.
     pub fn take(&self) -> Vec<(i32, String, String)> {
         std::mem::take(&mut *self.0.lock().unwrap_or_else(|e| e.into_inner()))
     }
 }
 
-fn text(p: *const c_char) -> String {
+pub(super) fn text(p: *const c_char) -> String {
     if p.is_null() {
         return String::new();
     }

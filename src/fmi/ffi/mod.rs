@@ -1,10 +1,13 @@
 //! The C ABI, and the only `unsafe` code of the crate besides the test
 //! allocator: [`export`] is the FMI 2.0 Co-Simulation API this library
-//! exports (all 34 functions), [`import`] loads such a library as a master
-//! does (for tests, benchmarks and the demo).
+//! exports (all 34 functions), [`export3`] the FMI 3.0 one (all 75) over
+//! the same instances; [`import`] and [`import3`] load such a library as a
+//! master does (for tests, benchmarks and the demo).
 
 pub mod export;
+pub mod export3;
 pub mod import;
+pub mod import3;
 
 use std::ffi::{c_char, c_int, c_void};
 

@@ -64,9 +64,9 @@ pub static KINDS: [ModelKind; 3] = [
     },
 ];
 
-/// The model whose GUID is `guid`.
-pub fn by_guid(guid: &str) -> Option<&'static ModelKind> {
-    KINDS.iter().find(|k| (k.spec)().guid == guid)
+/// The model whose identifier in `api` (GUID or instantiation token) is `token`.
+pub fn by_token(api: super::instance::Api, token: &str) -> Option<&'static ModelKind> {
+    KINDS.iter().find(|k| (k.spec)().token(api) == token)
 }
 
 /// The model named `identifier`.
