@@ -272,6 +272,8 @@ pub extern "C" fn fmi3DoStep(
 }
 
 /// `fmi3GetFloat64`: scalars and the elements of arrays, `nValues` in all.
+/// Float64 is the type a master moves every step (w, y, u), so it passes
+/// the master's array through without the copy `get_converted` makes.
 #[no_mangle]
 pub extern "C" fn fmi3GetFloat64(
     c: Component,
