@@ -19,12 +19,17 @@ fn arx_log(rows: usize, sep: &str, eol: &str) -> String {
     let (mut ys, mut us) = ([0.0f64; 3], [0.0f64; 3]);
     let mut state: u64 = 12345;
     let mut s = format!("t{sep}u{sep}y{eol}");
-    for k in 0..rows {
+    let mut next = || {
         state = state
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let noise = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
-        let u = if (state >> 60) & 1 == 1 { 1.0 } else { -1.0 };
+        state
+    };
+    for k in 0..rows {
+        // Input and noise from separate draws: one draw for both would make
+        // u(t) carry y(t)'s noise, which a structure with nk = 0 finds.
+        let u = if (next() >> 60) & 1 == 1 { 1.0 } else { -1.0 };
+        let noise = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
         let y: f64 = (0..3).map(|i| -a[i] * ys[i] + b[i] * us[i]).sum::<f64>() + noise;
         s += &format!("{}{sep}{u}{sep}{y}{eol}", k as f64 * 0.01);
         ys = [y, ys[0], ys[1]];
@@ -55,13 +60,46 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     for f in [
         "study.csv",
         "study.json",
+        "structures.csv",
         "cost_vs_order.svg",
         "cost_vs_time.svg",
+        "residuals.svg",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
     let j = json(&out);
     assert_eq!(j["picks"]["bic"], 3);
+    // With the mean removed the structure study fits a constant for what
+    // the sample means leave (edge terms ~ lag·|y|/N ≈ 0.01 here, against
+    // noise of 0.006 and a DC gain of 17) and still finds (3, 3, 1).
+    let mean = d.join("mean");
+    succeeds(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..8",
+        "--detrend",
+        "mean",
+        "--out",
+        mean.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let jm = json(&mean);
+    let s = &jm["structure"];
+    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
+    assert_eq!(
+        (
+            pick["na"].as_u64(),
+            pick["nb"].as_u64(),
+            pick["nk"].as_u64()
+        ),
+        (Some(3), Some(3), Some(1))
+    );
+    assert_eq!(jm["detrend"]["method"], "mean");
+    assert!(jm["verdict"]
+        .as_str()
+        .unwrap()
+        .contains("na = 3, nb = 3, delay nk = 1"));
     assert_eq!(j["samples"], 2500);
     assert_eq!(j["data"], "open-loop");
     assert!((j["ts"].as_f64().unwrap() - 0.01).abs() < 1e-12);
@@ -382,7 +420,7 @@ fn a_log_shorter_than_2000_samples_reports_at_its_end_unless_at_is_given() {
     assert_eq!(v["at"], 800);
     assert_eq!(v["at_rule"], "default: min(2000, samples)");
     assert_eq!(json(&out)["at"], 800);
-    assert!(String::from_utf8_lossy(&r.stderr).contains("picks order"));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("na = "));
     // A given --at beyond the log is an error, and nothing is written.
     let out2 = d.join("out2");
     let r = gpcmod(&[
@@ -399,4 +437,195 @@ fn a_log_shorter_than_2000_samples_reports_at_its_end_unless_at_is_given() {
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("--at 2000"));
     assert!(!out2.exists());
+}
+
+/// `arx_log` with an operating point: u + 5, y + 100.
+fn offset_log(rows: usize) -> String {
+    let base = arx_log(rows, ",", "\n");
+    let mut out = String::from("t,u,y\n");
+    for line in base.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        out += &format!("{},{},{}\n", f[0], f[1] + 5.0, f[2] + 100.0);
+    }
+    out
+}
+
+#[test]
+fn offsets_are_removed_and_reported_and_the_structure_survives_them() {
+    let d = tmp("offsets");
+    let log = d.join("log.csv");
+    std::fs::write(&log, offset_log(2500)).unwrap();
+    let out = d.join("out");
+    succeeds(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..6",
+        "--delays",
+        "0..3",
+        "--detrend",
+        "mean",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let j = json(&out);
+    let removed = j["detrend"]["removed"].as_array().unwrap();
+    let offset = |name: &str| {
+        removed.iter().find(|r| r[0] == name).unwrap()[1]["offset"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((offset("u") - 5.0).abs() < 0.1, "{removed:?}");
+    assert!((offset("y") - 100.0).abs() < 2.0, "{removed:?}");
+    let s = &j["structure"];
+    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
+    assert_eq!(
+        (
+            pick["na"].as_u64(),
+            pick["nb"].as_u64(),
+            pick["nk"].as_u64()
+        ),
+        (Some(3), Some(3), Some(1))
+    );
+    assert_eq!(s["delay_estimate"], 1);
+    assert_eq!(j["validation"]["source"], "last 30 % of the log");
+    // Without detrending (the default) the offset is fitted by the poles.
+    let raw = d.join("raw");
+    succeeds(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--orders",
+        "1..6",
+        "--out",
+        raw.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let s = &json(&raw)["structure"];
+    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
+    assert_ne!(
+        (pick["na"].as_u64(), pick["nb"].as_u64()),
+        (Some(3), Some(3)),
+        "the raw offset should mislead"
+    );
+}
+
+#[test]
+fn many_logs_run_in_parallel_and_one_bad_log_fails_alone() {
+    let d = tmp("many");
+    let logs = d.join("logs");
+    std::fs::create_dir_all(&logs).unwrap();
+    std::fs::write(logs.join("a.csv"), arx_log(1500, ",", "\n")).unwrap();
+    std::fs::write(logs.join("b.csv"), offset_log(1200)).unwrap();
+    std::fs::write(
+        logs.join("c.csv"),
+        arx_log(1500, ",", "\n").replacen("t,u,y", "t,v,y", 1),
+    )
+    .unwrap();
+    let run = |threads: &str, out: &Path| {
+        gpcmod(&[
+            "replay",
+            logs.to_str().unwrap(),
+            "--orders",
+            "1..5",
+            "--threads",
+            threads,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--json",
+        ])
+    };
+    let (o1, o2) = (d.join("t1"), d.join("t2"));
+    let (r1, r2) = (run("1", &o1), run("2", &o2));
+    for r in [&r1, &r2] {
+        assert!(!r.status.success(), "a bad log makes the run fail");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("c.csv:1") && err.contains("no column `u`"),
+            "{err}"
+        );
+        assert!(err.contains("1 of 3 logs failed"), "{err}");
+    }
+    for o in [&o1, &o2] {
+        assert!(o.join("a/study.json").exists() && o.join("b/study.json").exists());
+        assert!(!o.join("c").exists(), "the bad log gets no folder");
+        for f in ["summary.csv", "summary.json", "summary.md"] {
+            assert!(o.join(f).exists(), "{f}");
+        }
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&r1.stdout).expect("stdout is one JSON document");
+    assert_eq!(v["logs"].as_array().unwrap().len(), 2);
+    assert!(v["failed"][0]["log"].as_str().unwrap().ends_with("c.csv"));
+    // The result does not depend on the thread count.
+    assert_eq!(
+        std::fs::read_to_string(o1.join("summary.csv")).unwrap(),
+        std::fs::read_to_string(o2.join("summary.csv")).unwrap()
+    );
+    let md = std::fs::read_to_string(o1.join("summary.md")).unwrap();
+    assert!(
+        md.contains("| log | samples |") && md.contains("c.csv failed"),
+        "{md}"
+    );
+}
+
+#[test]
+fn bad_structure_and_validation_arguments_are_refused_by_name() {
+    let good = arx_log(300, ",", "\n");
+    fails(
+        "inverted-na",
+        &good,
+        &["--na", "3..1"],
+        &["--na", "inverted"],
+    );
+    fails(
+        "nb-zero",
+        &good,
+        &["--nb", "0..2"],
+        &["--nb", "at 1 or above"],
+    );
+    fails(
+        "long-delays",
+        &good,
+        &["--delays", "0..200"],
+        &["bad.csv", "too short for the grid"],
+    );
+    fails(
+        "fraction",
+        &good,
+        &["--validate", "0.95"],
+        &["--validate", "(0, 0.9]"],
+    );
+    fails("fraction0", &good, &["--validate", "0"], &["--validate"]);
+    let d = tmp("validation-file");
+    let other = d.join("other.csv");
+    std::fs::write(&other, good.replacen("t,u,y", "t,u,z", 1)).unwrap();
+    fails(
+        "other-columns",
+        &good,
+        &["--validation", other.to_str().unwrap()],
+        &["other.csv:1", "no column `y`"],
+    );
+    let slow: String = good
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return l.to_string();
+            }
+            let mut f: Vec<String> = l.split(',').map(String::from).collect();
+            f[0] = format!("{}", (i - 1) as f64 * 0.02);
+            f.join(",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let other_ts = d.join("slow.csv");
+    std::fs::write(&other_ts, slow).unwrap();
+    fails(
+        "other-ts",
+        &good,
+        &["--validation", other_ts.to_str().unwrap()],
+        &["slow.csv", "Ts = 0.02"],
+    );
 }

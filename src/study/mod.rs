@@ -3,6 +3,9 @@
 //!
 //! - [`order_study`]: every candidate order identified by RLS on the same
 //!   aligned samples, streamed one sample at a time;
+//! - [`structure`]: ARX structure selection over (na, nb, nk) with
+//!   validation data, a delay estimate and residual tests;
+//! - [`detrend`]: the offsets removed before either study;
 //! - [`datasets`]: simulated counterparts of the Caterpillar 215B boom
 //!   trials, generated from the hydraulic arm with fixed seeds.
 //!
@@ -10,4 +13,6 @@
 //! and writes the results; this module sees only samples.
 
 pub mod datasets;
+pub mod detrend;
 pub mod order_study;
+pub mod structure;

@@ -47,8 +47,8 @@ enum Command {
     Robustness(robustness_cmd::RobustnessArgs),
     /// Every tunable parameter: --set key, FMU name, unit, range, default, description (Markdown; docs/parameters.md).
     Params,
-    /// RLS order study on a logged CSV: study.csv, study.json, cost_vs_order.svg, cost_vs_time.svg.
-    Replay(replay_cmd::ReplayArgs),
+    /// Order and ARX structure studies on logged CSVs (one, many, or a folder): study.json, study.csv, structures.csv, plots, a verdict; summary.* for many.
+    Replay(Box<replay_cmd::ReplayArgs>),
 }
 
 fn main() -> ExitCode {

@@ -1,16 +1,20 @@
-//! `gpcmod replay`: RLS order studies on logged machine data (thesis
-//! Appendix A, Fig. 5.1). The study itself is `gpcmod::study::order_study`; this
-//! shell streams the log, checks it and writes the results.
+//! `gpcmod replay`: order and structure studies on logged machine data
+//! (thesis Appendix A, Fig. 5.1, and the practitioner's ARX structure
+//! selection). The studies are `gpcmod::study::{order_study, structure}`;
+//! this shell reads and checks the logs, detrends them, splits off the
+//! validation data, runs many logs in parallel and writes the results.
 
 use crate::cli_error::{CliError, Result};
 use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Panel, Series};
 use clap::{Args, ValueEnum};
+use gpcmod::study::detrend::{detrend, Detrend, Removed};
 use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
     StudyResult,
 };
+use gpcmod::study::structure::{self, Grid, StructureConfig, StructureStudy};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -30,13 +34,24 @@ pub enum ClosedLoop {
     ArxTwin,
 }
 
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+pub enum DetrendArg {
+    /// Nothing removed.
+    None,
+    /// The mean of u and of y.
+    Mean,
+    /// The least-squares line of u and of y.
+    Linear,
+}
+
 #[derive(Args)]
 #[command(
-    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a --w column marks the data as closed-loop: the study runs and says so"
+    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written for that log):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a log too short for the structure grid (its largest lag and parameter count) is an error\n  a --w column marks the data as closed-loop: the study runs and says so\n\nMany logs (several LOG arguments, or a folder: every *.csv in it, in name order): each log is studied on its own (in parallel; the results do not depend on --threads) into OUT/<log name>/, and OUT/summary.csv, summary.json and summary.md tabulate them. A log that fails is reported with its name and line on stderr and gets no folder; the others' results are written, and the exit status is non-zero.\n\nStructures: A(q) y(t) = B(q) u(t − nk) + e(t) with na poles, nb input terms and nk the lag of the first input term (nk = 1: u(t − 1) is the first; nk = 0: direct feedthrough). Every structure is estimated by least squares on the same samples. The parsimonious pick is the smallest na + nb whose one-step validation RMS is within --tolerance % of the best."
 )]
 pub struct ReplayArgs {
-    /// The log (CSV with a header row).
-    log: PathBuf,
+    /// The logs: CSV files with a header row, or folders of them.
+    #[arg(required = true, value_name = "LOG")]
+    logs: Vec<PathBuf>,
     /// Input column(s), comma-separated (paired with --y in order).
     #[arg(long, default_value = "u")]
     u: String,
@@ -58,12 +73,39 @@ pub struct ReplayArgs {
     /// Field delimiter (one character, e.g. ';').
     #[arg(long, default_value = ",")]
     delimiter: char,
-    /// Candidate orders, FIRST..LAST (inclusive).
+    /// Candidate orders of the RLS study (na = nb), FIRST..LAST (inclusive).
     #[arg(long, default_value = "1..12")]
     orders: String,
-    /// Extra input delay in samples.
+    /// Extra input delay of the RLS study in samples (its regressor starts at u(t − 1 − delay)).
     #[arg(long, default_value_t = 0)]
     delay: usize,
+    /// Poles na of the structure grid, FIRST..LAST [default: --orders; with
+    /// neither --na nor --nb the grid is na = nb over --orders].
+    #[arg(long)]
+    na: Option<String>,
+    /// Input terms nb of the structure grid, FIRST..LAST [default: --orders].
+    #[arg(long)]
+    nb: Option<String>,
+    /// Delays nk of the structure grid (u(t − nk) is the first input term), FIRST..LAST [default: 1 + --delay].
+    #[arg(long)]
+    delays: Option<String>,
+    /// Trend removed from u and y before both studies (the removed offsets
+    /// are in study.json). Default none: on an integrating plant (valve
+    /// command → boom angle, the thesis's case) u = 0 means no motion, and
+    /// removing u's mean invents a drift; use mean for signals around an
+    /// operating point (a pressure, a speed), and the structure study then
+    /// also fits a constant (docs/replay.md).
+    #[arg(long, value_enum, default_value = "none")]
+    detrend: DetrendArg,
+    /// Validation data: the log's last FRACTION, in (0, 0.9] [default: 0.3 unless --validation].
+    #[arg(long, conflicts_with = "validation", value_name = "FRACTION")]
+    validate: Option<f64>,
+    /// Validation data from another log with the same columns and Ts (detrended as the log).
+    #[arg(long, value_name = "OTHER.csv")]
+    validation: Option<PathBuf>,
+    /// The parsimonious pick's tolerance on the one-step validation RMS [%].
+    #[arg(long, default_value_t = 1.0)]
+    tolerance: f64,
     /// Report J after this many samples [default: min(2000, the log's
     /// samples); the thesis: 2000]. A given value beyond the log is an error.
     #[arg(long)]
@@ -74,7 +116,7 @@ pub struct ReplayArgs {
     /// Initial covariance P₀ = p0·I.
     #[arg(long, default_value_t = 1000.0)]
     p0: f64,
-    /// Estimator.
+    /// Estimator of the RLS study.
     #[arg(long, value_enum, default_value = "bank")]
     method: Method,
     /// Also run each order in the adaptive GPC loop (MOD off) against this plant and contrast J.
@@ -83,10 +125,13 @@ pub struct ReplayArgs {
     /// Order of the ARX twin [default: largest candidate order + 8].
     #[arg(long)]
     twin_order: Option<usize>,
+    /// Logs studied at once [default: the machine's cores].
+    #[arg(long)]
+    threads: Option<usize>,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
-    /// Also print the study as JSON on stdout.
+    /// Also print the study (one log) or the summary (many) as JSON on stdout.
     #[arg(long)]
     json: bool,
     /// No progress output.
@@ -96,24 +141,49 @@ pub struct ReplayArgs {
 
 /// `--at` when not given (the excavator's 2000, or the log's end if shorter).
 const DEFAULT_AT: usize = 2000;
+/// `--validate` when neither it nor `--validation` is given.
+const DEFAULT_VALIDATION_FRACTION: f64 = 0.3;
 
-fn parse_orders(s: &str) -> Result<(usize, usize)> {
-    let bad = || {
+/// `FIRST..LAST` with FIRST ≥ `min`, FIRST ≤ LAST.
+fn parse_range(flag: &str, s: &str, min: usize) -> Result<(usize, usize)> {
+    let bad = |why: &str| {
         CliError(format!(
-            "invalid --orders `{s}`: expected FIRST..LAST, e.g. 1..12"
+            "invalid {flag} `{s}`: {why} (expected FIRST..LAST, e.g. {min}..{})",
+            min + 4
         ))
     };
-    let (a, b) = s.split_once("..").ok_or_else(bad)?;
-    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let (a, b) = s.split_once("..").ok_or_else(|| bad("no `..`"))?;
+    let a: usize = a.trim().parse().map_err(|_| bad("not a number"))?;
     let b: usize = b
         .trim_start_matches('=')
         .trim()
         .parse()
-        .map_err(|_| bad())?;
-    if a == 0 || a > b {
-        return Err(bad());
+        .map_err(|_| bad("not a number"))?;
+    if a < min {
+        return Err(bad(&format!("must start at {min} or above")));
+    }
+    if a > b {
+        return Err(bad("an empty or inverted range"));
     }
     Ok((a, b))
+}
+
+#[derive(Serialize)]
+struct DetrendJson {
+    method: Detrend,
+    /// What was removed from each column: x(k) − (offset + slope·k), k
+    /// counted from the log's first sample.
+    removed: Vec<(String, Removed)>,
+}
+
+#[derive(Serialize)]
+struct ValidationJson {
+    /// "last 30 % of the log" or the other log's path.
+    source: String,
+    /// Samples of the log used for estimation.
+    estimation_samples: usize,
+    /// Samples of validation data.
+    validation_samples: usize,
 }
 
 #[derive(Serialize)]
@@ -129,18 +199,87 @@ struct StudyJson<'a> {
     /// How `at` (in the result) was chosen.
     at_rule: &'static str,
     forgetting: f64,
+    detrend: DetrendJson,
+    validation: ValidationJson,
     #[serde(flatten)]
     result: &'a StudyResult,
+    structure: &'a StructureStudy,
+    /// One plain-language line.
+    verdict: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     closed_loop: Option<&'a ContrastResult>,
 }
 
-pub fn run(a: &ReplayArgs) -> Result<()> {
-    let (n_min, n_max) = parse_orders(&a.orders)?;
+/// One row of the many-logs summary.
+#[derive(Serialize, Clone)]
+struct SummaryRow {
+    log: String,
+    input: String,
+    output: String,
+    samples: usize,
+    ts: f64,
+    pls: usize,
+    aic: usize,
+    bic: usize,
+    fpe: usize,
+    separation: f64,
+    parsimonious: String,
+    best_validation: String,
+    delay_estimate: usize,
+    one_step_fit: f64,
+    simulation_fit: Option<f64>,
+    closed_loop_pick: Option<usize>,
+    verdict: String,
+}
+
+/// Everything checked once, shared by every log.
+struct Plan<'a> {
+    a: &'a ReplayArgs,
+    orders: (usize, usize),
+    grid: Grid,
+    us: Vec<String>,
+    ys: Vec<String>,
+    columns: Vec<String>,
+}
+
+/// The selected columns of a log and its sampling time.
+struct LogData {
+    ts: f64,
+    /// Per selected column (time excluded), its samples.
+    columns: Vec<Vec<f64>>,
+}
+
+fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
+    let orders = parse_range("--orders", &a.orders, 1)?;
+    let na = match &a.na {
+        Some(s) => parse_range("--na", s, 0)?,
+        None => orders,
+    };
+    let nb = match &a.nb {
+        Some(s) => parse_range("--nb", s, 1)?,
+        None => orders,
+    };
+    let nk = match &a.delays {
+        Some(s) => parse_range("--delays", s, 0)?,
+        None => (a.delay + 1, a.delay + 1),
+    };
     if !(a.forgetting > 0.0 && a.forgetting <= 1.0) {
         return Err(CliError(format!(
             "invalid --forgetting {}: must be in (0, 1]",
             a.forgetting
+        )));
+    }
+    if let Some(f) = a.validate {
+        if !(f > 0.0 && f <= 0.9) {
+            return Err(CliError(format!(
+                "invalid --validate {f}: the validation fraction must be in (0, 0.9]"
+            )));
+        }
+    }
+    if !(a.tolerance >= 0.0 && a.tolerance.is_finite()) {
+        return Err(CliError(format!(
+            "invalid --tolerance {}: must be finite and ≥ 0 (%)",
+            a.tolerance
         )));
     }
     if let Some(ts) = a.ts {
@@ -156,6 +295,9 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             a.delimiter
         )));
     }
+    if a.threads == Some(0) {
+        return Err(CliError("invalid --threads 0: must be ≥ 1".into()));
+    }
     let us: Vec<String> = a.u.split(',').map(|s| s.trim().to_string()).collect();
     let ys: Vec<String> = a.y.split(',').map(|s| s.trim().to_string()).collect();
     if us.len() != ys.len() {
@@ -166,10 +308,6 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         )));
     }
     let mut columns: Vec<String> = vec![];
-    let use_t = a.ts.is_none();
-    if use_t {
-        columns.push(a.t.clone());
-    }
     for (u, y) in us.iter().zip(&ys) {
         columns.push(u.clone());
         columns.push(y.clone());
@@ -177,32 +315,36 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     if let Some(w) = &a.w {
         columns.push(w.clone());
     }
-    let mut reader = LogReader::open(&a.log, a.delimiter as u8, &columns)?;
-    let cfg = StudyConfig {
-        n_min,
-        n_max,
-        delay: a.delay,
-        at: a.at.unwrap_or(DEFAULT_AT),
-        at_or_end: a.at.is_none(),
-        forgetting: a.forgetting,
-        p0: a.p0,
-        method: if a.method == Method::Aud {
-            StudyMethod::Aud
-        } else {
-            StudyMethod::Bank
+    Ok(Plan {
+        a,
+        orders,
+        grid: Grid {
+            na,
+            nb,
+            nk,
+            // --orders alone is the na = nb shorthand.
+            diagonal: a.na.is_none() && a.nb.is_none(),
         },
-        twin_order: (a.closed_loop == Some(ClosedLoop::ArxTwin))
-            .then(|| a.twin_order.unwrap_or(n_max + 8)),
-        ..StudyConfig::default()
-    };
-    let mut studies: Vec<OpenLoopStudy> = us
-        .iter()
-        .map(|_| OpenLoopStudy::new(cfg, None))
-        .collect::<std::result::Result<_, _>>()?;
-    let progress = progress_bar(&a.log, a.quiet);
+        us,
+        ys,
+        columns,
+    })
+}
+
+/// Reads and checks the selected columns of `path`.
+fn read_log(p: &Plan<'_>, path: &Path) -> Result<LogData> {
+    let a = p.a;
+    let use_t = a.ts.is_none();
+    let mut columns = p.columns.clone();
+    if use_t {
+        columns.insert(0, a.t.clone());
+    }
+    let mut reader = LogReader::open(path, a.delimiter as u8, &columns)?;
+    let progress = progress_bar(path, a.quiet);
     let mut row = vec![0.0; columns.len()];
     let (mut t_prev, mut ts) = (None::<f64>, a.ts);
     let off = usize::from(use_t);
+    let mut data = vec![Vec::new(); p.columns.len()];
     while let Some(line) = reader.next_row(&mut row)? {
         if use_t {
             let t = row[0];
@@ -226,49 +368,376 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             }
             t_prev = Some(t);
         }
-        for (i, s) in studies.iter_mut().enumerate() {
-            s.push(row[off + 2 * i + 1], row[off + 2 * i])?;
+        for (c, v) in data.iter_mut().zip(&row[off..]) {
+            c.push(*v);
         }
         if line % 4096 == 0 {
             progress.set_position(reader.bytes_read());
         }
     }
     progress.finish_and_clear();
-    let ts = ts.unwrap_or(1.0);
-    let data = if a.w.is_some() {
+    Ok(LogData {
+        ts: ts.unwrap_or(1.0),
+        columns: data,
+    })
+}
+
+/// The logs the arguments name: files as given, folders as their *.csv
+/// files in name order.
+fn expand_logs(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
+    let mut logs = vec![];
+    let mut folder = false;
+    for p in paths {
+        if p.is_dir() {
+            folder = true;
+            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| CliError::io(p, e))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
+                .collect();
+            inside.sort();
+            if inside.is_empty() {
+                return Err(CliError(format!(
+                    "{}: a folder without *.csv logs",
+                    p.display()
+                )));
+            }
+            logs.extend(inside);
+        } else {
+            logs.push(p.clone());
+        }
+    }
+    Ok((logs, folder))
+}
+
+/// Each log's folder under OUT: its file name without extension, made
+/// unique with `-2`, `-3`, … when two logs share a name.
+fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
+    let mut seen = std::collections::HashMap::<String, usize>::new();
+    logs.iter()
+        .map(|l| {
+            let stem = l
+                .file_stem()
+                .map_or("log".into(), |s| s.to_string_lossy().into_owned());
+            let n = seen.entry(stem.clone()).or_insert(0);
+            *n += 1;
+            if *n == 1 {
+                out.join(&stem)
+            } else {
+                out.join(format!("{stem}-{n}"))
+            }
+        })
+        .collect()
+}
+
+pub fn run(a: &ReplayArgs) -> Result<()> {
+    let p = plan(a)?;
+    let (logs, folder) = expand_logs(&a.logs)?;
+    if logs.len() == 1 && !folder {
+        let (rows, jsons) = run_one(&p, &logs[0], &a.out)?;
+        if !a.quiet {
+            for r in &rows {
+                eprintln!("{}", r.verdict);
+            }
+        }
+        if a.json {
+            let mut jsons = jsons;
+            let out = if jsons.len() == 1 {
+                jsons.remove(0)
+            } else {
+                serde_json::Value::Array(jsons)
+            };
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        }
+        return Ok(());
+    }
+    let dirs = log_dirs(&a.out, &logs);
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .min(logs.len());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<Vec<SummaryRow>>>>> =
+        logs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if i >= logs.len() {
+                    break;
+                }
+                let r = run_one(&p, &logs[i], &dirs[i]).map(|(rows, _)| rows);
+                if let Ok(mut slot) = results[i].lock() {
+                    *slot = Some(r);
+                }
+            });
+        }
+    });
+    let mut rows = vec![];
+    let mut failed = vec![];
+    for (log, r) in logs.iter().zip(results) {
+        match r.into_inner().ok().flatten() {
+            Some(Ok(r)) => rows.extend(r),
+            Some(Err(e)) => failed.push((log.display().to_string(), e.0)),
+            None => failed.push((log.display().to_string(), "not studied".into())),
+        }
+    }
+    if !a.quiet {
+        for r in &rows {
+            eprintln!("{}", r.verdict);
+        }
+    }
+    for (_, e) in &failed {
+        eprintln!("error: {e}");
+    }
+    write_summary(&a.out, &rows, &failed)?;
+    if a.json {
+        let doc = serde_json::json!({ "logs": rows, "failed": failed.iter().map(|(l, e)| serde_json::json!({"log": l, "error": e})).collect::<Vec<_>>() });
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError(format!(
+            "{} of {} logs failed (the others' results are in {})",
+            failed.len(),
+            logs.len(),
+            a.out.display()
+        )))
+    }
+}
+
+/// The summary of many logs: summary.csv, summary.json, summary.md.
+fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -> Result<()> {
+    let mut staged = Staged::default();
+    staged.write(&out.join("summary.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record([
+            "log",
+            "input",
+            "output",
+            "samples",
+            "ts",
+            "pls",
+            "aic",
+            "bic",
+            "fpe",
+            "separation",
+            "parsimonious",
+            "best_validation",
+            "delay_estimate",
+            "one_step_fit",
+            "simulation_fit",
+            "closed_loop_pick",
+        ])?;
+        for r in rows {
+            csv.write_record([
+                r.log.clone(),
+                r.input.clone(),
+                r.output.clone(),
+                r.samples.to_string(),
+                r.ts.to_string(),
+                r.pls.to_string(),
+                r.aic.to_string(),
+                r.bic.to_string(),
+                r.fpe.to_string(),
+                r.separation.to_string(),
+                r.parsimonious.clone(),
+                r.best_validation.clone(),
+                r.delay_estimate.to_string(),
+                r.one_step_fit.to_string(),
+                r.simulation_fit
+                    .map_or("diverged".into(), |f| f.to_string()),
+                r.closed_loop_pick.map_or(String::new(), |k| k.to_string()),
+            ])?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    staged.write(&out.join("summary.json"), |w| {
+        let doc = serde_json::json!({ "logs": rows, "failed": failed.iter().map(|(l, e)| serde_json::json!({"log": l, "error": e})).collect::<Vec<_>>() });
+        serde_json::to_writer_pretty(&mut *w, &doc)?;
+        w.write_all(b"\n")?;
+        Ok(())
+    })?;
+    staged.write(&out.join("summary.md"), |w| {
+        writeln!(w, "| log | samples | Ts [s] | PLS | AIC | BIC | FPE | parsimonious (na, nb, nk) | delay estimate | one-step fit | simulation fit | separation | closed loop |")?;
+        writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        for r in rows {
+            writeln!(
+                w,
+                "| {} ({} → {}) | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.3} | {} |",
+                r.log, r.input, r.output, r.samples, r.ts, r.pls, r.aic, r.bic, r.fpe,
+                r.parsimonious, r.delay_estimate, r.one_step_fit,
+                r.simulation_fit.map_or("diverged".into(), |f| format!("{f:.1} %")),
+                r.separation,
+                r.closed_loop_pick.map_or("—".into(), |k| format!("order {k}")),
+            )?;
+        }
+        writeln!(w)?;
+        for r in rows {
+            writeln!(w, "- {}", r.verdict)?;
+        }
+        for (l, e) in failed {
+            writeln!(w, "- **{l} failed**: {e}")?;
+        }
+        Ok(())
+    })?;
+    staged.commit()
+}
+
+/// Studies one log into `dir`: per channel the RLS order study and the
+/// structure study; returns the summary rows and the study JSON documents.
+fn run_one(
+    p: &Plan<'_>,
+    log: &Path,
+    dir: &Path,
+) -> Result<(Vec<SummaryRow>, Vec<serde_json::Value>)> {
+    let a = p.a;
+    let named = |e: gpcmod::Error| CliError(format!("{}: {e}", log.display()));
+    let mut data = read_log(p, log)?;
+    let ts = data.ts;
+    let method = match a.detrend {
+        DetrendArg::None => Detrend::None,
+        DetrendArg::Mean => Detrend::Mean,
+        DetrendArg::Linear => Detrend::Linear,
+    };
+    let mut removed = vec![];
+    for (name, c) in p.columns.iter().zip(data.columns.iter_mut()) {
+        removed.push((name.clone(), detrend(c, method)));
+    }
+    let other = match &a.validation {
+        Some(v) => {
+            let mut d = read_log(p, v)?;
+            if (d.ts - ts).abs() > a.time_tolerance * ts {
+                return Err(CliError(format!(
+                    "{}: validation log has Ts = {} but {} has Ts = {ts}",
+                    v.display(),
+                    d.ts,
+                    log.display()
+                )));
+            }
+            for c in d.columns.iter_mut() {
+                detrend(c, method);
+            }
+            Some(d)
+        }
+        None => None,
+    };
+    let samples = data.columns[0].len();
+    let fraction = a.validate.unwrap_or(DEFAULT_VALIDATION_FRACTION);
+    let split = if other.is_some() {
+        samples
+    } else {
+        samples - (fraction * samples as f64).round() as usize
+    };
+    let (n_min, n_max) = p.orders;
+    let cfg = StudyConfig {
+        n_min,
+        n_max,
+        delay: a.delay,
+        at: a.at.unwrap_or(DEFAULT_AT),
+        at_or_end: a.at.is_none(),
+        forgetting: a.forgetting,
+        p0: a.p0,
+        method: if a.method == Method::Aud {
+            StudyMethod::Aud
+        } else {
+            StudyMethod::Bank
+        },
+        twin_order: (a.closed_loop == Some(ClosedLoop::ArxTwin))
+            .then(|| a.twin_order.unwrap_or(n_max + 8)),
+        ..StudyConfig::default()
+    };
+    let data_kind = if a.w.is_some() {
         "closed-loop"
     } else {
         "open-loop"
     };
+    let scfg = StructureConfig {
+        grid: p.grid,
+        tolerance: a.tolerance,
+        // Detrended data need their trend's terms (StructureConfig::offset_terms).
+        offset_terms: match method {
+            Detrend::None => 0,
+            Detrend::Mean => 1,
+            Detrend::Linear => 2,
+        },
+        ..StructureConfig::default()
+    };
     let mut staged = Staged::default();
-    let mut jsons = vec![];
-    for (i, s) in studies.into_iter().enumerate() {
+    let (mut rows, mut jsons) = (vec![], vec![]);
+    for (i, (uname, yname)) in p.us.iter().zip(&p.ys).enumerate() {
+        let (u, y) = (&data.columns[2 * i], &data.columns[2 * i + 1]);
+        let mut s = OpenLoopStudy::new(cfg, Some(samples)).map_err(named)?;
+        for (yk, uk) in y.iter().zip(u) {
+            s.push(*yk, *uk).map_err(named)?;
+        }
         let twin = match a.closed_loop {
             Some(ClosedLoop::HydraulicBoom) => Some(ContrastTwin::HydraulicBoom),
             Some(ClosedLoop::ArxTwin) => s.arx_twin(ts),
             None => None,
         };
-        let result = s
-            .finish()
-            .map_err(|e| CliError(format!("{}: {e}", a.log.display())))?;
+        let result = s.finish().map_err(named)?;
+        let (estimation, validation, source) = match &other {
+            Some(o) => (
+                structure::Data { u, y, origin: 0 },
+                structure::Data {
+                    u: &o.columns[2 * i],
+                    y: &o.columns[2 * i + 1],
+                    origin: 0,
+                },
+                a.validation
+                    .as_ref()
+                    .map_or(String::new(), |v| v.display().to_string()),
+            ),
+            None => (
+                structure::Data {
+                    u: &u[..split],
+                    y: &y[..split],
+                    origin: 0,
+                },
+                structure::Data {
+                    u: &u[split..],
+                    y: &y[split..],
+                    origin: split,
+                },
+                format!("last {:.0} % of the log", 100.0 * fraction),
+            ),
+        };
+        let st = structure::study(estimation, Some(validation), &scfg).map_err(|e| {
+            CliError(format!(
+                "{} ({uname} → {yname}): structure study: {e}",
+                log.display()
+            ))
+        })?;
         let contrast = match &twin {
             Some(t) => Some(
                 closed_loop_contrast(t, n_min, n_max, result.at, &result).map_err(|e| {
-                    CliError(format!("{}: closed-loop contrast: {e}", a.log.display()))
+                    CliError(format!("{}: closed-loop contrast: {e}", log.display()))
                 })?,
             ),
             None => None,
         };
-        let dir = if us.len() == 1 {
-            a.out.clone()
+        let out_dir = if p.us.len() == 1 {
+            dir.to_path_buf()
         } else {
-            a.out.join(format!("{}__{}", us[i], ys[i]))
+            dir.join(format!("{uname}__{yname}"))
         };
+        let verdict = verdict(
+            &log.display().to_string(),
+            uname,
+            yname,
+            &result,
+            &st,
+            contrast.as_ref(),
+            a.tolerance,
+        );
         let json = StudyJson {
-            log: a.log.display().to_string(),
-            input: &us[i],
-            output: &ys[i],
-            data,
+            log: log.display().to_string(),
+            input: uname,
+            output: yname,
+            data: data_kind,
             ts,
             method: if cfg.method == StudyMethod::Aud {
                 "aud"
@@ -283,26 +752,233 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
                 "default: min(2000, samples)"
             },
             forgetting: a.forgetting,
+            detrend: DetrendJson {
+                method,
+                removed: removed
+                    .iter()
+                    .filter(|(n, _)| n == uname || n == yname)
+                    .cloned()
+                    .collect(),
+            },
+            validation: ValidationJson {
+                source,
+                estimation_samples: estimation.y.len(),
+                validation_samples: validation.y.len(),
+            },
             result: &result,
+            structure: &st,
+            verdict: verdict.clone(),
             closed_loop: contrast.as_ref(),
         };
-        write_study(&mut staged, &dir, &json, ts)?;
-        if !a.quiet {
-            // Human lines go to stderr: stdout is the JSON channel.
-            print_summary(&json);
-        }
+        write_study(&mut staged, &out_dir, &json, ts)?;
+        write_structures(&mut staged, &out_dir, &json)?;
+        let pick = &st.structures[st.picks.parsimonious.unwrap_or(st.picks.bic)];
+        let best = &st.structures[st.picks.validation_one_step.unwrap_or(st.picks.bic)];
+        rows.push(SummaryRow {
+            log: log.display().to_string(),
+            input: uname.clone(),
+            output: yname.clone(),
+            samples: result.samples,
+            ts,
+            pls: result.picks.pls,
+            aic: result.picks.aic,
+            bic: result.picks.bic,
+            fpe: result.picks.fpe,
+            separation: result.separation,
+            parsimonious: pick.label(),
+            best_validation: best.label(),
+            delay_estimate: st.delay_estimate,
+            one_step_fit: pick.validation.map_or(f64::NAN, |v| v.one_step_fit),
+            simulation_fit: pick.validation.and_then(|v| v.fit),
+            closed_loop_pick: contrast.as_ref().map(|c| c.pick),
+            verdict,
+        });
         jsons.push(serde_json::to_value(&json)?);
     }
     staged.commit()?;
-    if a.json {
-        let out = if jsons.len() == 1 {
-            jsons.remove(0)
-        } else {
-            serde_json::Value::Array(jsons)
-        };
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    }
-    Ok(())
+    Ok((rows, jsons))
+}
+
+/// The plain-language line for one channel.
+fn verdict(
+    log: &str,
+    input: &str,
+    output: &str,
+    r: &StudyResult,
+    st: &StructureStudy,
+    contrast: Option<&ContrastResult>,
+    tolerance: f64,
+) -> String {
+    let pick = &st.structures[st.picks.parsimonious.unwrap_or(st.picks.bic)];
+    let best = &st.structures[st.picks.validation_one_step.unwrap_or(st.picks.bic)];
+    let v = pick.validation;
+    let fits = v.map_or(String::new(), |v| {
+        format!(
+            "one-step validation fit {:.1} %, simulation fit {}",
+            v.one_step_fit,
+            v.fit.map_or("diverged".into(), |f| format!("{f:.1} %"))
+        )
+    });
+    let against = if std::ptr::eq(pick, best) {
+        "the best one-step validation RMS".to_string()
+    } else {
+        format!(
+            "within {tolerance} % of the best one-step RMS, {}",
+            best.label()
+        )
+    };
+    let white = format!(
+        "residuals: {} of {} autocorrelation lags and {} of {} input cross-correlation lags beyond the 99 % bound",
+        st.residuals.autocorrelation_beyond,
+        st.residuals.autocorrelation.len(),
+        st.residuals.cross_correlation_beyond,
+        st.residuals.cross_correlation.len()
+    );
+    let flat = if r.separation > 0.9 {
+        format!(
+            "the open-loop RLS cost does not tell the orders apart (BIC picks {}, separation {:.3})",
+            r.picks.bic, r.separation
+        )
+    } else {
+        format!(
+            "the open-loop RLS cost picks order {} (BIC {}, separation {:.3})",
+            r.picks.j_at, r.picks.bic, r.separation
+        )
+    };
+    let closed = contrast.map_or(String::new(), |c| {
+        format!(
+            "; in closed loop J picks order {} (separation {:.3})",
+            c.pick, c.separation
+        )
+    });
+    format!(
+        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}); delay estimate {}; {white}; {flat}{closed}",
+        pick.na, pick.nb, pick.nk, st.delay_estimate
+    )
+}
+
+fn write_structures(staged: &mut Staged, dir: &Path, j: &StudyJson) -> Result<()> {
+    staged.write(&dir.join("structures.csv"), |w| {
+        let mut csv = csv::Writer::from_writer(w);
+        csv.write_record([
+            "na",
+            "nb",
+            "nk",
+            "loss",
+            "aic",
+            "bic",
+            "fpe",
+            "rcond",
+            "one_step_rms",
+            "one_step_fit",
+            "simulation_rms",
+            "simulation_fit",
+            "parameters",
+        ])?;
+        for s in &j.structure.structures {
+            let v = s.validation;
+            let opt = |x: Option<f64>| x.map_or("diverged".into(), |x| x.to_string());
+            csv.write_record([
+                s.na.to_string(),
+                s.nb.to_string(),
+                s.nk.to_string(),
+                s.loss.to_string(),
+                s.aic.to_string(),
+                s.bic.to_string(),
+                s.fpe.to_string(),
+                s.rcond.to_string(),
+                v.map_or(String::new(), |v| v.one_step_rms.to_string()),
+                v.map_or(String::new(), |v| v.one_step_fit.to_string()),
+                v.map_or(String::new(), |v| opt(v.simulation_rms)),
+                v.map_or(String::new(), |v| opt(v.fit)),
+                s.parameters
+                    .iter()
+                    .map(|p| p.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+            ])?;
+        }
+        csv.flush()?;
+        Ok(())
+    })?;
+    let r = &j.structure.residuals;
+    let auto: Vec<(f64, f64)> = r
+        .autocorrelation
+        .iter()
+        .enumerate()
+        .map(|(k, v)| ((k + 1) as f64, *v))
+        .collect();
+    let lags = r.autocorrelation.len() as f64;
+    let cross: Vec<(f64, f64)> = r
+        .cross_correlation
+        .iter()
+        .enumerate()
+        .map(|(k, v)| (k as f64 - lags, *v))
+        .collect();
+    let band = |x0: f64, x1: f64, b: f64| (vec![(x0, b), (x1, b)], vec![(x0, -b), (x1, -b)]);
+    let (a_hi, a_lo) = band(1.0, lags, r.bound);
+    let (c_hi, c_lo) = band(-lags, lags, r.bound);
+    let picked = &j.structure.structures[r.structure];
+    let svg = render_panels(
+        &dir.join("residuals.svg"),
+        &format!(
+            "{}: residuals of {} on {} data",
+            file_name(&j.log),
+            picked.label(),
+            r.data
+        ),
+        &[
+            Panel {
+                title: "autocorrelation of e (99 % bound)".into(),
+                x_label: "lag τ [samples]",
+                series: vec![
+                    Series {
+                        label: "r_ee(τ) / r_ee(0)".into(),
+                        points: &auto,
+                    },
+                    Series {
+                        label: "+99 % bound".into(),
+                        points: &a_hi,
+                    },
+                    Series {
+                        label: "−99 % bound".into(),
+                        points: &a_lo,
+                    },
+                ],
+                log_y: false,
+            },
+            Panel {
+                title: "cross-correlation of u and e (99 % bound; τ < 0: feedback)".into(),
+                x_label: "lag τ [samples]",
+                series: vec![
+                    Series {
+                        label: "r_ue(τ), normalised".into(),
+                        points: &cross,
+                    },
+                    Series {
+                        label: "+99 % bound".into(),
+                        points: &c_hi,
+                    },
+                    Series {
+                        label: "−99 % bound".into(),
+                        points: &c_lo,
+                    },
+                ],
+                log_y: false,
+            },
+        ],
+    )?;
+    staged.write(&dir.join("residuals.svg"), |w| {
+        w.write_all(svg.as_bytes())?;
+        Ok(())
+    })
+}
+
+/// The file name of a path (a plot title: the whole path is too long).
+fn file_name(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map_or(path.to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 /// A byte-based progress bar on stderr, hidden when stderr is not a
@@ -320,14 +996,6 @@ fn progress_bar(path: &Path, quiet: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
-}
-
-fn print_summary(j: &StudyJson) {
-    let r = j.result;
-    eprintln!(
-        "{} ({} → {}, {} data, {} samples, Ts = {} s): J at {} picks order {} (separation {:.3}); PLS {}, AIC {}, BIC {}, FPE {}",
-        j.log, j.input, j.output, j.data, r.samples, j.ts, r.at, r.picks.j_at, r.separation, r.picks.pls, r.picks.aic, r.picks.bic, r.picks.fpe
-    );
 }
 
 fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Result<()> {
