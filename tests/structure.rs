@@ -189,3 +189,47 @@ fn bad_grids_and_short_data_are_refused_by_name() {
     .to_string();
     assert!(e.contains("validation"), "{e}");
 }
+
+#[test]
+fn the_rls_bank_and_aud_pick_alike_where_both_apply() {
+    use gpcmod::study::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
+    // Both run the na = nb orders at one delay: the logs with nk ≥ 1.
+    let (mut compared, mut same) = (0usize, 0usize);
+    for seed in 0..50 {
+        let log = arx_log(seed);
+        if log.nk == 0 {
+            continue;
+        }
+        let picks = |method| {
+            let cfg = StudyConfig {
+                n_min: 1,
+                n_max: 8,
+                delay: log.nk - 1,
+                at: 2000,
+                method,
+                ..StudyConfig::default()
+            };
+            let mut s = OpenLoopStudy::new(cfg, Some(2000)).unwrap();
+            for (y, u) in log.y.iter().zip(&log.u) {
+                s.push(*y, *u).unwrap();
+            }
+            let r = s.finish().unwrap();
+            (r.picks.aic, r.picks.bic, r.picks.fpe)
+        };
+        compared += 1;
+        let (bank, aud) = (picks(StudyMethod::Bank), picks(StudyMethod::Aud));
+        assert_eq!(bank.1, aud.1, "seed {seed}: BIC picks differ");
+        if bank == aud {
+            same += 1;
+        } else {
+            eprintln!("seed {seed}: bank (AIC, BIC, FPE) {bank:?}, AUD {aud:?}");
+        }
+    }
+    // AUD's loss includes the prior θᵀP₀⁻¹θ (P₀ = 1000), which tips AIC and
+    // FPE where two orders are within it; BIC's larger penalty never is.
+    eprintln!("BIC alike in all {compared} logs; AIC and FPE alike in {same}");
+    assert!(
+        same * 10 >= compared * 9,
+        "AIC and FPE alike in {same} of {compared}"
+    );
+}

@@ -208,6 +208,16 @@ pub struct StructureStudy {
     pub simulation_samples: Option<usize>,
     /// Every structure: na ascending, then nb, then nk.
     pub structures: Vec<StructureResult>,
+    /// The structures left out because even a QR factorisation of their
+    /// regressors finds a column dependent on the others (to 10⁻¹⁰,
+    /// relative): an input that does not excite them. As "(na, nb, nk)".
+    pub ill_conditioned: Vec<String>,
+    /// The structures whose normal equations were too ill-conditioned
+    /// (a Cholesky pivot ≤ 10⁻¹²; squaring the regressors' condition) and
+    /// were solved by a QR factorisation of the regressors instead, row
+    /// block by row block: on a smooth, finely sampled log the lagged
+    /// regressors of high orders are nearly collinear.
+    pub solved_by_qr: usize,
     /// The picks.
     pub picks: StructurePicks,
     /// The parsimonious pick's tolerance on the one-step RMS [%].
@@ -431,6 +441,86 @@ fn cholesky_solve(mut g: Vec<Vec<f64>>, b: &[f64]) -> Option<(Vec<f64>, f64)> {
     Some((x, pmin / pmax))
 }
 
+/// Rows of regressors one QR block takes (memory: rows × parameters).
+const QR_BLOCK: usize = 2048;
+
+/// Least squares of structure (na, nb, nk) by Householder QR of its
+/// regressors (columns scaled by their norms from `p`), one block of rows
+/// at a time on top of the previous block's R (so memory stays at
+/// `QR_BLOCK` rows): (θ, (min |R_jj| / max |R_jj|)²), or `None` if a
+/// column is dependent to `least_squares::DEPENDENT`.
+fn qr_solve(
+    d: Data<'_>,
+    p: &Products,
+    (na, nb, nk): (usize, usize, usize),
+    offset_terms: usize,
+    t0: usize,
+) -> Option<(Vec<f64>, f64)> {
+    use faer::Mat;
+    let cols = p.columns(na, nb, nk, offset_terms);
+    let k = cols.len();
+    let norms: Vec<f64> = cols.iter().map(|&c| p.m[c][c].sqrt()).collect();
+    if norms.iter().any(|n| !(*n > 0.0 && n.is_finite())) {
+        return None;
+    }
+    let entry = |t: usize, j: usize| -> f64 {
+        let v = if j < na {
+            d.y[t - 1 - j]
+        } else if j < na + nb {
+            d.u[t - nk - (j - na)]
+        } else if j == na + nb {
+            1.0
+        } else {
+            (d.origin + t) as f64
+        };
+        v / norms[j]
+    };
+    let mut r = Mat::<f64>::zeros(0, k + 1);
+    let mut t = t0;
+    while t < d.y.len() {
+        let end = (t + QR_BLOCK).min(d.y.len());
+        let prev = r.nrows();
+        let stacked = Mat::<f64>::from_fn(prev + end - t, k + 1, |i, j| {
+            if i < prev {
+                r[(i, j)]
+            } else if j == k {
+                d.y[t + i - prev]
+            } else {
+                entry(t + i - prev, j)
+            }
+        });
+        let qr = stacked.qr();
+        let thin = qr.thin_R();
+        r = Mat::from_fn(thin.nrows(), k + 1, |i, j| thin[(i, j)]);
+        t = end;
+    }
+    if r.nrows() < k + 1 {
+        return None;
+    }
+    let diag: Vec<f64> = (0..k).map(|j| r[(j, j)].abs()).collect();
+    if diag
+        .iter()
+        .any(|v| !(*v > crate::estimate::least_squares::DEPENDENT))
+    {
+        return None;
+    }
+    let mut theta = vec![0.0; k];
+    for i in (0..k).rev() {
+        let mut v = r[(i, k)];
+        for j in i + 1..k {
+            v -= r[(i, j)] * theta[j];
+        }
+        theta[i] = v / r[(i, i)];
+    }
+    for (th, n) in theta.iter_mut().zip(&norms) {
+        *th /= n;
+    }
+    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+        (lo.min(*v), hi.max(*v))
+    });
+    Some((theta, (lo / hi).powi(2)))
+}
+
 /// θ of structure (na, nb, nk) in regression form: y(t) = Σ θᵢ y(t − i) +
 /// Σ θ_{na+j} u(t − nk − j) (+ c + c′ t if fitted, t on the experiment's
 /// clock), i.e. θᵢ = −aᵢ.
@@ -574,6 +664,8 @@ pub fn study(
     let g = cfg.grid;
     let mut structures = Vec::new();
     let mut thetas = Vec::new();
+    let mut ill_conditioned = Vec::new();
+    let mut solved_by_qr = 0;
     for na in g.na.0..=g.na.1 {
         for nb in g.nb.0..=g.nb.1 {
             if g.diagonal && na != nb {
@@ -583,7 +675,13 @@ pub fn study(
                 let cols = est.columns(na, nb, nk, cfg.offset_terms);
                 let (gm, b, _) = est.normal_equations(&cols);
                 let d = cols.len() as f64;
-                let Some((theta, rcond)) = cholesky_solve(gm, &b) else {
+                let solved = cholesky_solve(gm, &b).or_else(|| {
+                    let q = qr_solve(estimation, &est, (na, nb, nk), cfg.offset_terms, t0);
+                    solved_by_qr += usize::from(q.is_some());
+                    q
+                });
+                let Some((theta, rcond)) = solved else {
+                    ill_conditioned.push(format!("({na}, {nb}, {nk})"));
                     continue;
                 };
                 let loss = est.residual_sum(&cols, &theta);
@@ -687,6 +785,8 @@ pub fn study(
         validation_samples: val.as_ref().map(|v| v.samples),
         simulation_samples: validation.map(|v| v.y.len().min(t0 + cfg.max_simulation) - t0),
         structures,
+        ill_conditioned,
+        solved_by_qr,
         picks,
         tolerance: cfg.tolerance,
         delay_estimate,

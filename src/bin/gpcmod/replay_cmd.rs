@@ -7,7 +7,7 @@
 use crate::cli_error::{CliError, Result};
 use crate::log_reader::LogReader;
 use crate::output::Staged;
-use crate::plot::{render_panels, Panel, Series};
+use crate::plot::{render_panels, Mark, Panel, Series};
 use clap::{Args, ValueEnum};
 use gpcmod::study::detrend::{detrend, Detrend, Removed};
 use gpcmod::study::order_study::{
@@ -851,8 +851,15 @@ fn verdict(
             c.pick, c.separation
         )
     });
+    let left_out = match st.ill_conditioned.len() {
+        0 => String::new(),
+        n => format!(
+            "; {n} of {} structures left out as numerically singular (collinear lagged regressors)",
+            n + st.structures.len()
+        ),
+    };
     format!(
-        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}); delay estimate {}; {white}; {flat}{closed}",
+        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}); delay estimate {}; {white}; {flat}{closed}{left_out}",
         pick.na, pick.nb, pick.nk, st.delay_estimate
     )
 }
@@ -946,6 +953,7 @@ fn write_structures(staged: &mut Staged, dir: &Path, j: &StudyJson) -> Result<()
                     },
                 ],
                 log_y: false,
+                ..Default::default()
             },
             Panel {
                 title: "cross-correlation of u and e (99 % bound; τ < 0: feedback)".into(),
@@ -965,6 +973,7 @@ fn write_structures(staged: &mut Staged, dir: &Path, j: &StudyJson) -> Result<()
                     },
                 ],
                 log_y: false,
+                ..Default::default()
             },
         ],
     )?;
@@ -1101,18 +1110,125 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             points: &closed,
         });
     }
+    let at = |k: usize| {
+        by_order
+            .iter()
+            .find(|p| p.0 == k as f64)
+            .map_or(f64::NAN, |p| p.1)
+    };
+    let mut picks: Vec<(usize, Vec<&str>)> = vec![];
+    for (name, k) in [
+        ("J", r.picks.j_at),
+        ("PLS", r.picks.pls),
+        ("AIC", r.picks.aic),
+        ("BIC", r.picks.bic),
+        ("FPE", r.picks.fpe),
+    ] {
+        match picks.iter_mut().find(|p| p.0 == k) {
+            Some(p) => p.1.push(name),
+            None => picks.push((k, vec![name])),
+        }
+    }
+    let marks = picks
+        .iter()
+        .map(|(k, names)| Mark {
+            x: *k as f64,
+            y: at(*k),
+            label: names.join(", "),
+        })
+        .collect();
+    let orders: Vec<f64> = r.orders.iter().map(|o| o.order as f64).collect();
+    // The validation fits per structure size: the best of each size.
+    let st = j.structure;
+    let diagonal = st.grid.diagonal;
+    let x_of = |s: &gpcmod::study::structure::StructureResult| {
+        if diagonal {
+            s.na as f64
+        } else {
+            s.size() as f64
+        }
+    };
+    let best_per_x = |f: &dyn Fn(&gpcmod::study::structure::StructureResult) -> Option<f64>| {
+        let mut by: std::collections::BTreeMap<i64, f64> = Default::default();
+        for s in &st.structures {
+            if let Some(v) = f(s) {
+                let e = by.entry(x_of(s) as i64).or_insert(f64::NEG_INFINITY);
+                *e = e.max(v);
+            }
+        }
+        by.into_iter()
+            .map(|(x, v)| (x as f64, v))
+            .collect::<Vec<_>>()
+    };
+    let one_step = best_per_x(&|s| s.validation.map(|v| v.one_step_fit));
+    let simulation = best_per_x(&|s| s.validation.and_then(|v| v.fit));
+    // Every order (or size) of the grid, so that the left-out ones show as gaps.
+    let g = st.grid;
+    let fit_ticks: Vec<f64> = if diagonal {
+        orders.clone()
+    } else {
+        (g.na.0 + g.nb.0..=g.na.1 + g.nb.1)
+            .map(|s| s as f64)
+            .collect()
+    };
+    let mut fit_marks = vec![];
+    if let Some(i) = st.picks.parsimonious {
+        let s = &st.structures[i];
+        fit_marks.push(Mark {
+            x: x_of(s),
+            y: s.validation.map_or(f64::NAN, |v| v.one_step_fit),
+            label: format!("parsimonious {}", s.label()),
+        });
+    }
+    if let Some(i) = st.picks.validation_fit {
+        let s = &st.structures[i];
+        fit_marks.push(Mark {
+            x: x_of(s),
+            y: s.validation.and_then(|v| v.fit).unwrap_or(f64::NAN),
+            label: format!("best simulation {}", s.label()),
+        });
+    }
     let svg = render_panels(
         &dir.join("cost_vs_order.svg"),
         &format!(
-            "{}: J after {} samples vs model order ({} data; Fig. A.8/A.9 view)",
-            j.log, j.result.at, j.data
+            "{}: J after {} samples against the model order ({} data; the Fig. A.8/A.9 view), and the validation fits",
+            file_name(&j.log),
+            j.result.at,
+            j.data
         ),
-        &[Panel {
-            title: "J / min J over the orders (log)".into(),
-            x_label: "model order",
-            series,
-            log_y: true,
-        }],
+        &[
+            Panel {
+                title: "J / min J per order (log scale), with each criterion's pick".into(),
+                x_label: "model order (na = nb)",
+                series,
+                log_y: true,
+                x_ticks: orders,
+                markers: true,
+                marks,
+            },
+            Panel {
+                title: format!(
+                    "validation fit [%] ({}), the best per {}",
+                    j.validation.source,
+                    if diagonal { "order" } else { "na + nb" }
+                ),
+                x_label: if diagonal { "model order (na = nb)" } else { "na + nb" },
+                series: vec![
+                    Series {
+                        label: "one-step prediction".into(),
+                        points: &one_step,
+                    },
+                    Series {
+                        label: "simulation".into(),
+                        points: &simulation,
+                    },
+                ],
+                log_y: false,
+                x_ticks: fit_ticks,
+                markers: true,
+                marks: fit_marks,
+            },
+        ],
     )?;
     staged.write(&dir.join("cost_vs_order.svg"), |w| {
         w.write_all(svg.as_bytes())?;
@@ -1137,12 +1253,13 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
         .collect();
     let svg = render_panels(
         &dir.join("cost_vs_time.svg"),
-        &format!("{}: J(t) per order (Fig. 5.4–5.15 view)", j.log),
+        &format!("{}: J(t) per order (Fig. 5.4–5.15 view)", file_name(&j.log)),
         &[Panel {
             title: "J (log)".into(),
             x_label: "t [s]",
             series,
             log_y: true,
+            ..Default::default()
         }],
     )?;
     staged.write(&dir.join("cost_vs_time.svg"), |w| {

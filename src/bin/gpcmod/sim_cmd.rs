@@ -345,24 +345,28 @@ fn plot(s: &Scenario, series: &[Decimated], path: &Path) -> Result<String> {
             title: "setpoint w and output y".into(),
             series: pick(&[0, 1]),
             log_y: false,
+            ..Default::default()
         },
         Panel {
             x_label: "t [s]",
             title: "input u".into(),
             series: pick(&[2]),
             log_y: false,
+            ..Default::default()
         },
         Panel {
             x_label: "t [s]",
             title: "estimator cost J, its slope dJ/dt and the accumulated GPC cost (log)".into(),
             series: pick(&[3, 4, 6]),
             log_y: true,
+            ..Default::default()
         },
         Panel {
             x_label: "t [s]",
             title: "model order".into(),
             series: pick(&[5]),
             log_y: false,
+            ..Default::default()
         },
     ];
     render_panels(
