@@ -38,6 +38,14 @@ fn arx_log(rows: usize, sep: &str, eol: &str) -> String {
     s
 }
 
+/// (na, nb, nk) of the structure study's parsimonious pick in `study`.
+fn parsimonious(study: &serde_json::Value) -> (u64, u64, u64) {
+    let s = &study["structure"];
+    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
+    let n = |k: &str| pick[k].as_u64().unwrap();
+    (n("na"), n("nb"), n("nk"))
+}
+
 fn json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap()).unwrap()
 }
@@ -85,16 +93,7 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
         "--quiet",
     ]);
     let jm = json(&mean);
-    let s = &jm["structure"];
-    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
-    assert_eq!(
-        (
-            pick["na"].as_u64(),
-            pick["nb"].as_u64(),
-            pick["nk"].as_u64()
-        ),
-        (Some(3), Some(3), Some(1))
-    );
+    assert_eq!(parsimonious(&jm), (3, 3, 1));
     assert_eq!(jm["detrend"]["method"], "mean");
     assert!(jm["verdict"]
         .as_str()
@@ -478,16 +477,8 @@ fn offsets_are_removed_and_reported_and_the_structure_survives_them() {
     };
     assert!((offset("u") - 5.0).abs() < 0.1, "{removed:?}");
     assert!((offset("y") - 100.0).abs() < 2.0, "{removed:?}");
+    assert_eq!(parsimonious(&j), (3, 3, 1));
     let s = &j["structure"];
-    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
-    assert_eq!(
-        (
-            pick["na"].as_u64(),
-            pick["nb"].as_u64(),
-            pick["nk"].as_u64()
-        ),
-        (Some(3), Some(3), Some(1))
-    );
     assert_eq!(s["delay_estimate"], 1);
     assert_eq!(j["validation"]["source"], "last 30 % of the log");
     // Without detrending (the default) the offset is fitted by the poles.
@@ -501,13 +492,8 @@ fn offsets_are_removed_and_reported_and_the_structure_survives_them() {
         raw.to_str().unwrap(),
         "--quiet",
     ]);
-    let s = &json(&raw)["structure"];
-    let pick = &s["structures"][s["picks"]["parsimonious"].as_u64().unwrap() as usize];
-    assert_ne!(
-        (pick["na"].as_u64(), pick["nb"].as_u64()),
-        (Some(3), Some(3)),
-        "the raw offset should mislead"
-    );
+    let (na, nb, _) = parsimonious(&json(&raw));
+    assert_ne!((na, nb), (3, 3), "the raw offset should mislead");
 }
 
 #[test]

@@ -225,8 +225,10 @@ fn the_rls_bank_and_aud_pick_alike_where_both_apply() {
             eprintln!("seed {seed}: bank (AIC, BIC, FPE) {bank:?}, AUD {aud:?}");
         }
     }
-    // AUD's loss includes the prior θᵀP₀⁻¹θ (P₀ = 1000), which tips AIC and
-    // FPE where two orders are within it; BIC's larger penalty never is.
+    // The two losses differ in the prior's share and in AUD's lagged start
+    // of the lower orders (0.2 in a loss of 154 on seed 19); that tips AIC
+    // and FPE where two orders are within half a unit of AIC (orders 4 and
+    // 6 there); BIC's larger penalty separates the orders further.
     eprintln!("BIC alike in all {compared} logs; AIC and FPE alike in {same}");
     assert!(
         same * 10 >= compared * 9,
