@@ -108,19 +108,21 @@ def glibc(fmus, dev_library):
 
 
 def documentation_example(fmus):
-    """The example loop in documentation/index.html runs as printed."""
+    """The example loops in documentation/index.html (FMI 2 and FMI 3) run
+    as printed."""
     import html
     import re
     import zipfile
-    print("documentation example loop")
-    page = zipfile.ZipFile(os.path.join(fmus, "GpcMod.fmu")).read("documentation/index.html").decode()
-    code = html.unescape(re.search(r"<pre>\n(.*?)</pre>", page, re.S).group(1))
-    here = os.getcwd()
-    os.chdir(fmus)
-    try:
-        exec(compile(code, "GpcMod documentation", "exec"), {})
-    finally:
-        os.chdir(here)
+    for folder in [fmus, os.path.join(fmus, "fmi3")]:
+        print(f"documentation example loop ({os.path.relpath(folder, fmus)})")
+        page = zipfile.ZipFile(os.path.join(folder, "GpcMod.fmu")).read("documentation/index.html").decode()
+        code = html.unescape(re.search(r"<pre>\n(.*?)</pre>", page, re.S).group(1))
+        here = os.getcwd()
+        os.chdir(folder)
+        try:
+            exec(compile(code, "GpcMod documentation", "exec"), {})
+        finally:
+            os.chdir(here)
 
 
 def simulate_alone(gpcmod, fmus, work):

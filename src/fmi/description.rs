@@ -287,7 +287,10 @@ pub fn documentation(spec: &ModelSpec, api: Api) -> String {
         );
     }
     h.push_str("</table>\n");
-    h.push_str(EXAMPLE_LOOP);
+    h.push_str(match api {
+        Api::Fmi2 => EXAMPLE_LOOP,
+        Api::Fmi3 => EXAMPLE_LOOP_FMI3,
+    });
     h.push_str("</body></html>\n");
     h
 }
@@ -325,4 +328,41 @@ print(ctrl.getInteger([c["order"]]))   # the order MOD ended at
 <p><code>gpcmod fmu setup NAME</code> prints the parameters that make such a loop
 reproduce the built-in scenario NAME exactly (the initial model
 <code>theta0[i]</code> included).</p>
+"#;
+
+/// The same loop through fmpy's FMI 3 API (the FMI 3 FMUs' documentation).
+const EXAMPLE_LOOP_FMI3: &str = r#"<h2>Example loop (fmpy FMI 3, controller then plant)</h2>
+<pre>
+from fmpy import read_model_description, extract
+from fmpy.fmi3 import FMU3Slave
+
+def slave(path, name, floats={}, ints={}):
+    md = read_model_description(path)
+    s = FMU3Slave(guid=md.guid, unzipDirectory=extract(path),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.instantiate(); s.enterInitializationMode(startTime=0.0)
+    for k, v in floats.items():
+        s.setFloat64([vr[k]], v if isinstance(v, list) else [v])
+    for k, v in ints.items():
+        s.setInt32([vr[k]], [v])
+    s.exitInitializationMode()
+    return s, vr
+
+ctrl, c = slave("GpcMod.fmu", "controller",
+                floats={"lambda": 1e-3, "P0": 1e6, "maxTrace": 1e12, "theta0": [0.0] * 32},
+                ints={"order0": 4, "orderMin": 2, "orderMax": 12, "N2": 30})
+link, p = slave("FlexibleLink.fmu", "plant", ints={"modes": 2})
+h = 0.01
+for k in range(1000):
+    t = k * h
+    ctrl.setFloat64([c["w"], c["y"]], [1.0, link.getFloat64([p["y_tip"]])[0]])
+    ctrl.doStep(t, h)
+    link.setFloat64([p["tau"]], ctrl.getFloat64([c["u"]]))
+    link.doStep(t, h)
+print(ctrl.getInt32([c["order"]]))   # the order MOD ended at
+</pre>
+<p><code>theta0</code> is one array of 32 values: <code>setFloat64([vr], values)</code>
+with nValues = 32. <code>gpcmod fmu setup NAME</code> prints a scenario's
+parameters with the FMI 2 names <code>theta0[i]</code>, i.e. the array's elements.</p>
 "#;
