@@ -36,6 +36,11 @@ fn setpoint(k: u64) -> f64 {
     }
 }
 
+/// The controller's Integer and Boolean parameters in the step benches
+/// (order 6, N2 20, Nu 1; MOD and probing off), set through either ABI.
+const COUNTS: [(&str, i32); 3] = [("order0", 6), ("N2", 20), ("Nu", 1)];
+const FLAGS: [(&str, bool); 2] = [("modEnabled", false), ("probing", false)];
+
 fn do_step(c: &mut Criterion) {
     let lib = Library::load(&master::find_fresh_library().unwrap()).unwrap();
 
@@ -70,20 +75,12 @@ fn do_step(c: &mut Criterion) {
     for (n, v) in reals {
         assert_eq!(slave.set_real(&[spec.vr(n)], &[v]), 0);
     }
-    assert_eq!(
-        slave.set_integer(
-            &[spec.vr("order0"), spec.vr("N2"), spec.vr("Nu")],
-            &[6, 20, 1]
-        ),
-        0
+    let (counts, flags) = (
+        COUNTS.map(|(n, _)| spec.vr(n)),
+        FLAGS.map(|(n, _)| spec.vr(n)),
     );
-    assert_eq!(
-        slave.set_boolean(
-            &[spec.vr("modEnabled"), spec.vr("probing")],
-            &[false, false]
-        ),
-        0
-    );
+    assert_eq!(slave.set_integer(&counts, &COUNTS.map(|(_, v)| v)), 0);
+    assert_eq!(slave.set_boolean(&flags, &FLAGS.map(|(_, v)| v)), 0);
     assert_eq!(slave.exit_initialization_mode(), 0);
     let (w_vr, y_vr, u_vr) = (spec.vr("w"), spec.vr("y"), spec.vr("u"));
     let mut plant = link();
@@ -108,20 +105,8 @@ fn do_step(c: &mut Criterion) {
     for (n, v) in reals {
         assert_eq!(slave.set_float64(&[spec.vr(n)], &[v]), 0);
     }
-    assert_eq!(
-        slave.set_int32(
-            &[spec.vr("order0"), spec.vr("N2"), spec.vr("Nu")],
-            &[6, 20, 1]
-        ),
-        0
-    );
-    assert_eq!(
-        slave.set_boolean(
-            &[spec.vr("modEnabled"), spec.vr("probing")],
-            &[false, false]
-        ),
-        0
-    );
+    assert_eq!(slave.set_int32(&counts, &COUNTS.map(|(_, v)| v)), 0);
+    assert_eq!(slave.set_boolean(&flags, &FLAGS.map(|(_, v)| v)), 0);
     assert_eq!(slave.exit_initialization_mode(), 0);
     let mut plant = link();
     let mut k = 0u64;

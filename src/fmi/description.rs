@@ -2,7 +2,9 @@
 //! [`ModelSpec`] — the same table the runtime checks every call against.
 
 use super::instance::Api;
-use super::variables::{Causality, ModelSpec, VarType, Variability, LOG_CATEGORIES, UNITS};
+use super::variables::{
+    Causality, EnumType, ModelSpec, VarType, Variability, Variable, LOG_CATEGORIES, UNITS,
+};
 use std::fmt::Write;
 
 /// A number as `xs:double` text that parses back to the same value.
@@ -64,14 +66,7 @@ pub fn model_description(spec: &ModelSpec) -> String {
         for e in &spec.enums {
             let _ = writeln!(x, r#"    <SimpleType name="{}">"#, e.name);
             x.push_str("      <Enumeration>\n");
-            for (i, (name, desc)) in e.items.iter().enumerate() {
-                let _ = writeln!(
-                    x,
-                    r#"        <Item name="{name}" value="{}" description="{}"/>"#,
-                    i + 1,
-                    escape(desc)
-                );
-            }
+            enumeration_items(&mut x, e, "        ");
             x.push_str("      </Enumeration>\n    </SimpleType>\n");
         }
         x.push_str("  </TypeDefinitions>\n");
@@ -79,11 +74,7 @@ pub fn model_description(spec: &ModelSpec) -> String {
     log_categories_and_experiment(&mut x, spec);
     x.push_str("  <ModelVariables>\n");
     for (vr, v) in spec.variables.iter().enumerate() {
-        let initial = match v.causality {
-            Causality::Parameter => r#" initial="exact""#,
-            Causality::Output => r#" initial="calculated""#,
-            Causality::Input => "",
-        };
+        let initial = initial(v.causality);
         let _ = writeln!(x, r#"    <!-- index {} -->"#, vr + 1);
         let _ = writeln!(
             x,
@@ -98,28 +89,9 @@ pub fn model_description(spec: &ModelSpec) -> String {
             let _ = write!(attrs, r#" declaredType="{t}""#);
         }
         if v.causality != Causality::Output {
-            let start = if v.ty == VarType::Boolean {
-                if v.start != 0.0 {
-                    "true".into()
-                } else {
-                    "false".into()
-                }
-            } else {
-                xml_number(v.start)
-            };
-            let _ = write!(attrs, r#" start="{start}""#);
+            let _ = write!(attrs, r#" start="{}""#, start_text(v));
         }
-        if let Some(u) = v.unit {
-            let _ = write!(attrs, r#" unit="{u}""#);
-        }
-        if v.ty != VarType::Boolean {
-            if let Some(m) = v.min {
-                let _ = write!(attrs, r#" min="{}""#, xml_number(m));
-            }
-            if let Some(m) = v.max {
-                let _ = write!(attrs, r#" max="{}""#, xml_number(m));
-            }
-        }
+        unit_and_range(&mut attrs, v);
         let tag = match v.ty {
             VarType::Real => "Real",
             VarType::Integer => "Integer",
@@ -147,6 +119,52 @@ pub fn model_description(spec: &ModelSpec) -> String {
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     x
+}
+
+/// ` initial="…"` of a variable of causality `c` (none for inputs).
+pub(super) fn initial(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => r#" initial="exact""#,
+        Causality::Output => r#" initial="calculated""#,
+        Causality::Input => "",
+    }
+}
+
+/// A variable's start value as XML text (Booleans as true/false).
+pub(super) fn start_text(v: &Variable) -> String {
+    match v.ty {
+        VarType::Boolean => (if v.start != 0.0 { "true" } else { "false" }).into(),
+        _ => xml_number(v.start),
+    }
+}
+
+/// Appends the ` unit`, ` min` and ` max` attributes a variable has
+/// (Booleans have no range).
+pub(super) fn unit_and_range(attrs: &mut String, v: &Variable) {
+    if let Some(u) = v.unit {
+        let _ = write!(attrs, r#" unit="{u}""#);
+    }
+    if v.ty != VarType::Boolean {
+        if let Some(m) = v.min {
+            let _ = write!(attrs, r#" min="{}""#, xml_number(m));
+        }
+        if let Some(m) = v.max {
+            let _ = write!(attrs, r#" max="{}""#, xml_number(m));
+        }
+    }
+}
+
+/// The `<Item>` lines of an enumeration type, values 1, 2, …, indented by
+/// `indent`.
+pub(super) fn enumeration_items(x: &mut String, e: &EnumType, indent: &str) {
+    for (i, (name, desc)) in e.items.iter().enumerate() {
+        let _ = writeln!(
+            x,
+            r#"{indent}<Item name="{name}" value="{}" description="{}"/>"#,
+            i + 1,
+            escape(desc)
+        );
+    }
 }
 
 /// `UnitDefinitions` of the units `spec`'s variables use (and seconds,

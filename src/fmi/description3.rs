@@ -4,7 +4,8 @@
 //! `theta0` (`<Dimension start="n"/>`), and the independent variable `time`.
 
 use super::description::{
-    causality, escape, log_categories_and_experiment, unit_definitions, variability, xml_number,
+    causality, enumeration_items, escape, initial, log_categories_and_experiment, start_text,
+    unit_and_range, unit_definitions, variability,
 };
 use super::variables::{Causality, ModelSpec, VarType, FMI3_TIME_VR};
 use std::fmt::Write;
@@ -34,14 +35,7 @@ pub fn model_description(spec: &ModelSpec) -> String {
         x.push_str("  <TypeDefinitions>\n");
         for e in &spec.enums {
             let _ = writeln!(x, r#"    <EnumerationType name="{}">"#, e.name);
-            for (i, (name, desc)) in e.items.iter().enumerate() {
-                let _ = writeln!(
-                    x,
-                    r#"      <Item name="{name}" value="{}" description="{}"/>"#,
-                    i + 1,
-                    escape(desc)
-                );
-            }
+            enumeration_items(&mut x, e, "      ");
             x.push_str("    </EnumerationType>\n");
         }
         x.push_str("  </TypeDefinitions>\n");
@@ -70,33 +64,16 @@ pub fn model_description(spec: &ModelSpec) -> String {
             causality(v.causality),
             variability(v.variability)
         );
-        match v.causality {
-            Causality::Parameter => attrs.push_str(r#" initial="exact""#),
-            Causality::Output => attrs.push_str(r#" initial="calculated""#),
-            Causality::Input => {}
-        }
+        attrs.push_str(initial(v.causality));
         let _ = write!(attrs, r#" description="{}""#, escape(&v.description));
         if v.causality != Causality::Output {
             let starts: Vec<String> = spec.variables[vr as usize..(vr + n) as usize]
                 .iter()
-                .map(|e| match e.ty {
-                    VarType::Boolean => (if e.start != 0.0 { "true" } else { "false" }).into(),
-                    _ => xml_number(e.start),
-                })
+                .map(start_text)
                 .collect();
             let _ = write!(attrs, r#" start="{}""#, starts.join(" "));
         }
-        if let Some(u) = v.unit {
-            let _ = write!(attrs, r#" unit="{u}""#);
-        }
-        if v.ty != VarType::Boolean {
-            if let Some(m) = v.min {
-                let _ = write!(attrs, r#" min="{}""#, xml_number(m));
-            }
-            if let Some(m) = v.max {
-                let _ = write!(attrs, r#" max="{}""#, xml_number(m));
-            }
-        }
+        unit_and_range(&mut attrs, v);
         if n > 1 {
             let _ = writeln!(
                 x,

@@ -492,7 +492,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     }
     write_summary(&a.out, &rows, &failed)?;
     if a.json {
-        let doc = serde_json::json!({ "logs": rows, "failed": failed.iter().map(|(l, e)| serde_json::json!({"log": l, "error": e})).collect::<Vec<_>>() });
+        let doc = summary_document(&rows, &failed);
         println!("{}", serde_json::to_string_pretty(&doc)?);
     }
     if failed.is_empty() {
@@ -505,6 +505,15 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             a.out.display()
         )))
     }
+}
+
+/// The many-logs summary as one JSON document: the rows and the failures.
+fn summary_document(rows: &[SummaryRow], failed: &[(String, String)]) -> serde_json::Value {
+    let failed: Vec<_> = failed
+        .iter()
+        .map(|(log, error)| serde_json::json!({ "log": log, "error": error }))
+        .collect();
+    serde_json::json!({ "logs": rows, "failed": failed })
 }
 
 /// The summary of many logs: summary.csv, summary.json, summary.md.
@@ -555,7 +564,7 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
         Ok(())
     })?;
     staged.write(&out.join("summary.json"), |w| {
-        let doc = serde_json::json!({ "logs": rows, "failed": failed.iter().map(|(l, e)| serde_json::json!({"log": l, "error": e})).collect::<Vec<_>>() });
+        let doc = summary_document(rows, failed);
         serde_json::to_writer_pretty(&mut *w, &doc)?;
         w.write_all(b"\n")?;
         Ok(())
@@ -926,7 +935,8 @@ fn write_structures(staged: &mut Staged, dir: &Path, j: &StudyJson) -> Result<()
     let (a_hi, a_lo) = band(1.0, lags, r.bound);
     let (c_hi, c_lo) = band(-lags, lags, r.bound);
     let picked = &j.structure.structures[r.structure];
-    let svg = render_panels(
+    write_plot(
+        staged,
         &dir.join("residuals.svg"),
         &format!(
             "{}: residuals of {} on {} data",
@@ -976,8 +986,13 @@ fn write_structures(staged: &mut Staged, dir: &Path, j: &StudyJson) -> Result<()
                 ..Default::default()
             },
         ],
-    )?;
-    staged.write(&dir.join("residuals.svg"), |w| {
+    )
+}
+
+/// Renders `panels` under `title` and stages the SVG at `path`.
+fn write_plot(staged: &mut Staged, path: &Path, title: &str, panels: &[Panel]) -> Result<()> {
+    let svg = render_panels(path, title, panels)?;
+    staged.write(path, |w| {
         w.write_all(svg.as_bytes())?;
         Ok(())
     })
@@ -1188,7 +1203,8 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             label: format!("best simulation {}", s.label()),
         });
     }
-    let svg = render_panels(
+    write_plot(
+        staged,
         &dir.join("cost_vs_order.svg"),
         &format!(
             "{}: J after {} samples against the model order ({} data; the Fig. A.8/A.9 view), and the validation fits",
@@ -1230,10 +1246,6 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             },
         ],
     )?;
-    staged.write(&dir.join("cost_vs_order.svg"), |w| {
-        w.write_all(svg.as_bytes())?;
-        Ok(())
-    })?;
     let curves: Vec<Vec<(f64, f64)>> = (0..r.orders.len())
         .map(|i| {
             r.history
@@ -1251,7 +1263,8 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             points: c,
         })
         .collect();
-    let svg = render_panels(
+    write_plot(
+        staged,
         &dir.join("cost_vs_time.svg"),
         &format!("{}: J(t) per order (Fig. 5.4–5.15 view)", file_name(&j.log)),
         &[Panel {
@@ -1261,9 +1274,5 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
             log_y: true,
             ..Default::default()
         }],
-    )?;
-    staged.write(&dir.join("cost_vs_time.svg"), |w| {
-        w.write_all(svg.as_bytes())?;
-        Ok(())
-    })
+    )
 }
