@@ -235,6 +235,9 @@ struct SummaryRow {
 /// Everything checked once, shared by every log.
 struct Plan<'a> {
     a: &'a ReplayArgs,
+    /// Whether reading a log shows a progress bar: one log at a time only
+    /// (bars of logs read in parallel would overwrite each other).
+    progress: bool,
     orders: (usize, usize),
     grid: Grid,
     us: Vec<String>,
@@ -317,6 +320,7 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
     }
     Ok(Plan {
         a,
+        progress: !a.quiet,
         orders,
         grid: Grid {
             na,
@@ -340,7 +344,7 @@ fn read_log(p: &Plan<'_>, path: &Path) -> Result<LogData> {
         columns.insert(0, a.t.clone());
     }
     let mut reader = LogReader::open(path, a.delimiter as u8, &columns)?;
-    let progress = progress_bar(path, a.quiet);
+    let progress = progress_bar(path, !p.progress);
     let mut row = vec![0.0; columns.len()];
     let (mut t_prev, mut ts) = (None::<f64>, a.ts);
     let off = usize::from(use_t);
@@ -431,8 +435,9 @@ fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
 }
 
 pub fn run(a: &ReplayArgs) -> Result<()> {
-    let p = plan(a)?;
+    let mut p = plan(a)?;
     let (logs, folder) = expand_logs(&a.logs)?;
+    p.progress &= logs.len() == 1;
     if logs.len() == 1 && !folder {
         let (rows, jsons) = run_one(&p, &logs[0], &a.out)?;
         if !a.quiet {
