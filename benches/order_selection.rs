@@ -1,8 +1,10 @@
-//! AUD against the RLS bank (target: AUD over orders 1..12 ≤ 1.5× one
-//! RLS step of dimension 25; report both for n_max = 4, 8, 12, 16, 20).
+//! AUD and the nested square-root recursion against the RLS bank (target:
+//! AUD over orders 1..12 ≤ 1.5× one RLS step of dimension 25; report all
+//! three for n_max = 4, 8, 12, 16, 20).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use gpcmod::estimate::aud::Aud;
+use gpcmod::estimate::nested_qr::NestedRls;
 use gpcmod::estimate::order_criteria::RlsBank;
 use gpcmod::estimate::rls::{Rls, RlsConfig};
 use std::hint::black_box;
@@ -42,6 +44,7 @@ fn aud_vs_bank(c: &mut Criterion) {
     for n in [4usize, 8, 12, 16, 20] {
         let mut aud = Aud::new(n, 0.999, 100.0).unwrap();
         let mut bank = RlsBank::new(1, n, 0.999, 100.0).unwrap();
+        let mut nested = NestedRls::new(n, 0.999, 100.0).unwrap();
         let mut k = 0;
         g.bench_with_input(BenchmarkId::new("aud", n), &n, |b, _| {
             b.iter(|| {
@@ -55,6 +58,13 @@ fn aud_vs_bank(c: &mut Criterion) {
                 k += 1;
                 let (y, u) = sample(k);
                 bank.update(black_box(y), u).unwrap()
+            })
+        });
+        g.bench_with_input(BenchmarkId::new("nested_rls", n), &n, |b, _| {
+            b.iter(|| {
+                k += 1;
+                let (y, u) = sample(k);
+                nested.update(black_box(y), u).unwrap()
             })
         });
     }

@@ -1,8 +1,9 @@
-//! AUD against separate RLS estimators, and the order criteria on data of
+//! AUD and the nested square-root recursion against separate RLS estimators, and the order criteria on data of
 //! known order.
 
 use approx::assert_relative_eq;
 use gpcmod::estimate::aud::Aud;
+use gpcmod::estimate::nested_qr::NestedRls;
 use gpcmod::estimate::order_criteria::{Criterion, RlsBank};
 use gpcmod::estimate::rls::{Rls, RlsConfig};
 use gpcmod::sim::signal::Signal;
@@ -151,39 +152,34 @@ fn aud_windup_guard_holds_on_all_zero_data() {
 }
 
 #[test]
-fn the_parallel_block_update_equals_sample_by_sample_updates_bit_for_bit() {
-    let d = data(0.01);
-    let (ys, us): (Vec<f64>, Vec<f64>) = d.iter().copied().unzip();
-    let mut serial = RlsBank::new(1, 12, 0.999, 1000.0).unwrap();
-    let mut pls_serial = vec![vec![]; 12];
-    for (y, u) in &d {
-        serial.update(*y, *u).unwrap();
-        for (i, c) in serial.criteria().iter().enumerate() {
-            pls_serial[i].push(c.pls);
-        }
-    }
-    for threads in [1, 2, 3] {
-        let mut block = RlsBank::new(1, 12, 0.999, 1000.0).unwrap();
-        let mut traces = vec![vec![]; 12];
-        let mut pls_block = vec![vec![]; 12];
-        for (yc, uc) in ys.chunks(300).zip(us.chunks(300)) {
-            block
-                .update_block(yc, uc, Some(&mut traces), threads)
-                .unwrap();
-            for (p, t) in pls_block.iter_mut().zip(&traces) {
-                p.extend_from_slice(t);
+fn the_nested_square_root_recursion_equals_the_bank_of_separate_estimators() {
+    for (lambda, noise) in [(1.0, 0.01), (0.999, 0.01), (0.99, 0.0)] {
+        let mut bank = RlsBank::new(1, 12, lambda, 1000.0).unwrap();
+        let mut nested = NestedRls::new(12, lambda, 1000.0).unwrap();
+        let mut worst = 0.0f64;
+        for (t, (y, u)) in data(noise).iter().enumerate() {
+            bank.update(*y, *u).unwrap();
+            nested.update(*y, *u).unwrap();
+            if t % 97 == 0 || t == 1999 {
+                for c in bank.criteria() {
+                    let k = c.order;
+                    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+                    worst = worst
+                        .max(rel(nested.pls(k).unwrap(), c.pls))
+                        .max(rel(nested.loss(k).unwrap(), c.loss));
+                }
             }
         }
-        assert_eq!(pls_block, pls_serial, "{threads} threads");
+        assert!(worst < 1e-8, "λ = {lambda}: PLS/loss differ by {worst:e}");
         for k in 1..=12 {
-            assert_eq!(
-                block.estimator(k).unwrap().theta(),
-                serial.estimator(k).unwrap().theta()
+            let (a, b) = (
+                nested.parameters(k).unwrap(),
+                bank.estimator(k).unwrap().theta().to_vec(),
             );
+            for (x, y) in a.iter().zip(&b) {
+                assert_relative_eq!(*x, *y, epsilon = 1e-7, max_relative = 1e-7);
+            }
         }
-        let (a, b) = (block.criteria(), serial.criteria());
-        assert!(a.iter().zip(&b).all(
-            |(x, y)| x.loss.to_bits() == y.loss.to_bits() && x.aic.to_bits() == y.aic.to_bits()
-        ));
+        assert_relative_eq!(nested.n_eff(), bank.criteria()[0].loss / bank.criteria()[0].sigma2, max_relative = 1e-12);
     }
 }

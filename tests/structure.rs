@@ -225,10 +225,12 @@ fn the_rls_bank_and_aud_pick_alike_where_both_apply() {
             eprintln!("seed {seed}: bank (AIC, BIC, FPE) {bank:?}, AUD {aud:?}");
         }
     }
-    // The two losses differ in the prior's share and in AUD's lagged start
-    // of the lower orders (0.2 in a loss of 154 on seed 19); that tips AIC
-    // and FPE where two orders are within half a unit of AIC (orders 4 and
-    // 6 there); BIC's larger penalty separates the orders further.
+    // AUD's order-k loss stops n_max − k samples short of the bank's (its
+    // σ² is taken over the samples it covers), so the two losses are sums
+    // over slightly different residuals: 17.371 against 17.401 at order 2 on
+    // seed 25. That tips AIC and FPE where two orders are within a few
+    // hundredths of a unit of AIC (orders 2 and 3 on seed 25: 0.03 apart);
+    // BIC's larger penalty separates the orders further.
     eprintln!("BIC alike in all {compared} logs; AIC and FPE alike in {same}");
     assert!(
         same * 10 >= compared * 9,

@@ -8,6 +8,8 @@
 //!   (the loss V_n of eq. 5.3), used by MOD's look-ahead;
 //! - [`order_criteria`]: PLS, AIC, BIC/MDL and FPE over a bank of RLS
 //!   estimators, the methods MOD is compared with;
+//! - [`nested_qr`]: every order of that bank from one square-root (QR-RLS)
+//!   recursion, which the open-loop order study runs;
 //! - [`aud`]: Niu–Fisher augmented-UD identification, every order's loss
 //!   from one recursion.
 //!
@@ -15,5 +17,6 @@
 
 pub mod aud;
 pub mod least_squares;
+pub mod nested_qr;
 pub mod order_criteria;
 pub mod rls;

@@ -43,8 +43,20 @@ impl Criteria {
     /// The criteria of order `order` from its PLS, its LS loss and the
     /// effective sample count `n` (definitions in the module docs).
     pub fn new(order: usize, pls: f64, loss: f64, n: f64) -> Self {
+        Self::with_loss_samples(order, pls, loss, n, n)
+    }
+
+    /// As [`new`](Self::new), for a loss that covers `loss_samples` of the
+    /// `n` samples (AUD's lower orders lag, [`crate::estimate::aud`]):
+    /// σ² = V / loss_samples, and the criteria weigh that σ² by `n`, so
+    /// orders whose losses cover different spans still compare.
+    pub fn with_loss_samples(order: usize, pls: f64, loss: f64, n: f64, loss_samples: f64) -> Self {
         let d = 2.0 * order as f64;
-        let sigma2 = if n > 0.0 { loss / n } else { f64::NAN };
+        let sigma2 = if loss_samples > 0.0 {
+            loss / loss_samples
+        } else {
+            f64::NAN
+        };
         let ln = sigma2.max(f64::MIN_POSITIVE).ln();
         Criteria {
             order,
@@ -170,92 +182,6 @@ impl RlsBank {
                 lambda * self.loss[i] + lambda * s.error * s.error / (lambda + s.phi_p_phi);
         }
         self.n_eff = lambda * self.n_eff + 1.0;
-        Ok(())
-    }
-
-    /// Feeds a block of samples `ys[k]`, `us[k]` (as [`update`](Self::update)
-    /// would, one by one), running the orders on up to `threads` threads:
-    /// the orders are independent, so the result is the same bit for bit
-    /// whatever the thread count. `pls_trace[i][k]`, if given, receives
-    /// order i's PLS after sample k of the block.
-    pub fn update_block(
-        &mut self,
-        ys: &[f64],
-        us: &[f64],
-        pls_trace: Option<&mut [Vec<f64>]>,
-        threads: usize,
-    ) -> Result<()> {
-        let lambda = self.forgetting;
-        let n = ys.len().min(us.len());
-        let count = self.estimators.len();
-        let mut traces: Vec<Option<&mut Vec<f64>>> = match pls_trace {
-            Some(t) => t
-                .iter_mut()
-                .map(|v| {
-                    v.clear();
-                    v.resize(n, 0.0);
-                    Some(v)
-                })
-                .collect(),
-            None => (0..count).map(|_| None).collect(),
-        };
-        type Member<'m> = (
-            &'m mut Rls,
-            &'m mut f64,
-            &'m mut f64,
-            Option<&'m mut Vec<f64>>,
-        );
-        let members: Vec<Member<'_>> = self
-            .estimators
-            .iter_mut()
-            .zip(self.pls.iter_mut())
-            .zip(self.loss.iter_mut())
-            .zip(traces.drain(..))
-            .map(|(((e, p), l), t)| (e, p, l, t))
-            .collect();
-        // Balance the groups by the O(n²) cost of each order, largest first.
-        let groups_n = threads.clamp(1, count);
-        let mut groups: Vec<(usize, Vec<Member<'_>>)> =
-            (0..groups_n).map(|_| (0, vec![])).collect();
-        let mut members = members;
-        members.sort_by_key(|m| std::cmp::Reverse(m.0.order()));
-        for m in members {
-            let w = m.0.order() * m.0.order();
-            let g = groups.iter_mut().min_by_key(|g| g.0).expect("a group");
-            g.0 += w;
-            g.1.push(m);
-        }
-        let run = |group: Vec<Member<'_>>| -> Result<()> {
-            for (est, pls, loss, mut trace) in group {
-                for k in 0..n {
-                    let s = est.update(ys[k], us[k])?;
-                    *pls = lambda * *pls + s.error * s.error;
-                    *loss = lambda * *loss + lambda * s.error * s.error / (lambda + s.phi_p_phi);
-                    if let Some(t) = trace.as_deref_mut() {
-                        t[k] = *pls;
-                    }
-                }
-            }
-            Ok(())
-        };
-        let mut groups = groups.into_iter().map(|g| g.1);
-        let first = groups.next().unwrap_or_default();
-        let results: Vec<Result<()>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = groups.map(|g| scope.spawn(move || run(g))).collect();
-            let mut r = vec![run(first)];
-            r.extend(
-                handles
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
-            );
-            r
-        });
-        for r in results {
-            r?;
-        }
-        for _ in 0..n {
-            self.n_eff = lambda * self.n_eff + 1.0;
-        }
         Ok(())
     }
 

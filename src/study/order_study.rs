@@ -14,14 +14,16 @@
 
 use crate::error::{Error, Result};
 use crate::estimate::aud::Aud;
-use crate::estimate::order_criteria::{best_of, Criteria, Criterion, RlsBank};
+use crate::estimate::nested_qr::NestedRls;
+use crate::estimate::order_criteria::{best_of, Criteria, Criterion};
 use serde::Serialize;
 
 /// Which estimator runs the study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum StudyMethod {
-    /// One RLS per order. Default.
+    /// RLS of every order, as a bank of one estimator per order would run
+    /// them, computed by one square-root recursion ([`NestedRls`]). Default.
     #[default]
     Bank,
     /// One augmented-UD recursion for all orders.
@@ -123,7 +125,7 @@ pub struct StudyResult {
 }
 
 enum Engine {
-    Bank(RlsBank),
+    Bank(NestedRls),
     Aud(Aud),
 }
 
@@ -139,15 +141,7 @@ pub struct OpenLoopStudy {
     u_min: f64,
     u_max: f64,
     twin: Option<TwinId>,
-    /// Samples (y, delayed u) waiting for the RLS bank's next block.
-    pending: Vec<(f64, f64)>,
-    /// Per-order PLS over the last block.
-    pls_trace: Vec<Vec<f64>>,
-    threads: usize,
 }
-
-/// Samples per block of the parallel RLS bank.
-const BLOCK: usize = 1024;
 
 /// Identification of the ARX twin alongside the study.
 struct TwinId {
@@ -177,9 +171,7 @@ impl OpenLoopStudy {
             return Err(Error::invalid("at", cfg.at, "must be ≥ 1"));
         }
         let engine = match cfg.method {
-            StudyMethod::Bank => {
-                Engine::Bank(RlsBank::new(cfg.n_min, cfg.n_max, cfg.forgetting, cfg.p0)?)
-            }
+            StudyMethod::Bank => Engine::Bank(NestedRls::new(cfg.n_max, cfg.forgetting, cfg.p0)?),
             StudyMethod::Aud => Engine::Aud(Aud::new(cfg.n_max, cfg.forgetting, cfg.p0)?),
         };
         let every = expected_samples.map_or(10, |n| (n / cfg.history_points.max(1)).max(1));
@@ -212,15 +204,12 @@ impl OpenLoopStudy {
             every,
             u_min: f64::INFINITY,
             u_max: f64::NEG_INFINITY,
-            pending: Vec::new(),
-            pls_trace: vec![vec![]; cfg.n_max - cfg.n_min + 1],
-            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
         })
     }
 
     /// Samples so far.
     pub fn samples(&self) -> usize {
-        self.samples + self.pending.len()
+        self.samples
     }
 
     /// Feeds y(t) and u(t).
@@ -249,48 +238,16 @@ impl OpenLoopStudy {
             t.u_m2 += du * (u - t.u_mean);
         }
         match &mut self.engine {
-            Engine::Bank(_) => {
-                // The orders run in parallel over blocks of samples.
-                self.pending.push((y, u));
-                if self.pending.len() == BLOCK {
-                    self.flush()?;
-                }
-            }
-            Engine::Aud(a) => {
-                a.update(y, u)?;
-                self.record(None);
-            }
+            Engine::Bank(b) => b.update(y, u)?,
+            Engine::Aud(a) => a.update(y, u)?,
         }
-        Ok(())
-    }
-
-    /// Runs the RLS bank over the pending block and does the per-sample
-    /// bookkeeping with its PLS trajectories.
-    fn flush(&mut self) -> Result<()> {
-        if self.pending.is_empty() {
-            return Ok(());
-        }
-        let pending = std::mem::take(&mut self.pending);
-        let (ys, us): (Vec<f64>, Vec<f64>) = pending.iter().copied().unzip();
-        if let Engine::Bank(b) = &mut self.engine {
-            b.update_block(&ys, &us, Some(&mut self.pls_trace), self.threads)?;
-        }
-        for k in 0..ys.len() {
-            self.record(Some(k));
-        }
-        self.pending = pending;
-        self.pending.clear();
+        self.record();
         Ok(())
     }
 
     /// One sample's bookkeeping: J at `at` and the thinned J(t) history.
-    /// `block_index`: the sample's place in the bank's last block (its J
-    /// comes from the PLS trajectories); `None`: J is the engine's now.
-    fn record(&mut self, block_index: Option<usize>) {
-        let j = |s: &Self| match block_index {
-            Some(k) => s.pls_trace.iter().map(|t| t[k]).collect(),
-            None => s.j_now(),
-        };
+    fn record(&mut self) {
+        let j = |s: &Self| s.j_now();
         self.samples += 1;
         if self.samples == self.cfg.at {
             self.j_at = Some(j(self));
@@ -330,7 +287,9 @@ impl OpenLoopStudy {
 
     fn j_now(&self) -> Vec<f64> {
         match &self.engine {
-            Engine::Bank(b) => b.criteria().iter().map(|c| c.pls).collect(),
+            Engine::Bank(b) => (self.cfg.n_min..=self.cfg.n_max)
+                .map(|k| b.pls(k).unwrap_or(f64::NAN))
+                .collect(),
             Engine::Aud(a) => (self.cfg.n_min..=self.cfg.n_max)
                 .map(|k| a.loss(k).unwrap_or(f64::NAN))
                 .collect(),
@@ -339,7 +298,16 @@ impl OpenLoopStudy {
 
     fn criteria(&self) -> Vec<Criteria> {
         match &self.engine {
-            Engine::Bank(b) => b.criteria(),
+            Engine::Bank(b) => (self.cfg.n_min..=self.cfg.n_max)
+                .map(|k| {
+                    Criteria::new(
+                        k,
+                        b.pls(k).unwrap_or(f64::NAN),
+                        b.loss(k).unwrap_or(f64::NAN),
+                        b.n_eff(),
+                    )
+                })
+                .collect(),
             Engine::Aud(a) => {
                 // The effective sample count of the exponentially weighted window.
                 let lambda = self.cfg.forgetting;
@@ -350,8 +318,17 @@ impl OpenLoopStudy {
                 };
                 (self.cfg.n_min..=self.cfg.n_max)
                     .map(|k| {
+                        // Order k's loss stops n_max − k samples short of
+                        // the last (the newest, of weight ≈ 1 each).
+                        let span = n - (self.cfg.n_max - k) as f64;
                         // AUD has no a-priori errors: PLS is not defined for it.
-                        Criteria::new(k, f64::NAN, a.loss(k).unwrap_or(f64::NAN), n)
+                        Criteria::with_loss_samples(
+                            k,
+                            f64::NAN,
+                            a.loss(k).unwrap_or(f64::NAN),
+                            n,
+                            span,
+                        )
                     })
                     .collect()
             }
@@ -360,8 +337,7 @@ impl OpenLoopStudy {
 
     /// Ends the study. Errors if there were fewer samples than `at` or than
     /// the largest order needs, or if the input never changed.
-    pub fn finish(mut self) -> Result<StudyResult> {
-        self.flush()?;
+    pub fn finish(self) -> Result<StudyResult> {
         let for_orders = 4 * self.cfg.n_max + 1;
         let needed = if self.cfg.at_or_end {
             for_orders
@@ -390,10 +366,7 @@ impl OpenLoopStudy {
                 j_final: j_final[i],
                 criteria: *c,
                 parameters: match &self.engine {
-                    Engine::Bank(b) => b
-                        .estimator(c.order)
-                        .map(|e| e.theta().to_vec())
-                        .unwrap_or_default(),
+                    Engine::Bank(b) => b.parameters(c.order).unwrap_or_default(),
                     Engine::Aud(a) => a.parameters(c.order).unwrap_or_default(),
                 },
             })

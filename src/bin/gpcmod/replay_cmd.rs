@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
 pub enum Method {
-    /// One RLS per order.
+    /// RLS of every order (one square-root recursion whose leading blocks are the orders).
     Bank,
     /// One Niu–Fisher augmented-UD recursion for all orders.
     Aud,
@@ -439,7 +439,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     let (logs, folder) = expand_logs(&a.logs)?;
     p.progress &= logs.len() == 1;
     if logs.len() == 1 && !folder {
-        let (rows, jsons) = run_one(&p, &logs[0], &a.out)?;
+        let (rows, jsons) = run_one(&p, &logs[0], &a.out, a.json)?;
         if !a.quiet {
             for r in &rows {
                 eprintln!("{}", r.verdict);
@@ -471,7 +471,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
                 if i >= logs.len() {
                     break;
                 }
-                let r = run_one(&p, &logs[i], &dirs[i]).map(|(rows, _)| rows);
+                let r = run_one(&p, &logs[i], &dirs[i], false).map(|(rows, _)| rows);
                 if let Ok(mut slot) = results[i].lock() {
                     *slot = Some(r);
                 }
@@ -601,11 +601,13 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
 }
 
 /// Studies one log into `dir`: per channel the RLS order study and the
-/// structure study; returns the summary rows and the study JSON documents.
+/// structure study; returns the summary rows and, with `keep_json`, the
+/// study JSON documents.
 fn run_one(
     p: &Plan<'_>,
     log: &Path,
     dir: &Path,
+    keep_json: bool,
 ) -> Result<(Vec<SummaryRow>, Vec<serde_json::Value>)> {
     let a = p.a;
     let named = |e: gpcmod::Error| CliError(format!("{}: {e}", log.display()));
@@ -807,7 +809,9 @@ fn run_one(
             closed_loop_pick: contrast.as_ref().map(|c| c.pick),
             verdict,
         });
-        jsons.push(serde_json::to_value(&json)?);
+        if keep_json {
+            jsons.push(serde_json::to_value(&json)?);
+        }
     }
     staged.commit()?;
     Ok((rows, jsons))
