@@ -183,3 +183,39 @@ fn the_nested_square_root_recursion_equals_the_bank_of_separate_estimators() {
         assert_relative_eq!(nested.n_eff(), bank.criteria()[0].loss / bank.criteria()[0].sigma2, max_relative = 1e-12);
     }
 }
+
+#[test]
+fn aud_caught_up_to_the_last_sample_equals_the_bank() {
+    for lambda in [1.0, 0.999] {
+        let mut aud = Aud::new(12, lambda, 1000.0).unwrap();
+        let mut nested = NestedRls::new(12, lambda, 1000.0).unwrap();
+        let d = data(0.01);
+        for (y, u) in &d {
+            aud.update(*y, *u).unwrap();
+            nested.update(*y, *u).unwrap();
+        }
+        let t = d.len() as i32;
+        for k in 1..=12 {
+            let (theta, loss) = aud.caught_up(k).unwrap();
+            let bank_theta = nested.parameters(k).unwrap();
+            // Exact for λ = 1. For λ < 1 the prior's weight after the
+            // catch-up is λ^(t + n − k) against the bank's λᵗ, which moves
+            // the loss by at most that difference times (|θ|² + 1)/p₀.
+            let norm2: f64 = bank_theta.iter().map(|v| v * v).sum();
+            let prior_gap = lambda.powi(t) * (1.0 - lambda.powi(12 - k as i32)) * (norm2 + 1.0) / 1000.0;
+            let bank_loss = nested.loss(k).unwrap();
+            assert!(
+                (loss - bank_loss).abs() <= 1e-9 * bank_loss + prior_gap,
+                "λ = {lambda}, order {k}: {loss} against {bank_loss} (prior gap {prior_gap:e})"
+            );
+            for (a, b) in theta.iter().zip(&bank_theta) {
+                let tol = if lambda == 1.0 { 1e-7 } else { 1e-4 };
+                assert_relative_eq!(*a, *b, epsilon = tol, max_relative = tol);
+            }
+            if k < 12 {
+                // The lagged loss is not the bank's: the catch-up matters.
+                assert!((aud.loss(k).unwrap() - bank_loss).abs() > 1e-6 * bank_loss + 10.0 * prior_gap);
+            }
+        }
+    }
+}

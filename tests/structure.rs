@@ -194,7 +194,7 @@ fn bad_grids_and_short_data_are_refused_by_name() {
 fn the_rls_bank_and_aud_pick_alike_where_both_apply() {
     use gpcmod::study::order_study::{OpenLoopStudy, StudyConfig, StudyMethod};
     // Both run the na = nb orders at one delay: the logs with nk ≥ 1.
-    let (mut compared, mut same) = (0usize, 0usize);
+    let mut compared = 0usize;
     for seed in 0..50 {
         let log = arx_log(seed);
         if log.nk == 0 {
@@ -218,22 +218,10 @@ fn the_rls_bank_and_aud_pick_alike_where_both_apply() {
         };
         compared += 1;
         let (bank, aud) = (picks(StudyMethod::Bank), picks(StudyMethod::Aud));
-        assert_eq!(bank.1, aud.1, "seed {seed}: BIC picks differ");
-        if bank == aud {
-            same += 1;
-        } else {
-            eprintln!("seed {seed}: bank (AIC, BIC, FPE) {bank:?}, AUD {aud:?}");
-        }
+        // AUD's lower orders are brought up to the last sample, so both
+        // criteria see the same losses; near-ties (orders 2 and 3 of seed 25
+        // are 0.03 apart in AIC) decide alike.
+        assert_eq!(bank, aud, "seed {seed}: (AIC, BIC, FPE) picks differ");
     }
-    // AUD's order-k loss stops n_max − k samples short of the bank's (its
-    // σ² is taken over the samples it covers), so the two losses are sums
-    // over slightly different residuals: 17.371 against 17.401 at order 2 on
-    // seed 25. That tips AIC and FPE where two orders are within a few
-    // hundredths of a unit of AIC (orders 2 and 3 on seed 25: 0.03 apart);
-    // BIC's larger penalty separates the orders further.
-    eprintln!("BIC alike in all {compared} logs; AIC and FPE alike in {same}");
-    assert!(
-        same * 10 >= compared * 9,
-        "AIC and FPE alike in {same} of {compared}"
-    );
+    assert_eq!(compared, 41);
 }

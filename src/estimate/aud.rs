@@ -48,6 +48,8 @@ pub struct Aud {
     v: Vec<f64>,
     k: Vec<f64>,
     samples: u64,
+    /// p₀ (the prior's share of each loss is λᵗ/p₀).
+    d_prior: f64,
 }
 
 impl Aud {
@@ -84,6 +86,7 @@ impl Aud {
             v: vec![0.0; m],
             k: vec![0.0; m],
             samples: 0,
+            d_prior: p0,
         })
     }
 
@@ -182,6 +185,78 @@ impl Aud {
     pub fn loss(&self, k: usize) -> Result<f64> {
         self.check(k)?;
         Ok(1.0 / self.d[2 * k])
+    }
+
+    /// Order k's model and loss brought up to the last sample: AUD's
+    /// order-k estimate, which lags by n − k samples (module docs), is
+    /// carried through those samples by n − k RLS steps of dimension 2k,
+    /// from its own θ_k and covariance P_k = U_k D_k U_kᵀ (the leading block
+    /// of U D Uᵀ: the inverse of the leading block of the information).
+    /// The loss then covers every sample, as a separate RLS of order k
+    /// would have it, without the target element's prior share λᵗ/p₀.
+    /// Returns ([a₁…a_k, b₁…b_k], loss); costs O((n − k) k²).
+    pub fn caught_up(&self, k: usize) -> Result<(Vec<f64>, f64)> {
+        self.check(k)?;
+        let (m, c, lambda) = (self.m, 2 * k, self.forgetting);
+        // θ and P in AUD's element order (oldest lag first, interleaved).
+        let mut theta: Vec<f64> = (0..c).map(|i| self.u[c * m + i]).collect();
+        let mut p = vec![0.0; c * c];
+        for i in 0..c {
+            for j in i..c {
+                // (U D Uᵀ)_ij = Σ_l U_il D_l U_jl over l ≥ max(i, j) = j, l < c.
+                let uil = |l: usize| if l == i { 1.0 } else { self.u[l * m + i] };
+                let ujl = |l: usize| if l == j { 1.0 } else { self.u[l * m + j] };
+                let v: f64 = (j..c).map(|l| uil(l) * self.d[l] * ujl(l)).sum();
+                p[i * c + j] = v;
+                p[j * c + i] = v;
+            }
+        }
+        let mut loss = 1.0 / self.d[c];
+        // The history: pair j of φ (positions 2j, 2j + 1) is (−y, u) at
+        // time T − n + 1 + j; the order-k model has seen targets up to
+        // T − n + k, so the catch-up targets are pairs k..n−1.
+        let hist = &self.phi[..m - 1];
+        let available = (self.samples as usize).min(self.n);
+        let lagged = self.n - k;
+        let mut px = vec![0.0; c];
+        for step in 0..lagged {
+            let target_pair = k + step;
+            // Before the log is n samples long the missing pairs were zero
+            // history, which an RLS started at the first sample sees too.
+            if target_pair + available < self.n {
+                continue;
+            }
+            let x = &hist[2 * step..2 * step + c];
+            let y = -hist[2 * target_pair];
+            let e = y - theta.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
+            for (i, pi) in px.iter_mut().enumerate() {
+                *pi = p[i * c..(i + 1) * c].iter().zip(x).map(|(a, b)| a * b).sum();
+            }
+            let sx: f64 = px.iter().zip(x).map(|(a, b)| a * b).sum();
+            let denom = lambda + sx;
+            for (t, pi) in theta.iter_mut().zip(&px) {
+                *t += pi * e / denom;
+            }
+            for i in 0..c {
+                for j in 0..c {
+                    p[i * c + j] = (p[i * c + j] - px[i] * px[j] / denom) / lambda;
+                }
+            }
+            loss = lambda * loss + lambda * e * e / denom;
+        }
+        loss -= lambda.powf(self.samples as f64) / self.d_prior;
+        let mut out = vec![0.0; c];
+        for l in 1..=k {
+            out[l - 1] = theta[c - 2 * l];
+            out[k + l - 1] = theta[c - 2 * l + 1];
+        }
+        if !loss.is_finite() || out.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical {
+                context: "aud catch-up",
+                reason: format!("order {k}: non-finite model or loss"),
+            });
+        }
+        Ok((out, loss))
     }
 
     fn check(&self, k: usize) -> Result<()> {

@@ -43,20 +43,8 @@ impl Criteria {
     /// The criteria of order `order` from its PLS, its LS loss and the
     /// effective sample count `n` (definitions in the module docs).
     pub fn new(order: usize, pls: f64, loss: f64, n: f64) -> Self {
-        Self::with_loss_samples(order, pls, loss, n, n)
-    }
-
-    /// As [`new`](Self::new), for a loss that covers `loss_samples` of the
-    /// `n` samples (AUD's lower orders lag, [`crate::estimate::aud`]):
-    /// σ² = V / loss_samples, and the criteria weigh that σ² by `n`, so
-    /// orders whose losses cover different spans still compare.
-    pub fn with_loss_samples(order: usize, pls: f64, loss: f64, n: f64, loss_samples: f64) -> Self {
         let d = 2.0 * order as f64;
-        let sigma2 = if loss_samples > 0.0 {
-            loss / loss_samples
-        } else {
-            f64::NAN
-        };
+        let sigma2 = if n > 0.0 { loss / n } else { f64::NAN };
         let ln = sigma2.max(f64::MIN_POSITIVE).ln();
         Criteria {
             order,

@@ -9,8 +9,11 @@
 //! [`crate::estimate::order_criteria`]), and which order each criterion picks.
 //!
 //! With [`StudyMethod::Aud`] one Niu–Fisher recursion gives every order; J is
-//! then the AUD loss (the a-posteriori residual sum, prior included), and its
-//! order-k parameters lag by n_max − k samples ([`crate::estimate::aud`]).
+//! then the least-squares loss (the a-posteriori residual sum; AUD has no
+//! a-priori errors). AUD's order-k estimate lags by n_max − k samples
+//! ([`crate::estimate::aud`]); the study brings every order up to the last
+//! sample ([`Aud::caught_up`]), so all orders' losses cover the same samples
+//! and equal the bank's.
 
 use crate::error::{Error, Result};
 use crate::estimate::aud::Aud;
@@ -247,13 +250,12 @@ impl OpenLoopStudy {
 
     /// One sample's bookkeeping: J at `at` and the thinned J(t) history.
     fn record(&mut self) {
-        let j = |s: &Self| s.j_now();
         self.samples += 1;
         if self.samples == self.cfg.at {
-            self.j_at = Some(j(self));
+            self.j_at = Some(self.j_now());
         }
         if self.samples % self.every == 0 {
-            let jv = j(self);
+            let jv = self.j_trend();
             self.history.push((self.samples, jv));
             if self.history.len() > 4 * self.cfg.history_points.max(1) {
                 // Unknown length: thin the history to keep memory bounded.
@@ -285,27 +287,39 @@ impl OpenLoopStudy {
         })
     }
 
+    /// J of every order for the J(t) history: AUD's running losses as they
+    /// stand (each order lagging by n_max − k samples, which a plot of
+    /// thousands of samples does not show), at no cost per point.
+    fn j_trend(&self) -> Vec<f64> {
+        match &self.engine {
+            Engine::Aud(a) => (self.cfg.n_min..=self.cfg.n_max)
+                .map(|k| a.loss(k).unwrap_or(f64::NAN))
+                .collect(),
+            Engine::Bank(_) => self.j_now(),
+        }
+    }
+
+    /// J of every order now, every order on the same samples.
     fn j_now(&self) -> Vec<f64> {
         match &self.engine {
             Engine::Bank(b) => (self.cfg.n_min..=self.cfg.n_max)
                 .map(|k| b.pls(k).unwrap_or(f64::NAN))
                 .collect(),
-            Engine::Aud(a) => (self.cfg.n_min..=self.cfg.n_max)
-                .map(|k| a.loss(k).unwrap_or(f64::NAN))
-                .collect(),
+            Engine::Aud(_) => self.orders_now().into_iter().map(|(j, _, _)| j).collect(),
         }
     }
 
-    fn criteria(&self) -> Vec<Criteria> {
+    /// Per order, now: J, the criteria and the parameters (AUD's brought up
+    /// to the last sample, once per order).
+    fn orders_now(&self) -> Vec<(f64, Criteria, Vec<f64>)> {
+        let orders = self.cfg.n_min..=self.cfg.n_max;
         match &self.engine {
-            Engine::Bank(b) => (self.cfg.n_min..=self.cfg.n_max)
+            Engine::Bank(b) => orders
                 .map(|k| {
-                    Criteria::new(
-                        k,
-                        b.pls(k).unwrap_or(f64::NAN),
-                        b.loss(k).unwrap_or(f64::NAN),
-                        b.n_eff(),
-                    )
+                    let pls = b.pls(k).unwrap_or(f64::NAN);
+                    let loss = b.loss(k).unwrap_or(f64::NAN);
+                    let c = Criteria::new(k, pls, loss, b.n_eff());
+                    (pls, c, b.parameters(k).unwrap_or_default())
                 })
                 .collect(),
             Engine::Aud(a) => {
@@ -316,19 +330,11 @@ impl OpenLoopStudy {
                 } else {
                     self.samples as f64
                 };
-                (self.cfg.n_min..=self.cfg.n_max)
+                orders
                     .map(|k| {
-                        // Order k's loss stops n_max − k samples short of
-                        // the last (the newest, of weight ≈ 1 each).
-                        let span = n - (self.cfg.n_max - k) as f64;
+                        let (theta, loss) = a.caught_up(k).unwrap_or((vec![], f64::NAN));
                         // AUD has no a-priori errors: PLS is not defined for it.
-                        Criteria::with_loss_samples(
-                            k,
-                            f64::NAN,
-                            a.loss(k).unwrap_or(f64::NAN),
-                            n,
-                            span,
-                        )
+                        (loss, Criteria::new(k, f64::NAN, loss, n), theta)
                     })
                     .collect()
             }
@@ -354,21 +360,19 @@ impl OpenLoopStudy {
                 "the input never changes: no excitation, the orders cannot be told apart",
             ));
         }
-        let j_at = self.j_at.clone().unwrap_or_else(|| self.j_now());
-        let j_final = self.j_now();
-        let criteria = self.criteria();
-        let orders: Vec<OrderResult> = criteria
-            .iter()
+        let now = self.orders_now();
+        let j_final: Vec<f64> = now.iter().map(|o| o.0).collect();
+        let j_at = self.j_at.clone().unwrap_or_else(|| j_final.clone());
+        let criteria: Vec<Criteria> = now.iter().map(|o| o.1).collect();
+        let orders: Vec<OrderResult> = now
+            .into_iter()
             .enumerate()
-            .map(|(i, c)| OrderResult {
+            .map(|(i, (_, c, parameters))| OrderResult {
                 order: c.order,
                 j_at: j_at[i],
                 j_final: j_final[i],
-                criteria: *c,
-                parameters: match &self.engine {
-                    Engine::Bank(b) => b.parameters(c.order).unwrap_or_default(),
-                    Engine::Aud(a) => a.parameters(c.order).unwrap_or_default(),
-                },
+                criteria: c,
+                parameters,
             })
             .collect();
         let argmin = |v: &[f64]| {
