@@ -134,3 +134,25 @@ fn robustness_counts() {
     let c = all.iter().find(|c| c.name == "cold-start").unwrap();
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);
 }
+
+/// The noise conditions run every scenario over five seeds, each seed its
+/// own draws, judged with the noise window; the counts do not depend on
+/// the thread count.
+#[test]
+fn noise_conditions_run_per_seed() {
+    let scenarios = mod_scenarios(&["fig6.10-B".into(), "fig6.18-B".into()]).unwrap();
+    let all = conditions();
+    let c = all.iter().find(|c| c.name == "noise-3e-3").unwrap();
+    let r = run_condition(&scenarios, c, 2).unwrap();
+    assert_eq!(r.runs.len(), 10);
+    assert_eq!(r.accepted.len(), 5);
+    let rms: Vec<f64> = r.runs.iter().map(|run| run.rms_last_2s[0]).collect();
+    assert!(
+        rms.windows(2).all(|w| w[0] != w[1]),
+        "each seed draws its own noise: {rms:?}"
+    );
+    for run in &r.runs {
+        assert!(run.io_orders[0] <= run.plant_orders[0]);
+    }
+    assert_eq!(run_condition(&scenarios, c, 1).unwrap(), r);
+}

@@ -49,6 +49,9 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
     if cfg.noise.is_some() {
         return Err("measurement noise is not part of the FMUs".into());
     }
+    if cfg.disturbance.is_some() {
+        return Err("the load disturbance is not part of the FMUs".into());
+    }
     let h = cfg.plant.h();
     let (plant_model, plant_params, wires): (&'static str, _, Vec<(&'static str, &'static str)>) =
         match &cfg.plant {

@@ -119,15 +119,34 @@ pub static RUN: &[Param<ClosedLoopConfig>] = &[
     .doc("immediate: u(t) acts over [t, t + h); delayed: over [t + h, t + 2h), as a master that steps every FMU and then exchanges values"),
     Param::new(Kind::Real, |c: &ClosedLoopConfig| c.noise.map_or(0.0, |n| n.std), |c, v| noise(c).std = v)
         .key("noise.std").range(Range::NON_NEGATIVE)
-        .doc("Standard deviation of white measurement noise on every controlled output (output units)"),
+        .doc("Standard deviation σ of the measurement noise on every controlled output (output units; a fraction of each loop's setpoint amplitude with noise.relative)"),
+    Param::new(Kind::Real, |c: &ClosedLoopConfig| c.noise.map_or(0.0, |n| n.pole), |c, v| noise(c).pole = v)
+        .key("noise.pole").range(Range::new(0.0, 0.999))
+        .doc("AR(1) pole p of coloured noise n(t) = p·n(t−1) + e(t), scaled so that n keeps σ; 0: white"),
+    Param::new(Kind::Flag, |c: &ClosedLoopConfig| c.noise.map_or(0.0, |n| n.relative as u8 as f64), |c, v| noise(c).relative = v != 0.0)
+        .key("noise.relative")
+        .doc("σ is a fraction of each loop's setpoint amplitude"),
     Param::new(Kind::Count, |c: &ClosedLoopConfig| c.noise.map_or(1, |n| n.seed) as f64, |c, v| noise(c).seed = v as u64)
         .key("noise.seed")
         .doc("Seed of the noise generator (ChaCha8)"),
+    Param::new(Kind::Real, |c: &ClosedLoopConfig| c.disturbance.map_or(0.0, |d| d.step), |c, v| disturbance(c).step = v)
+        .key("disturbance.step").range(Range::ANY)
+        .doc("Load disturbance: a step added to every plant output, as a fraction of each loop's setpoint amplitude (0: none)"),
+    Param::new(Kind::Real, |c: &ClosedLoopConfig| c.disturbance.map_or(0.5, |d| d.at), |c, v| disturbance(c).at = v)
+        .key("disturbance.at").range(Range::FRACTION)
+        .doc("When the load disturbance steps in, as a fraction of the run's duration"),
 ];
+
+/// The run's load disturbance, added (no step, at mid-run) when a
+/// `disturbance.*` key first reaches it.
+fn disturbance(c: &mut ClosedLoopConfig) -> &mut crate::sim::config::Disturbance {
+    c.disturbance
+        .get_or_insert(crate::sim::config::Disturbance { step: 0.0, at: 0.5 })
+}
 
 /// The run's noise, added (σ = 0, seed 1) when a `noise.*` key first reaches it.
 fn noise(c: &mut ClosedLoopConfig) -> &mut Noise {
-    c.noise.get_or_insert(Noise { std: 0.0, seed: 1 })
+    c.noise.get_or_insert(Noise::white(0.0, 1))
 }
 
 /// Parses `value` for `p` (named `key` in errors) and writes it to `target`.
@@ -174,7 +193,7 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
     };
     match base {
         "plant" => set_plant(&mut cfg.plant, &canonical, key, value),
-        "sim" | "noise" => apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value),
+        "sim" | "noise" | "disturbance" => apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value),
         "estimator" | "gpc" | "setpoint" | "mod" | "probe" => {
             if let Some(p) = find(LOOP, &canonical) {
                 for i in loops {

@@ -333,13 +333,42 @@ pub fn initial_theta(
     Ok(Some(theta))
 }
 
-/// Measurement noise added to every controlled output.
+/// Measurement noise added to every controlled output: white, or coloured
+/// as AR(1), n(t) = p·n(t−1) + e(t), with e white of standard deviation
+/// σ√(1 − p²) so that n has standard deviation σ whatever the pole p.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Noise {
-    /// Standard deviation (output units).
+    /// Standard deviation σ (output units, or a fraction of each loop's
+    /// setpoint amplitude with `relative`).
     pub std: f64,
     /// Seed of the ChaCha8 generator.
     pub seed: u64,
+    /// AR(1) pole p in [0, 1); 0: white.
+    pub pole: f64,
+    /// σ is a fraction of each loop's setpoint amplitude.
+    pub relative: bool,
+}
+
+impl Noise {
+    /// White noise of standard deviation `std`, from generator seed `seed`.
+    pub fn white(std: f64, seed: u64) -> Self {
+        Noise {
+            std,
+            seed,
+            pole: 0.0,
+            relative: false,
+        }
+    }
+}
+
+/// A load disturbance: a step added to every plant output from a point of
+/// the run on (it moves the true output, not only the measurement).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Disturbance {
+    /// Step height as a fraction of each loop's setpoint amplitude.
+    pub step: f64,
+    /// When, as a fraction of the run's duration.
+    pub at: f64,
 }
 
 /// When the controller's input reaches the plant.
@@ -365,6 +394,8 @@ pub struct ClosedLoopConfig {
     pub duration: f64,
     /// Optional measurement noise.
     pub noise: Option<Noise>,
+    /// Optional load disturbance.
+    pub disturbance: Option<Disturbance>,
     /// Diverged when |y| exceeds this many times the setpoint peak (or is not
     /// finite). Default in scenarios: 10.
     pub divergence_factor: f64,
@@ -434,6 +465,15 @@ impl ClosedLoopConfig {
         }
         if let Some(n) = self.noise {
             crate::error::non_negative("noise.std", n.std)?;
+            if !(0.0..1.0).contains(&n.pole) {
+                return Err(Error::invalid("noise.pole", n.pole, "must be in [0, 1)"));
+            }
+        }
+        if let Some(d) = self.disturbance {
+            finite("disturbance.step", d.step)?;
+            if !(0.0..=1.0).contains(&d.at) {
+                return Err(Error::invalid("disturbance.at", d.at, "must be in [0, 1] (a fraction of the run)"));
+            }
         }
         Ok(())
     }

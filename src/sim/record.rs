@@ -18,6 +18,9 @@ pub struct LoopRecord {
     pub w: f64,
     /// Measured output y(t) (with noise).
     pub y: f64,
+    /// The plant's true output (load disturbance included, no measurement
+    /// noise): what the tracking statistics judge.
+    pub y_plant: f64,
     /// Controller's step.
     #[serde(flatten)]
     pub control: ControlStep,
@@ -26,7 +29,8 @@ pub struct LoopRecord {
 /// Per-loop summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LoopSummary {
-    /// RMS of w − y over the last 2 s simulated.
+    /// RMS of w − y over the last 2 s simulated (y the plant's true output,
+    /// without measurement noise, here and in the statistics below).
     pub rms_error_last_2s: f64,
     /// max |w − y| over the run.
     pub max_abs_error: f64,
@@ -122,7 +126,7 @@ impl LoopStats {
     }
 
     fn push(&mut self, r: &LoopRecord) {
-        let e = r.w - r.y;
+        let e = r.w - r.y_plant;
         if self.window > 0 {
             if self.ring.len() < self.window {
                 self.ring.push(e.powi(2));
@@ -331,7 +335,7 @@ impl Track {
         if self.found.is_some() {
             return;
         }
-        let inside = (r.w - r.y).abs() < self.band;
+        let inside = (r.w - r.y_plant).abs() < self.band;
         match &mut self.segment {
             Some((w, since)) if *w == r.w => {
                 if !inside {
@@ -371,7 +375,7 @@ impl Overshoot {
     fn push(&mut self, r: &LoopRecord) {
         if !self.started {
             self.started = true;
-            self.from = r.y;
+            self.from = r.y_plant;
             self.target = r.w;
         }
         if r.w != self.target {
@@ -382,7 +386,7 @@ impl Overshoot {
         }
         let step = self.target - self.from;
         if step.abs() > 1e-12 {
-            self.peak_excess = self.peak_excess.max((r.y - self.target) / step);
+            self.peak_excess = self.peak_excess.max((r.y_plant - self.target) / step);
         }
     }
 

@@ -17,7 +17,15 @@
 //! run *tracks* when it meets the RMS bound without diverging, whatever the
 //! order. With [`Judge::Tracks`] a run is accepted when it tracks (the
 //! order window does not apply: e.g. with unmodelled dead time the plant's
-//! order is not the controller's business).
+//! order is not the controller's business). With [`Judge::NoiseWindow`]
+//! (the noise conditions) the order window widens downwards to the order of
+//! the plant's sampled u → y model once pole–zero pairs closer than
+//! [`IO_CANCELLATION`] are removed
+//! ([`PlantSpec::loop_io_orders`](crate::sim::PlantSpec::loop_io_orders)).
+//!
+//! Every error statistic is taken on the plant's true output, without the
+//! measurement noise (the simulator knows it), so that noise itself is not
+//! counted as tracking error.
 
 use crate::error::Result;
 use crate::sim::record::TRACKING_BAND;
@@ -33,6 +41,10 @@ pub enum Judge {
     Acceptance,
     /// Tracking only: no divergence and the RMS bound.
     Tracks,
+    /// Under measurement noise: no divergence, the RMS bound, and a final
+    /// order in [u → y order, plant order + 2] (a mode whose signature lies
+    /// below the noise floor cannot be seen).
+    NoiseWindow,
 }
 
 /// Which scenarios a condition applies to.
@@ -78,6 +90,13 @@ impl Condition {
     }
 }
 
+/// Pole–zero pairs closer than this do not count in the u → y order of
+/// [`Judge::NoiseWindow`] (the tolerance `mod_acceptance` prints with).
+pub const IO_CANCELLATION: f64 = 0.02;
+
+/// The seeds every noisy condition runs (`noise.seed`).
+pub const NOISE_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
+
 /// Duration of the cold-start runs \[s\]: at least this long, so that the
 /// probing phase does not eat into the last 2 s the acceptance judges.
 pub const COLD_START_DURATION: f64 = 10.0;
@@ -91,6 +110,11 @@ pub fn conditions() -> Vec<Condition> {
     let arm = |mut c: Condition| {
         c.applies = Applies::HydraulicArm;
         c.judge = Judge::Tracks;
+        c
+    };
+    let noisy = |mut c: Condition| {
+        c.judge = Judge::NoiseWindow;
+        c.seeds = NOISE_SEEDS.to_vec();
         c
     };
     vec![
@@ -130,6 +154,31 @@ pub fn conditions() -> Vec<Condition> {
             "every setpoint amplitude 5 (rad)",
             &[("setpoint.amplitude", "5")],
         ),
+        noisy(Condition::new(
+            "noise-1e-3",
+            "white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
+            &[("noise.std", "1e-3"), ("noise.relative", "true")],
+        )),
+        noisy(Condition::new(
+            "noise-3e-3",
+            "white measurement noise, σ = 3e-3 × the setpoint amplitude, not told to MOD",
+            &[("noise.std", "3e-3"), ("noise.relative", "true")],
+        )),
+        noisy(Condition::new(
+            "noise-1e-2",
+            "white measurement noise, σ = 1e-2 × the setpoint amplitude, not told to MOD",
+            &[("noise.std", "1e-2"), ("noise.relative", "true")],
+        )),
+        noisy(Condition::new(
+            "coloured-3e-3",
+            "AR(1) measurement noise (pole 0.9), σ = 3e-3 × the setpoint amplitude, not told to MOD",
+            &[("noise.std", "3e-3"), ("noise.relative", "true"), ("noise.pole", "0.9")],
+        )),
+        Condition::new(
+            "load-step",
+            "an output load step of 10 % of the setpoint amplitude at mid-run",
+            &[("disturbance.step", "0.1")],
+        ),
     ]
 }
 
@@ -154,6 +203,9 @@ pub struct Run {
     pub final_orders: Vec<usize>,
     /// Per MOD loop: the plant's order.
     pub plant_orders: Vec<usize>,
+    /// Per MOD loop: the order of the plant's sampled u → y model
+    /// (pole–zero pairs closer than [`IO_CANCELLATION`] removed).
+    pub io_orders: Vec<usize>,
     /// Per MOD loop: RMS error over the last 2 s.
     pub rms_last_2s: Vec<f64>,
     /// Per MOD loop: the RMS bound (5 % of the setpoint amplitude).
@@ -239,17 +291,24 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         .map(|&i| o.summary.loops[i].final_order)
         .collect();
     let plant_orders: Vec<usize> = mod_loops.iter().map(|&i| plant[i]).collect();
+    let io = cfg.plant.loop_io_orders(IO_CANCELLATION)?;
+    let io_orders: Vec<usize> = mod_loops.iter().map(|&i| io[i]).collect();
     let tracks = !o.summary.diverged && rms.iter().zip(&bounds).all(|(r, b)| r <= b);
     let in_window = final_orders
         .iter()
         .zip(&plant_orders)
         .all(|(n, p)| n >= p && *n <= p + 2);
+    let in_noise_window = final_orders
+        .iter()
+        .zip(plant_orders.iter().zip(&io_orders))
+        .all(|(n, (p, lo))| n >= lo && *n <= p + 2);
     Ok(Run {
         scenario: scenario.name,
         seed,
         accepted: match condition.judge {
             Judge::Acceptance => tracks && in_window,
             Judge::Tracks => tracks,
+            Judge::NoiseWindow => tracks && in_noise_window,
         },
         tracks,
         diverged: o.summary.diverged,
@@ -257,6 +316,7 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         duration: cfg.duration,
         final_orders,
         plant_orders,
+        io_orders,
         rms_last_2s: rms,
         rms_bounds: bounds,
         time_to_track: mod_loops

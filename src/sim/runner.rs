@@ -47,8 +47,27 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
     let mut u_next = vec![0.0; n_in];
     let steps = (cfg.duration / h).round() as usize;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.noise.map_or(0, |n| n.seed));
-    let normal = Normal::new(0.0, cfg.noise.map_or(0.0, |n| n.std))
-        .map_err(|e| Error::invalid("noise.std", e, "invalid"))?;
+    // Per loop: the innovation's standard deviation σ√(1 − p²) (σ scaled
+    // by the setpoint amplitude if relative) and the AR(1) state.
+    let innovation: Vec<f64> = cfg
+        .loops
+        .iter()
+        .map(|l| {
+            cfg.noise.map_or(0.0, |n| {
+                let scale = if n.relative { l.setpoint.amplitude().abs() } else { 1.0 };
+                n.std * scale * (1.0 - n.pole * n.pole).sqrt()
+            })
+        })
+        .collect();
+    let pole = cfg.noise.map_or(0.0, |n| n.pole);
+    let mut noise_state = vec![0.0; cfg.loops.len()];
+    let standard = Normal::new(0.0, 1.0).map_err(|e| Error::invalid("noise.std", e, "invalid"))?;
+    let load: Vec<f64> = cfg
+        .loops
+        .iter()
+        .map(|l| cfg.disturbance.map_or(0.0, |d| d.step * l.setpoint.amplitude().abs()))
+        .collect();
+    let load_from = cfg.disturbance.map_or(f64::INFINITY, |d| d.at * cfg.duration);
     let mut w_future: Vec<Vec<f64>> = cfg
         .loops
         .iter()
@@ -82,9 +101,12 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
                     w
                 };
             }
-            let ym = y[i]
+            let y_plant = y[i] + if t + 1e-9 * h >= load_from { load[i] } else { 0.0 };
+            let ym = y_plant
                 + if cfg.noise.is_some() {
-                    normal.sample(&mut rng)
+                    let e: f64 = standard.sample(&mut rng);
+                    noise_state[i] = pole * noise_state[i] + innovation[i] * e;
+                    noise_state[i]
                 } else {
                     0.0
                 };
@@ -130,6 +152,7 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
                 t,
                 w,
                 y: ym,
+                y_plant,
                 control: step,
             });
         }

@@ -176,6 +176,7 @@ fn link(modes: usize, order: usize) -> ClosedLoopConfig {
         loops: vec![link_loop(order)],
         duration: 10.0,
         noise: None,
+        disturbance: None,
         divergence_factor: 10.0,
         exchange: Exchange::Immediate,
     }
@@ -242,6 +243,7 @@ fn arm(
         ],
         duration: 10.0,
         noise: None,
+        disturbance: None,
         divergence_factor: 10.0,
         exchange: Exchange::Immediate,
     }

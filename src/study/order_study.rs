@@ -537,6 +537,7 @@ pub fn closed_loop_contrast(
                     }],
                     duration: at as f64 * model.h,
                     noise: None,
+                    disturbance: None,
                     divergence_factor: 100.0,
                     exchange: Exchange::Immediate,
                 }

@@ -35,12 +35,19 @@ fn table(results: &[ConditionResult]) -> String {
     );
     for r in results {
         let seeds = r.accepted.len();
-        let counts = |v: &[usize]| {
+        // Per seed: the mean and the worst seed (fewest accepted or
+        // tracking, most diverged).
+        let counts = |v: &[usize], more_is_worse: bool| {
             if seeds == 1 {
                 v[0].to_string()
             } else {
                 let mean = v.iter().sum::<usize>() as f64 / seeds as f64;
-                format!("{mean:.1} (worst {})", v.iter().min().unwrap_or(&0))
+                let worst = if more_is_worse {
+                    v.iter().max()
+                } else {
+                    v.iter().min()
+                };
+                format!("{mean:.1} (worst {})", worst.unwrap_or(&0))
             }
         };
         let mut times: Vec<f64> = r
@@ -69,16 +76,20 @@ fn table(results: &[ConditionResult]) -> String {
         if let Some(d) = r.condition.min_duration {
             what.push_str(&format!("; runs ≥ {d} s"));
         }
-        if r.condition.judge == gpcmod::sim::robustness::Judge::Tracks {
-            what.push_str("; judged on tracking only");
+        match r.condition.judge {
+            gpcmod::sim::robustness::Judge::Tracks => what.push_str("; judged on tracking only"),
+            gpcmod::sim::robustness::Judge::NoiseWindow => what.push_str(&format!(
+                "; {seeds} seeds; order window [u → y order, plant order + 2]"
+            )),
+            gpcmod::sim::robustness::Judge::Acceptance => {}
         }
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {time} | {what} |\n",
             r.condition.name,
             r.scenarios * seeds,
-            counts(&r.accepted),
-            counts(&r.track),
-            counts(&r.diverged),
+            counts(&r.accepted, false),
+            counts(&r.track, false),
+            counts(&r.diverged, true),
         ));
     }
     s

@@ -250,6 +250,7 @@ fn write_run(
                 "order",
                 "N2",
                 "phase",
+                "y_plant",
             ] {
                 header.push(format!("{c}{}", suffix(i)));
             }
@@ -278,6 +279,7 @@ fn write_run(
                 rec.push(c.order.to_string());
                 rec.push(c.n2.to_string());
                 rec.push(c.phase.code().to_string());
+                rec.push(r.y_plant.to_string());
                 for (k, v) in plotted(r).into_iter().enumerate() {
                     series[i * PLOTTED.len() + k].push(r.t, v);
                 }
