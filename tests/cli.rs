@@ -246,7 +246,7 @@ fn simulate_writes_trace_summary_and_plot() {
     ]);
     let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
     assert!(trace.starts_with(
-        "t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,phase_1,w_2,"
+        "t,w_1,y_1,u_1,du_1,yhat_1,error_1,J_1,dJ_1,gpc_cost_1,gpc_cost_total_1,order_1,N2_1,phase_1,y_plant_1,w_2,"
     ));
     assert_eq!(trace.lines().count(), 201);
     let summary: serde_json::Value =
