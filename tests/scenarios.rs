@@ -309,21 +309,25 @@ fn the_servovalve_arm_needs_a_forgetting_estimator_and_mod_recovers_its_order_wi
     let (orders, rms) = run(&[]);
     assert_eq!(orders, [5, 5]);
     assert!(rms < 1e-6, "{rms}");
-    // Under the thesis's arm tuning it did not.
-    let (orders, rms) = run(&[("estimator.forgetting", "1"), ("mod.dum", "1")]);
+    // Under the thesis's arm tuning and decisions it did not.
+    let (orders, rms) = run(&[
+        ("estimator.forgetting", "1"),
+        ("mod.dum", "1"),
+        ("mod.noise_estimate", "false"),
+    ]);
     assert_eq!(orders, [4, 5]);
     assert!(rms > 0.025, "{rms}");
 }
 
 #[test]
-fn telling_mod_the_measurement_noise_keeps_more_scenarios_within_the_acceptance() {
+fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_mod_the_noise() {
     // docs/mod.md, "Under measurement noise": σ = 1e-4 on y (noise seed 1).
-    let accepted = |told: bool| {
+    let accepted = |sets: &[(&str, &str)]| {
         let mut n = 0;
         for mut s in builtin() {
             set(&mut s.config, "noise.std", "1e-4").unwrap();
-            if told {
-                set(&mut s.config, "mod.noise_std", "1e-4").unwrap();
+            for (k, v) in sets {
+                set(&mut s.config, k, v).unwrap();
             }
             let o = simulate(&s.config).unwrap();
             n += (gpcmod::sim::scenario::mod_acceptance(&s.config, &o.summary) == Some(true))
@@ -331,6 +335,10 @@ fn telling_mod_the_measurement_noise_keeps_more_scenarios_within_the_acceptance(
         }
         n
     };
-    assert_eq!(accepted(false), 6);
-    assert_eq!(accepted(true), 11);
+    // The thesis's absolute thresholds, not told.
+    assert_eq!(accepted(&[("mod.noise_estimate", "false")]), 6);
+    // Told σ.
+    assert_eq!(accepted(&[("mod.noise_std", "1e-4")]), 11);
+    // Not told: the thresholds stand on the on-line estimate.
+    assert_eq!(accepted(&[]), 11);
 }

@@ -212,7 +212,14 @@ impl ModGpc {
                     && limit == previous_limit
                     && deviation > previous_deviation,
             };
-            if m.config().noise_std > 0.0 {
+            if let Some(rows) = m.noise_estimate_due(self.recent.len) {
+                let (ys, us) = self.recent.newest_first();
+                let d = self.controller.delay();
+                let n_max = m.config().n_max;
+                let v = arx_loss(ys, &us[d..], n_max, rows)?.loss;
+                m.set_noise_estimate(v, rows);
+            }
+            if m.noise_std() > 0.0 {
                 m.set_estimated_a(self.controller.estimator().a());
             }
             m.observe_setpoint(w_now);
@@ -247,7 +254,7 @@ impl ModGpc {
                 // with noise, a fit from P₀ over fewer samples than twice the
                 // new parameter count amplifies it: then keep what the
                 // estimator has learnt instead (the thesis's change).
-                let enough = m.config().noise_std == 0.0 || self.recent.len.min(window) >= 4 * c.to;
+                let enough = m.noise_std() == 0.0 || self.recent.len.min(window) >= 4 * c.to;
                 if window > 0 && enough {
                     let (ys, us) = self.recent.newest_first();
                     let d = self.controller.delay();

@@ -182,6 +182,12 @@ pub struct ModConfig {
     /// becomes the controller's (bumpless, re-estimated over the window).
     /// 0 (the default): the delay stays as configured.
     pub delay_max: usize,
+    /// On-line noise estimate (ours, `docs/mod.md`, default true): when
+    /// `noise_std` is 0, MOD estimates the measurement noise from the data
+    /// ([`ModOrder::set_noise_estimate`]) and stands its thresholds on that
+    /// floor as on a told σ. false: the thesis's absolute thresholds
+    /// (`mod.preset=thesis`).
+    pub noise_estimate: bool,
 }
 
 /// The largest factor the thresholds are scaled by.
@@ -259,6 +265,7 @@ impl ModConfig {
             lookahead_ratio: 1e-3,
             reference_amplitude: 1.0,
             delay_max: 0,
+            noise_estimate: true,
         }
     }
 
@@ -328,7 +335,7 @@ impl ModConfig {
             _ => Err(Error::invalid(
                 "mod.preset",
                 name,
-                "expected flexible-link or hydraulic",
+                "expected flexible-link or hydraulic (thesis: the loop's own preset without statistics)",
             )),
         }
     }
@@ -519,6 +526,11 @@ pub struct ModOrder {
     setpoint_peak: f64,
     /// The thresholds' scale for that peak ([`ModOrder::threshold_scale`]).
     scale: f64,
+    /// The on-line estimate σ̂ of the measurement noise (0 until the first;
+    /// [`ModOrder::set_noise_estimate`]).
+    noise_estimate: f64,
+    /// Samples since the last noise estimate.
+    since_noise_estimate: usize,
 }
 
 impl ModOrder {
@@ -555,6 +567,8 @@ impl ModOrder {
             proven_order: 0,
             setpoint_peak: 0.0,
             scale: 1.0,
+            noise_estimate: 0.0,
+            since_noise_estimate: usize::MAX / 2,
         })
     }
 
@@ -629,7 +643,9 @@ impl ModOrder {
         self.cost.push(error, self.h);
         self.steps += 1;
         self.saturated_steps += input.input_saturated as usize;
-        self.noise_floor = self.cfg.noise_std * self.cfg.noise_std * self.noise_gain;
+        self.since_noise_estimate = self.since_noise_estimate.saturating_add(1);
+        let sigma = self.noise_std();
+        self.noise_floor = sigma * sigma * self.noise_gain;
         self.noise_j += self.noise_floor;
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         self.runaway_steps = if input.running_away {
@@ -654,6 +670,47 @@ impl ModOrder {
             return change;
         }
         self.evaluate(t, j, j_dot)
+    }
+
+    /// The measurement-noise level MOD's thresholds stand on: the told
+    /// [`ModConfig::noise_std`] if it is > 0, else the on-line estimate σ̂.
+    pub fn noise_std(&self) -> f64 {
+        if self.cfg.noise_std > 0.0 {
+            self.cfg.noise_std
+        } else {
+            self.noise_estimate
+        }
+    }
+
+    /// The rows the noise estimate should be fitted over now, given that the
+    /// caller holds `buffered` recent samples, if one is due: every
+    /// `refit_window` samples once the buffer holds
+    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] rows per parameter of order n_max.
+    /// The caller fits order n_max by least squares over the newest rows and
+    /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
+    pub fn noise_estimate_due(&self, buffered: usize) -> Option<usize> {
+        let c = &self.cfg;
+        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
+        (c.enabled
+            && c.noise_estimate
+            && c.noise_std == 0.0
+            && c.refit_window > 0
+            && self.since_noise_estimate >= c.refit_window
+            && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
+            .then_some(rows)
+    }
+
+    /// The on-line noise estimate from the least-squares loss `v_max` of
+    /// order n_max over `rows` recent samples: σ̂² = V / (rows − 2·n_max),
+    /// the residual variance of the largest model MOD may use (an
+    /// over-parametrised model leaves the noise and fits all else).
+    pub fn set_noise_estimate(&mut self, v_max: f64, rows: usize) {
+        self.since_noise_estimate = 0;
+        let dof = rows.saturating_sub(2 * self.cfg.n_max).max(1) as f64;
+        let s2 = v_max / dof;
+        if s2.is_finite() && s2 >= 0.0 {
+            self.noise_estimate = s2.sqrt();
+        }
     }
 
     /// Fraction of the current epoch's samples with the input at a limit.
@@ -1053,6 +1110,8 @@ impl crate::snapshot::Save for ModOrder {
         w.bool(self.lookahead_checked);
         w.usize(self.proven_order);
         w.f64(self.setpoint_peak);
+        w.f64(self.noise_estimate);
+        w.usize(self.since_noise_estimate);
     }
 }
 
@@ -1110,11 +1169,14 @@ impl crate::snapshot::Restore for ModOrder {
         self.lookahead_checked = r.bool()?;
         self.proven_order = r.usize()?;
         self.setpoint_peak = r.f64()?;
+        self.noise_estimate = r.f64()?;
+        self.since_noise_estimate = r.usize()?;
         for (name, v, least) in [
             ("snapshot.mod.noise_gain", self.noise_gain, 1.0),
             ("snapshot.mod.noise_floor", self.noise_floor, 0.0),
             ("snapshot.mod.noise_j", self.noise_j, 0.0),
             ("snapshot.mod.setpoint_peak", self.setpoint_peak, 0.0),
+            ("snapshot.mod.noise_estimate", self.noise_estimate, 0.0),
         ] {
             if !(v.is_finite() && v >= least) {
                 return Err(Error::invalid(

@@ -238,4 +238,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_tunable("delayMax")
         .range(Range::new(0.0, crate::control::adaptive::MAX_DELAY as f64))
         .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search)"),
+    flag!(mod_config.noise_estimate)
+        .key("mod.noise_estimate")
+        .fmu_tunable("noiseEstimate")
+        .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, every refitWindow samples) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
 ];

@@ -60,7 +60,7 @@ fn default_mod(l: &LoopSpec) -> ModConfig {
 type Target = LoopSpec;
 
 /// The MOD presets, in the order `mod.preset` numbers them.
-const PRESETS: &[&str] = &["flexible-link", "hydraulic"];
+const PRESETS: &[&str] = &["flexible-link", "hydraulic", "thesis"];
 
 /// A loop's parameters that are not the controller's.
 pub static LOOP: &[Param<LoopSpec>] = &[
@@ -96,11 +96,18 @@ pub static LOOP: &[Param<LoopSpec>] = &[
         .doc("Time of the step (a square wave starts at 0)"),
     Param::<Target>::new(Kind::Preset(PRESETS), |_| f64::NAN, |l, v| {
         let enabled = l.mod_config.unwrap_or_else(|| default_mod(l)).enabled;
-        let preset = if v == 2.0 { ModConfig::hydraulic() } else { ModConfig::flexible_link() };
+        let preset = if v == 2.0 {
+            ModConfig::hydraulic()
+        } else if v == 3.0 {
+            // The thesis's decisions: absolute thresholds, no statistics.
+            ModConfig { noise_estimate: false, ..ModConfig::preset_for_period(l.controller.h) }
+        } else {
+            ModConfig::flexible_link()
+        };
         l.mod_config = Some(ModConfig { enabled, ..preset });
     })
     .key("mod.preset")
-    .doc("Replaces every MOD parameter but mod.enabled by the preset's (thesis 6.1.1 flexible-link, 6.1.2 hydraulic)"),
+    .doc("Replaces every MOD parameter but mod.enabled by the preset's (thesis 6.1.1 flexible-link, 6.1.2 hydraulic; thesis: the loop's own, by its sample period, with mod.noise_estimate off — the chapter-6 decisions as printed)"),
 ];
 
 /// A run's parameters.

@@ -32,6 +32,9 @@ pub const MAX_THETA0: f64 = 1e12;
 /// The registry's FMU parameter after which `theta0[…]` is declared.
 const LAST_BEFORE_THETA0: &str = "refitWindow";
 
+/// The registry's FMU parameter after which the output `phase` is declared.
+const LAST_BEFORE_PHASE: &str = "delayMax";
+
 /// The table; start values are the library's defaults
 /// ([`AdaptiveGpcConfig::default`], [`ModConfig::default`]).
 pub fn spec() -> &'static ModelSpec {
@@ -51,9 +54,9 @@ pub fn spec() -> &'static ModelSpec {
             disc("modeling", VarType::Integer, "MOD's indication: 0 correct/undecided, 1 under-modelling, 2 over-modelling"),
             disc("orderChanges", VarType::Integer, "Number of order changes MOD executed"),
         ];
-        // theta0 follows the parameters the first version of the FMU had;
-        // those declared after them come after it, so that no value
-        // reference moves.
+        // theta0 follows the parameters the first version of the FMU had,
+        // and phase those of the next; parameters declared later come
+        // after each, so that no value reference moves.
         let params: Vec<_> = CONTROLLER.iter().filter(|p| p.fmu.is_some()).collect();
         let before_theta0 = params.iter().position(|p| p.fmu.is_some_and(|f| f.name == LAST_BEFORE_THETA0)).map_or(params.len(), |i| i + 1);
         v.extend(params[..before_theta0].iter().map(|p| Variable::from_param(p, &defaults)));
@@ -63,8 +66,10 @@ pub fn spec() -> &'static ModelSpec {
                 "Initial estimate: theta0[1..order0] = a1..a_order0, theta0[order0+1..2 order0] = b1..b_order0 ({what})"
             )));
         }
-        v.extend(params[before_theta0..].iter().map(|p| Variable::from_param(p, &defaults)));
+        let before_phase = params.iter().position(|p| p.fmu.is_some_and(|f| f.name == LAST_BEFORE_PHASE)).map_or(params.len(), |i| i + 1).max(before_theta0);
+        v.extend(params[before_theta0..before_phase].iter().map(|p| Variable::from_param(p, &defaults)));
         v.push(disc("phase", VarType::Integer, "Start-up phase: 0 probing (input held plus a PRBS, the estimate not yet informative), 1 control (GPC acts)"));
+        v.extend(params[before_phase..].iter().map(|p| Variable::from_param(p, &defaults)));
         ModelSpec::new(
             "GpcMod",
             "Adaptive Generalized Predictive Control (RLS-estimated CARIMA model) with on-line Model Order Determination (MOD): the model order follows the estimator's cost function J and its slope while the loop runs.",
