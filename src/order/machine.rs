@@ -335,7 +335,7 @@ impl ModConfig {
             _ => Err(Error::invalid(
                 "mod.preset",
                 name,
-                "expected flexible-link or hydraulic (thesis: the loop's own preset without statistics)",
+                "expected flexible-link or hydraulic",
             )),
         }
     }

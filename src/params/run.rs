@@ -95,19 +95,18 @@ pub static LOOP: &[Param<LoopSpec>] = &[
         .key("setpoint.start").unit("s")
         .doc("Time of the step (a square wave starts at 0)"),
     Param::<Target>::new(Kind::Preset(PRESETS), |_| f64::NAN, |l, v| {
-        let enabled = l.mod_config.unwrap_or_else(|| default_mod(l)).enabled;
-        let preset = if v == 2.0 {
-            ModConfig::hydraulic()
-        } else if v == 3.0 {
-            // The thesis's decisions: absolute thresholds, no statistics.
-            ModConfig { noise_estimate: false, ..ModConfig::preset_for_period(l.controller.h) }
+        let current = l.mod_config.unwrap_or_else(|| default_mod(l));
+        l.mod_config = Some(if v == 3.0 {
+            // The thesis's decisions on the loop's own tuning: the
+            // statistics off, every threshold as it is.
+            ModConfig { noise_estimate: false, ..current }
         } else {
-            ModConfig::flexible_link()
-        };
-        l.mod_config = Some(ModConfig { enabled, ..preset });
+            let preset = if v == 2.0 { ModConfig::hydraulic() } else { ModConfig::flexible_link() };
+            ModConfig { enabled: current.enabled, ..preset }
+        });
     })
     .key("mod.preset")
-    .doc("Replaces every MOD parameter but mod.enabled by the preset's (thesis 6.1.1 flexible-link, 6.1.2 hydraulic; thesis: the loop's own, by its sample period, with mod.noise_estimate off — the chapter-6 decisions as printed)"),
+    .doc("Replaces every MOD parameter but mod.enabled by the preset's (thesis 6.1.1 flexible-link, 6.1.2 hydraulic); thesis keeps the loop's own MOD tuning and turns the statistics off (mod.noise_estimate=false): the chapter-6 decisions as printed"),
 ];
 
 /// A run's parameters.
