@@ -342,3 +342,36 @@ fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_m
     // Not told: the thresholds stand on the on-line estimate.
     assert_eq!(accepted(&[]), 11);
 }
+
+#[test]
+fn over_modelled_starts_come_down_on_the_window_test() {
+    // (scenario, sets, window the final order must reach, the thesis's
+    // decisions' final order): docs/mod.md, "Window over-modelling test".
+    let cases: [(&str, &[(&str, &str)], std::ops::RangeInclusive<usize>, usize); 3] = [
+        ("fig6.2-B", &[("estimator.order", "10")], 6..=8, 9),
+        ("fig6.12-A", &[("estimator.order", "10")], 4..=6, 6),
+        // The window test takes the 3-mode link (state order 8) from 12
+        // to 8; the pole–zero check then removes a near-cancelled pair
+        // (3.9e-5 apart): 7, inside the noise window [4, 10].
+        (
+            "fig6.2-B",
+            &[("plant.modes", "3"), ("estimator.order", "12"), ("sim.duration", "15")],
+            7..=10,
+            12,
+        ),
+    ];
+    for (name, sets, window, thesis) in cases {
+        let final_order = |extra: &[(&str, &str)]| {
+            let mut c = gpcmod::sim::scenario::find(name).unwrap().config;
+            for (k, v) in sets.iter().chain(extra) {
+                set(&mut c, k, v).unwrap();
+            }
+            let o = simulate(&c).unwrap();
+            assert!(!o.summary.diverged, "{name} {sets:?}");
+            o.summary.final_order
+        };
+        let now = final_order(&[]);
+        assert!(window.contains(&now), "{name} {sets:?}: ends at {now}, not in {window:?}");
+        assert_eq!(final_order(&[("mod.preset", "thesis")]), thesis, "{name} {sets:?}");
+    }
+}

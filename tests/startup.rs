@@ -109,7 +109,7 @@ fn bad_start_up_and_delay_parameters_are_refused_by_name() {
 }
 
 /// The matrix's current counts (docs/robustness.md): baseline unchanged,
-/// the cold start tracking everywhere.
+/// the cold start tracking everywhere and accepted in 18 of 20.
 #[test]
 fn robustness_counts() {
     let scenarios = mod_scenarios(&[]).unwrap();
@@ -123,7 +123,7 @@ fn robustness_counts() {
     assert_eq!((baseline.accepted[0], baseline.diverged[0]), (20, 0));
     let cold = get("cold-start");
     assert_eq!((cold.track[0], cold.diverged[0]), (20, 0));
-    assert!(cold.accepted[0] >= 16, "{:?}", cold.accepted);
+    assert!(cold.accepted[0] >= 18, "{:?}", cold.accepted);
     let cold_delayed = get("cold-start+delayed");
     assert!(
         cold_delayed.accepted[0] >= 16,

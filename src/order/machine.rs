@@ -198,6 +198,19 @@ pub const MAX_THRESHOLD_SCALE: f64 = 1e100;
 /// tiny step does not get thresholds of zero).
 pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 
+/// How many times the noise's χ² bound the lowest order's window loss must
+/// exceed the current order's for the window over-modelling test to judge.
+pub const WINDOW_INFORMATIVE: f64 = 10.0;
+
+/// The 99 % quantile of χ²(d), by the Wilson–Hilferty cube (within 1 % for
+/// d ≥ 2).
+fn chi2_99(d: usize) -> f64 {
+    const Z_99: f64 = 2.326_347_874;
+    let d = d.max(1) as f64;
+    let h = 2.0 / (9.0 * d);
+    d * (1.0 - h + Z_99 * h.sqrt()).powi(3)
+}
+
 /// Rows the look-ahead's least-squares window must hold per parameter of
 /// the largest model (2·n_max parameters) before it is judged.
 pub const LOOKAHEAD_ROWS_PER_PARAMETER: usize = 2;
@@ -531,6 +544,9 @@ pub struct ModOrder {
     noise_estimate: f64,
     /// Samples since the last noise estimate.
     since_noise_estimate: usize,
+    /// The highest order a runaway-guard increase went to (0: none); the
+    /// window over-modelling test does not go below it.
+    runaway_order: usize,
 }
 
 impl ModOrder {
@@ -569,6 +585,7 @@ impl ModOrder {
             scale: 1.0,
             noise_estimate: 0.0,
             since_noise_estimate: usize::MAX / 2,
+            runaway_order: 0,
         })
     }
 
@@ -664,8 +681,11 @@ impl ModOrder {
             self.runaway_steps = 0;
             let before = self.state;
             let change = self.change(t, Modelling::Under, &guard, j, j_dot, self.cfg.dum);
-            if change.is_none() {
-                self.state = before;
+            match &change {
+                // A runaway shows the order it left too small, however a
+                // later quiet window fits it.
+                Some(c) => self.runaway_order = self.runaway_order.max(c.to),
+                None => self.state = before,
             }
             return change;
         }
@@ -797,7 +817,7 @@ impl ModOrder {
         (c.enabled
             && c.lookahead_ratio > 0.0
             && c.refit_window > 0
-            && self.order < c.n_max
+            && (self.order < c.n_max || self.window_over_applies())
             && !self.lookahead_checked
             && !matches!(self.state, ModState::Settling { .. })
             && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
@@ -835,11 +855,21 @@ impl ModOrder {
         let c = self.cfg;
         let n = self.order;
         let v_n = loss(n)?;
+        let no_under = |s: &mut Self, loss: &mut dyn FnMut(usize) -> Result<f64>| {
+            if s.window_over_applies() {
+                s.window_over(t, samples, v_n, loss)
+            } else {
+                Ok(None)
+            }
+        };
+        if n >= c.n_max {
+            return no_under(self, loss);
+        }
         let v_max = loss(c.n_max)?;
         let floor = c.j_zm.max(c.j_znl) * self.threshold_scale()
             + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
         if !(v_n > floor && v_max < c.lookahead_ratio * v_n) {
-            return Ok(None);
+            return no_under(self, loss);
         }
         // Within the bound, and a ratio better than the current order: a
         // window whose loss is tiny in absolute terms (a small step, a
@@ -872,6 +902,78 @@ impl ModOrder {
         // The saturation rule reads over indications only; an under finding
         // is executed as it is.
         Ok(self.change(t, Modelling::Under, &guard, j, j_dot, to - n))
+    }
+
+    /// Whether the window over-modelling test runs with the look-ahead: with
+    /// the noise estimate on, a noise level to judge against, and an order
+    /// above the lowest one allowed.
+    fn window_over_applies(&self) -> bool {
+        self.cfg.noise_estimate
+            && self.noise_std() > 0.0
+            && self.order > self.window_over_floor()
+    }
+
+    /// The lowest order the window over-modelling test may go to.
+    fn window_over_floor(&self) -> usize {
+        self.cfg
+            .n_min
+            .max(self.proven_order)
+            .max(self.runaway_order)
+    }
+
+    /// The window over-modelling test (ours, with the look-ahead when it
+    /// finds no under-modelling): with s² = σ̂² the noise level, V_k the
+    /// window's least-squares losses and q(d) the 99 % quantile of χ²(d)
+    /// (Wilson–Hilferty), the lowest allowed order l = max(n_min, the
+    /// proven order, the order a runaway went to):
+    ///
+    /// - the window must be informative: V_l − V_n > [`WINDOW_INFORMATIVE`]
+    ///   · s² q(2(n − l)), the low order clearly worse than the current one
+    ///   (a quiet window, which every order fits alike, decides nothing);
+    /// - the smallest k in [l, n) with V_k − V_n ≤ s² q(2(n − k)) — k
+    ///   explains the window as well as n up to the noise — shows the
+    ///   orders above k unjustified: over-modelling, executed at once, to k
+    ///   (a finding on a window of data, like the look-ahead's).
+    fn window_over(
+        &mut self,
+        t: f64,
+        samples: usize,
+        v_n: f64,
+        loss: &mut dyn FnMut(usize) -> Result<f64>,
+    ) -> Result<Option<OrderChange>> {
+        let n = self.order;
+        let lowest = self.window_over_floor();
+        let s2 = self.noise_std().powi(2);
+        let v_low = loss(lowest)?;
+        if !(v_low - v_n > WINDOW_INFORMATIVE * s2 * chi2_99(2 * (n - lowest))) {
+            return Ok(None);
+        }
+        let mut target = None;
+        for k in lowest..n {
+            let v_k = if k == lowest { v_low } else { loss(k)? };
+            if v_k - v_n <= s2 * chi2_99(2 * (n - k)) {
+                target = Some((k, v_k));
+                break;
+            }
+        }
+        let Some((k, v_k)) = target else {
+            return Ok(None);
+        };
+        self.modelling = Modelling::Over;
+        let guard = format!(
+            "over (least squares over the last {samples} samples): V_{k} − V_{n} = {:.3e} ≤ σ̂²·χ²₀.₉₉({}) = {:.3e} (σ̂ = {:.2e}), the window informative (V_{lowest} = {v_low:.3e})",
+            v_k - v_n,
+            2 * (n - k),
+            s2 * chi2_99(2 * (n - k)),
+            s2.sqrt(),
+        );
+        let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        let before = self.state;
+        let change = self.change(t, Modelling::Over, &guard, j, j_dot, n - k);
+        if change.is_none() {
+            self.state = before;
+        }
+        Ok(change)
     }
 
     /// The smallest order an informative window has shown necessary
@@ -1112,6 +1214,7 @@ impl crate::snapshot::Save for ModOrder {
         w.f64(self.setpoint_peak);
         w.f64(self.noise_estimate);
         w.usize(self.since_noise_estimate);
+        w.usize(self.runaway_order);
     }
 }
 
@@ -1171,6 +1274,7 @@ impl crate::snapshot::Restore for ModOrder {
         self.setpoint_peak = r.f64()?;
         self.noise_estimate = r.f64()?;
         self.since_noise_estimate = r.usize()?;
+        self.runaway_order = r.usize()?;
         for (name, v, least) in [
             ("snapshot.mod.noise_gain", self.noise_gain, 1.0),
             ("snapshot.mod.noise_floor", self.noise_floor, 0.0),
