@@ -518,7 +518,7 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.8-B", "6.8, 6.9 (B)", "as A with a shorter NUDT (0.5 s)", TRACKS_LINK,
             TRACKS_LINK,
-            "Tracks, at order 8 (4 → 2 → 8).", link_mod(2, 4, fl(|m| {
+            "Tracks, at order 6 (4 → 2 → 8 → 6: the window over-modelling test takes 8 to 6 at 1.07 s); with the thesis's decisions (mod.preset=thesis) at 8 (4 → 2 → 8).", link_mod(2, 4, fl(|m| {
             m.dum = 6;
             m.dom = 2;
         }))),
@@ -535,7 +535,7 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.12-A", "6.12, 6.13 (A)", "1-mode link started at order 10, MOD on, DOM = 4", TRACKS_LINK, TRACKS_LINK, "", link_mod(1, 10, fl(|m| m.dom = 4))),
         s("fig6.12-B", "6.12, 6.13 (B)", "1-mode link from order 10, DOM = 2, T_Cmax = 2.5 s, J_RO = J̇_RO = 1e-6", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD goes 10 → 8, then to 6 at 1.9 s when the order-8 model, at T_C, shows four pole–zero pairs within 1e-3 (over-parametrised; docs/mod.md).", link_mod(1, 10, fl(|m| {
+            "MOD goes 10 → 8, then to the plant's 4 at 0.59 s on the window over-modelling test (V_4 within the noise level of V_8). With the thesis's decisions (mod.preset=thesis) 10 → 8, then to 6 at 1.9 s when the order-8 model, at T_C, shows four pole–zero pairs within 1e-3 (over-parametrised; docs/mod.md).", link_mod(1, 10, fl(|m| {
             m.dom = 2;
             m.t_c_max = 2.5;
             m.j_ro = 1e-6;
@@ -543,7 +543,7 @@ fn chapter6() -> Vec<Scenario> {
         }))),
         s("fig6.12-C", "6.12, 6.13 (C)", "1-mode link from order 10, T_Cmax = 1.5 s, J_RO = J̇_RO = 1e-9", TRACKS_LINK,
             TRACKS_LINK,
-            "MOD goes 10 → 9, 9 → 8 at 2.0 s on one pole–zero pair of the estimated model, then 8 → 7 → 6 by the rise-phase guard (J_RO = 1e-9; docs/mod.md).", link_mod(1, 10, fl(|m| {
+            "MOD goes 10 → 9, to 4 at 0.59 s on the window over-modelling test, 4 → 3 by the rise-phase guard (J_RO = 1e-9) and back to 4 by the look-ahead at 1.88 s. With the thesis's decisions (mod.preset=thesis) 10 → 9, 9 → 8 at 2.0 s on one pole–zero pair of the estimated model, then 8 → 7 → 6 by the rise-phase guard (docs/mod.md).", link_mod(1, 10, fl(|m| {
             m.t_c_max = 1.5;
             m.j_ro = 1e-9;
             m.jdot_ro = 1e-9;
@@ -551,7 +551,7 @@ fn chapter6() -> Vec<Scenario> {
         s("fig6.14-A", "6.14–6.17 (A)", "hydraulic arm, link 1 started at order 2, MOD off", Expectation::FailsToTrack { rms_min: 0.05 }, Expectation::FailsToTrack { rms_min: 0.05 }, "", arm_step([2, 3])),
         s("fig6.14-B", "6.14–6.17 (B)", "hydraulic arm, link 1 from order 2, MOD on, DUM = DOM = 1", TRACKS_ARM,
             TRACKS_ARM,
-            "Link 1 goes 2 → 3 at 0.32 s (runaway guard: the input held at its limit while |w − y| grew) and 3 → 4 at 1.08 s (an over indication read as under, the input at its limit in 96 % of the epoch), and tracks; with neither input-limit rule it ends at 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
+            "Link 1 goes 2 → 3 at 0.32 s (runaway guard: the input held at its limit while |w − y| grew) and tracks at the plant's 3. With the thesis's decisions (mod.preset=thesis) also 3 → 4 at 1.08 s (an over indication read as under, the input at its limit in 96 % of the epoch; the noise estimate's floor silences it); with neither input-limit rule it ends at 2 (2 → 1 → 2), one under the plant's 3 (docs/mod.md).", with_mod(arm_step([2, 3]), 0, hy(|_| {}))),
         s(
             "fig6.14-C",
             "6.14–6.17 (C)",
