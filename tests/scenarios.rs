@@ -345,9 +345,11 @@ fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_m
 
 #[test]
 fn over_modelled_starts_come_down_on_the_window_test() {
-    // (scenario, sets, window the final order must reach, the thesis's
-    // decisions' final order): docs/mod.md, "Window over-modelling test".
-    let cases: [(&str, &[(&str, &str)], std::ops::RangeInclusive<usize>, usize); 3] = [
+    // docs/mod.md, the window over-modelling test.
+    /// (scenario, settings, the window the final order must reach, the
+    /// final order with the thesis's decisions)
+    type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], std::ops::RangeInclusive<usize>, usize);
+    let cases: [Case; 3] = [
         ("fig6.2-B", &[("estimator.order", "10")], 6..=8, 9),
         ("fig6.12-A", &[("estimator.order", "10")], 4..=6, 6),
         // The window test takes the 3-mode link (state order 8) from 12
