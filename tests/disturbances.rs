@@ -20,7 +20,11 @@ fn spread_and_lag1(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let mean = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-    let cov = v.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum::<f64>() / (n - 1.0);
+    let cov = v
+        .windows(2)
+        .map(|w| (w[0] - mean) * (w[1] - mean))
+        .sum::<f64>()
+        / (n - 1.0);
     (var.sqrt(), cov / var)
 }
 
@@ -71,15 +75,25 @@ fn tracking_statistics_are_taken_on_the_true_output() {
     };
     let true_rms = rms(&|r| r.w - r.y_plant);
     let measured_rms = rms(&|r| r.w - r.y);
-    assert_relative_eq!(o.summary.loops[0].rms_error_last_2s, true_rms, max_relative = 1e-9);
+    assert_relative_eq!(
+        o.summary.loops[0].rms_error_last_2s,
+        true_rms,
+        max_relative = 1e-9
+    );
     // The measurement carries the noise on top (σ = 3e-3).
-    assert!(measured_rms > true_rms && measured_rms > 2.4e-3, "{measured_rms} vs {true_rms}");
+    assert!(
+        measured_rms > true_rms && measured_rms > 2.4e-3,
+        "{measured_rms} vs {true_rms}"
+    );
 }
 
 #[test]
 fn a_load_step_moves_the_output_from_its_instant_on() {
     let calm = run("fig6.12-A", &[]);
-    let loaded = run("fig6.12-A", &[("disturbance.step", "0.1"), ("disturbance.at", "0.5")]);
+    let loaded = run(
+        "fig6.12-A",
+        &[("disturbance.step", "0.1"), ("disturbance.at", "0.5")],
+    );
     let duration = find("fig6.12-A").unwrap().config.duration;
     let k = calm
         .records

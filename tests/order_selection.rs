@@ -180,7 +180,11 @@ fn the_nested_square_root_recursion_equals_the_bank_of_separate_estimators() {
                 assert_relative_eq!(*x, *y, epsilon = 1e-7, max_relative = 1e-7);
             }
         }
-        assert_relative_eq!(nested.n_eff(), bank.criteria()[0].loss / bank.criteria()[0].sigma2, max_relative = 1e-12);
+        assert_relative_eq!(
+            nested.n_eff(),
+            bank.criteria()[0].loss / bank.criteria()[0].sigma2,
+            max_relative = 1e-12
+        );
     }
 }
 
@@ -202,7 +206,8 @@ fn aud_caught_up_to_the_last_sample_equals_the_bank() {
             // catch-up is λ^(t + n − k) against the bank's λᵗ, which moves
             // the loss by at most that difference times (|θ|² + 1)/p₀.
             let norm2: f64 = bank_theta.iter().map(|v| v * v).sum();
-            let prior_gap = lambda.powi(t) * (1.0 - lambda.powi(12 - k as i32)) * (norm2 + 1.0) / 1000.0;
+            let prior_gap =
+                lambda.powi(t) * (1.0 - lambda.powi(12 - k as i32)) * (norm2 + 1.0) / 1000.0;
             let bank_loss = nested.loss(k).unwrap();
             assert!(
                 (loss - bank_loss).abs() <= 1e-9 * bank_loss + prior_gap,
@@ -214,7 +219,9 @@ fn aud_caught_up_to_the_last_sample_equals_the_bank() {
             }
             if k < 12 {
                 // The lagged loss is not the bank's: the catch-up matters.
-                assert!((aud.loss(k).unwrap() - bank_loss).abs() > 1e-6 * bank_loss + 10.0 * prior_gap);
+                assert!(
+                    (aud.loss(k).unwrap() - bank_loss).abs() > 1e-6 * bank_loss + 10.0 * prior_gap
+                );
             }
         }
     }

@@ -348,7 +348,12 @@ fn over_modelled_starts_come_down_on_the_window_test() {
     // docs/mod.md, the window over-modelling test.
     /// (scenario, settings, the window the final order must reach, the
     /// final order with the thesis's decisions)
-    type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], std::ops::RangeInclusive<usize>, usize);
+    type Case<'a> = (
+        &'a str,
+        &'a [(&'a str, &'a str)],
+        std::ops::RangeInclusive<usize>,
+        usize,
+    );
     let cases: [Case; 3] = [
         ("fig6.2-B", &[("estimator.order", "10")], 6..=8, 9),
         ("fig6.12-A", &[("estimator.order", "10")], 4..=6, 6),
@@ -357,7 +362,11 @@ fn over_modelled_starts_come_down_on_the_window_test() {
         // (3.9e-5 apart): 7, inside the noise window [4, 10].
         (
             "fig6.2-B",
-            &[("plant.modes", "3"), ("estimator.order", "12"), ("sim.duration", "15")],
+            &[
+                ("plant.modes", "3"),
+                ("estimator.order", "12"),
+                ("sim.duration", "15"),
+            ],
             7..=10,
             12,
         ),
@@ -373,7 +382,14 @@ fn over_modelled_starts_come_down_on_the_window_test() {
             o.summary.final_order
         };
         let now = final_order(&[]);
-        assert!(window.contains(&now), "{name} {sets:?}: ends at {now}, not in {window:?}");
-        assert_eq!(final_order(&[("mod.preset", "thesis")]), thesis, "{name} {sets:?}");
+        assert!(
+            window.contains(&now),
+            "{name} {sets:?}: ends at {now}, not in {window:?}"
+        );
+        assert_eq!(
+            final_order(&[("mod.preset", "thesis")]),
+            thesis,
+            "{name} {sets:?}"
+        );
     }
 }

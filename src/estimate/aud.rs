@@ -230,7 +230,11 @@ impl Aud {
             let y = -hist[2 * target_pair];
             let e = y - theta.iter().zip(x).map(|(a, b)| a * b).sum::<f64>();
             for (i, pi) in px.iter_mut().enumerate() {
-                *pi = p[i * c..(i + 1) * c].iter().zip(x).map(|(a, b)| a * b).sum();
+                *pi = p[i * c..(i + 1) * c]
+                    .iter()
+                    .zip(x)
+                    .map(|(a, b)| a * b)
+                    .sum();
             }
             let sx: f64 = px.iter().zip(x).map(|(a, b)| a * b).sum();
             let denom = lambda + sx;

@@ -82,11 +82,18 @@ impl NestedRls {
             return Err(Error::invalid(
                 "orders",
                 n_max,
-                format!("the largest order must be 1..={}", crate::estimate::rls::MAX_ORDER),
+                format!(
+                    "the largest order must be 1..={}",
+                    crate::estimate::rls::MAX_ORDER
+                ),
             ));
         }
         if !(forgetting > 0.0 && forgetting <= 1.0) {
-            return Err(Error::invalid("forgetting", forgetting, "must be in (0, 1]"));
+            return Err(Error::invalid(
+                "forgetting",
+                forgetting,
+                "must be in (0, 1]",
+            ));
         }
         positive("p0", p0)?;
         let d = 2 * n_max;

@@ -908,9 +908,7 @@ impl ModOrder {
     /// the noise estimate on, a noise level to judge against, and an order
     /// above the lowest one allowed.
     fn window_over_applies(&self) -> bool {
-        self.cfg.noise_estimate
-            && self.noise_std() > 0.0
-            && self.order > self.window_over_floor()
+        self.cfg.noise_estimate && self.noise_std() > 0.0 && self.order > self.window_over_floor()
     }
 
     /// The lowest order the window over-modelling test may go to.

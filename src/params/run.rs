@@ -199,7 +199,9 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
     };
     match base {
         "plant" => set_plant(&mut cfg.plant, &canonical, key, value),
-        "sim" | "noise" | "disturbance" => apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value),
+        "sim" | "noise" | "disturbance" => {
+            apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value)
+        }
         "estimator" | "gpc" | "setpoint" | "mod" | "probe" => {
             if let Some(p) = find(LOOP, &canonical) {
                 for i in loops {

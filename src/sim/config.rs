@@ -472,7 +472,11 @@ impl ClosedLoopConfig {
         if let Some(d) = self.disturbance {
             finite("disturbance.step", d.step)?;
             if !(0.0..=1.0).contains(&d.at) {
-                return Err(Error::invalid("disturbance.at", d.at, "must be in [0, 1] (a fraction of the run)"));
+                return Err(Error::invalid(
+                    "disturbance.at",
+                    d.at,
+                    "must be in [0, 1] (a fraction of the run)",
+                ));
             }
         }
         Ok(())

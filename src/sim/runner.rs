@@ -54,7 +54,11 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
         .iter()
         .map(|l| {
             cfg.noise.map_or(0.0, |n| {
-                let scale = if n.relative { l.setpoint.amplitude().abs() } else { 1.0 };
+                let scale = if n.relative {
+                    l.setpoint.amplitude().abs()
+                } else {
+                    1.0
+                };
                 n.std * scale * (1.0 - n.pole * n.pole).sqrt()
             })
         })
@@ -65,9 +69,14 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
     let load: Vec<f64> = cfg
         .loops
         .iter()
-        .map(|l| cfg.disturbance.map_or(0.0, |d| d.step * l.setpoint.amplitude().abs()))
+        .map(|l| {
+            cfg.disturbance
+                .map_or(0.0, |d| d.step * l.setpoint.amplitude().abs())
+        })
         .collect();
-    let load_from = cfg.disturbance.map_or(f64::INFINITY, |d| d.at * cfg.duration);
+    let load_from = cfg
+        .disturbance
+        .map_or(f64::INFINITY, |d| d.at * cfg.duration);
     let mut w_future: Vec<Vec<f64>> = cfg
         .loops
         .iter()
@@ -101,7 +110,12 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
                     w
                 };
             }
-            let y_plant = y[i] + if t + 1e-9 * h >= load_from { load[i] } else { 0.0 };
+            let y_plant = y[i]
+                + if t + 1e-9 * h >= load_from {
+                    load[i]
+                } else {
+                    0.0
+                };
             let ym = y_plant
                 + if cfg.noise.is_some() {
                     let e: f64 = standard.sample(&mut rng);
