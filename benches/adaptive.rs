@@ -171,6 +171,15 @@ fn refit_at_a_change(c: &mut Criterion) {
             black_box((low.loss, high.loss))
         })
     });
+    // MOD's noise estimate, every refit_window samples: order n_max = 12
+    // over the presets' 100 rows.
+    c.bench_function("noise_estimate_order12_window100", |b| {
+        b.iter(|| {
+            gpcmod::estimate::least_squares::arx_loss(black_box(&ys), black_box(&us), 12, 100)
+                .unwrap()
+                .loss
+        })
+    });
 }
 
 fn scenario(c: &mut Criterion) {

@@ -198,6 +198,15 @@ pub const MAX_THRESHOLD_SCALE: f64 = 1e100;
 /// tiny step does not get thresholds of zero).
 pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 
+/// The noise estimate is refreshed every this many refit windows (10 s on
+/// the presets' link, 5 s on the arm): one least-squares fit of order n_max
+/// per period, 40 µs every 1000 samples at n_max = 12, about 5 % of an
+/// adaptive step at order 6 (`cargo bench --bench adaptive -- noise_estimate`).
+/// The first estimate, as soon as the window is full, is the one that
+/// matters: refreshing every window instead changes no condition of the
+/// robustness matrix by more than one run.
+pub const NOISE_ESTIMATE_WINDOWS: usize = 10;
+
 /// How many times the noise's χ² bound the lowest order's window loss must
 /// exceed the current order's for the window over-modelling test to judge.
 pub const WINDOW_INFORMATIVE: f64 = 10.0;
@@ -704,7 +713,8 @@ impl ModOrder {
 
     /// The rows the noise estimate should be fitted over now, given that the
     /// caller holds `buffered` recent samples, if one is due: every
-    /// `refit_window` samples once the buffer holds
+    /// [`NOISE_ESTIMATE_WINDOWS`] × `refit_window` samples, the first as soon
+    /// as the buffer holds
     /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] rows per parameter of order n_max.
     /// The caller fits order n_max by least squares over the newest rows and
     /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
@@ -715,7 +725,7 @@ impl ModOrder {
             && c.noise_estimate
             && c.noise_std == 0.0
             && c.refit_window > 0
-            && self.since_noise_estimate >= c.refit_window
+            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window
             && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
             .then_some(rows)
     }

@@ -241,5 +241,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(mod_config.noise_estimate)
         .key("mod.noise_estimate")
         .fmu_tunable("noiseEstimate")
-        .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, every refitWindow samples) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
+        .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, once the window is full and then every 10 windows) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
 ];
