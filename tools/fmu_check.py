@@ -454,6 +454,77 @@ def cold_start(fmus, work):
             raise SystemExit(f"cold start, libcosim, {modes} mode(s): RMS {rms:.3e} >= 0.05")
 
 
+def arm_loop_from_nothing():
+    """Two GpcMod with nothing but h and the valve's limits set, around
+    HydraulicArm."""
+    h = 0.005
+    limits = [["h", h], ["uMin", -0.5], ["uMax", 0.5]]
+    return {
+        "step": h,
+        "instances": [
+            {"name": "controller1", "model": "GpcMod", "parameters": limits},
+            {"name": "controller2", "model": "GpcMod", "parameters": limits},
+            {"name": "plant", "model": "HydraulicArm", "parameters": []},
+        ],
+        "connections": [
+            {"from": "controller1", "output": "u", "to": "plant", "input": "xv1"},
+            {"from": "plant", "output": "theta1", "to": "controller1", "input": "y"},
+            {"from": "controller2", "output": "u", "to": "plant", "input": "xv2"},
+            {"from": "plant", "output": "theta2", "to": "controller2", "input": "y"},
+        ],
+    }
+
+
+ARM_SECONDS = 10.0
+ARM_STEPS = {"controller1": 0.5, "controller2": -0.5}
+
+
+def arm_cold_start(fmus, work):
+    """Two GpcMod from their defaults (theta0 = 0; only h and the valve's
+    +-0.5 limits) on steps of +-0.5 rad at the hydraulic arm's joints, under
+    the fmpy-API master (Gauss-Seidel) and libcosim (Jacobi): the RMS error
+    over the last 2 s against 5 % of the step. Exits non-zero above it."""
+    print(f"cold start: two GpcMod with only h and uMin/uMax set around HydraulicArm, steps of +-0.5 rad, {ARM_SECONDS:.0f} s")
+    setup = arm_loop_from_nothing()
+    h = setup["step"]
+    steps = int(round(ARM_SECONDS / h))
+    bound = 0.05 * 0.5
+    slaves = load_slaves(fmus, setup, os.path.join(work, "cold-arm"))
+    (p, pv) = slaves["plant"]
+    ctrls = {n: slaves[n] for n in ARM_STEPS}
+    ys = {n: [] for n in ARM_STEPS}
+    for k in range(steps):
+        t = k * h
+        th = dict(zip(ARM_STEPS, p.getReal([pv["theta1"], pv["theta2"]])))
+        for n, (c, cv) in ctrls.items():
+            c.setReal([cv["w"], cv["y"]], [ARM_STEPS[n], th[n]])
+            c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+            ys[n].append(th[n])
+        p.setReal([pv["xv1"], pv["xv2"]], [ctrls[n][0].getReal([ctrls[n][1]["u"]])[0] for n in ARM_STEPS])
+        p.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    orders = [c.getInteger([cv["order"]])[0] for c, cv in ctrls.values()]
+    for s_, _ in slaves.values():
+        s_.terminate()
+        s_.freeInstance()
+    rms = [rms_last_2s([ARM_STEPS[n]] * steps, ys[n], h) for n in ARM_STEPS]
+    print(f"  fmpy: final orders {orders}, RMS error (last 2 s) = {rms[0]:.2e}, {rms[1]:.2e} rad")
+    if not all(r < bound for r in rms):
+        raise SystemExit(f"arm cold start, fmpy: RMS {rms} not below {bound}")
+
+    ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
+    ys = {n: [] for n in ARM_STEPS}
+    for k in range(steps):
+        for n in ARM_STEPS:
+            manip.slave_real_values(index[n], [vrs[n]["w"]], [ARM_STEPS[n]])
+        assert ex.step(), f"libcosim step {k} failed"
+        for n in ARM_STEPS:
+            ys[n].append(obs.last_real_values(index[n], [vrs[n]["y"]])[0])
+    rms = [rms_last_2s([ARM_STEPS[n]] * steps, ys[n], h) for n in ARM_STEPS]
+    print(f"  libcosim: RMS error (last 2 s) = {rms[0]:.2e}, {rms[1]:.2e} rad")
+    if not all(r < bound and np.all(np.isfinite(ys[n])) for r, n in zip(rms, ARM_STEPS)):
+        raise SystemExit(f"arm cold start, libcosim: RMS {rms} not below {bound}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--gpcmod", default="target/release/gpcmod")
@@ -461,10 +532,18 @@ def main():
     ap.add_argument("--work", default="target/fmu-check")
     ap.add_argument("--dev-library", default="target/release/libgpcmod.so",
                     help="the development build, to show the glibc check refusing it")
+    ap.add_argument("--arm-cold-start", type=float, metavar="SECONDS",
+                    help="run only the hydraulic arm's cold start over SECONDS (a measurement: it does "
+                         "not meet its bound yet, docs/robustness.md, so the checks above leave it out)")
     a = ap.parse_args()
     a.work = os.path.abspath(a.work)
     a.fmus = os.path.abspath(a.fmus)
     os.makedirs(a.work, exist_ok=True)
+    if a.arm_cold_start is not None:
+        global ARM_SECONDS
+        ARM_SECONDS = a.arm_cold_start
+        arm_cold_start(a.fmus, a.work)
+        return 0
     validate(a.fmus)
     glibc(a.fmus, a.dev_library)
     documentation_example(a.fmus)
