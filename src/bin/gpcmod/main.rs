@@ -43,7 +43,7 @@ enum Command {
     /// FMI 2.0 Co-Simulation FMUs: build them, print a scenario's co-simulation set-up, run it through them.
     #[command(subcommand)]
     Fmu(fmu_cmd::FmuCommand),
-    /// Every MOD scenario under each robustness condition (cold start, delayed exchange, dead time, amplitudes): accepted / track / diverged.
+    /// Every MOD scenario under each robustness condition (cold start, delayed exchange, dead time, amplitudes, noise over five seeds, a load step): accepted / track / diverged.
     Robustness(robustness_cmd::RobustnessArgs),
     /// Every tunable parameter: --set key, FMU name, unit, range, default, description (Markdown; docs/parameters.md).
     Params,
