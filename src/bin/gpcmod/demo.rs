@@ -130,7 +130,7 @@ fn cold_start(args: &DemoArgs) -> Result<()> {
         l.rms_error_last_2s,
         o.summary.diverged
     );
-    println!("  (every MOD scenario under a cold start, delayed exchange, dead time: gpcmod robustness; docs/robustness.md)");
+    println!("  (every MOD scenario under a cold start, delayed exchange, dead time, noise, a load step: gpcmod robustness; docs/robustness.md)");
     Ok(())
 }
 
