@@ -816,7 +816,9 @@ impl ModOrder {
     /// The rows the look-ahead should be fitted over now, given that the
     /// caller holds `buffered` recent samples, if it is due: once per
     /// epoch, outside Settling, with [`ModConfig::lookahead_ratio`] > 0, a
-    /// refit buffer, the order below n_max, and enough data — the newest
+    /// refit buffer, the order below n_max (or above the window
+    /// over-modelling test's floor, with the noise estimate on), and enough
+    /// data — the newest
     /// min(`refit_window`, `buffered` − n_max) rows, at least
     /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] per parameter of order n_max (every
     /// fit the look-ahead asks for, up to n_max, has those rows complete).
@@ -852,6 +854,10 @@ impl ModOrder {
     ///   as a raised n_min; a quiet window fits a too-small model as well as
     ///   the right one, so a later over indication cannot undo what an
     ///   informative window showed).
+    ///
+    /// When it finds no under-modelling (or n = n_max), the window
+    /// over-modelling test runs on the same data, with the noise estimate
+    /// on ([`ModConfig::noise_estimate`]; `window_over` below).
     ///
     /// An error of `loss` is passed on; MOD's state then stays as it was
     /// apart from the epoch's check being spent.
@@ -1283,6 +1289,13 @@ impl crate::snapshot::Restore for ModOrder {
         self.noise_estimate = r.f64()?;
         self.since_noise_estimate = r.usize()?;
         self.runaway_order = r.usize()?;
+        if self.runaway_order > self.cfg.n_max {
+            return Err(Error::invalid(
+                "snapshot.mod.runaway_order",
+                self.runaway_order,
+                format!("must be ≤ mod.n_max = {}", self.cfg.n_max),
+            ));
+        }
         for (name, v, least) in [
             ("snapshot.mod.noise_gain", self.noise_gain, 1.0),
             ("snapshot.mod.noise_floor", self.noise_floor, 0.0),
