@@ -25,7 +25,11 @@ fn main() {
             continue;
         };
         let plant = s.config.plant.loop_orders();
-        let io = s.config.plant.loop_io_orders(0.02).expect("plant model");
+        let io = s
+            .config
+            .plant
+            .loop_io_orders(gpcmod::sim::robustness::IO_CANCELLATION)
+            .expect("plant model");
         let mod_loops = s.config.mod_loops();
         let finals: Vec<usize> = mod_loops
             .iter()

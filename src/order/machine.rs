@@ -720,14 +720,23 @@ impl ModOrder {
     /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
     pub fn noise_estimate_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
-        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
         (c.enabled
             && c.noise_estimate
             && c.noise_std == 0.0
-            && c.refit_window > 0
-            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window
-            && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
-            .then_some(rows)
+            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window)
+            .then(|| self.window_rows(buffered))
+            .flatten()
+    }
+
+    /// The newest rows a least-squares fit over the recent window uses,
+    /// min(`refit_window`, `buffered` − n_max), if the window is full
+    /// enough: a refit buffer and [`LOOKAHEAD_ROWS_PER_PARAMETER`] rows per
+    /// parameter of order n_max (every fit up to n_max then has its rows
+    /// complete).
+    fn window_rows(&self, buffered: usize) -> Option<usize> {
+        let c = &self.cfg;
+        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
+        (c.refit_window > 0 && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max).then_some(rows)
     }
 
     /// The on-line noise estimate from the least-squares loss `v_max` of
@@ -825,15 +834,13 @@ impl ModOrder {
     /// The caller then runs [`lookahead`](Self::lookahead) with them.
     pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
-        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
         (c.enabled
             && c.lookahead_ratio > 0.0
-            && c.refit_window > 0
             && (self.order < c.n_max || self.window_over_applies())
             && !self.lookahead_checked
-            && !matches!(self.state, ModState::Settling { .. })
-            && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max)
-            .then_some(rows)
+            && !matches!(self.state, ModState::Settling { .. }))
+        .then(|| self.window_rows(buffered))
+        .flatten()
     }
 
     /// The least-squares look-ahead [`lookahead_due`](Self::lookahead_due)
