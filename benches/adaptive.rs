@@ -12,17 +12,22 @@ use gpcmod::sim::simulate;
 use std::hint::black_box;
 
 fn adaptive_step(c: &mut Criterion) {
-    for (name, order, n2, nu, modes) in [
+    for (name, order, n2, nu, modes, t_pole) in [
         (
             "adaptive_step_order6_n2_20_nu1",
             6usize,
             20usize,
             1usize,
             2usize,
+            0.0,
         ),
-        ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4),
+        // The observer T = (1 − 0.5q⁻¹)², on the predictor and the estimator.
+        ("adaptive_step_order6_n2_20_nu1_observer", 6, 20, 1, 2, 0.5),
+        ("adaptive_step_order10_n2_100_nu3", 10, 100, 3, 4, 0.0),
     ] {
-        let cfg = common::controller_config(order, n2, nu);
+        let mut cfg = common::controller_config(order, n2, nu);
+        cfg.gpc.t_pole = t_pole;
+        cfg.gpc.t_degree = 2;
         let mut ctrl = AdaptiveGpc::new(cfg).unwrap();
         let mut link = FlexibleLink::new(
             &FlexibleLinkConfig {

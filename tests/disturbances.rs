@@ -122,5 +122,23 @@ fn bad_noise_and_disturbance_settings_are_refused_by_name() {
     ] {
         let e = set(&mut c, key, value).unwrap_err().to_string();
         assert!(e.contains(key), "{key}: {e}");
+    } // The statistics' and the observer's parameters: refused as set, or
+      // when the run starts (the open bounds the registry's ranges cannot say).
+    for (key, value) in [
+        ("gpc.t_pole", "1"),
+        ("gpc.t_pole", "-0.2"),
+        ("gpc.t_degree", "5"),
+        ("mod.false_alarm", "0"),
+        ("mod.false_alarm", "0.5"),
+        ("mod.false_alarm", "nan"),
+        ("mod.noise_std", "-1e-3"),
+        ("mod.noise_std", "inf"),
+    ] {
+        let mut c = find("fig6.12-A").unwrap().config;
+        let e = match set(&mut c, key, value) {
+            Err(e) => e.to_string(),
+            Ok(()) => simulate(&c).unwrap_err().to_string(),
+        };
+        assert!(e.contains(key), "{key}={value}: {e}");
     }
 }

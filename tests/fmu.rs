@@ -127,6 +127,23 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
         last_error(&s)
     );
     assert_eq!(s.set_real(&[reference], &[1.0]), OK);
+    // An unstable observer polynomial, a false-alarm rate outside (0, 0.5).
+    let t_pole = vr("GpcMod", "Tpole");
+    assert_eq!(s.set_real(&[t_pole], &[1.0]), ERROR);
+    assert!(last_error(&s).contains("Tpole"), "{}", last_error(&s));
+    assert_eq!(s.set_integer(&[vr("GpcMod", "Tdegree")], &[5]), ERROR);
+    let alarm = vr("GpcMod", "falseAlarm");
+    for bad in [0.0, 0.5] {
+        assert_eq!(s.set_real(&[alarm], &[bad]), ERROR, "falseAlarm = {bad}");
+        assert!(
+            last_error(&s).contains("false_alarm") || last_error(&s).contains("falseAlarm"),
+            "{}",
+            last_error(&s)
+        );
+    }
+    let mut got = [0.0];
+    assert_eq!(s.get_real(&[alarm], &mut got), OK);
+    assert_eq!(got[0], 0.01, "the refused values left falseAlarm alone");
     // Wrong type, unknown reference.
     assert_eq!(s.get_real(&[vr("GpcMod", "order")], &mut out), ERROR);
     assert!(last_error(&s).contains("is Integer, not Real"));

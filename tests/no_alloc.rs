@@ -43,8 +43,8 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn adaptive_step_does_not_allocate() {
-    for (order, n2, nu, schedule) in [
-        (6usize, 20usize, 1usize, None),
+    for (order, n2, nu, schedule, t_pole) in [
+        (6usize, 20usize, 1usize, None, 0.0),
         (
             10,
             100,
@@ -53,7 +53,10 @@ fn adaptive_step_does_not_allocate() {
                 n2_final: 150,
                 switch: N2Switch::AfterTime { seconds: 0.2 },
             }),
+            0.0,
         ),
+        // The observer T = (1 − 0.8q⁻¹)⁴ on predictor and estimator.
+        (6, 20, 1, None, 0.8),
     ] {
         let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
             h: 0.01,
@@ -67,6 +70,8 @@ fn adaptive_step_does_not_allocate() {
                 n2,
                 nu,
                 lambda: 0.1,
+                t_pole,
+                t_degree: 4,
             },
             n2_schedule: schedule,
             u_min: -10.0,

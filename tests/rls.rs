@@ -193,10 +193,104 @@ fn controller(order: usize) -> AdaptiveGpc {
             n2: 5,
             nu: 1,
             lambda: 0.1,
+            ..GpcConfig::default()
         },
         ..Default::default()
     })
     .unwrap()
+}
+
+/// A first-order loop y = 0.8 y + 0.4 u (+ measurement noise `noise(t)`)
+/// whose controller has observer root `t_pole`; returns (Σ Δu², final true
+/// output, the controller).
+fn observed_loop(
+    t_pole: f64,
+    prefilter: bool,
+    theta0: Option<Vec<f64>>,
+    p0: f64,
+    noise: impl Fn(usize) -> f64,
+    steps: usize,
+) -> (Vec<f64>, f64, AdaptiveGpc) {
+    let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
+        h: 1.0,
+        estimator: RlsConfig {
+            order: 1,
+            theta0,
+            p0,
+            ..Default::default()
+        },
+        gpc: GpcConfig {
+            n2: 5,
+            t_pole,
+            t_degree: 2,
+            ..GpcConfig::default()
+        },
+        prefilter,
+        ..Default::default()
+    })
+    .unwrap();
+    let (mut y, mut u) = (0.0, 0.0);
+    let w = vec![1.0; 5];
+    let mut du = vec![];
+    for t in 0..steps {
+        y = 0.8 * y + 0.4 * u;
+        let step = c.step(y + noise(t), 1.0, &w).unwrap();
+        u = step.u;
+        du.push(step.du);
+    }
+    (du, y, c)
+}
+
+/// A deterministic white-ish sequence in [−σ√3, σ√3] (variance σ²).
+fn uniform_noise(sigma: f64) -> impl Fn(usize) -> f64 {
+    move |t| {
+        let x = (t as u64 + 1)
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .rotate_left(29);
+        sigma * 3f64.sqrt() * (2.0 * (x >> 11) as f64 / (1u64 << 53) as f64 - 1.0)
+    }
+}
+
+#[test]
+fn observer_leaves_the_noise_free_servo_response_unchanged() {
+    let truth = || Some(vec![-0.8, 0.4]);
+    let (plain, y_plain, _) = observed_loop(0.0, true, truth(), 1e3, |_| 0.0, 80);
+    for prefilter in [true, false] {
+        let (observed, y, c) = observed_loop(0.8, prefilter, truth(), 1e3, |_| 0.0, 80);
+        for (a, b) in plain.iter().zip(&observed) {
+            assert_relative_eq!(a, b, max_relative = 1e-9, epsilon = 1e-12);
+        }
+        assert_relative_eq!(y, y_plain, max_relative = 1e-9);
+        assert_relative_eq!(c.estimator().theta()[0], -0.8, epsilon = 1e-9);
+    }
+}
+
+#[test]
+fn observer_filters_measurement_noise_out_of_the_input() {
+    // The model held at the truth (a tiny P₀), σ = 0.01: the input's moves
+    // under noise alone, with T = 1 and T = (1 − 0.8q⁻¹)².
+    let truth = || Some(vec![-0.8, 0.4]);
+    let energy = |t_pole: f64| {
+        let (du, y, _) = observed_loop(t_pole, true, truth(), 1e-12, uniform_noise(0.01), 2000);
+        assert!((y - 1.0).abs() < 0.05, "T root {t_pole}: y = {y}");
+        du[100..].iter().map(|d| d * d).sum::<f64>()
+    };
+    let (plain, observed) = (energy(0.0), energy(0.8));
+    assert!(
+        observed < 0.2 * plain,
+        "Σ Δu²: {observed:e} with T, {plain:e} without"
+    );
+}
+
+#[test]
+fn prefiltered_estimator_identifies_the_plant_from_a_cold_start() {
+    // θ₀ = 0: probing, then control; the estimator sees y/T and u/T.
+    let (_, y, c) = observed_loop(0.5, true, None, 1e4, |_| 0.0, 400);
+    let theta = c.estimator().theta();
+    assert_relative_eq!(theta[0], -0.8, epsilon = 1e-6);
+    assert_relative_eq!(theta[1], 0.4, epsilon = 1e-6);
+    assert_relative_eq!(y, 1.0, epsilon = 1e-6);
+    assert!(c.estimator_filtered());
 }
 
 #[test]
@@ -227,6 +321,7 @@ fn input_and_rate_limits_hold_and_do_not_wind_up() {
             n2: 5,
             nu: 1,
             lambda: 0.01,
+            ..GpcConfig::default()
         },
         u_min: -0.3,
         u_max: 0.3,
@@ -269,6 +364,7 @@ fn n2_schedule_switches_after_the_set_time_and_resets_on_a_setpoint_change() {
             n2: 3,
             nu: 1,
             lambda: 0.1,
+            ..GpcConfig::default()
         },
         n2_schedule: Some(N2Schedule {
             n2_final: 8,

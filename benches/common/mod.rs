@@ -20,6 +20,7 @@ pub fn controller_config(order: usize, n2: usize, nu: usize) -> AdaptiveGpcConfi
             n2,
             nu,
             lambda: 1e-3,
+            ..GpcConfig::default()
         },
         u_min: -50.0,
         u_max: 50.0,

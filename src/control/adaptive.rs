@@ -14,7 +14,7 @@
 //! change, or the tracking error falling below a fraction of the step.
 
 use crate::control::cost::EstimatorCost;
-use crate::control::gpc::{Gpc, GpcConfig};
+use crate::control::gpc::{Gpc, GpcConfig, Observer};
 use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
 use crate::estimate::rls::{Rls, RlsConfig, MAX_ORDER};
@@ -70,6 +70,13 @@ pub struct AdaptiveGpcConfig {
     /// estimator's regressor holds u(t−1−d) … and GPC's model is
     /// B(q⁻¹) = q^{−d}·B̂(q⁻¹). Default 0.
     pub delay: usize,
+    /// With GPC's observer T ≠ 1 ([`GpcConfig::t_pole`]), the estimator
+    /// (and MOD's window fits) see y/T and u/T too (Clarke & Mohtadi 1989):
+    /// A y/T = B u/T holds for the same A, B, and the filtered equation
+    /// error A n/T of measurement noise n is closer to white, so the
+    /// estimates are less biased towards modelling the noise. The
+    /// prediction error stays that of y: y − ŷ = y_f − ŷ_f. Default true.
+    pub prefilter: bool,
 }
 
 /// Largest dead time accepted \[samples\].
@@ -87,6 +94,7 @@ impl Default for AdaptiveGpcConfig {
             du_max: f64::INFINITY,
             probing: ProbingConfig::default(),
             delay: 0,
+            prefilter: true,
         }
     }
 }
@@ -195,6 +203,12 @@ pub struct AdaptiveGpc {
     u_hist: Vec<f64>,
     /// Δu(t−1), Δu(t−2), …
     du_hist: Vec<f64>,
+    /// y/T: y_f(t), y_f(t−1), … (GPC's observer polynomial; kept while T ≠ 1).
+    yf_hist: Vec<f64>,
+    /// Δu/T: Δu_f(t−1), Δu_f(t−2), …
+    duf_hist: Vec<f64>,
+    /// u/T: u_f(t−1), u_f(t−2), … (the estimator's input with the prefilter).
+    uf_hist: Vec<f64>,
     u_prev: f64,
     cost: EstimatorCost,
     gpc_cost_total: f64,
@@ -240,6 +254,9 @@ impl AdaptiveGpc {
             y_hist: vec![0.0; HISTORY],
             u_hist: vec![0.0; HISTORY],
             du_hist: vec![0.0; HISTORY],
+            yf_hist: vec![0.0; HISTORY],
+            duf_hist: vec![0.0; HISTORY],
+            uf_hist: vec![0.0; HISTORY],
             u_prev: 0.0,
             cost: EstimatorCost::default(),
             gpc_cost_total: 0.0,
@@ -303,9 +320,29 @@ impl AdaptiveGpc {
     /// new model's informativeness test starts over.
     fn rebuild_regressor(&mut self) {
         let (n, d) = (self.order(), self.delay);
-        self.rls
-            .set_history(&self.y_hist[..n], &self.u_hist[d..d + n]);
+        let (y, u) = if self.estimator_filtered() {
+            (&self.yf_hist, &self.uf_hist)
+        } else {
+            (&self.y_hist, &self.u_hist)
+        };
+        self.rls.set_history(&y[..n], &u[d..d + n]);
         self.probing.restart_window();
+    }
+
+    /// Whether the estimator sees y/T and u/T ([`AdaptiveGpcConfig::prefilter`]).
+    pub fn estimator_filtered(&self) -> bool {
+        self.cfg.prefilter && !self.gpc.observer().is_identity()
+    }
+
+    /// The newest sample the estimator was given, (y(t), u(t)), or (y/T,
+    /// u/T) with the prefilter: what a least-squares fit over the recent
+    /// window must use to fit the estimator's model.
+    pub fn estimator_sample(&self) -> (f64, f64) {
+        if self.estimator_filtered() {
+            (self.yf_hist[0], self.uf_hist[0])
+        } else {
+            (self.y_hist[0], self.u_hist[0])
+        }
     }
 
     /// The dead time in use \[samples\].
@@ -377,12 +414,34 @@ impl AdaptiveGpc {
             Some(s) if in_final_phase => s.n2_final,
             _ => cfg.gpc.n2,
         };
+        let observer_was = *self.gpc.observer();
         self.gpc.set_config(GpcConfig { n2, ..cfg.gpc })?;
+        if *self.gpc.observer() != observer_was {
+            self.refilter();
+        }
         self.rls.retune(cfg.estimator.clone())?;
         self.probing.set_config(cfg.probing);
         self.n2_now = n2;
         self.cfg = cfg;
         Ok(())
+    }
+
+    /// Recomputes y/T and Δu/T over the kept history for a new T, from rest
+    /// before its oldest sample.
+    fn refilter(&mut self) {
+        let t = *self.gpc.observer();
+        self.yf_hist.fill(0.0);
+        self.duf_hist.fill(0.0);
+        self.uf_hist.fill(0.0);
+        for i in (0..HISTORY).rev() {
+            let y = t.filter(self.y_hist[i], &self.yf_hist[i + 1..]);
+            self.yf_hist[i] = y;
+            let du = t.filter(self.du_hist[i], &self.duf_hist[i + 1..]);
+            self.duf_hist[i] = du;
+            let u = t.filter(self.u_hist[i], &self.uf_hist[i + 1..]);
+            self.uf_hist[i] = u;
+        }
+        self.rebuild_regressor();
     }
 
     /// Restarts the accumulated cost functions (e.g. at an order change).
@@ -406,7 +465,21 @@ impl AdaptiveGpc {
                 value: *v,
             });
         }
-        let est = self.rls.observe(y)?;
+        let observer: Observer = *self.gpc.observer();
+        let filtered = !observer.is_identity();
+        let y_est = if filtered {
+            let yf = observer.filter(y, &self.yf_hist);
+            self.yf_hist.rotate_right(1);
+            self.yf_hist[0] = yf;
+            if self.cfg.prefilter {
+                yf
+            } else {
+                y
+            }
+        } else {
+            y
+        };
+        let est = self.rls.observe(y_est)?;
         self.cost.push(est.error, self.cfg.h);
         self.y_hist.rotate_right(1);
         self.y_hist[0] = y;
@@ -427,13 +500,18 @@ impl AdaptiveGpc {
                 self.b_delayed.extend_from_slice(self.rls.b());
                 &self.b_delayed
             };
-            let plan = self.gpc.compute(
-                self.rls.a(),
-                b,
-                &self.y_hist[..n + 1],
-                &self.du_hist[..n + d],
-                w_future,
-            )?;
+            let (y_past, du_past) = if filtered {
+                let k = observer.degree();
+                (
+                    &self.yf_hist[..(n + 1).max(k)],
+                    &self.duf_hist[..(n + d).max(k)],
+                )
+            } else {
+                (&self.y_hist[..n + 1], &self.du_hist[..n + d])
+            };
+            let plan = self
+                .gpc
+                .compute(self.rls.a(), b, y_past, du_past, w_future)?;
             (plan.du, plan.cost)
         } else {
             if was == Phase::Control {
@@ -450,16 +528,31 @@ impl AdaptiveGpc {
         let du = u - self.u_prev;
         self.u_hist.rotate_right(1);
         self.u_hist[0] = u;
+        if filtered {
+            let uf = observer.filter(u, &self.uf_hist);
+            self.uf_hist.rotate_right(1);
+            self.uf_hist[0] = uf;
+        }
         // The input whose effect the next sample's y shows first: u(t − d).
-        self.rls.push(y, self.u_hist[self.delay]);
+        if filtered && self.cfg.prefilter {
+            self.rls.push(y_est, self.uf_hist[self.delay]);
+        } else {
+            self.rls.push(y, self.u_hist[self.delay]);
+        }
         self.du_hist.rotate_right(1);
         self.du_hist[0] = du;
+        if filtered {
+            let duf = observer.filter(du, &self.duf_hist);
+            self.duf_hist.rotate_right(1);
+            self.duf_hist[0] = duf;
+        }
         self.u_prev = u;
         self.gpc_cost_total += gpc_cost;
         Ok(ControlStep {
             u,
             du,
-            yhat: est.yhat,
+            // ŷ of y itself: y − ŷ = y_f − ŷ_f.
+            yhat: if y_est == y { est.yhat } else { y - est.error },
             error: est.error,
             j: self.cost.j,
             j_dot: self.cost.j_dot,
@@ -514,6 +607,9 @@ impl crate::snapshot::Save for AdaptiveGpc {
         w.f64s(&self.y_hist);
         w.f64s(&self.u_hist);
         w.f64s(&self.du_hist);
+        w.f64s(&self.yf_hist);
+        w.f64s(&self.duf_hist);
+        w.f64s(&self.uf_hist);
         w.f64(self.u_prev);
         self.cost.save(w);
         w.f64(self.gpc_cost_total);
@@ -534,6 +630,9 @@ impl crate::snapshot::Restore for AdaptiveGpc {
         r.f64s_into("controller.y_history", &mut self.y_hist)?;
         r.f64s_into("controller.u_history", &mut self.u_hist)?;
         r.f64s_into("controller.du_history", &mut self.du_hist)?;
+        r.f64s_into("controller.y_filtered_history", &mut self.yf_hist)?;
+        r.f64s_into("controller.du_filtered_history", &mut self.duf_hist)?;
+        r.f64s_into("controller.u_filtered_history", &mut self.uf_hist)?;
         self.u_prev = r.f64()?;
         self.cost.restore(r)?;
         self.gpc_cost_total = r.f64()?;

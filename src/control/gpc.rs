@@ -13,12 +13,31 @@
 //! G (N2−N1+1 × Nu) holds the step-response coefficients g_{j−1−k}. The
 //! Nu × Nu system is solved by an in-place Cholesky factorisation on
 //! preallocated buffers, so [`Gpc::compute`] never allocates.
+//!
+//! **Observer polynomial T** (Clarke & Mohtadi 1989; Yoon & Clarke 1995).
+//! With the noise model A y = B u(t−1) + T ξ/Δ, T = (1 − t q⁻¹)^k, the
+//! predictor works on the filtered signals y_f = y/T and Δu_f = Δu/T, on
+//! which the noise is white: AΔ y_f(t) = B Δu_f(t−1) + ξ(t). The free
+//! response is the filtered model run forward from the filtered past with
+//! every future Δu = 0 (so Δu_f(t+m) = Δu_f's own decay under 1/T), mapped
+//! back by y = T y_f:
+//!
+//! ```text
+//! f(t+j) = Σ_{i=0}^{k} t_i ŷ_f(t+j−i),   ŷ_f(s) = y_f(s) for s ≤ t
+//! ```
+//!
+//! The forced response G is T's no more (T/T cancels), so T leaves the
+//! servo response to a setpoint change unchanged and shapes only how the
+//! loop answers to what the model does not predict: measurement noise and
+//! unmodelled dynamics, filtered by 1/T before they reach Δu. With T = 1 the
+//! free response is that of eqs 2.9–2.11.
 
 use crate::control::diophantine::{a_tilde, recurse};
 use crate::error::{Error, Result};
 use serde::Serialize;
 
-/// GPC design parameters. `Default`: N1 = 1, N2 = 30, Nu = 1, λ = 0.1.
+/// GPC design parameters. `Default`: N1 = 1, N2 = 30, Nu = 1, λ = 0.1,
+/// T = 1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GpcConfig {
     /// Minimum output horizon N1 ≥ 1. Default 1.
@@ -29,6 +48,11 @@ pub struct GpcConfig {
     pub nu: usize,
     /// Control weighting λ ≥ 0. Default 0.1.
     pub lambda: f64,
+    /// Root t ∈ [0, 1) of the observer polynomial T = (1 − t q⁻¹)^k. Default
+    /// 0 (T = 1).
+    pub t_pole: f64,
+    /// Degree k ≤ [`MAX_T_DEGREE`] of T. Default 1 (T = 1 while `t_pole` = 0).
+    pub t_degree: usize,
 }
 
 impl Default for GpcConfig {
@@ -38,7 +62,76 @@ impl Default for GpcConfig {
             n2: 30,
             nu: 1,
             lambda: 0.1,
+            t_pole: 0.0,
+            t_degree: 1,
         }
+    }
+}
+
+/// Largest degree of the observer polynomial T.
+pub const MAX_T_DEGREE: usize = 4;
+
+/// The coefficients of T = (1 − t q⁻¹)^k, `[1, t₁, …, t_k]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observer {
+    coef: [f64; MAX_T_DEGREE + 1],
+    degree: usize,
+}
+
+impl Observer {
+    /// T of a configuration; T = 1 (degree 0) when `t_pole` or `t_degree` is 0.
+    pub fn of(cfg: &GpcConfig) -> Self {
+        let mut coef = [0.0; MAX_T_DEGREE + 1];
+        coef[0] = 1.0;
+        let degree = if cfg.t_pole == 0.0 {
+            0
+        } else {
+            cfg.t_degree.min(MAX_T_DEGREE)
+        };
+        for _ in 0..degree {
+            for i in (1..=MAX_T_DEGREE).rev() {
+                coef[i] -= cfg.t_pole * coef[i - 1];
+            }
+        }
+        Observer { coef, degree }
+    }
+
+    /// T = 1: no filtering.
+    pub fn is_identity(&self) -> bool {
+        self.degree == 0
+    }
+
+    /// deg T.
+    pub fn degree(&self) -> usize {
+        self.degree
+    }
+
+    /// `[1, t₁, …, t_k]`.
+    pub fn coefficients(&self) -> &[f64] {
+        &self.coef[..=self.degree]
+    }
+
+    /// x_f(t) = x(t) − Σ_{i≥1} t_i x_f(t−i): the newest sample of x/T, from
+    /// x(t) and the filtered past `past` = [x_f(t−1), x_f(t−2), …] (≥ k values).
+    ///
+    /// ```
+    /// use gpcmod::control::gpc::{GpcConfig, Observer};
+    /// // T = 1 − 0.5q⁻¹: a unit step filtered by 1/T climbs 1, 1.5, 1.75.
+    /// let t = Observer::of(&GpcConfig { t_pole: 0.5, ..GpcConfig::default() });
+    /// let mut past = [0.0; 3];
+    /// for _ in 0..3 {
+    ///     let x = t.filter(1.0, &past);
+    ///     past.rotate_right(1);
+    ///     past[0] = x;
+    /// }
+    /// assert_eq!(past, [1.75, 1.5, 1.0]);
+    /// ```
+    pub fn filter(&self, x: f64, past: &[f64]) -> f64 {
+        x - self.coef[1..=self.degree]
+            .iter()
+            .zip(past)
+            .map(|(t, p)| t * p)
+            .sum::<f64>()
     }
 }
 
@@ -79,6 +172,20 @@ impl GpcConfig {
                 "must be finite and ≥ 0",
             ));
         }
+        if !(0.0..1.0).contains(&self.t_pole) {
+            return Err(Error::invalid(
+                "gpc.t_pole",
+                self.t_pole,
+                "must be in [0, 1): T = (1 − t q⁻¹)^k must be stable (its root inside the unit circle) and not oscillate",
+            ));
+        }
+        if self.t_degree > MAX_T_DEGREE {
+            return Err(Error::invalid(
+                "gpc.t_degree",
+                self.t_degree,
+                format!("must be ≤ {MAX_T_DEGREE}"),
+            ));
+        }
         Ok(())
     }
 }
@@ -103,6 +210,11 @@ pub struct Gpc {
     free: Vec<f64>,
     m: Vec<f64>,
     r: Vec<f64>,
+    observer: Observer,
+    /// The filtered output's past and prediction (T ≠ 1), oldest first.
+    y_run: Vec<f64>,
+    /// The filtered increments' past and future (T ≠ 1), oldest first.
+    du_run: Vec<f64>,
 }
 
 impl Gpc {
@@ -118,6 +230,9 @@ impl Gpc {
             free: vec![],
             m: vec![],
             r: vec![],
+            observer: Observer::of(&cfg),
+            y_run: vec![],
+            du_run: vec![],
         };
         gpc.reserve(na, nb, cfg.n2);
         Ok(gpc)
@@ -131,6 +246,8 @@ impl Gpc {
         self.free.resize(n2, 0.0);
         self.m.resize(self.cfg.nu * self.cfg.nu, 0.0);
         self.r.resize(self.cfg.nu, 0.0);
+        self.y_run.resize((na + 1).max(MAX_T_DEGREE) + n2, 0.0);
+        self.du_run.resize(nb.max(MAX_T_DEGREE) + n2, 0.0);
     }
 
     /// The configuration.
@@ -138,10 +255,16 @@ impl Gpc {
         &self.cfg
     }
 
+    /// The observer polynomial T in use.
+    pub fn observer(&self) -> &Observer {
+        &self.observer
+    }
+
     /// Changes the design parameters (e.g. the N2 schedule of thesis 4.3.3).
     pub fn set_config(&mut self, cfg: GpcConfig) -> Result<()> {
         cfg.validate()?;
         self.cfg = cfg;
+        self.observer = Observer::of(&cfg);
         let (na, nb) = (self.f.len() - 1, self.h.len() + 1);
         self.reserve(na, nb, cfg.n2.max(self.g.len()));
         Ok(())
@@ -151,6 +274,10 @@ impl Gpc {
     /// (y(t) = −Σaᵢy(t−i) + Σbᵢu(t−i)), past outputs `y_past` = [y(t), y(t−1), …]
     /// (≥ na + 1 values), past increments `du_past` = [Δu(t−1), Δu(t−2), …]
     /// (≥ nb − 1 values) and future setpoints `w` = [w(t+1), …] (≥ N2 values).
+    ///
+    /// With an observer T ≠ 1 ([`GpcConfig::t_pole`]), `y_past` and
+    /// `du_past` are the filtered y/T and Δu/T ([`Observer::filter`]), with
+    /// at least deg T values each.
     pub fn compute(
         &mut self,
         a: &[f64],
@@ -161,7 +288,13 @@ impl Gpc {
     ) -> Result<GpcStep> {
         let (na, nb) = (a.len(), b.len());
         let cfg = self.cfg;
-        if nb == 0 || y_past.len() < na + 1 || du_past.len() + 1 < nb || w.len() < cfg.n2 {
+        let k = self.observer.degree();
+        if nb == 0
+            || y_past.len() < (na + 1).max(k)
+            || du_past.len() + 1 < nb
+            || du_past.len() < k
+            || w.len() < cfg.n2
+        {
             return Err(Error::Numerical {
                 context: "gpc",
                 reason: "history or setpoint preview too short".into(),
@@ -171,6 +304,7 @@ impl Gpc {
             self.reserve(na, nb, cfg.n2);
         }
         a_tilde(a, &mut self.at);
+        let filtered = !self.observer.is_identity();
         let (g, free) = (&mut self.g, &mut self.free);
         recurse(
             &self.at,
@@ -180,11 +314,16 @@ impl Gpc {
             &mut self.h,
             |j, gj, fj, hj| {
                 g[j - 1] = gj;
-                let fy: f64 = fj.iter().zip(y_past).map(|(c, y)| c * y).sum();
-                let fu: f64 = hj.iter().zip(du_past).map(|(c, d)| c * d).sum();
-                free[j - 1] = fy + fu;
+                if !filtered {
+                    let fy: f64 = fj.iter().zip(y_past).map(|(c, y)| c * y).sum();
+                    let fu: f64 = hj.iter().zip(du_past).map(|(c, d)| c * d).sum();
+                    free[j - 1] = fy + fu;
+                }
             },
         );
+        if filtered {
+            self.filtered_free_response(b, y_past, du_past);
+        }
         // Normal equations over rows j = N1..N2: G[j][k] = g[j−1−k].
         let nu = cfg.nu;
         for p in 0..nu {
@@ -225,6 +364,40 @@ impl Gpc {
             });
         }
         Ok(GpcStep { du: x0, cost })
+    }
+
+    /// The free response with T ≠ 1 (module docs): the filtered model
+    /// AΔ y_f = B Δu_f run N2 samples forward with every future Δu = 0, then
+    /// f(t+j) = T ŷ_f(t+j).
+    fn filtered_free_response(&mut self, b: &[f64], y_past: &[f64], du_past: &[f64]) {
+        let t = self.observer.coefficients();
+        let k = t.len() - 1;
+        let n2 = self.cfg.n2;
+        let py = (self.at.len() - 1).max(k);
+        let pu = b.len().saturating_sub(1).max(k);
+        let (ys, us) = (&mut self.y_run, &mut self.du_run);
+        for i in 0..py {
+            ys[py - 1 - i] = y_past[i];
+        }
+        for i in 0..pu {
+            us[pu - 1 - i] = du_past[i];
+        }
+        for m in 0..n2 {
+            // Δu(t+m) = 0: Δu_f(t+m) = −Σ t_i Δu_f(t+m−i).
+            us[pu + m] = -(1..=k).map(|i| t[i] * us[pu + m - i]).sum::<f64>();
+        }
+        for j in 1..=n2 {
+            let now = py - 1 + j;
+            let mut yj = 0.0;
+            for (i, at) in self.at.iter().enumerate().skip(1) {
+                yj -= at * ys[now - i];
+            }
+            for (i, bi) in b.iter().enumerate() {
+                yj += bi * us[pu + j - 1 - i];
+            }
+            ys[now] = yj;
+            self.free[j - 1] = (0..=k).map(|i| t[i] * ys[now - i]).sum();
+        }
     }
 
     /// Step-response coefficients g₀…g_{N2−1} of the last [`compute`](Self::compute).

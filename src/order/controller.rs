@@ -194,7 +194,8 @@ impl ModGpc {
         let mut delay_change = None;
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {
-            self.recent.push(y, control.u);
+            let (y_est, u_est) = self.controller.estimator_sample();
+            self.recent.push(y_est, u_est);
             let limits = self.controller.config();
             let limit: i8 = if control.u >= limits.u_max {
                 1

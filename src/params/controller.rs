@@ -242,4 +242,23 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.noise_estimate")
         .fmu_tunable("noiseEstimate")
         .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, once the window is full and then every 10 windows) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
+    real!(controller.gpc.t_pole)
+        .key("gpc.t_pole")
+        .fmu_tunable("Tpole")
+        .range(Range::new(0.0, 1.0).open_above())
+        .doc("Root t of GPC's observer polynomial T = (1 - t q^-1)^k (Clarke & Mohtadi 1989): the predictor works on y/T and du/T, so measurement noise and unmodelled dynamics reach du filtered by 1/T; the servo response is unchanged; 0: T = 1"),
+    count!(controller.gpc.t_degree)
+        .key("gpc.t_degree")
+        .fmu_tunable("Tdegree")
+        .range(Range::new(0.0, crate::control::gpc::MAX_T_DEGREE as f64))
+        .doc("Degree k of the observer polynomial T = (1 - t q^-1)^k (0: T = 1)"),
+    flag!(controller.prefilter)
+        .key("estimator.prefilter")
+        .fmu_tunable("Tprefilter")
+        .doc("With T != 1, the estimator and MOD's window fits see y/T and u/T as well (the same A and B; the equation error of measurement noise is closer to white); false: T acts in GPC's predictor only"),
+    real!(mod_config.false_alarm)
+        .key("mod.false_alarm")
+        .fmu_tunable("falseAlarm")
+        .range(Range::new(0.0, 0.5).open().open_above())
+        .doc("False-alarm rate of the window over-modelling test: a correctly modelled window's loss difference exceeds the noise's chi-square bound with this probability"),
 ];

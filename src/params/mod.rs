@@ -93,7 +93,8 @@ pub enum Kind {
 }
 
 /// The values a parameter accepts: `min ≤ v ≤ max` (`min < v` if
-/// `min_open`); ±∞ only where `infinite` allows it (an inactive limit).
+/// `min_open`, `v < max` if `max_open`); ±∞ only where `infinite` allows it
+/// (an inactive limit).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {
     /// Lower bound, −∞ for none.
@@ -102,6 +103,8 @@ pub struct Range {
     pub max: f64,
     /// The lower bound itself is excluded.
     pub min_open: bool,
+    /// The upper bound itself is excluded.
+    pub max_open: bool,
     /// ±∞ is a legal value.
     pub infinite: bool,
 }
@@ -122,6 +125,7 @@ impl Range {
             min,
             max,
             min_open: false,
+            max_open: false,
             infinite: false,
         }
     }
@@ -130,6 +134,14 @@ impl Range {
     pub const fn open(self) -> Self {
         Range {
             min_open: true,
+            ..self
+        }
+    }
+
+    /// The same range without its upper bound.
+    pub const fn open_above(self) -> Self {
+        Range {
+            max_open: true,
             ..self
         }
     }
@@ -153,6 +165,9 @@ impl Range {
         if v < self.min {
             return Err(format!("must be ≥ {}", self.min));
         }
+        if self.max_open && !(v < self.max) {
+            return Err(format!("must be < {}", self.max));
+        }
         if v > self.max {
             return Err(format!("must be ≤ {}", self.max));
         }
@@ -170,6 +185,8 @@ impl Range {
         };
         let hi = if self.max == f64::INFINITY {
             "∞)".to_string()
+        } else if self.max_open {
+            format!("{})", self.max)
         } else {
             format!("{}]", self.max)
         };

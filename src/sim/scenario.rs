@@ -146,6 +146,7 @@ fn link_loop(order: usize) -> LoopSpec {
                 n2: 30,
                 nu: 1,
                 lambda: 1e-3,
+                ..GpcConfig::default()
             },
             ..AdaptiveGpcConfig::default()
         },
@@ -206,6 +207,7 @@ fn arm_loop(order: usize, n2: usize, n2_final: Option<usize>, nu: usize) -> Loop
                 n2,
                 nu,
                 lambda: 0.05,
+                ..GpcConfig::default()
             },
             n2_schedule: n2_final.map(|n2_final| N2Schedule {
                 n2_final,

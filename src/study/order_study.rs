@@ -520,6 +520,7 @@ pub fn closed_loop_contrast(
                                 n2: 15,
                                 nu: 1,
                                 lambda,
+                                ..Default::default()
                             },
                             ..Default::default()
                         },
