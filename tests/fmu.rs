@@ -135,11 +135,8 @@ fn bad_values_and_references_are_refused_and_change_nothing() {
     let alarm = vr("GpcMod", "falseAlarm");
     for bad in [0.0, 0.5] {
         assert_eq!(s.set_real(&[alarm], &[bad]), ERROR, "falseAlarm = {bad}");
-        assert!(
-            last_error(&s).contains("false_alarm") || last_error(&s).contains("falseAlarm"),
-            "{}",
-            last_error(&s)
-        );
+        let message = last_error(&s);
+        assert!(message.contains("falseAlarm"), "{message}");
     }
     let mut got = [0.0];
     assert_eq!(s.get_real(&[alarm], &mut got), OK);

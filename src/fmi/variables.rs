@@ -82,6 +82,11 @@ pub struct Variable {
     pub max: Option<f64>,
     /// Whether ±∞ is a legal value (a limit that is off).
     pub allow_infinite: bool,
+    /// `min` itself is refused (the modelDescription cannot say so; the
+    /// check does).
+    pub min_open: bool,
+    /// `max` itself is refused.
+    pub max_open: bool,
     /// Unit, one of the spec's [`Unit`]s.
     pub unit: Option<&'static str>,
     /// One line for the master's user.
@@ -99,6 +104,8 @@ impl Variable {
             min: None,
             max: None,
             allow_infinite: false,
+            min_open: false,
+            max_open: false,
             unit: None,
             description: String::new(),
         }
@@ -210,6 +217,8 @@ impl Variable {
             min: (bounded && range.min.is_finite()).then_some(range.min),
             max: (bounded && range.max.is_finite()).then_some(range.max),
             allow_infinite: range.infinite,
+            min_open: bounded && range.min_open,
+            max_open: bounded && range.max_open,
             unit: p.unit,
             description: p.doc.to_string(),
             ..Variable::new(fmu.name, ty, Causality::Parameter, variability)
@@ -231,11 +240,17 @@ impl Variable {
             return fail("must be an integer".into());
         }
         if let Some(min) = self.min {
+            if self.min_open && !(value > min) {
+                return fail(format!("must be > {min}"));
+            }
             if value < min {
                 return fail(format!("must be ≥ {min}"));
             }
         }
         if let Some(max) = self.max {
+            if self.max_open && !(value < max) {
+                return fail(format!("must be < {max}"));
+            }
             if value > max {
                 return fail(format!("must be ≤ {max}"));
             }
