@@ -80,8 +80,27 @@ fn a_known_dead_time_keeps_the_arm_from_diverging() {
         &[("plant.delay_steps", "3"), ("estimator.delay", "3")],
     );
     assert!(!told.summary.diverged, "{:?}", told.summary.stop_reason);
-    let untold = run("fig4.4", &[("plant.delay_steps", "3")]);
+    let untold = run(
+        "fig4.4",
+        &[
+            ("plant.delay_steps", "3"),
+            ("estimator.delay_check", "false"),
+        ],
+    );
     assert!(untold.summary.diverged);
+    // The prior's check takes one of the 3 samples in the first samples,
+    // which keeps the arm from diverging.
+    let checked = run("fig4.4", &[("plant.delay_steps", "3")]);
+    assert!(
+        !checked.summary.diverged,
+        "{:?}",
+        checked.summary.stop_reason
+    );
+    for l in &checked.summary.loops {
+        let first = &l.delay_changes[0];
+        assert_eq!((first.from, first.to), (0, 1), "{:?}", l.delay_changes);
+        assert!(first.t < 0.02);
+    }
 }
 
 #[test]
@@ -109,7 +128,8 @@ fn bad_start_up_and_delay_parameters_are_refused_by_name() {
 }
 
 /// The matrix's current counts (docs/robustness.md): baseline unchanged,
-/// the cold start tracking everywhere and accepted in 18 of 20.
+/// the cold start tracking everywhere and accepted in 18 of 20, the
+/// delayed exchange accepted in 18 with none diverging.
 #[test]
 fn robustness_counts() {
     let scenarios = mod_scenarios(&[]).unwrap();
@@ -130,6 +150,14 @@ fn robustness_counts() {
         "{:?}",
         cold_delayed.accepted
     );
+    // The master's extra sample, untold: the prior's dead-time check.
+    let delayed = get("delayed-exchange");
+    assert_eq!(delayed.diverged[0], 0, "{delayed:?}");
+    assert!(delayed.accepted[0] >= 18, "{:?}", delayed.accepted);
+    for name in ["arm-dead-time-1", "arm-dead-time-3"] {
+        let r = get(name);
+        assert_eq!(r.diverged[0], 0, "{name}: {r:?}");
+    }
     // The result does not depend on the thread count.
     let c = all.iter().find(|c| c.name == "cold-start").unwrap();
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);

@@ -14,6 +14,7 @@
 //! change, or the tracking error falling below a fraction of the step.
 
 use crate::control::cost::EstimatorCost;
+use crate::control::delay_check::PriorDelayCheck;
 use crate::control::gpc::{Gpc, GpcConfig, Observer};
 use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
@@ -77,6 +78,11 @@ pub struct AdaptiveGpcConfig {
     /// estimates are less biased towards modelling the noise. The
     /// prediction error stays that of y: y − ŷ = y_f − ŷ_f. Default true.
     pub prefilter: bool,
+    /// A loop started from a prior (θ₀ given) checks in its first samples
+    /// whether the prior fits the data better one sample later, and takes
+    /// that dead time if it does ([`crate::control::delay_check`]). Default
+    /// true.
+    pub delay_check: bool,
 }
 
 /// Largest dead time accepted \[samples\].
@@ -95,6 +101,7 @@ impl Default for AdaptiveGpcConfig {
             probing: ProbingConfig::default(),
             delay: 0,
             prefilter: true,
+            delay_check: true,
         }
     }
 }
@@ -223,6 +230,8 @@ pub struct AdaptiveGpc {
     delay: usize,
     /// GPC's B = [0 … 0 (delay), b̂₁ … b̂_n] (preallocated).
     b_delayed: Vec<f64>,
+    /// The prior's dead-time check, for a loop started from a prior.
+    delay_check: Option<PriorDelayCheck>,
 }
 
 impl AdaptiveGpc {
@@ -243,7 +252,11 @@ impl AdaptiveGpc {
             .as_ref()
             .filter(|t| t.iter().any(|v| *v != 0.0));
         let prior_gain = prior.map_or(0.0, |t| t[n..].iter().sum());
+        let delay_check = prior
+            .filter(|_| cfg.delay_check && cfg.delay < MAX_DELAY)
+            .map(|t| PriorDelayCheck::new(t, cfg.delay, cfg.delay + 1));
         Ok(AdaptiveGpc {
+            delay_check,
             probing: Probing::new(cfg.probing, prior.is_some(), prior_gain),
             u_hold: 0.0,
             delay: cfg.delay,
@@ -348,6 +361,24 @@ impl AdaptiveGpc {
     /// The dead time in use \[samples\].
     pub fn delay(&self) -> usize {
         self.delay
+    }
+
+    /// The prior's check found dead time `delay`: the estimator restarts
+    /// from the prior with it (its first samples were fitted with the wrong
+    /// inputs); u and Δu are untouched.
+    fn restart_from_prior(&mut self, delay: usize) -> Result<()> {
+        let Some(prior) = self.delay_check.as_ref().map(|c| c.prior().to_vec()) else {
+            return Ok(());
+        };
+        self.rls = Rls::new(RlsConfig {
+            order: prior.len() / 2,
+            theta0: Some(prior),
+            ..self.cfg.estimator.clone()
+        })?;
+        self.cfg.estimator.order = self.rls.order();
+        self.delay = delay;
+        self.rebuild_regressor();
+        Ok(())
     }
 
     /// Changes the dead time on line: the regressor is rebuilt from the
@@ -479,6 +510,14 @@ impl AdaptiveGpc {
         } else {
             y
         };
+        if let Some(check) = self.delay_check.as_mut() {
+            if self.rls.order() != check.order() {
+                check.stop();
+            }
+            if let Some(d) = check.observe(y, &self.y_hist, &self.u_hist, self.delay) {
+                self.restart_from_prior(d)?;
+            }
+        }
         let est = self.rls.observe(y_est)?;
         self.cost.push(est.error, self.cfg.h);
         self.y_hist.rotate_right(1);
@@ -620,6 +659,10 @@ impl crate::snapshot::Save for AdaptiveGpc {
         self.probing.save(w);
         w.f64(self.u_hold);
         w.usize(self.delay);
+        w.bool(self.delay_check.is_some());
+        if let Some(check) = &self.delay_check {
+            check.save(w);
+        }
     }
 }
 
@@ -660,6 +703,18 @@ impl crate::snapshot::Restore for AdaptiveGpc {
             ));
         }
         self.delay = delay;
+        let has_check = r.bool()?;
+        match (&mut self.delay_check, has_check) {
+            (Some(check), true) => check.restore(r)?,
+            (None, false) => {}
+            _ => {
+                return Err(Error::invalid(
+                    "snapshot.controller.delay_check",
+                    has_check,
+                    "the prior's dead-time check differs from this controller's configuration",
+                ))
+            }
+        }
         Ok(())
     }
 }

@@ -6,6 +6,8 @@
 //! - [`adaptive`]: estimator + GPC + input and rate limits + the N2
 //!   schedule — one sample of the adaptive controller;
 //! - [`cost`]: the estimator cost J and its slope J̇ (eqs 5.1, 5.29);
+//! - [`delay_check`]: start-up from a model — which dead time the prior
+//!   fits the first samples with;
 //! - [`probing`]: start-up without a model — probing until the estimate is
 //!   informative, the hand-over to GPC, the gain guard;
 //! - [`poles`]: the closed-loop poles of the estimated model under the GPC
@@ -13,6 +15,7 @@
 
 pub mod adaptive;
 pub mod cost;
+pub mod delay_check;
 pub mod diophantine;
 pub mod gpc;
 pub mod poles;

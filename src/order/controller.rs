@@ -189,9 +189,19 @@ impl ModGpc {
     /// setpoint `w_now` and future setpoints `w_future` (see
     /// [`AdaptiveGpc::step`]).
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
+        let delay_before = self.controller.delay();
         let control = self.controller.step(y, w_now, w_future)?;
         let mut change = None;
-        let mut delay_change = None;
+        let mut delay_change = (self.controller.delay() != delay_before).then(|| OrderChange {
+            t,
+            from: delay_before,
+            to: self.controller.delay(),
+            reason: format!(
+                "dead time (the prior's check): the prior predicts the first samples at least {} times better with d = {}",
+                1.0 / crate::control::delay_check::RATIO,
+                self.controller.delay()
+            ),
+        });
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {
             let (y_est, u_est) = self.controller.estimator_sample();
@@ -238,7 +248,10 @@ impl ModGpc {
                 let closest = pairs.first().map_or(f64::INFINITY, |p| p.distance);
                 change = m.structure(t, pairs.len(), closest);
             }
-            if change.is_none() {
+            if delay_change.is_some() {
+                // The epoch's cost holds the wrong dead time's errors.
+                m.restart_epoch();
+            } else if change.is_none() {
                 let spare = m.config().delay_max;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();

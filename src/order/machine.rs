@@ -887,6 +887,16 @@ impl ModOrder {
         base * self.threshold_scale() + NOISE_SAMPLE_FACTOR * self.noise_floor / self.h
     }
 
+    /// Starts the epoch over (its cost, T_C and checks), e.g. after the
+    /// controller changed its dead time: the epoch's errors were those of
+    /// the old one.
+    pub fn restart_epoch(&mut self) {
+        if !matches!(self.state, ModState::Settling { .. }) {
+            self.new_epoch();
+            self.state = ModState::Watching;
+        }
+    }
+
     fn new_epoch(&mut self) {
         self.steps = 0;
         self.saturated_steps = 0;

@@ -237,7 +237,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.delay_max")
         .fmu_tunable("delayMax")
         .range(Range::new(0.0, crate::control::adaptive::MAX_DELAY as f64))
-        .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search)"),
+        .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search), and the prior's dead-time check (delayCheck) may find (at least delay + 1)"),
     flag!(mod_config.noise_estimate)
         .key("mod.noise_estimate")
         .fmu_tunable("noiseEstimate")
@@ -261,4 +261,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_tunable("falseAlarm")
         .range(Range::new(0.0, 0.5).open().open_above())
         .doc("False-alarm rate of the window over-modelling test: a correctly modelled window's loss difference exceeds the noise's chi-square bound with this probability"),
+    flag!(controller.delay_check)
+        .key("estimator.delay_check")
+        .fmu_fixed("delayCheck")
+        .doc("A loop started from a prior (theta0 given) checks in its first samples whether the prior predicts them at least 1000 times better with one more sample of dead time, and takes that dead time (the master's extra sample of a step-all-then-exchange master)"),
 ];

@@ -1,0 +1,175 @@
+//! The prior's dead-time check: in its first samples, a loop that starts
+//! from a model (θ₀ given) asks which dead time that model fits the data
+//! with.
+//!
+//! A prior is the plant's model without whatever delay the co-simulation
+//! master or the plant adds: a master that steps every FMU and then
+//! exchanges values (Jacobi, libcosim) applies u(t) one sample late, and the
+//! exact prior then predicts y(t) from the wrong inputs. Left alone, the
+//! estimator and MOD read the mismatch as a wrong model within a few samples
+//! and the loop can run away (docs/robustness.md, "Dead time").
+//!
+//! **The check.** For each candidate dead time d, the configured one and
+//! one more (the controller's; the type takes any range), the prior's
+//! a-priori prediction error
+//!
+//! ```text
+//! e_d(t) = y(t) + Σ a⁰_i y(t−i) − Σ b⁰_i u(t−i−d),    S_d = Σ_t e_d(t)²
+//! ```
+//!
+//! is summed over the first samples. Once S_current > 0 over at least
+//! [`MIN_SAMPLES`] samples, a candidate with S_d ≤ [`RATIO`]·S_k for every
+//! other candidate k (the current one included) becomes the controller's
+//! dead time at once: the estimator restarts from
+//! the prior with the new delay (bumpless: u and Δu are untouched). The
+//! check ends at that change, after [`WINDOW_PER_PARAMETER`] samples per
+//! parameter, or at an order change.
+//!
+//! With the right dead time the prior predicts the noise-free output
+//! exactly, so the test is immediate and safe: a loop whose prior fits at
+//! its configured delay never changes it (S_current stays at the noise's
+//! level and no candidate is a thousand times better).
+
+use crate::error::Result;
+use crate::snapshot::{SnapshotReader, SnapshotWriter};
+
+/// S_d ≤ RATIO·S_current moves the dead time to d.
+pub const RATIO: f64 = 1e-3;
+/// Samples the check needs before it may decide.
+pub const MIN_SAMPLES: usize = 2;
+/// The check runs for this many samples per parameter of the prior's model.
+pub const WINDOW_PER_PARAMETER: usize = 2;
+/// Most candidate dead times checked.
+pub const MAX_CANDIDATES: usize = 8;
+
+/// The check's state.
+#[derive(Debug, Clone)]
+pub struct PriorDelayCheck {
+    /// The prior θ₀ = [a⁰, b⁰] and its order.
+    theta0: Vec<f64>,
+    order: usize,
+    /// The smallest candidate (the configured dead time).
+    lowest: usize,
+    candidates: usize,
+    sums: [f64; MAX_CANDIDATES],
+    samples: usize,
+    active: bool,
+}
+
+impl PriorDelayCheck {
+    /// A check of the prior `theta0` (order n = len/2) over dead times
+    /// `lowest`..=max(`lowest` + 1, `highest`) (at most [`MAX_CANDIDATES`]).
+    pub fn new(theta0: &[f64], lowest: usize, highest: usize) -> Self {
+        let highest = highest.max(lowest + 1);
+        PriorDelayCheck {
+            theta0: theta0.to_vec(),
+            order: theta0.len() / 2,
+            lowest,
+            candidates: (highest - lowest + 1).min(MAX_CANDIDATES),
+            sums: [0.0; MAX_CANDIDATES],
+            samples: 0,
+            active: true,
+        }
+    }
+
+    /// The prior θ₀ it checks.
+    pub fn prior(&self) -> &[f64] {
+        &self.theta0
+    }
+
+    /// The prior's order.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// Whether the check still runs.
+    pub fn active(&self) -> bool {
+        self.active
+    }
+
+    /// Ends the check (e.g. at an order change: the prior is of the first order).
+    pub fn stop(&mut self) {
+        self.active = false;
+    }
+
+    /// Largest dead time a candidate may have.
+    pub fn highest(&self) -> usize {
+        self.lowest + self.candidates - 1
+    }
+
+    /// One sample: the new measurement `y` = y(t), the past outputs
+    /// `y_past` = [y(t−1), …] and inputs `u_past` = [u(t−1), …] (at least
+    /// n + [`highest`](Self::highest) of them), the dead time in use.
+    /// Returns the dead time to change to, if the data show one.
+    pub fn observe(
+        &mut self,
+        y: f64,
+        y_past: &[f64],
+        u_past: &[f64],
+        current: usize,
+    ) -> Option<usize> {
+        if !self.active {
+            return None;
+        }
+        let n = self.order;
+        let (a, b) = self.theta0.split_at(n);
+        let ar: f64 = a.iter().zip(y_past).map(|(a, y)| a * y).sum();
+        for (k, sum) in self.sums[..self.candidates].iter_mut().enumerate() {
+            let d = self.lowest + k;
+            let bu: f64 = b.iter().zip(&u_past[d..]).map(|(b, u)| b * u).sum();
+            let e = y + ar - bu;
+            *sum += e * e;
+        }
+        self.samples += 1;
+        if self.samples >= WINDOW_PER_PARAMETER * 2 * n {
+            self.active = false;
+        }
+        let s_current = self.sums[current.checked_sub(self.lowest)?.min(self.candidates - 1)];
+        if self.samples < MIN_SAMPLES || !(s_current > 0.0 && s_current.is_finite()) {
+            return None;
+        }
+        let (best, s_best) = self.sums[..self.candidates]
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.total_cmp(y.1))
+            .map(|(k, s)| (self.lowest + k, *s))?;
+        // Unique: every other candidate a thousand times worse (before the
+        // input has reached the output, the longer delays all predict the
+        // same zeros).
+        let unique = self.sums[..self.candidates]
+            .iter()
+            .enumerate()
+            .all(|(k, s)| self.lowest + k == best || s_best < RATIO * s);
+        if best != current && unique {
+            self.active = false;
+            Some(best)
+        } else {
+            None
+        }
+    }
+
+    /// Saves the running state (the prior comes from the configuration).
+    pub fn save(&self, w: &mut SnapshotWriter) {
+        w.bool(self.active);
+        w.usize(self.samples);
+        w.f64s(&self.sums[..self.candidates]);
+    }
+
+    /// Restores what [`save`](Self::save) wrote.
+    pub fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
+        self.active = r.bool()?;
+        self.samples = r.usize()?;
+        r.f64s_into(
+            "controller.delay_check_sums",
+            &mut self.sums[..self.candidates],
+        )?;
+        if let Some(v) = self.sums.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+            return Err(crate::error::Error::invalid(
+                "snapshot.controller.delay_check_sums",
+                *v,
+                "must be finite and ≥ 0",
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,80 @@
+//! The prior's dead-time check (`control::delay_check`) on data an exact
+//! prior generates with a known dead time, and in the closed loop behind a
+//! step-all-then-exchange master.
+
+use gpcmod::control::delay_check::PriorDelayCheck;
+use gpcmod::params::set;
+use gpcmod::sim::scenario::find;
+use gpcmod::sim::simulate;
+
+/// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + 0.2 u(t−1−d) + 0.1 u(t−2−d) (+ noise):
+/// the check's verdict at every sample, newest-first histories as the
+/// controller keeps them.
+fn verdicts(
+    true_delay: usize,
+    configured: usize,
+    noise: impl Fn(usize) -> f64,
+) -> Vec<Option<usize>> {
+    let prior = [-1.5, 0.7, 0.2, 0.1];
+    let mut check = PriorDelayCheck::new(&prior, configured, configured + 1);
+    let (mut y_hist, mut u_hist) = (vec![0.0; 8], vec![0.0; 8]);
+    let mut out = vec![];
+    for t in 0..12 {
+        let y = 1.5 * y_hist[0] - 0.7 * y_hist[1]
+            + 0.2 * u_hist[true_delay]
+            + 0.1 * u_hist[true_delay + 1]
+            + noise(t);
+        out.push(check.observe(y, &y_hist, &u_hist, configured));
+        y_hist.rotate_right(1);
+        y_hist[0] = y;
+        u_hist.rotate_right(1);
+        u_hist[0] = if t % 3 == 0 { 1.0 } else { -0.5 };
+    }
+    out
+}
+
+#[test]
+fn an_exact_prior_one_sample_late_is_found_at_once() {
+    let v = verdicts(1, 0, |_| 0.0);
+    let first = v.iter().position(|d| d.is_some()).expect("found");
+    assert_eq!(v[first], Some(1));
+    assert!(first <= 3, "found at sample {first}");
+    assert!(
+        v[first + 1..].iter().all(|d| d.is_none()),
+        "the check ends at its change"
+    );
+}
+
+#[test]
+fn a_prior_that_fits_at_its_delay_keeps_it_under_noise() {
+    let noise = |t: usize| 1e-3 * (((t * 7919) % 17) as f64 / 8.0 - 1.0);
+    for configured in [0, 1] {
+        assert!(verdicts(configured, configured, |_| 0.0)
+            .iter()
+            .all(|d| d.is_none()));
+        assert!(verdicts(configured, configured, noise)
+            .iter()
+            .all(|d| d.is_none()));
+    }
+}
+
+#[test]
+fn the_two_mode_link_survives_the_masters_extra_sample_untold() {
+    // fig6.4-B diverges within 0.2 s behind a step-all-then-exchange master
+    // without the check (`estimator.delay_check=false`).
+    let mut c = find("fig6.4-B").unwrap().config;
+    set(&mut c, "sim.exchange", "delayed").unwrap();
+    let checked = simulate(&c).unwrap();
+    assert!(!checked.summary.diverged);
+    let rms = checked.summary.loops[0].rms_error_last_2s;
+    assert!(rms < 1e-3, "RMS error over the last 2 s {rms:e}");
+    let changes = &checked.summary.loops[0].delay_changes;
+    assert_eq!(changes.len(), 1);
+    assert_eq!((changes[0].from, changes[0].to), (0, 1));
+    assert!(changes[0].t <= 0.02);
+    set(&mut c, "estimator.delay_check", "false").unwrap();
+    assert!(simulate(&c).unwrap().summary.diverged);
+    // Immediate exchange: the prior fits at d = 0 and keeps it.
+    let plain = simulate(&find("fig6.4-B").unwrap().config).unwrap();
+    assert!(plain.summary.loops[0].delay_changes.is_empty());
+}
