@@ -556,3 +556,52 @@ fn refit_re_estimates_the_new_order_from_the_window() {
     assert_eq!(none.theta()[0], under.theta()[0]);
     assert_eq!(none.theta()[1], 0.0);
 }
+
+/// Data scaled by a, refitted from P₀/a²: the same θ as the unscaled data
+/// from P₀ (the prior weighs the same against the window), whatever its
+/// ridge does to a short, ill-conditioned window.
+#[test]
+fn refit_from_a_scaled_prior_is_invariant_to_the_signal_level() {
+    let (ys, us) = true_system_data(40);
+    let start = || {
+        Rls::new(RlsConfig {
+            order: 1,
+            p0: 1.0,
+            max_trace: 1e12,
+            theta0: Some(vec![-0.5, 0.2]),
+            ..Default::default()
+        })
+        .unwrap()
+    };
+    let mut plain = start();
+    plain.refit_from(2, &ys, &us, 6, 1.0).unwrap();
+    for a in [0.1, 5.0] {
+        let (ya, ua): (Vec<f64>, Vec<f64>) = (
+            ys.iter().map(|y| a * y).collect(),
+            us.iter().map(|u| a * u).collect(),
+        );
+        let mut scaled = start();
+        scaled.refit_from(2, &ya, &ua, 6, 1.0 / (a * a)).unwrap();
+        for (s, p) in scaled.theta().iter().zip(plain.theta()) {
+            assert!(
+                (s - p).abs() <= 1e-9 * p.abs().max(1.0),
+                "a = {a}: {:?} against {:?}",
+                scaled.theta(),
+                plain.theta()
+            );
+        }
+        // From the unscaled P₀ the ridge weighs differently: another θ.
+        let mut unscaled = start();
+        unscaled.refit_from(2, &ya, &ua, 6, 1.0).unwrap();
+        assert!(unscaled
+            .theta()
+            .iter()
+            .zip(plain.theta())
+            .any(|(s, p)| (s - p).abs() > 1e-6));
+    }
+    assert!(start()
+        .refit_from(2, &ys, &us, 6, 0.0)
+        .unwrap_err()
+        .to_string()
+        .contains("estimator.p0"));
+}

@@ -399,16 +399,19 @@ impl AdaptiveGpc {
     }
 
     /// Changes the model order and re-estimates the new model over the last
-    /// samples (`y`, `u` newest first, see [`Rls::refit`]). u and Δu are
-    /// untouched: the change is bumpless in the input.
+    /// samples (`y`, `u` newest first, see [`Rls::refit`]), from P₀ times
+    /// `p0_factor` (1: the configured P₀). u and Δu are untouched: the
+    /// change is bumpless in the input.
     pub fn set_order_refit(
         &mut self,
         order: usize,
         y: &[f64],
         u: &[f64],
         window: usize,
+        p0_factor: f64,
     ) -> Result<()> {
-        self.rls.refit(order, y, u, window)?;
+        self.rls
+            .refit_from(order, y, u, window, self.cfg.estimator.p0 * p0_factor)?;
         self.cfg.estimator.order = order;
         self.probing.restart_window();
         Ok(())

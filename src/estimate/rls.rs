@@ -448,9 +448,29 @@ impl Rls {
     /// it, so the next prediction uses the true past. On an error the
     /// estimator is left as it was.
     pub fn refit(&mut self, order: usize, y: &[f64], u: &[f64], window: usize) -> Result<()> {
+        self.refit_from(order, y, u, window, self.cfg.p0)
+    }
+
+    /// [`refit`](Self::refit) from P = `p0`·I instead of the configured P₀
+    /// (e.g. P₀ scaled to the signals' level, so that the prior's weight
+    /// relative to the window's data does not depend on the amplitude);
+    /// the configured P₀ stays for later coefficients.
+    pub fn refit_from(
+        &mut self,
+        order: usize,
+        y: &[f64],
+        u: &[f64],
+        window: usize,
+        p0: f64,
+    ) -> Result<()> {
+        crate::error::positive("estimator.p0", p0)?;
         let mut next = self.clone();
         next.resize(order)?;
-        next.reset_covariance();
+        let d = 2 * next.n;
+        next.p.iter_mut().for_each(|v| *v = 0.0);
+        for i in 0..d {
+            next.p[i * d + i] = p0;
+        }
         let available = y.len().min(u.len());
         let w = window.min(available.saturating_sub(order));
         next.set_history(&y[w..], &u[w..]);
