@@ -501,18 +501,13 @@ impl AdaptiveGpc {
         }
         let observer: Observer = *self.gpc.observer();
         let filtered = !observer.is_identity();
-        let y_est = if filtered {
+        let prefiltered = filtered && self.cfg.prefilter;
+        if filtered {
             let yf = observer.filter(y, &self.yf_hist);
             self.yf_hist.rotate_right(1);
             self.yf_hist[0] = yf;
-            if self.cfg.prefilter {
-                yf
-            } else {
-                y
-            }
-        } else {
-            y
-        };
+        }
+        let y_est = if prefiltered { self.yf_hist[0] } else { y };
         if let Some(check) = self.delay_check.as_mut() {
             if self.rls.order() != check.order() {
                 check.stop();
@@ -576,7 +571,7 @@ impl AdaptiveGpc {
             self.uf_hist[0] = uf;
         }
         // The input whose effect the next sample's y shows first: u(t − d).
-        if filtered && self.cfg.prefilter {
+        if prefiltered {
             self.rls.push(y_est, self.uf_hist[self.delay]);
         } else {
             self.rls.push(y, self.u_hist[self.delay]);
@@ -594,7 +589,7 @@ impl AdaptiveGpc {
             u,
             du,
             // ŷ of y itself: y − ŷ = y_f − ŷ_f.
-            yhat: if y_est == y { est.yhat } else { y - est.error },
+            yhat: if prefiltered { y - est.error } else { est.yhat },
             error: est.error,
             j: self.cost.j,
             j_dot: self.cost.j_dot,

@@ -367,10 +367,15 @@ impl Rls {
 
     /// P ← P₀ (θ and the regressor are kept).
     pub fn reset_covariance(&mut self) {
+        self.set_covariance(self.cfg.p0);
+    }
+
+    /// P ← p0·I.
+    fn set_covariance(&mut self, p0: f64) {
         let d = 2 * self.n;
         self.p.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..d {
-            self.p[i * d + i] = self.cfg.p0;
+            self.p[i * d + i] = p0;
         }
     }
 
@@ -466,11 +471,7 @@ impl Rls {
         crate::error::positive("estimator.p0", p0)?;
         let mut next = self.clone();
         next.resize(order)?;
-        let d = 2 * next.n;
-        next.p.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..d {
-            next.p[i * d + i] = p0;
-        }
+        next.set_covariance(p0);
         let available = y.len().min(u.len());
         let w = window.min(available.saturating_sub(order));
         next.set_history(&y[w..], &u[w..]);

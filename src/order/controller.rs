@@ -255,15 +255,7 @@ impl ModGpc {
                 let spare = m.config().delay_max;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
-                    delay_change = search_delay(
-                        &mut self.controller,
-                        m.config(),
-                        1.0 / m.threshold_scale(),
-                        t,
-                        ys,
-                        us,
-                        rows,
-                    )?;
+                    delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
                     let d = self.controller.delay();
                     change =
                         m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss))?;
@@ -277,10 +269,6 @@ impl ModGpc {
                 // new parameter count amplifies it: then keep what the
                 // estimator has learnt instead (the thesis's change).
                 let enough = m.noise_std() == 0.0 || self.recent.len.min(window) >= 4 * c.to;
-                // P₀ relative to the data's level: the window's information
-                // grows with the setpoint amplitude squared, as the
-                // thresholds do (the factor is 1 at the reference amplitude).
-                let p0_factor = 1.0 / m.threshold_scale();
                 if window > 0 && enough {
                     let (ys, us) = self.recent.newest_first();
                     let d = self.controller.delay();
@@ -289,7 +277,7 @@ impl ModGpc {
                         ys,
                         &us[d.min(us.len())..],
                         window,
-                        p0_factor,
+                        m.refit_p0_factor(),
                     )?;
                 } else {
                     self.controller.set_order(c.to)?;
@@ -324,16 +312,15 @@ fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
 /// each delay from the configured one to `delay_max`; the best becomes the
 /// controller's when its loss is below `lookahead_ratio` × the current
 /// delay's, and the model is re-estimated over the window with it.
-#[allow(clippy::too_many_arguments)]
 fn search_delay(
     controller: &mut AdaptiveGpc,
-    m: &ModConfig,
-    p0_factor: f64,
+    mod_order: &ModOrder,
     t: f64,
     ys: &[f64],
     us: &[f64],
     rows: usize,
 ) -> Result<Option<OrderChange>> {
+    let m = mod_order.config();
     let lowest = controller.config().delay;
     if m.delay_max <= lowest || m.lookahead_ratio == 0.0 {
         return Ok(None);
@@ -356,7 +343,13 @@ fn search_delay(
     }
     controller.set_delay(best.0)?;
     if m.refit_window > 0 {
-        controller.set_order_refit(n, ys, &us[best.0..], m.refit_window, p0_factor)?;
+        controller.set_order_refit(
+            n,
+            ys,
+            &us[best.0..],
+            m.refit_window,
+            mod_order.refit_p0_factor(),
+        )?;
     }
     Ok(Some(OrderChange {
         t,

@@ -863,6 +863,15 @@ impl ModOrder {
         self.scale
     }
 
+    /// The factor a refit at an order change multiplies P₀ by,
+    /// 1/[`threshold_scale`](Self::threshold_scale): the window's
+    /// information grows with the setpoint amplitude squared, as the
+    /// thresholds do, so that P₀ weighs against the data as it does at the
+    /// reference amplitude (1 there).
+    pub fn refit_p0_factor(&self) -> f64 {
+        1.0 / self.threshold_scale()
+    }
+
     /// [`threshold_scale`](Self::threshold_scale) from the configuration and
     /// the peak (kept in a field: the thresholds ask for it many times a sample).
     fn compute_scale(&self) -> f64 {
