@@ -78,3 +78,23 @@ fn the_two_mode_link_survives_the_masters_extra_sample_untold() {
     let plain = simulate(&find("fig6.4-B").unwrap().config).unwrap();
     assert!(plain.summary.loops[0].delay_changes.is_empty());
 }
+
+#[test]
+fn a_dead_time_outside_the_candidates_is_left_alone() {
+    // Candidates 0 and 1; another rule has set the dead time to 3.
+    let prior = [-0.9, 0.5];
+    let mut check = PriorDelayCheck::new(&prior, 0, 1);
+    // y = 0 fits d = 0 exactly and d = 1 not: with the current dead time
+    // read as candidate 1 the check would move it to 0.
+    let (y_past, mut u_past) = ([0.0; 8], [1.0; 8]);
+    u_past[0] = 0.0;
+    for _ in 0..4 {
+        assert_eq!(check.observe(0.0, &y_past, &u_past, 3), None);
+    }
+    // The same data with the dead time at candidate 1 do move it.
+    let mut check = PriorDelayCheck::new(&prior, 0, 1);
+    let found: Vec<_> = (0..4)
+        .map(|_| check.observe(0.0, &y_past, &u_past, 1))
+        .collect();
+    assert!(found.contains(&Some(0)), "{found:?}");
+}

@@ -124,7 +124,9 @@ impl PriorDelayCheck {
         if self.samples >= WINDOW_PER_PARAMETER * 2 * n {
             self.active = false;
         }
-        let s_current = self.sums[current.checked_sub(self.lowest)?.min(self.candidates - 1)];
+        // A dead time outside the candidates (set by another rule) has no sum
+        // to compare with: the check has nothing to decide.
+        let s_current = *self.sums[..self.candidates].get(current.checked_sub(self.lowest)?)?;
         if self.samples < MIN_SAMPLES || !(s_current > 0.0 && s_current.is_finite()) {
             return None;
         }
