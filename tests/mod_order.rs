@@ -499,7 +499,7 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
     assert!(
         change
             .reason
-            .starts_with("under (runaway): the input held at its limit for 3 samples"),
+            .starts_with("under (runaway): the input at its limits for 3 samples"),
         "{}",
         change.reason
     );

@@ -305,10 +305,12 @@ fn the_servovalve_arm_needs_a_forgetting_estimator_and_mod_recovers_its_order_wi
     assert!(thesis_tuning > 0.025, "{thesis_tuning}");
     let (_, forgetting) = run(&correct_order);
     assert!(forgetting < 1e-6, "{forgetting}");
-    // MOD from order 3 reaches the plant's 5 on both links and tracks.
+    // MOD from order 3 reaches the plant's 5 on both links and tracks (to
+    // 2e-6 rad: the scenario's windup bound of 10¹⁰ stops P short of the
+    // 3e-8 rad that 10¹² reaches, and keeps a load step from blowing θ up).
     let (orders, rms) = run(&[]);
     assert_eq!(orders, [5, 5]);
-    assert!(rms < 1e-6, "{rms}");
+    assert!(rms < 1e-5, "{rms}");
     // Under the thesis's arm tuning and decisions it did not.
     let (orders, rms) = run(&[
         ("estimator.forgetting", "1"),
@@ -336,11 +338,11 @@ fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_m
         n
     };
     // The thesis's absolute thresholds, not told.
-    assert_eq!(accepted(&[("mod.noise_estimate", "false")]), 6);
+    assert_eq!(accepted(&[("mod.noise_estimate", "false")]), 5);
     // Told σ.
-    assert_eq!(accepted(&[("mod.noise_std", "1e-4")]), 11);
+    assert_eq!(accepted(&[("mod.noise_std", "1e-4")]), 10);
     // Not told: the thresholds stand on the on-line estimate.
-    assert_eq!(accepted(&[]), 11);
+    assert_eq!(accepted(&[]), 10);
 }
 
 #[test]

@@ -219,9 +219,7 @@ impl ModGpc {
             self.previous_tracking = (deviation, limit);
             let input = LoopSample {
                 input_saturated: limit != 0,
-                running_away: limit != 0
-                    && limit == previous_limit
-                    && deviation > previous_deviation,
+                running_away: limit != 0 && previous_limit != 0 && deviation > previous_deviation,
             };
             if let Some(rows) = m.noise_estimate_due(self.recent.len) {
                 let (ys, us) = self.recent.newest_first();

@@ -32,7 +32,7 @@
 //!   indication accepted while the applied input sat at a limit in more than
 //!   that fraction of the epoch's samples is executed as under-modelling;
 //! - **runaway** (ours, `runaway_guard`): K_wait consecutive samples with
-//!   the input held at the same limit while |w − y| grows → under at once;
+//!   the input at a limit while |w − y| grows → under at once;
 //! - **least-squares look-ahead** (ours, `lookahead_ratio`): once per epoch
 //!   the caller fits the recent samples by batch least squares
 //!   ([`ModOrder::lookahead`]); V_n above the correct bound with
@@ -145,7 +145,8 @@ pub struct ModConfig {
     /// default) is the noise-free loop the thesis simulates.
     pub noise_std: f64,
     /// Runaway guard (ours, `docs/mod.md`): K_wait consecutive samples with
-    /// the applied input held at the same limit while |w − y| grows at
+    /// the applied input at a limit (either: a law that bangs between its
+    /// limits is as helpless as one held at one) while |w − y| grows at
     /// each — the controller pushes with all it has and the output moves
     /// away from the setpoint — indicate under-modelling at once, whatever
     /// J says (a well-predicted runaway keeps J small). Default true in both
@@ -211,10 +212,6 @@ pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 /// matters: refreshing every window instead changes no condition of the
 /// robustness matrix by more than one run.
 pub const NOISE_ESTIMATE_WINDOWS: usize = 10;
-
-/// How many times the noise's χ² bound the lowest order's window loss must
-/// exceed the current order's for the window over-modelling test to judge.
-pub const WINDOW_INFORMATIVE: f64 = 10.0;
 
 /// The (1 − α) quantile of χ²(d), by the Wilson–Hilferty cube (within 1 %
 /// for d ≥ 2 and α ≥ 1e-4).
@@ -298,8 +295,8 @@ pub const LOOKAHEAD_ROWS_PER_PARAMETER: usize = 2;
 pub struct LoopSample {
     /// The applied u is at u_min or u_max ([`ModConfig::over_saturation_limit`]).
     pub input_saturated: bool,
-    /// The applied u is at the same limit as at the previous sample and
-    /// |w − y| grew since ([`ModConfig::runaway_guard`]).
+    /// The applied u is at a limit, as it was at the previous sample (at
+    /// either limit), and |w − y| grew since ([`ModConfig::runaway_guard`]).
     pub running_away: bool,
 }
 
@@ -758,7 +755,7 @@ impl ModOrder {
         if self.cfg.runaway_guard && self.runaway_steps >= self.cfg.k_wait.max(1) {
             self.modelling = Modelling::Under;
             let guard = format!(
-                "under (runaway): the input held at its limit for {} samples while |w − y| grew",
+                "under (runaway): the input at its limits for {} samples while |w − y| grew",
                 self.runaway_steps
             );
             // At n_max nothing is executed: the count starts again and the
@@ -1043,9 +1040,11 @@ impl ModOrder {
     /// (α = [`ModConfig::false_alarm`]; Wilson–Hilferty), the lowest allowed order l = max(n_min, the
     /// proven order, the order a runaway went to):
     ///
-    /// - the window must be informative: V_l − V_n > [`WINDOW_INFORMATIVE`]
-    ///   · s² q(2(n − l)), the low order clearly worse than the current one
-    ///   (a quiet window, which every order fits alike, decides nothing);
+    /// - the window must be informative: V_l − V_n > s² q(2(n − l)), the
+    ///   lowest order significantly worse than the current one (a quiet
+    ///   window, which the lowest order fits as well as any, decides
+    ///   nothing: the test never goes to l on the evidence of a window l
+    ///   explains);
     /// - the smallest k in [l, n) with V_k − V_n ≤ s² q(2(n − k)) — k
     ///   explains the window as well as n up to the noise — shows the
     ///   orders above k unjustified: over-modelling, executed at once, to k
@@ -1063,7 +1062,7 @@ impl ModOrder {
         let v_low = loss(lowest)?;
         let alpha = self.cfg.false_alarm;
         let bound = |d: usize| s2 * chi2_upper_quantile(d, alpha);
-        if !(v_low - v_n > WINDOW_INFORMATIVE * bound(2 * (n - lowest))) {
+        if !(v_low - v_n > bound(2 * (n - lowest))) {
             return Ok(None);
         }
         let mut target = None;

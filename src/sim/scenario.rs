@@ -274,7 +274,11 @@ fn with_mod(mut c: ClosedLoopConfig, index: usize, m: ModConfig) -> ClosedLoopCo
 /// DUM = 2 (a servovalve adds a second-order lag) and an estimator that
 /// forgets (λ = 0.98): a nonlinear arm's local linear model moves with its
 /// operating point, and without forgetting the adaptive loops limit-cycle
-/// even at the correct order (docs/mod.md).
+/// even at the correct order (docs/mod.md). A forgetting estimator's P
+/// grows on every quiet stretch up to the windup bound, 10¹⁰ here: at the
+/// default 10¹², 4.5 s of settled tracking wind it up so far that a 10 %
+/// load step throws θ to a model whose 100-step response overflows
+/// (docs/gpc.md, windup guard).
 fn servo_from_3() -> ClosedLoopConfig {
     let servo = HydraulicArmConfig {
         servo_valve: Some(ServoValve::default()),
@@ -283,6 +287,7 @@ fn servo_from_3() -> ClosedLoopConfig {
     let mut c = step_setpoints(arm(servo, [3, 3], THESIS_N2, 1), 0.5);
     for l in &mut c.loops {
         l.controller.estimator.forgetting = 0.98;
+        l.controller.estimator.max_trace = 1e10;
         l.mod_config = Some(hy(|m| m.dum = 2));
     }
     c
@@ -600,7 +605,7 @@ fn chapter6() -> Vec<Scenario> {
             "hydraulic arm with servovalves (order 5), both links started at order 3, MOD on (DUM = 2; RLS forgetting 0.98)",
             TRACKS_ARM,
             TRACKS_ARM,
-            "Both links go 3 → 5 (runaway guard, DUM = 2 for the servovalve's second-order lag) and track to ~1e-9 rad. The controller forgets (λ = 0.98, chosen with MOD off at the correct order 5, where 0.97–0.985 track and the thesis's 1 limit-cycles at RMS 0.057): with the thesis's arm tuning (`--set estimator.forgetting=1 mod.dum=1`) link 1 ends at 4 and both links limit-cycle, RMS 0.026 and 0.036 (docs/mod.md, status).",
+            "Both links go 3 → 5 (link 1 on the runaway guard, link 2 on an over indication read as under; DUM = 2 for the servovalve's second-order lag) and track to 2e-6 rad. The controller forgets (λ = 0.98, chosen with MOD off at the correct order 5, where 0.97–0.985 track and the thesis's 1 limit-cycles at RMS 0.057): with the thesis's arm tuning (`--set estimator.forgetting=1 mod.dum=1`) both links end at 4, one under the plant's 5, RMS 0.0058 and 0.0087 (docs/mod.md, status).",
             servo_from_3(),
         ),
     ]
