@@ -395,3 +395,68 @@ fn over_modelled_starts_come_down_on_the_window_test() {
         );
     }
 }
+
+/// Runs `name` with `keys` set; the summary's loops.
+fn loops_of(name: &str, keys: &[(&str, &str)]) -> gpcmod::sim::Summary {
+    let mut s = find(name).unwrap();
+    for (k, v) in keys {
+        set(&mut s.config, k, v).unwrap();
+    }
+    simulate(&s.config).unwrap().summary
+}
+
+#[test]
+fn under_noise_the_runaway_guard_sees_an_input_banging_between_its_limits() {
+    // docs/robustness.md, "Noise and load": σ = 1e-3 × the setpoint, seed
+    // 2. The order-2 model flips u between −0.5 and +0.5 while link 1
+    // runs off; no 20 samples in a row hold one limit.
+    let noisy = [
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", "2"),
+    ];
+    let summary = loops_of("fig6.14-B", &noisy);
+    let link1 = &summary.loops[0];
+    assert_eq!(link1.final_order, 3, "{:?}", link1.order_changes);
+    let first = &link1.order_changes[0];
+    assert!(
+        first.reason.starts_with("under (runaway)"),
+        "{}",
+        first.reason
+    );
+    assert!(first.t < 0.5, "{}", first.t);
+}
+
+#[test]
+fn the_window_test_judges_a_window_the_lowest_order_cannot_explain() {
+    // docs/robustness.md, "Noise and load": the 1-mode link started at 10
+    // goes to 12 at 0.07 s on noise (σ = 1e-3, seed 1); its first window
+    // (V_2 significantly above V_12, not tenfold) brings it into [4, 6].
+    let summary = loops_of(
+        "fig6.12-A",
+        &[
+            ("noise.std", "1e-3"),
+            ("noise.relative", "true"),
+            ("noise.seed", "1"),
+        ],
+    );
+    let l = &summary.loops[0];
+    assert!((4..=6).contains(&l.final_order), "{:?}", l.order_changes);
+    assert!(
+        l.order_changes
+            .iter()
+            .any(|c| c.from == 12 && c.reason.starts_with("over (least squares")),
+        "{:?}",
+        l.order_changes
+    );
+}
+
+#[test]
+fn servo_from_3_survives_a_load_step_within_its_windup_bound() {
+    // docs/gpc.md, windup guard: at tr P ≤ 1e12 the settled, forgetting
+    // estimator is wound up when the 10 % load step arrives at 5 s.
+    let load = [("disturbance.step", "0.1")];
+    assert!(!loops_of("servo-from-3", &load).diverged);
+    let wound_up = loops_of("servo-from-3", &[load[0], ("estimator.max_trace", "1e12")]);
+    assert!(wound_up.diverged);
+}
