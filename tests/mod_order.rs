@@ -107,7 +107,12 @@ fn over_modelling_in_the_rise_phase_shrinks_the_order() {
 
 #[test]
 fn correct_modelling_at_t_c_converges_and_over_modelling_after_t_c_uses_the_zero_slope_bounds() {
-    let mut m = ModOrder::new(cfg(), H, 6).unwrap();
+    // The thesis's decisions (no noise estimate): the zero-slope rule is −DOM.
+    let thesis = ModConfig {
+        noise_estimate: false,
+        ..cfg()
+    };
+    let mut m = ModOrder::new(thesis, H, 6).unwrap();
     // Tiny errors: J ≪ J_Zm; at t = T_Cmin the slope is zero → Converged.
     for k in 0..=100 {
         assert!(m.step(k as f64 * H, 1e-9).is_none());
@@ -126,6 +131,45 @@ fn correct_modelling_at_t_c_converges_and_over_modelling_after_t_c_uses_the_zero
     let c = fired.expect("zero-slope over-modelling");
     assert!(c.reason.starts_with("over (t ≥ T_C)"), "{}", c.reason);
     assert_eq!((c.from, c.to), (6, 5));
+}
+
+#[test]
+fn a_converged_loop_whose_error_rises_reopens_its_epoch_instead_of_dropping_an_order() {
+    // The default (noise estimate on): the same rise after Converged starts
+    // the epoch over; its J rules' over indications are not acted on, and
+    // the look-ahead waits NODT samples for a window of the new behaviour.
+    let mut m = converged_at(6, cfg());
+    let rows = 100; // a full refit buffer
+    assert!(
+        m.lookahead_due(rows).is_some(),
+        "the converged epoch's check"
+    );
+    let e = err_for(1e-6);
+    assert!(m.step(1.01, e).is_none());
+    assert_eq!(m.state(), ModState::Watching);
+    assert_eq!(m.t_order(), 0.0);
+    assert_eq!(m.modelling(), Modelling::Undecided);
+    // The rise continues through the re-opened epoch's rise phase, where
+    // J ≥ J_RO and J̇ ≥ J̇_RO would be over: nothing is executed.
+    let mut t = 1.02;
+    for _ in 0..150 {
+        assert!(m.step(t, err_for(1e-4)).is_none(), "t = {t}");
+        t += H;
+    }
+    assert_eq!(m.order(), 6);
+    // NODT = 4 samples in, the look-ahead may judge the new window.
+    let mut m = converged_at(6, cfg());
+    m.step(1.01, e);
+    for k in 0..4 {
+        assert!(m.lookahead_due(rows).is_none(), "sample {k}");
+        m.step(1.02 + k as f64 * H, 1e-9);
+    }
+    assert!(m.lookahead_due(rows).is_some());
+    // Under-modelling is still acted on in it, at once after K_wait.
+    let mut m = converged_at(4, cfg());
+    m.step(1.01, e);
+    let fired = (0..10).find_map(|k| m.step(1.02 + k as f64 * H, err_for(10.0)));
+    assert_eq!(fired.map(|c| (c.from, c.to)), Some((4, 6)));
 }
 
 #[test]

@@ -396,8 +396,8 @@ fn over_modelled_starts_come_down_on_the_window_test() {
     }
 }
 
-/// Runs `name` with `keys` set; the summary's loops.
-fn loops_of(name: &str, keys: &[(&str, &str)]) -> gpcmod::sim::Summary {
+/// Runs `name` with `keys` set; its summary.
+fn summary_of(name: &str, keys: &[(&str, &str)]) -> gpcmod::sim::Summary {
     let mut s = find(name).unwrap();
     for (k, v) in keys {
         set(&mut s.config, k, v).unwrap();
@@ -415,7 +415,7 @@ fn under_noise_the_runaway_guard_sees_an_input_banging_between_its_limits() {
         ("noise.relative", "true"),
         ("noise.seed", "2"),
     ];
-    let summary = loops_of("fig6.14-B", &noisy);
+    let summary = summary_of("fig6.14-B", &noisy);
     let link1 = &summary.loops[0];
     assert_eq!(link1.final_order, 3, "{:?}", link1.order_changes);
     let first = &link1.order_changes[0];
@@ -432,7 +432,7 @@ fn the_window_test_judges_a_window_the_lowest_order_cannot_explain() {
     // docs/robustness.md, "Noise and load": the 1-mode link started at 10
     // goes to 12 at 0.07 s on noise (σ = 1e-3, seed 1); its first window
     // (V_2 significantly above V_12, not tenfold) brings it into [4, 6].
-    let summary = loops_of(
+    let summary = summary_of(
         "fig6.12-A",
         &[
             ("noise.std", "1e-3"),
@@ -456,7 +456,28 @@ fn servo_from_3_survives_a_load_step_within_its_windup_bound() {
     // docs/gpc.md, windup guard: at tr P ≤ 1e12 the settled, forgetting
     // estimator is wound up when the 10 % load step arrives at 5 s.
     let load = [("disturbance.step", "0.1")];
-    assert!(!loops_of("servo-from-3", &load).diverged);
-    let wound_up = loops_of("servo-from-3", &[load[0], ("estimator.max_trace", "1e12")]);
+    assert!(!summary_of("servo-from-3", &load).diverged);
+    let wound_up = summary_of("servo-from-3", &[load[0], ("estimator.max_trace", "1e12")]);
     assert!(wound_up.diverged);
+}
+
+#[test]
+fn a_mode_that_appears_after_convergence_is_found_at_every_amplitude() {
+    // docs/mod.md, "a converged loop's rise is the plant's": the thesis's
+    // zero-slope rule reads the new mode at 5.03 s as over-modelling (4 → 3),
+    // and at amplitude 0.1 the order-3 loop diverges; re-opening the epoch
+    // lets the window show 6.
+    for amplitude in ["0.1", "1", "5"] {
+        let s = summary_of("mode-appears-at-5s", &[("setpoint.amplitude", amplitude)]);
+        assert!(!s.diverged, "amplitude {amplitude}");
+        let changes = &s.loops[0].order_changes;
+        assert_eq!((changes[0].from, changes[0].to), (4, 6), "{changes:?}");
+    }
+    let thesis = summary_of(
+        "mode-appears-at-5s",
+        &[("setpoint.amplitude", "0.1"), ("mod.preset", "thesis")],
+    );
+    let first = &thesis.loops[0].order_changes[0];
+    assert_eq!((first.from, first.to), (4, 3));
+    assert!(thesis.diverged);
 }

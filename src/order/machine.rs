@@ -27,6 +27,11 @@
 //!   after T_C (ours, `under_after_t_c`): J ≥ J_RU and J̇ > max(J̇_Zm, J̇_Znl);
 //! - **over-modelling**, rise phase (t < T_C): J ≥ J_RO and J̇ ≥ J̇_RO;
 //!   zero-slope phase (t ≥ T_C): J ≥ J_ZO and J̇ ≥ J̇_ZO;
+//! - **a converged loop's rise is the plant's** (ours, with the noise
+//!   estimate on): a zero-slope over indication once correct modelling is
+//!   verified re-opens the epoch instead of −DOM — J restarts, the J rules'
+//!   over indications are not acted on in it, and the look-ahead judges its
+//!   window once it holds NODT new samples;
 //! - **correct**, t ≥ T_C: J ≤ max(J_Zm, J_Znl) and J̇ ≤ max(J̇_Zm, J̇_Znl) → Converged;
 //! - **over read as under** (ours, `over_saturation_limit`): an over
 //!   indication accepted while the applied input sat at a limit in more than
@@ -615,6 +620,12 @@ pub struct ModOrder {
     structure_checked: bool,
     /// Whether this epoch's data have been judged by the least-squares look-ahead.
     lookahead_checked: bool,
+    /// Samples of the epoch before its look-ahead may run (NODT in a
+    /// re-opened epoch, else 0).
+    lookahead_after: usize,
+    /// The epoch was re-opened by a converged loop's rise of J
+    /// ([`ModOrder::reopen`]); its J rules' over indications are not acted on.
+    reopened: bool,
     /// The smallest order the look-ahead has shown necessary (0: none yet).
     proven_order: usize,
     /// The largest |w| seen so far ([`ModConfig::reference_amplitude`]).
@@ -662,6 +673,8 @@ impl ModOrder {
             modelling: Modelling::Undecided,
             structure_checked: false,
             lookahead_checked: false,
+            lookahead_after: 0,
+            reopened: false,
             proven_order: 0,
             setpoint_peak: 0.0,
             scale: 1.0,
@@ -912,6 +925,25 @@ impl ModOrder {
         self.t_c = None;
         self.structure_checked = false;
         self.lookahead_checked = false;
+        self.lookahead_after = 0;
+    }
+
+    /// A converged loop's zero-slope over indication, with the noise
+    /// estimate on: once correct modelling has been verified, a J that rises
+    /// again says the plant (or its operating point) changed, not that the
+    /// model grew too large — the thesis's −DOM there drops a mode the
+    /// plant may just have gained (mode-appears-at-5s at amplitude 0.1 goes
+    /// 4 → 3 and diverges). The epoch starts over (J, t_order, T_C); in it
+    /// the J rules' over indications are not acted on, under-modelling is
+    /// (J rules, runaway guard), and the look-ahead, with the window
+    /// over-modelling test, judges the window once it holds NODT samples
+    /// of the new behaviour.
+    fn reopen(&mut self) {
+        self.new_epoch();
+        self.state = ModState::Watching;
+        self.modelling = Modelling::Undecided;
+        self.reopened = true;
+        self.lookahead_after = self.cfg.nodt;
     }
 
     /// The rows the look-ahead should be fitted over now, given that the
@@ -930,6 +962,7 @@ impl ModOrder {
             && c.lookahead_ratio > 0.0
             && (self.order < c.n_max || self.window_over_applies())
             && !self.lookahead_checked
+            && self.steps >= self.lookahead_after
             && !matches!(self.state, ModState::Settling { .. }))
         .then(|| self.window_rows(buffered))
         .flatten()
@@ -1156,7 +1189,17 @@ impl ModOrder {
             self.t_c = Some(tt.clamp(c.t_c_min, c.t_c_max));
         }
         let converged = matches!(self.state, ModState::Converged);
-        let (indication, guard) = self.indication(tt, j, j_dot, converged);
+        let (mut indication, guard) = self.indication(tt, j, j_dot, converged);
+        if indication == Modelling::Over && c.noise_estimate {
+            // In Converged, T_C has passed: this is the zero-slope rule.
+            if converged {
+                self.reopen();
+                return None;
+            }
+            if self.reopened {
+                indication = Modelling::Undecided;
+            }
+        }
         self.modelling = indication;
         match (indication, self.state) {
             (Modelling::Under | Modelling::Over, ModState::Pending { kind, count })
@@ -1280,6 +1323,7 @@ impl ModOrder {
             self.t_order()
         );
         self.order = to;
+        self.reopened = false;
         self.new_epoch();
         let wait = if kind == Modelling::Under {
             c.nudt
@@ -1327,6 +1371,8 @@ impl crate::snapshot::Save for ModOrder {
         w.usize(modelling_code(self.modelling));
         w.bool(self.structure_checked);
         w.bool(self.lookahead_checked);
+        w.usize(self.lookahead_after);
+        w.bool(self.reopened);
         w.usize(self.proven_order);
         w.f64(self.setpoint_peak);
         w.f64(self.noise_estimate);
@@ -1387,6 +1433,8 @@ impl crate::snapshot::Restore for ModOrder {
         self.modelling = modelling_from(r.usize()?)?;
         self.structure_checked = r.bool()?;
         self.lookahead_checked = r.bool()?;
+        self.lookahead_after = r.usize()?;
+        self.reopened = r.bool()?;
         self.proven_order = r.usize()?;
         self.setpoint_peak = r.f64()?;
         self.noise_estimate = r.f64()?;

@@ -596,7 +596,7 @@ fn chapter6() -> Vec<Scenario> {
             "1-mode link (order 4) that gains a second mode (order 6) at 5 s, started at order 4, MOD on; square setpoint (steps at 0 and 5 s)",
             TRACKS_LINK,
             TRACKS_LINK,
-            "MOD reads the new mode as over-modelling at first (4 → 3 at 5.03 s), then the least-squares look-ahead takes it 3 → 5 → 6 by 6.03 s, the 2-mode link's order, and the loop tracks (RMS 2e-6) (docs/mod.md, status).",
+            "The new mode's error re-opens MOD's converged epoch, and the least-squares look-ahead on the new window takes it 4 → 6 at 5.51 s, the 2-mode link's order; the loop tracks (RMS 2e-6). With the thesis's decisions (mod.preset=thesis) it goes 4 → 3 at 5.03 s on J ≥ J_ZO first, then 3 → 5 → 6 by 6.03 s (docs/mod.md, status).",
             mode_appears(),
         ),
         s(
