@@ -850,3 +850,44 @@ fn a_loop_scaled_in_amplitude_makes_the_same_decisions() {
     // With the thesis's absolute thresholds a small step changes nothing.
     assert_ne!(log(0.1, 0.0), unit);
 }
+
+#[test]
+fn a_near_cancelled_pair_the_look_ahead_window_needs_is_left_alone() {
+    // σ̂² = 1e-6 over 100 rows; n_max = 10; the bound for one order is
+    // σ̂²·χ²₀.₉₉(2) ≈ 9.2e-6. The window: V_6 = V_10 = 1e-4 (no
+    // under-modelling), orders below 5 far worse (informative), V_5 − V_6 = x.
+    let judged = |x: f64| {
+        let mut m = converged_at(6, cfg());
+        let rows = 100;
+        m.set_noise_estimate(1e-6 * (rows - 20) as f64, rows);
+        assert!(m.lookahead_due(rows).is_some());
+        let v6 = 1e-4;
+        let loss = &mut |k: usize| {
+            Ok(if k >= 6 {
+                v6
+            } else if k == 5 {
+                v6 + x
+            } else {
+                1.0
+            })
+        };
+        assert!(m.lookahead(1.01, rows, loss).unwrap().is_none());
+        assert!(m.structure_check_due());
+        m.structure(1.02, 1, 1e-4)
+    };
+    // 1e-2 is ~1000 bounds: the pair is the plant's own, nothing changes.
+    assert!(judged(1e-2).is_none());
+    // 1e-4, ~11 bounds: enough for the window test to keep order 6, not
+    // enough to clear the pair (the colour noise leaves in one more order).
+    let c = judged(1e-4).expect("a common factor");
+    assert_eq!((c.from, c.to), (6, 5));
+    // Without the noise estimate (the thesis's decisions) the pair alone decides.
+    let mut m = converged_at(
+        6,
+        ModConfig {
+            noise_estimate: false,
+            ..cfg()
+        },
+    );
+    assert!(m.structure(1.02, 1, 1e-4).is_some());
+}

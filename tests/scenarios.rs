@@ -360,8 +360,8 @@ fn over_modelled_starts_come_down_on_the_window_test() {
         ("fig6.2-B", &[("estimator.order", "10")], 6..=8, 9),
         ("fig6.12-A", &[("estimator.order", "10")], 4..=6, 6),
         // The window test takes the 3-mode link (state order 8) from 12
-        // to 8; the pole–zero check then removes a near-cancelled pair
-        // (3.9e-5 apart): 7, inside the noise window [4, 10].
+        // to 8; its near-cancelled pair (3.9e-5 apart) is the plant's own,
+        // which the look-ahead window shows, so the pole–zero check keeps 8.
         (
             "fig6.2-B",
             &[
@@ -369,7 +369,7 @@ fn over_modelled_starts_come_down_on_the_window_test() {
                 ("estimator.order", "12"),
                 ("sim.duration", "15"),
             ],
-            7..=10,
+            8..=10,
             12,
         ),
     ];

@@ -294,6 +294,32 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// the largest model (2·n_max parameters) before it is judged.
 pub const LOOKAHEAD_ROWS_PER_PARAMETER: usize = 2;
 
+/// How many times the noise's χ² bound the look-ahead window's V_{n−k} − V_n
+/// must exceed for the over-parametrisation check to leave a near-cancelled
+/// pair alone as the plant's own ([`ModOrder::structure`]). Under output
+/// noise the ARX equation error A(q⁻¹)v is coloured and one more order
+/// fits part of it: across the robustness matrix those differences reach
+/// 108 times the bound; a pair the plant has (the 3-mode link's, 3.9e-5
+/// apart) exceeds it 10¹⁶-fold on a noise-free window.
+pub const PAIR_EVIDENCE: f64 = 1e3;
+
+/// The most orders below the current one the look-ahead's window keeps
+/// losses for ([`ModOrder::structure`]).
+pub const EVIDENCE_ORDERS: usize = 4;
+
+/// The losses of the epoch's look-ahead window at the current order and up
+/// to [`EVIDENCE_ORDERS`] orders below it: the over-parametrisation check
+/// judges its finding on them ([`ModOrder::structure`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WindowEvidence {
+    order: usize,
+    rows: usize,
+    current: f64,
+    /// V_{order − 1 − i}, the first `count`.
+    below: [f64; EVIDENCE_ORDERS],
+    count: usize,
+}
+
 /// What the loop's input and tracking did at one sample, for the rules that
 /// look beyond the prediction error.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -620,6 +646,9 @@ pub struct ModOrder {
     structure_checked: bool,
     /// Whether this epoch's data have been judged by the least-squares look-ahead.
     lookahead_checked: bool,
+    /// The epoch's look-ahead window, for the over-parametrisation check
+    /// ([`WindowEvidence`]).
+    window_evidence: Option<WindowEvidence>,
     /// Samples of the epoch before its look-ahead may run (NODT in a
     /// re-opened epoch, else 0).
     lookahead_after: usize,
@@ -673,6 +702,7 @@ impl ModOrder {
             modelling: Modelling::Undecided,
             structure_checked: false,
             lookahead_checked: false,
+            window_evidence: None,
             lookahead_after: 0,
             reopened: false,
             proven_order: 0,
@@ -925,6 +955,7 @@ impl ModOrder {
         self.t_c = None;
         self.structure_checked = false;
         self.lookahead_checked = false;
+        self.window_evidence = None;
         self.lookahead_after = 0;
     }
 
@@ -1003,6 +1034,20 @@ impl ModOrder {
         let c = self.cfg;
         let n = self.order;
         let v_n = loss(n)?;
+        if c.noise_estimate && c.cancellation_tolerance > 0.0 && self.noise_std() > 0.0 {
+            let count = c.dom.min(n - c.n_min).min(EVIDENCE_ORDERS);
+            let mut below = [0.0; EVIDENCE_ORDERS];
+            for (i, v) in below.iter_mut().take(count).enumerate() {
+                *v = loss(n - 1 - i)?;
+            }
+            self.window_evidence = Some(WindowEvidence {
+                order: n,
+                rows: samples,
+                current: v_n,
+                below,
+                count,
+            });
+        }
         let no_under = |s: &mut Self, loss: &mut dyn FnMut(usize) -> Result<f64>| {
             if s.window_over_applies() {
                 s.window_over(t, samples, v_n, loss)
@@ -1150,11 +1195,34 @@ impl ModOrder {
     /// indication, executed at once (a structural finding, not a run of
     /// samples, so there is no K_wait to run): the order drops by
     /// min(DOM, `cancelled`) within [n_min, n_max] — a common factor of
-    /// degree k makes the model k orders too high, and no more.
+    /// degree k makes the model k orders too high, and no more — unless
+    /// the epoch's look-ahead window, with the noise estimate on, showed
+    /// those orders necessary: V_{n−k} − V_n above [`PAIR_EVIDENCE`] times
+    /// the noise's bound σ̂²·χ²_{1−α}(2k) on it says the pair is the plant's
+    /// own, not a common factor, and nothing changes.
     pub fn structure(&mut self, t: f64, cancelled: usize, closest: f64) -> Option<OrderChange> {
         self.structure_checked = true;
         if cancelled == 0 {
             return None;
+        }
+        let n = self.order;
+        let target = n
+            .saturating_sub(cancelled.min(self.cfg.dom))
+            .max(self.cfg.n_min)
+            .max(self.proven_order.min(n));
+        let step = n - target;
+        if let Some(w) = self
+            .window_evidence
+            .filter(|w| w.order == n && step >= 1 && step <= w.count)
+        {
+            // The epoch's look-ahead window shows the orders the pairs would
+            // remove necessary: the pair is the plant's own.
+            let v_k = w.below[step - 1];
+            let bound =
+                self.noise_std().powi(2) * chi2_upper_quantile(2 * step, self.cfg.false_alarm);
+            if v_k - w.current > PAIR_EVIDENCE * bound {
+                return None;
+            }
         }
         self.modelling = Modelling::Over;
         let guard = format!(
@@ -1371,6 +1439,19 @@ impl crate::snapshot::Save for ModOrder {
         w.usize(modelling_code(self.modelling));
         w.bool(self.structure_checked);
         w.bool(self.lookahead_checked);
+        match self.window_evidence {
+            None => w.bool(false),
+            Some(e) => {
+                w.bool(true);
+                w.usize(e.order);
+                w.usize(e.rows);
+                w.f64(e.current);
+                w.usize(e.count);
+                for v in e.below {
+                    w.f64(v);
+                }
+            }
+        }
         w.usize(self.lookahead_after);
         w.bool(self.reopened);
         w.usize(self.proven_order);
@@ -1433,6 +1514,32 @@ impl crate::snapshot::Restore for ModOrder {
         self.modelling = modelling_from(r.usize()?)?;
         self.structure_checked = r.bool()?;
         self.lookahead_checked = r.bool()?;
+        self.window_evidence = if r.bool()? {
+            let order = r.usize()?;
+            let rows = r.usize()?;
+            let current = r.f64()?;
+            let count = r.usize()?;
+            let mut below = [0.0; EVIDENCE_ORDERS];
+            for v in &mut below {
+                *v = r.f64()?;
+            }
+            if count > EVIDENCE_ORDERS || count >= order.max(1) {
+                return Err(Error::invalid(
+                    "snapshot.mod.window_evidence",
+                    count,
+                    format!("must be ≤ {EVIDENCE_ORDERS} and below the order {order}"),
+                ));
+            }
+            Some(WindowEvidence {
+                order,
+                rows,
+                current,
+                below,
+                count,
+            })
+        } else {
+            None
+        };
         self.lookahead_after = r.usize()?;
         self.reopened = r.bool()?;
         self.proven_order = r.usize()?;
