@@ -313,7 +313,6 @@ pub const EVIDENCE_ORDERS: usize = 4;
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct WindowEvidence {
     order: usize,
-    rows: usize,
     current: f64,
     /// V_{order − 1 − i}, the first `count`.
     below: [f64; EVIDENCE_ORDERS],
@@ -1042,7 +1041,6 @@ impl ModOrder {
             }
             self.window_evidence = Some(WindowEvidence {
                 order: n,
-                rows: samples,
                 current: v_n,
                 below,
                 count,
@@ -1444,7 +1442,6 @@ impl crate::snapshot::Save for ModOrder {
             Some(e) => {
                 w.bool(true);
                 w.usize(e.order);
-                w.usize(e.rows);
                 w.f64(e.current);
                 w.usize(e.count);
                 for v in e.below {
@@ -1516,7 +1513,6 @@ impl crate::snapshot::Restore for ModOrder {
         self.lookahead_checked = r.bool()?;
         self.window_evidence = if r.bool()? {
             let order = r.usize()?;
-            let rows = r.usize()?;
             let current = r.f64()?;
             let count = r.usize()?;
             let mut below = [0.0; EVIDENCE_ORDERS];
@@ -1532,7 +1528,6 @@ impl crate::snapshot::Restore for ModOrder {
             }
             Some(WindowEvidence {
                 order,
-                rows,
                 current,
                 below,
                 count,
