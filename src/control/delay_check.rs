@@ -82,11 +82,6 @@ impl PriorDelayCheck {
         self.order
     }
 
-    /// Whether the check still runs.
-    pub fn active(&self) -> bool {
-        self.active
-    }
-
     /// Ends the check (e.g. at an order change: the prior is of the first order).
     pub fn stop(&mut self) {
         self.active = false;

@@ -1022,8 +1022,26 @@ impl ModOrder {
     /// on ([`ModConfig::noise_estimate`]; `window_over` below).
     ///
     /// An error of `loss` is passed on; MOD's state then stays as it was
-    /// apart from the epoch's check being spent.
+    /// apart from the epoch's check being spent. Each order is fitted once
+    /// per window, whichever rule asks for it.
     pub fn lookahead(
+        &mut self,
+        t: f64,
+        samples: usize,
+        loss: &mut dyn FnMut(usize) -> Result<f64>,
+    ) -> Result<Option<OrderChange>> {
+        let mut fitted = [f64::NAN; crate::estimate::rls::MAX_ORDER + 1];
+        let mut once = |k: usize| -> Result<f64> {
+            if fitted[k].is_nan() {
+                fitted[k] = loss(k)?;
+            }
+            Ok(fitted[k])
+        };
+        self.judge_window(t, samples, &mut once)
+    }
+
+    /// [`lookahead`](Self::lookahead) on its memoised losses.
+    fn judge_window(
         &mut self,
         t: f64,
         samples: usize,
@@ -1072,7 +1090,7 @@ impl ModOrder {
         let mut to = cap;
         let mut v_to = None;
         for k in n + 1..=cap {
-            let v_k = if k == c.n_max { v_max } else { loss(k)? };
+            let v_k = loss(k)?;
             if v_k <= enough {
                 to = k;
                 v_to = Some(v_k);
@@ -1143,7 +1161,7 @@ impl ModOrder {
         }
         let mut target = None;
         for k in lowest..n {
-            let v_k = if k == lowest { v_low } else { loss(k)? };
+            let v_k = loss(k)?;
             if v_k - v_n <= bound(2 * (n - k)) {
                 target = Some((k, v_k));
                 break;
@@ -1204,11 +1222,7 @@ impl ModOrder {
             return None;
         }
         let n = self.order;
-        let target = n
-            .saturating_sub(cancelled.min(self.cfg.dom))
-            .max(self.cfg.n_min)
-            .max(self.proven_order.min(n));
-        let step = n - target;
+        let step = n - self.lowered(cancelled.min(self.cfg.dom));
         if let Some(w) = self
             .window_evidence
             .filter(|w| w.order == n && step >= 1 && step <= w.count)
@@ -1344,6 +1358,15 @@ impl ModOrder {
         (Modelling::Undecided, "")
     }
 
+    /// The order a decrease by `amount` goes to: within n_min, and not
+    /// below an order the look-ahead has shown necessary.
+    fn lowered(&self, amount: usize) -> usize {
+        self.order
+            .saturating_sub(amount)
+            .max(self.cfg.n_min)
+            .max(self.proven_order.min(self.order))
+    }
+
     fn change(
         &mut self,
         t: f64,
@@ -1373,11 +1396,7 @@ impl ModOrder {
         let from = self.order;
         let to = match kind {
             Modelling::Under => (from + amount).min(c.n_max),
-            // Not below an order the look-ahead has shown necessary.
-            _ => from
-                .saturating_sub(amount)
-                .max(c.n_min)
-                .max(self.proven_order.min(from)),
+            _ => self.lowered(amount),
         };
         if to == from {
             // At a bound there is nothing to execute: keep watching the same epoch.
