@@ -2,29 +2,32 @@
 //! prior generates with a known dead time, and in the closed loop behind a
 //! step-all-then-exchange master.
 
-use gpcmod::control::delay_check::PriorDelayCheck;
+use gpcmod::control::delay_check::{PriorDelayCheck, SPAN};
 use gpcmod::params::set;
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + 0.2 u(t−1−d) + 0.1 u(t−2−d) (+ noise):
-/// the check's verdict at every sample, newest-first histories as the
-/// controller keeps them.
+/// the check's verdict at every sample (the dead time in use follows each
+/// one), newest-first histories as the controller keeps them.
 fn verdicts(
     true_delay: usize,
     configured: usize,
     noise: impl Fn(usize) -> f64,
 ) -> Vec<Option<usize>> {
     let prior = [-1.5, 0.7, 0.2, 0.1];
-    let mut check = PriorDelayCheck::new(&prior, configured, configured + 1);
-    let (mut y_hist, mut u_hist) = (vec![0.0; 8], vec![0.0; 8]);
+    let mut check = PriorDelayCheck::new(&prior, configured, configured + SPAN);
+    let (mut y_hist, mut u_hist) = (vec![0.0; 12], vec![0.0; 12]);
+    let mut current = configured;
     let mut out = vec![];
     for t in 0..12 {
         let y = 1.5 * y_hist[0] - 0.7 * y_hist[1]
             + 0.2 * u_hist[true_delay]
             + 0.1 * u_hist[true_delay + 1]
             + noise(t);
-        out.push(check.observe(y, &y_hist, &u_hist, configured));
+        let verdict = check.observe(y, &y_hist, &u_hist, current);
+        current = verdict.unwrap_or(current);
+        out.push(verdict);
         y_hist.rotate_right(1);
         y_hist[0] = y;
         u_hist.rotate_right(1);
@@ -41,8 +44,20 @@ fn an_exact_prior_one_sample_late_is_found_at_once() {
     assert!(first <= 3, "found at sample {first}");
     assert!(
         v[first + 1..].iter().all(|d| d.is_none()),
-        "the check ends at its change"
+        "the longer candidates never look better: {v:?}"
     );
+}
+
+#[test]
+fn a_longer_dead_time_is_climbed_to_a_sample_at_a_time_and_never_passed() {
+    for true_delay in 2..=SPAN {
+        let v = verdicts(true_delay, 0, |_| 0.0);
+        let moves: Vec<usize> = v.iter().flatten().copied().collect();
+        assert_eq!(moves.last(), Some(&true_delay), "{v:?}");
+        assert!(moves.windows(2).all(|w| w[0] < w[1]), "{v:?}");
+        let last = v.iter().rposition(|d| d.is_some()).unwrap();
+        assert!(last <= true_delay + 2, "found at sample {last}: {v:?}");
+    }
 }
 
 #[test]
@@ -55,6 +70,26 @@ fn a_prior_that_fits_at_its_delay_keeps_it_under_noise() {
         assert!(verdicts(configured, configured, noise)
             .iter()
             .all(|d| d.is_none()));
+    }
+}
+
+#[test]
+fn the_arm_finds_two_samples_of_transport_delay_and_tracks() {
+    // With only `delay` + 1 as a candidate the check took one sample and
+    // the MOD loop missed its bound (RMS 0.068 rad over the last 2 s).
+    let mut c = find("fig6.18-C").unwrap().config;
+    set(&mut c, "plant.delay_steps", "2").unwrap();
+    let out = simulate(&c).unwrap();
+    assert!(!out.summary.diverged);
+    for (i, l) in out.summary.loops.iter().enumerate() {
+        assert_eq!(l.final_delay, 2, "loop {}", i + 1);
+        assert!(l.delay_changes.iter().all(|d| d.t <= 0.015));
+        let rms = l.rms_error_last_2s;
+        assert!(
+            rms < 0.025,
+            "loop {}: RMS error over the last 2 s {rms}",
+            i + 1
+        );
     }
 }
 
@@ -84,17 +119,17 @@ fn a_dead_time_outside_the_candidates_is_left_alone() {
     // Candidates 0 and 1; another rule has set the dead time to 3.
     let prior = [-0.9, 0.5];
     let mut check = PriorDelayCheck::new(&prior, 0, 1);
-    // y = 0 fits d = 0 exactly and d = 1 not: with the current dead time
-    // read as candidate 1 the check would move it to 0.
-    let (y_past, mut u_past) = ([0.0; 8], [1.0; 8]);
-    u_past[0] = 0.0;
+    // y = 0 fits d = 1 exactly and d = 0 not: with the current dead time
+    // read as candidate 0 the check would move it to 1.
+    let (y_past, mut u_past) = ([0.0; 8], [0.0; 8]);
+    u_past[0] = 1.0;
     for _ in 0..4 {
         assert_eq!(check.observe(0.0, &y_past, &u_past, 3), None);
     }
-    // The same data with the dead time at candidate 1 do move it.
+    // The same data with the dead time at candidate 0 do move it.
     let mut check = PriorDelayCheck::new(&prior, 0, 1);
     let found: Vec<_> = (0..4)
-        .map(|_| check.observe(0.0, &y_past, &u_past, 1))
+        .map(|_| check.observe(0.0, &y_past, &u_past, 0))
         .collect();
-    assert!(found.contains(&Some(0)), "{found:?}");
+    assert!(found.contains(&Some(1)), "{found:?}");
 }

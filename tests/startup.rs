@@ -88,8 +88,8 @@ fn a_known_dead_time_keeps_the_arm_from_diverging() {
         ],
     );
     assert!(untold.summary.diverged);
-    // The prior's check takes one of the 3 samples in the first samples,
-    // which keeps the arm from diverging.
+    // The prior's check climbs to all 3 samples in the first samples, which
+    // keeps the arm from diverging.
     let checked = run("fig4.4", &[("plant.delay_steps", "3")]);
     assert!(
         !checked.summary.diverged,
@@ -97,9 +97,10 @@ fn a_known_dead_time_keeps_the_arm_from_diverging() {
         checked.summary.stop_reason
     );
     for l in &checked.summary.loops {
-        let first = &l.delay_changes[0];
-        assert_eq!((first.from, first.to), (0, 1), "{:?}", l.delay_changes);
-        assert!(first.t < 0.02);
+        let moves: Vec<_> = l.delay_changes.iter().map(|d| (d.from, d.to)).collect();
+        assert_eq!(moves, [(0, 1), (1, 2), (2, 3)], "{:?}", l.delay_changes);
+        assert!(l.delay_changes.iter().all(|d| d.t < 0.02));
+        assert_eq!(l.final_delay, 3);
     }
 }
 

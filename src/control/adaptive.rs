@@ -14,7 +14,7 @@
 //! change, or the tracking error falling below a fraction of the step.
 
 use crate::control::cost::EstimatorCost;
-use crate::control::delay_check::PriorDelayCheck;
+use crate::control::delay_check::{PriorDelayCheck, SPAN};
 use crate::control::gpc::{Gpc, GpcConfig, Observer};
 use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
@@ -79,8 +79,8 @@ pub struct AdaptiveGpcConfig {
     /// prediction error stays that of y: y − ŷ = y_f − ŷ_f. Default true.
     pub prefilter: bool,
     /// A loop started from a prior (θ₀ given) checks in its first samples
-    /// whether the prior fits the data better one sample later, and takes
-    /// that dead time if it does ([`crate::control::delay_check`]). Default
+    /// which dead time from `delay` to `delay` + [`SPAN`] the prior fits the
+    /// data with, and takes it ([`crate::control::delay_check`]). Default
     /// true.
     pub delay_check: bool,
 }
@@ -254,7 +254,7 @@ impl AdaptiveGpc {
         let prior_gain = prior.map_or(0.0, |t| t[n..].iter().sum());
         let delay_check = prior
             .filter(|_| cfg.delay_check && cfg.delay < MAX_DELAY)
-            .map(|t| PriorDelayCheck::new(t, cfg.delay, cfg.delay + 1));
+            .map(|t| PriorDelayCheck::new(t, cfg.delay, (cfg.delay + SPAN).min(MAX_DELAY)));
         Ok(AdaptiveGpc {
             delay_check,
             probing: Probing::new(cfg.probing, prior.is_some(), prior_gain),

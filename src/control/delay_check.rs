@@ -9,8 +9,8 @@
 //! estimator and MOD read the mismatch as a wrong model within a few samples
 //! and the loop can run away (docs/robustness.md, "Dead time").
 //!
-//! **The check.** For each candidate dead time d, the configured one and
-//! one more (the controller's; the type takes any range), the prior's
+//! **The check.** For each candidate dead time d, the configured one and up
+//! to [`SPAN`] samples more (the type takes any range), the prior's
 //! a-priori prediction error
 //!
 //! ```text
@@ -18,12 +18,22 @@
 //! ```
 //!
 //! is summed over the first samples. Once S_current > 0 over at least
-//! [`MIN_SAMPLES`] samples, a candidate with S_d ≤ [`RATIO`]·S_k for every
-//! other candidate k (the current one included) becomes the controller's
-//! dead time at once: the estimator restarts from
-//! the prior with the new delay (bumpless: u and Δu are untouched). The
-//! check ends at that change, after [`WINDOW_PER_PARAMETER`] samples per
-//! parameter, or at an order change.
+//! [`MIN_SAMPLES`] samples, the check's target is the shortest candidate d
+//! that every shorter candidate predicts a thousand times worse
+//! (S_d < [`RATIO`]·S_k for every k < d) and no longer one predicts better.
+//! A target longer than the current dead time becomes the controller's at
+//! once: the estimator restarts from the prior with it (bumpless: u and Δu
+//! are untouched). The check ends after [`WINDOW_PER_PARAMETER`] samples per
+//! parameter or at an order change.
+//!
+//! **Why the shortest, and why only upward.** Before the input has reached
+//! the output, every delay at least as long as the true one predicts the
+//! same zeros: the data cannot yet tell them apart, and the shortest of them
+//! is the one that keeps the loop acting soonest. Each sample that shows
+//! no response yet rules the shortest out, so the target climbs a sample at
+//! a time to the true dead time and stops there: behind a master's extra
+//! sample the check moves to 1 in the second sample, on the arm with three
+//! samples of transport delay it moves 0 → 1 → 2 → 3 in the first three.
 //!
 //! With the right dead time the prior predicts the noise-free output
 //! exactly, so the test is immediate and safe: a loop whose prior fits at
@@ -41,6 +51,10 @@ pub const MIN_SAMPLES: usize = 2;
 pub const WINDOW_PER_PARAMETER: usize = 2;
 /// Most candidate dead times checked.
 pub const MAX_CANDIDATES: usize = 8;
+/// A controller's check covers its configured dead time and this many
+/// samples more: the hydraulic arm's three samples of transport delay and a
+/// co-simulation master's extra one.
+pub const SPAN: usize = 4;
 
 /// The check's state.
 #[derive(Debug, Clone)]
@@ -125,24 +139,17 @@ impl PriorDelayCheck {
         if self.samples < MIN_SAMPLES || !(s_current > 0.0 && s_current.is_finite()) {
             return None;
         }
-        let (best, s_best) = self.sums[..self.candidates]
-            .iter()
-            .enumerate()
-            .min_by(|x, y| x.1.total_cmp(y.1))
-            .map(|(k, s)| (self.lowest + k, *s))?;
-        // Unique: every other candidate a thousand times worse (before the
-        // input has reached the output, the longer delays all predict the
-        // same zeros).
-        let unique = self.sums[..self.candidates]
-            .iter()
-            .enumerate()
-            .all(|(k, s)| self.lowest + k == best || s_best < RATIO * s);
-        if best != current && unique {
-            self.active = false;
-            Some(best)
-        } else {
-            None
-        }
+        let sums = &self.sums[..self.candidates];
+        // The shortest dead time every shorter candidate predicts a thousand
+        // times worse: before the input has reached the output the longer
+        // delays all predict the same zeros, so a longer one is taken only
+        // once the data separate it.
+        let target = (0..self.candidates).find(|&k| {
+            sums[..k].iter().all(|s| sums[k] < RATIO * s)
+                && sums[k + 1..].iter().all(|s| sums[k] <= *s)
+        })?;
+        let best = self.lowest + target;
+        (best > current).then_some(best)
     }
 
     /// Saves the running state (the prior comes from the configuration).

@@ -197,7 +197,7 @@ impl ModGpc {
             from: delay_before,
             to: self.controller.delay(),
             reason: format!(
-                "dead time (the prior's check): the prior predicts the first samples at least {} times better with d = {}",
+                "dead time (the prior's check): every shorter dead time predicts the first samples at least {} times worse than d = {}",
                 1.0 / crate::control::delay_check::RATIO,
                 self.controller.delay()
             ),

@@ -237,7 +237,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.delay_max")
         .fmu_tunable("delayMax")
         .range(Range::new(0.0, crate::control::adaptive::MAX_DELAY as f64))
-        .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search), and the prior's dead-time check (delayCheck) may find (at least delay + 1)"),
+        .doc("Largest dead time the on-line delay estimate may choose (once per epoch, least squares over the last refitWindow samples for every delay from delay to delayMax; 0: no search)"),
     flag!(mod_config.noise_estimate)
         .key("mod.noise_estimate")
         .fmu_tunable("noiseEstimate")
@@ -264,5 +264,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(controller.delay_check)
         .key("estimator.delay_check")
         .fmu_fixed("delayCheck")
-        .doc("A loop started from a prior (theta0 given) checks in its first samples whether the prior predicts them at least 1000 times better with one more sample of dead time, and takes that dead time (the master's extra sample of a step-all-then-exchange master)"),
+        .doc("A loop started from a prior (theta0 given) checks in its first samples which dead time from delay to delay + 4 the prior predicts them with, and takes the shortest that every shorter one predicts at least 1000 times worse (a step-all-then-exchange master's extra sample, a plant's transport delay)"),
 ];
