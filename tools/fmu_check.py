@@ -16,10 +16,11 @@
    fmu/examples/run_ssp.py.
 6. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
    hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
-   masters.
+   masters; two GpcMod with nothing but h and the spool's +-0.5 cm limits
+   set track HydraulicArm on steps of +-0.5 rad under both masters.
 
 Every comparison asserts bit-identical w, y, u (max |difference| = 0); the cold
-start asserts an RMS error over the last 2 s below 5 % of the setpoint.
+starts assert an RMS error over the last 2 s below 5 % of the setpoint.
 """
 
 import argparse
@@ -456,7 +457,9 @@ def cold_start(fmus, work):
 
 def arm_loop_from_nothing():
     """Two GpcMod with nothing but h and the valve's limits set, around
-    HydraulicArm."""
+    HydraulicArm. The arm takes its spool command in cm (inputScale 0.01,
+    the thesis's unit), so that the controllers' +-0.5 are the spool's
+    +-0.5 cm travel."""
     h = 0.005
     limits = [["h", h], ["uMin", -0.5], ["uMax", 0.5]]
     return {
@@ -464,7 +467,7 @@ def arm_loop_from_nothing():
         "instances": [
             {"name": "controller1", "model": "GpcMod", "parameters": limits},
             {"name": "controller2", "model": "GpcMod", "parameters": limits},
-            {"name": "plant", "model": "HydraulicArm", "parameters": []},
+            {"name": "plant", "model": "HydraulicArm", "parameters": [["inputScale", 0.01]]},
         ],
         "connections": [
             {"from": "controller1", "output": "u", "to": "plant", "input": "xv1"},
@@ -533,8 +536,7 @@ def main():
     ap.add_argument("--dev-library", default="target/release/libgpcmod.so",
                     help="the development build, to show the glibc check refusing it")
     ap.add_argument("--arm-cold-start", type=float, metavar="SECONDS",
-                    help="run only the hydraulic arm's cold start over SECONDS (a measurement: it does "
-                         "not meet its bound yet, docs/robustness.md, so the checks above leave it out)")
+                    help="run only the hydraulic arm's cold start, over SECONDS instead of 10")
     a = ap.parse_args()
     a.work = os.path.abspath(a.work)
     a.fmus = os.path.abspath(a.fmus)
@@ -557,6 +559,7 @@ def main():
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", ssp=True)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
     cold_start(a.fmus, a.work)
+    arm_cold_start(a.fmus, a.work)
     print("all FMU checks passed")
 
 
