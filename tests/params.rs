@@ -236,3 +236,11 @@ fn a_mod_key_gives_a_loop_without_mod_a_disabled_preset_and_other_keys_do_not() 
         (3, gpcmod::order::ModConfig::hydraulic().n_max)
     );
 }
+
+#[test]
+fn the_plant_period_sets_the_controllers_period_too() {
+    let mut c = find("fig6.4-B").unwrap().config;
+    params::set(&mut c, "plant.h", "0.002").unwrap();
+    c.validate().unwrap();
+    assert_eq!(c.loops[0].controller.h, 0.002);
+}

@@ -142,17 +142,17 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .doc("Whether kWait samples with u held at the same limit while |w - y| grows indicate under-modelling"),
     real!(controller.estimator.forgetting).key("estimator.forgetting").fmu_tunable("forgetting").range(Range::new(1e-6, 1.0))
         .doc("RLS forgetting factor"),
-    real!(controller.estimator.p0).key("estimator.p0").fmu_fixed("P0").range(Range::NON_NEGATIVE)
+    real!(controller.estimator.p0).key("estimator.p0").fmu_fixed("P0").range(Range::POSITIVE)
         .doc("Initial covariance P0 = P0 I, also for coefficients added by an order change"),
-    real!(controller.estimator.alpha).key("estimator.alpha").fmu_fixed("alpha").range(Range::NON_NEGATIVE)
+    real!(controller.estimator.alpha).key("estimator.alpha").fmu_fixed("alpha").range(Range::POSITIVE)
         .doc("RLS gain alpha (eq. 5.8), in (0, deltaT]"),
-    real!(controller.estimator.gamma).key("estimator.gamma").fmu_fixed("gamma").range(Range::NON_NEGATIVE)
+    real!(controller.estimator.gamma).key("estimator.gamma").fmu_fixed("gamma").range(Range::POSITIVE)
         .doc("RLS normalisation gamma (eq. 5.8)"),
-    real!(controller.estimator.delta_t).key("estimator.delta_t").fmu_fixed("deltaT").range(Range::NON_NEGATIVE)
+    real!(controller.estimator.delta_t).key("estimator.delta_t").fmu_fixed("deltaT").range(Range::POSITIVE)
         .doc("RLS deltaT (eqs 5.8/5.9)"),
-    real!(controller.estimator.max_trace).key("estimator.max_trace").fmu_fixed("maxTrace").range(Range::NON_NEGATIVE)
+    real!(controller.estimator.max_trace).key("estimator.max_trace").fmu_fixed("maxTrace").range(Range::POSITIVE)
         .doc("Upper bound on tr P (windup guard)"),
-    real!(mod_config.t_c_min).key("mod.t_c_min").fmu_tunable("tCmin").unit("s").range(Range::NON_NEGATIVE)
+    real!(mod_config.t_c_min).key("mod.t_c_min").fmu_tunable("tCmin").unit("s").range(Range::POSITIVE)
         .doc("T_Cmin: earliest change time to zero slope [s]"),
     real!(mod_config.t_c_max).key("mod.t_c_max").fmu_tunable("tCmax").unit("s").range(Range::NON_NEGATIVE)
         .doc("T_Cmax: latest change time to zero slope [s]"),
@@ -216,12 +216,12 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     real!(controller.probing.informative_ratio)
         .key("probe.informative_ratio")
         .fmu_tunable("informativeRatio")
-        .range(Range::new(0.0, 1.0).open())
+        .range(Range::new(0.0, 1.0).open().open_above())
         .doc("The estimate is informative when the a-priori prediction errors over the last 2 x (parameters) samples satisfy sum e^2 <= informativeRatio x sum (dy)^2"),
     real!(controller.probing.gain_floor)
         .key("probe.gain_floor")
         .fmu_tunable("gainFloor")
-        .range(Range::new(0.0, 1.0))
+        .range(Range::new(0.0, 1.0).open_above())
         .doc("After a hand-over from probing, control hands back to probing when the estimated B(1) falls below gainFloor x its value at the hand-over or changes sign (0: sign only)"),
     count!(controller.probing.period)
         .key("probe.period")

@@ -198,7 +198,15 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
         vec![i - 1]
     };
     match base {
-        "plant" => set_plant(&mut cfg.plant, &canonical, key, value),
+        "plant" => {
+            set_plant(&mut cfg.plant, &canonical, key, value)?;
+            if canonical == "plant.h" {
+                // A closed loop's controllers sample at the plant's period.
+                let h = cfg.plant.h();
+                cfg.loops.iter_mut().for_each(|l| l.controller.h = h);
+            }
+            Ok(())
+        }
         "sim" | "noise" | "disturbance" => {
             apply(find(RUN, &canonical).ok_or_else(unknown)?, cfg, key, value)
         }
