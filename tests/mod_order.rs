@@ -579,6 +579,63 @@ fn a_loop_that_runs_away_at_its_input_limit_grows_the_order_at_once() {
     );
 }
 
+#[test]
+fn an_epoch_past_t_c_with_the_input_mostly_at_its_limits_grows_the_order_once() {
+    // Tiny prediction errors (no cost guard fires; J̇ stays above J̇_Zm, so
+    // T_C comes at T_Cmax = 2 s) and the input at a limit in every sample:
+    // past T_C the epoch is under-modelling by itself.
+    let at = |saturated: bool| LoopSample {
+        input_saturated: saturated,
+        running_away: false,
+    };
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    let mut changes = vec![];
+    for k in 0..400 {
+        if let Some(c) = m.step_with_input(k as f64 * H, 1e-6, at(true)) {
+            changes.push((k, c));
+        }
+    }
+    assert_eq!(changes.len(), 1, "{changes:?}");
+    let (k, c) = &changes[0];
+    assert_eq!(
+        *k, 203,
+        "at the first end of a block of NODT = 4 samples past T_C = 2 s"
+    );
+    assert_eq!((c.from, c.to), (4, 6));
+    assert!(
+        c.reason.starts_with(
+            "under (saturated epoch): past T_C the input at its limits in more than 50 % of the last NODT = 4 samples and in 100 % of the epoch's 204"
+        ),
+        "{}",
+        c.reason
+    );
+    // The next epoch saturates as much: the rule has fired. Free samples
+    // from k = 400 re-arm it; saturated again from k = 700, it fires once
+    // the epoch's fraction is back above 50 % as well.
+    let mut again = None;
+    for k in 400..1400 {
+        let saturated = !(400..700).contains(&k);
+        if let Some(c) = m.step_with_input(k as f64 * H, 1e-6, at(saturated)) {
+            again = Some(k);
+            assert!(
+                c.reason.starts_with("under (saturated epoch)"),
+                "{}",
+                c.reason
+            );
+            break;
+        }
+    }
+    let again = again.expect("re-armed");
+    assert!(again > 800, "fired at {again}");
+    // 1 switches it off.
+    let off = ModConfig {
+        over_saturation_limit: 1.0,
+        ..cfg()
+    };
+    let mut m = ModOrder::new(off, H, 4).unwrap();
+    assert!((0..400).all(|k| m.step_with_input(k as f64 * H, 1e-6, at(true)).is_none()));
+}
+
 /// Least losses V_0 … V_10 of a window that order 4 misses by 7.7e-8 and
 /// order 6 explains (the 2-mode link's step transient, docs/mod.md).
 const WEAK_MODE: [f64; 11] = [

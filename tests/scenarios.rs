@@ -311,13 +311,16 @@ fn the_servovalve_arm_needs_a_forgetting_estimator_and_mod_recovers_its_order_wi
     let (orders, rms) = run(&[]);
     assert_eq!(orders, [5, 5]);
     assert!(rms < 1e-5, "{rms}");
-    // Under the thesis's arm tuning and decisions it did not.
+    // Under the thesis's arm tuning and decisions it does not: without
+    // forgetting link 1 is still banging between its limits past 6 s and
+    // goes one above the plant (3 → 4 → 5 → 6: runaway, saturated epoch,
+    // runaway).
     let (orders, rms) = run(&[
         ("estimator.forgetting", "1"),
         ("mod.dum", "1"),
         ("mod.noise_estimate", "false"),
     ]);
-    assert_eq!(orders, [4, 5]);
+    assert_eq!(orders, [6, 5]);
     assert!(rms > 0.025, "{rms}");
 }
 
@@ -425,6 +428,32 @@ fn under_noise_the_runaway_guard_sees_an_input_banging_between_its_limits() {
         first.reason
     );
     assert!(first.t < 0.5, "{}", first.t);
+}
+
+#[test]
+fn an_epoch_with_the_input_at_its_limits_past_t_c_raises_an_under_modelled_arm() {
+    // docs/robustness.md, "Dead time": behind the master's extra sample the
+    // servovalve arm's link 1 at order 3 (of 5) bangs between its limits
+    // with no 20 samples in a row at one and no cost guard firing; at T_C
+    // the saturated epoch takes it to 5 and it tracks. Before this rule it
+    // stayed at 3 until 8.1 s (RMS error 3.1 rad over the last 2 s).
+    let summary = summary_of("servo-from-3", &[("sim.exchange", "delayed")]);
+    let link1 = &summary.loops[0];
+    let first = &link1.order_changes[0];
+    assert!(
+        first.reason.starts_with("under (saturated epoch)"),
+        "{}",
+        first.reason
+    );
+    assert_eq!((first.from, first.to), (3, 5));
+    for (i, l) in summary.loops.iter().enumerate() {
+        let rms = l.rms_error_last_2s;
+        assert!(
+            rms < 0.025,
+            "link {}: RMS error over the last 2 s {rms}",
+            i + 1
+        );
+    }
 }
 
 #[test]

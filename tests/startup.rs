@@ -154,11 +154,15 @@ fn robustness_counts() {
     // The master's extra sample, untold: the prior's dead-time check.
     let delayed = get("delayed-exchange");
     assert_eq!(delayed.diverged[0], 0, "{delayed:?}");
-    assert!(delayed.accepted[0] >= 18, "{:?}", delayed.accepted);
+    assert!(delayed.accepted[0] >= 19, "{:?}", delayed.accepted);
     for name in ["arm-dead-time-1", "arm-dead-time-3"] {
         let r = get(name);
         assert_eq!(r.diverged[0], 0, "{name}: {r:?}");
     }
+    // One sample of plant dead time: every loop tracks (the prior's check
+    // finds it; servo-from-3's link 1 needs the saturated-epoch rule).
+    let dead_time_1 = get("arm-dead-time-1");
+    assert_eq!(dead_time_1.track[0], 6, "{dead_time_1:?}");
     // The result does not depend on the thread count.
     let c = all.iter().find(|c| c.name == "cold-start").unwrap();
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);

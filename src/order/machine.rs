@@ -38,6 +38,10 @@
 //!   that fraction of the epoch's samples is executed as under-modelling;
 //! - **runaway** (ours, `runaway_guard`): K_wait consecutive samples with
 //!   the input at a limit while |w − y| grows → under at once;
+//! - **a saturated epoch** (ours, `saturated_epoch`): past T_C, with
+//!   at least NODT samples, the input at a limit in more than
+//!   `over_saturation_limit` of the epoch's samples and of its recent ones
+//!   → under at once, once until the loop passes that point below it;
 //! - **least-squares look-ahead** (ours, `lookahead_ratio`): once per epoch
 //!   the caller fits the recent samples by batch least squares
 //!   ([`ModOrder::lookahead`]); V_n above the correct bound with
@@ -138,8 +142,9 @@ pub struct ModConfig {
     /// input sat at u_min or u_max in more than this fraction of the samples
     /// is executed as under-modelling (+DUM). Over-modelled loops "work
     /// well" (thesis 6.1.1); a loop that holds its actuator at a limit does
-    /// not, and the error it makes is the under-modelled model's. 1 switches
-    /// it off. Default 0.5 in both presets.
+    /// not, and the error it makes is the under-modelled model's. The same
+    /// fraction judges a saturated epoch ([`ModConfig::saturated_epoch`]).
+    /// 1 switches both off. Default 0.5 in both presets.
     pub over_saturation_limit: f64,
     /// Standard deviation σ of the measurement noise on y (ours,
     /// `docs/mod.md`): every threshold stands on the noise floor a correct
@@ -199,6 +204,15 @@ pub struct ModConfig {
     /// noise's bound σ̂²·χ²_{1−α}(2(n − k)) with probability α (white
     /// residuals). Default 0.01.
     pub false_alarm: f64,
+    /// Saturated-epoch rule (ours, `docs/mod.md`): past T_C, with at least
+    /// NODT samples in the epoch, the input at u_min or u_max in more than
+    /// `over_saturation_limit` of the epoch's samples and of its recent
+    /// ones (an exponential average over NODT samples) indicates
+    /// under-modelling at once (+DUM), once until the loop passes that
+    /// point below the fraction. Past T_C a correct model has converged,
+    /// and a law that keeps banging its actuator between the limits is an
+    /// under-modelled one's. Default true in both presets.
+    pub saturated_epoch: bool,
 }
 
 /// The largest factor the thresholds are scaled by.
@@ -384,6 +398,7 @@ impl ModConfig {
             delay_max: 0,
             noise_estimate: true,
             false_alarm: 0.01,
+            saturated_epoch: true,
         }
     }
 
@@ -665,9 +680,17 @@ pub struct ModOrder {
     noise_estimate: f64,
     /// Samples since the last noise estimate.
     since_noise_estimate: usize,
-    /// The highest order a runaway-guard increase went to (0: none); the
-    /// window over-modelling test does not go below it.
+    /// The highest order a runaway-guard or saturated-epoch increase went to
+    /// (0: none); the window over-modelling test does not go below it.
     runaway_order: usize,
+    /// A saturated epoch raised the order, and no epoch has since passed T_C
+    /// with its recent samples at the limits in at most
+    /// `over_saturation_limit` of them.
+    saturation_raised: bool,
+    /// The epoch's step count and saturated-sample count at the start of
+    /// the current block of NODT samples (the saturated-epoch rule judges
+    /// the block just ended).
+    block_start: (usize, usize),
 }
 
 impl ModOrder {
@@ -710,6 +733,8 @@ impl ModOrder {
             noise_estimate: 0.0,
             since_noise_estimate: usize::MAX / 2,
             runaway_order: 0,
+            saturation_raised: false,
+            block_start: (0, 0),
         })
     }
 
@@ -794,12 +819,24 @@ impl ModOrder {
         } else {
             0
         };
-        if self.cfg.runaway_guard && self.runaway_steps >= self.cfg.k_wait.max(1) {
+        let runaway = self.cfg.runaway_guard && self.runaway_steps >= self.cfg.k_wait.max(1);
+        let saturated = !runaway && self.saturated_epoch();
+        if runaway || saturated {
             self.modelling = Modelling::Under;
-            let guard = format!(
-                "under (runaway): the input at its limits for {} samples while |w − y| grew",
-                self.runaway_steps
-            );
+            let guard = if runaway {
+                format!(
+                    "under (runaway): the input at its limits for {} samples while |w − y| grew",
+                    self.runaway_steps
+                )
+            } else {
+                format!(
+                    "under (saturated epoch): past T_C the input at its limits in more than {:.0} % of the last NODT = {} samples and in {:.0} % of the epoch's {}",
+                    100.0 * self.cfg.over_saturation_limit,
+                    self.cfg.nodt,
+                    100.0 * self.saturation_fraction(),
+                    self.steps
+                )
+            };
             // At n_max nothing is executed: the count starts again and the
             // state stays as it was.
             self.runaway_steps = 0;
@@ -808,7 +845,10 @@ impl ModOrder {
             match &change {
                 // A runaway shows the order it left too small, however a
                 // later quiet window fits it.
-                Some(c) => self.runaway_order = self.runaway_order.max(c.to),
+                Some(c) => {
+                    self.runaway_order = self.runaway_order.max(c.to);
+                    self.saturation_raised |= saturated;
+                }
                 None => self.state = before,
             }
             return change;
@@ -874,6 +914,43 @@ impl ModOrder {
         } else {
             self.saturated_steps as f64 / self.steps as f64
         }
+    }
+
+    /// The saturated-epoch rule, judged once the epoch is past T_C and holds
+    /// NODT samples: the input at its limits in more than
+    /// `over_saturation_limit` of the epoch's samples *and* of its recent
+    /// ones (an exponential average over NODT samples) says the model is
+    /// too small for the loop to work. Past T_C a correct model has
+    /// converged, and a GPC that keeps banging its actuator between the
+    /// limits (an under-modelled arm's limit cycle, a too-small model under
+    /// noise) gains nothing from waiting; the recent fraction keeps a long
+    /// slew that has ended (the epoch's fraction still above the limit,
+    /// the input free for the last NODT samples) from reading as one. It
+    /// fires once and re-arms when the loop passes the same point below
+    /// the fraction, so that a loop that bangs at any order (its input's
+    /// noise, not its model) is raised by DUM once and not to n_max.
+    fn saturated_epoch(&mut self) -> bool {
+        let c = &self.cfg;
+        let block = c.nodt.max(1);
+        if self.steps - self.block_start.0 < block {
+            return false;
+        }
+        let (start, saturated_at_start) =
+            std::mem::replace(&mut self.block_start, (self.steps, self.saturated_steps));
+        let judged = c.saturated_epoch
+            && c.over_saturation_limit < 1.0
+            && self.t_c.is_some_and(|t_c| self.t_order() >= t_c);
+        if !judged {
+            return false;
+        }
+        let limit = c.over_saturation_limit;
+        let in_block = (self.saturated_steps - saturated_at_start) as f64;
+        let saturated = in_block > limit * (self.steps - start) as f64
+            && self.saturated_steps as f64 > limit * self.steps as f64;
+        if !saturated {
+            self.saturation_raised = false;
+        }
+        saturated && !self.saturation_raised
     }
 
     /// Tells MOD the current estimate's Â(q⁻¹) = 1 + a₁q⁻¹ + … (its
@@ -948,6 +1025,7 @@ impl ModOrder {
     fn new_epoch(&mut self) {
         self.steps = 0;
         self.saturated_steps = 0;
+        self.block_start = (0, 0);
         self.runaway_steps = 0;
         self.noise_j = 0.0;
         self.cost.reset();
@@ -1475,6 +1553,9 @@ impl crate::snapshot::Save for ModOrder {
         w.f64(self.noise_estimate);
         w.usize(self.since_noise_estimate);
         w.usize(self.runaway_order);
+        w.bool(self.saturation_raised);
+        w.usize(self.block_start.0);
+        w.usize(self.block_start.1);
     }
 }
 
@@ -1561,6 +1642,19 @@ impl crate::snapshot::Restore for ModOrder {
         self.noise_estimate = r.f64()?;
         self.since_noise_estimate = r.usize()?;
         self.runaway_order = r.usize()?;
+        self.saturation_raised = r.bool()?;
+        self.block_start = (r.usize()?, r.usize()?);
+        let (start, saturated_at_start) = self.block_start;
+        if start > self.steps || saturated_at_start > start.min(self.saturated_steps) {
+            return Err(Error::invalid(
+                "snapshot.mod.block_start",
+                format!("{start}, {saturated_at_start}"),
+                format!(
+                    "must be at most the epoch's {} samples, {} of them saturated",
+                    self.steps, self.saturated_steps
+                ),
+            ));
+        }
         if self.runaway_order > self.cfg.n_max {
             return Err(Error::invalid(
                 "snapshot.mod.runaway_order",

@@ -191,7 +191,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     real!(mod_config.lookahead_ratio).key("mod.lookahead_ratio").fmu_tunable("lookaheadRatio").range(Range::FRACTION)
         .doc("Least-squares look-ahead: once per epoch, order orderMax fitting the last refitWindow samples below this fraction of the current order's loss is under-modelling; the order goes to the first that fits them, at most DUM up, and stays at least there (0: off)"),
     real!(mod_config.over_saturation_limit).key("mod.over_saturation_limit").fmu_tunable("overSaturationLimit").range(Range::FRACTION)
-        .doc("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase (1: off)"),
+        .doc("Largest fraction of an epoch with u at uMin/uMax for which an over-modelling indication is believed; above it the change is an increase, and past T_C the epoch itself is under-modelling (saturatedEpoch) (1: both off)"),
     count!(mod_config.k_wait).key("mod.k_wait").fmu_tunable("kWait").range(Range::new(1.0, COUNT_MAX))
         .doc("K_wait: samples an indication must persist"),
     count!(mod_config.nudt).key("mod.nudt").fmu_tunable("NUDT").range(Range::new(0.0, COUNT_MAX))
@@ -265,4 +265,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("estimator.delay_check")
         .fmu_fixed("delayCheck")
         .doc("A loop started from a prior (theta0 given) checks in its first samples which dead time from delay to delay + 4 the prior predicts them with, and takes the shortest that every shorter one predicts at least 1000 times worse (a step-all-then-exchange master's extra sample, a plant's transport delay)"),
+    flag!(mod_config.saturated_epoch)
+        .key("mod.saturated_epoch")
+        .fmu_tunable("saturatedEpoch")
+        .doc("Past T_C, an epoch (of at least NODT samples) with the input at uMin/uMax in more than overSaturationLimit of its samples and of its recent ones (an average over NODT samples) is under-modelling: +DUM at once, once until the loop passes that point below the fraction"),
 ];
