@@ -1,24 +1,29 @@
-//! The adaptive step (RLS update + GPC law) allocates nothing after
-//! construction: checked with a counting global allocator.
+//! The adaptive step (RLS update + GPC law, the prior's dead-time check
+//! with its restarts) allocates nothing after construction: checked with a
+//! counting global allocator.
 
 use gpcmod::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, N2Schedule, N2Switch};
 use gpcmod::control::gpc::GpcConfig;
 use gpcmod::estimate::rls::RlsConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
-    // Only this test's thread is counted: the harness allocates on others.
+    // Each test counts its own thread only: the harness allocates on
+    // others, and the tests run side by side.
     static ACTIVE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 fn count() {
     if ACTIVE.with(|a| a.get()) {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        ALLOCATIONS.with(|n| n.set(n.get() + 1));
     }
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|n| n.get())
 }
 
 unsafe impl GlobalAlloc for Counting {
@@ -81,7 +86,7 @@ fn adaptive_step_does_not_allocate() {
         .unwrap();
         let w = vec![1.0; 200];
         let mut y = 0.0;
-        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let before = allocations();
         ACTIVE.with(|a| a.set(true));
         for k in 0..2000 {
             let wk = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
@@ -89,7 +94,7 @@ fn adaptive_step_does_not_allocate() {
             y = 0.9 * y + 0.05 * s.u + 0.001 * ((k % 7) as f64 - 3.0);
         }
         ACTIVE.with(|a| a.set(false));
-        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        let after = allocations();
         assert_eq!(
             after - before,
             0,
@@ -97,4 +102,41 @@ fn adaptive_step_does_not_allocate() {
             after - before
         );
     }
+}
+
+#[test]
+fn the_prior_dead_time_check_restarts_without_allocating() {
+    // y(t) = 0.9 y(t−1) + 0.05 u(t−3): the prior is exact but for two
+    // samples of dead time, which the check climbs to (two restarts).
+    let mut c = AdaptiveGpc::new(AdaptiveGpcConfig {
+        h: 0.01,
+        estimator: RlsConfig {
+            order: 1,
+            theta0: Some(vec![-0.9, 0.05]),
+            ..Default::default()
+        },
+        u_min: -10.0,
+        u_max: 10.0,
+        ..Default::default()
+    })
+    .unwrap();
+    let w = vec![1.0; 200];
+    let (mut y, mut u_past) = (0.0, [0.0; 3]);
+    let before = allocations();
+    ACTIVE.with(|a| a.set(true));
+    for _ in 0..200 {
+        let s = c.step(y, 1.0, &w).unwrap();
+        y = 0.9 * y + 0.05 * u_past[1];
+        u_past.rotate_right(1);
+        u_past[0] = s.u;
+    }
+    ACTIVE.with(|a| a.set(false));
+    let after = allocations();
+    assert_eq!(c.delay(), 2);
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 200 steps",
+        after - before
+    );
 }

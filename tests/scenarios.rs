@@ -434,9 +434,18 @@ fn under_noise_the_runaway_guard_sees_an_input_banging_between_its_limits() {
 fn an_epoch_with_the_input_at_its_limits_past_t_c_raises_an_under_modelled_arm() {
     // docs/robustness.md, "Dead time": behind the master's extra sample the
     // servovalve arm's link 1 at order 3 (of 5) bangs between its limits
-    // with no 20 samples in a row at one and no cost guard firing; at T_C
-    // the saturated epoch takes it to 5 and it tracks. Before this rule it
-    // stayed at 3 until 8.1 s (RMS error 3.1 rad over the last 2 s).
+    // with no 20 samples in a row at one and no cost guard firing; past T_C
+    // the saturated epoch takes it to 5 and it tracks. Without the rule it
+    // stays at 3 until 8.1 s.
+    let off = summary_of(
+        "servo-from-3",
+        &[
+            ("sim.exchange", "delayed"),
+            ("mod.saturated_epoch", "false"),
+        ],
+    );
+    let rms_off = off.loops[0].rms_error_last_2s;
+    assert!(rms_off > 1.0, "link 1 without the rule: RMS {rms_off}");
     let summary = summary_of("servo-from-3", &[("sim.exchange", "delayed")]);
     let link1 = &summary.loops[0];
     let first = &link1.order_changes[0];

@@ -246,6 +246,7 @@ impl AdaptiveGpc {
             ..cfg.gpc
         })?;
         gpc.set_config(cfg.gpc)?;
+        gpc.reserve_for(MAX_ORDER, MAX_ORDER + MAX_DELAY);
         let prior = cfg
             .estimator
             .theta0
@@ -366,16 +367,14 @@ impl AdaptiveGpc {
     /// The prior's check found dead time `delay`: the estimator restarts
     /// from the prior with it (its first samples were fitted with the wrong
     /// inputs); u and Δu are untouched.
+    /// The check runs only at the prior's order (it stops at an order
+    /// change), so the restart reuses the estimator's buffers: the step
+    /// allocates nothing, however often the check climbs.
     fn restart_from_prior(&mut self, delay: usize) -> Result<()> {
-        let Some(prior) = self.delay_check.as_ref().map(|c| c.prior().to_vec()) else {
+        let Some(check) = self.delay_check.as_ref() else {
             return Ok(());
         };
-        self.rls = Rls::new(RlsConfig {
-            order: prior.len() / 2,
-            theta0: Some(prior),
-            ..self.cfg.estimator.clone()
-        })?;
-        self.cfg.estimator.order = self.rls.order();
+        self.rls.restart(check.prior())?;
         self.delay = delay;
         self.rebuild_regressor();
         Ok(())

@@ -250,6 +250,19 @@ impl Gpc {
         self.du_run.resize(nb.max(MAX_T_DEGREE) + n2, 0.0);
     }
 
+    /// Sets aside room for models of up to `na` and `nb` coefficients at
+    /// the current horizon, so that a later order or dead-time change
+    /// (a longer B̂ = [0 … 0, b̂]) allocates nothing in [`compute`](Self::compute).
+    pub fn reserve_for(&mut self, na: usize, nb: usize) {
+        let n2 = self.g.len().max(self.cfg.n2);
+        let room = |v: &mut Vec<f64>, len: usize| v.reserve(len.saturating_sub(v.len()));
+        room(&mut self.at, na + 2);
+        room(&mut self.f, na + 1);
+        room(&mut self.h, nb.saturating_sub(1));
+        room(&mut self.y_run, (na + 1).max(MAX_T_DEGREE) + n2);
+        room(&mut self.du_run, nb.max(MAX_T_DEGREE) + n2);
+    }
+
     /// The configuration.
     pub fn config(&self) -> &GpcConfig {
         &self.cfg

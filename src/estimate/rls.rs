@@ -365,6 +365,25 @@ impl Rls {
         Ok(())
     }
 
+    /// Starts over from θ = `theta0` at the current order with P = P₀·I;
+    /// the regressor is kept. Allocates nothing. A `theta0` of another
+    /// length than 2·order, or not finite, is refused with nothing changed.
+    pub fn restart(&mut self, theta0: &[f64]) -> Result<()> {
+        if theta0.len() != 2 * self.n {
+            return Err(Error::invalid(
+                "estimator.theta0",
+                theta0.len(),
+                format!("needs 2·order = {} values", 2 * self.n),
+            ));
+        }
+        if let Some(v) = theta0.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid("estimator.theta0", v, "must be finite"));
+        }
+        self.theta.copy_from_slice(theta0);
+        self.reset_covariance();
+        Ok(())
+    }
+
     /// P ← P₀ (θ and the regressor are kept).
     pub fn reset_covariance(&mut self) {
         self.set_covariance(self.cfg.p0);

@@ -40,8 +40,8 @@
 //!   the input at a limit while |w − y| grows → under at once;
 //! - **a saturated epoch** (ours, `saturated_epoch`): past T_C, with
 //!   at least NODT samples, the input at a limit in more than
-//!   `over_saturation_limit` of the epoch's samples and of its recent ones
-//!   → under at once, once until the loop passes that point below it;
+//!   `over_saturation_limit` of the epoch's samples and of the last NODT
+//!   → under at once, once until a block of NODT below it re-arms it;
 //! - **least-squares look-ahead** (ours, `lookahead_ratio`): once per epoch
 //!   the caller fits the recent samples by batch least squares
 //!   ([`ModOrder::lookahead`]); V_n above the correct bound with
@@ -206,10 +206,10 @@ pub struct ModConfig {
     pub false_alarm: f64,
     /// Saturated-epoch rule (ours, `docs/mod.md`): past T_C, with at least
     /// NODT samples in the epoch, the input at u_min or u_max in more than
-    /// `over_saturation_limit` of the epoch's samples and of its recent
-    /// ones (an exponential average over NODT samples) indicates
-    /// under-modelling at once (+DUM), once until the loop passes that
-    /// point below the fraction. Past T_C a correct model has converged,
+    /// `over_saturation_limit` of the epoch's samples and of the last NODT
+    /// (judged at the end of each block of NODT samples) indicates
+    /// under-modelling at once (+DUM), once until a block below the
+    /// fraction re-arms it. Past T_C a correct model has converged,
     /// and a law that keeps banging its actuator between the limits is an
     /// under-modelled one's. Default true in both presets.
     pub saturated_epoch: bool,
@@ -683,9 +683,9 @@ pub struct ModOrder {
     /// The highest order a runaway-guard or saturated-epoch increase went to
     /// (0: none); the window over-modelling test does not go below it.
     runaway_order: usize,
-    /// A saturated epoch raised the order, and no epoch has since passed T_C
-    /// with its recent samples at the limits in at most
-    /// `over_saturation_limit` of them.
+    /// A saturated epoch raised the order, and no block of NODT samples past
+    /// T_C has since had the input at its limits in at most
+    /// `over_saturation_limit` of them (or the epoch so).
     saturation_raised: bool,
     /// The epoch's step count and saturated-sample count at the start of
     /// the current block of NODT samples (the saturated-epoch rule judges
@@ -916,19 +916,21 @@ impl ModOrder {
         }
     }
 
-    /// The saturated-epoch rule, judged once the epoch is past T_C and holds
-    /// NODT samples: the input at its limits in more than
-    /// `over_saturation_limit` of the epoch's samples *and* of its recent
-    /// ones (an exponential average over NODT samples) says the model is
-    /// too small for the loop to work. Past T_C a correct model has
-    /// converged, and a GPC that keeps banging its actuator between the
-    /// limits (an under-modelled arm's limit cycle, a too-small model under
-    /// noise) gains nothing from waiting; the recent fraction keeps a long
-    /// slew that has ended (the epoch's fraction still above the limit,
-    /// the input free for the last NODT samples) from reading as one. It
-    /// fires once and re-arms when the loop passes the same point below
-    /// the fraction, so that a loop that bangs at any order (its input's
-    /// noise, not its model) is raised by DUM once and not to n_max.
+    /// The saturated-epoch rule, judged at the end of each block of NODT
+    /// samples once the epoch is past T_C: the input at its limits in more
+    /// than `over_saturation_limit` of the epoch's samples *and* of the
+    /// block's says the model is too small for the loop to work. Past T_C a
+    /// correct model has converged, and a GPC that keeps banging its
+    /// actuator between the limits (an under-modelled arm's limit cycle, a
+    /// too-small model under noise) gains nothing from waiting; the block's
+    /// fraction keeps a long slew that has ended (the epoch's fraction
+    /// still above the limit, the input free for the last NODT samples)
+    /// from reading as one. A slew still under way past T_C (servo-from-3's
+    /// 5 rad at amplitude 5) reads as one: a loop whose steps keep the
+    /// actuator at its limits beyond T_C is indistinguishable here from a
+    /// limit cycle. It fires once and re-arms at a block below the
+    /// fraction, so that a loop that bangs at any order (its input's noise,
+    /// not its model) is raised by DUM once and not to n_max.
     fn saturated_epoch(&mut self) -> bool {
         let c = &self.cfg;
         let block = c.nodt.max(1);

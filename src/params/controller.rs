@@ -268,5 +268,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(mod_config.saturated_epoch)
         .key("mod.saturated_epoch")
         .fmu_tunable("saturatedEpoch")
-        .doc("Past T_C, an epoch (of at least NODT samples) with the input at uMin/uMax in more than overSaturationLimit of its samples and of its recent ones (an average over NODT samples) is under-modelling: +DUM at once, once until the loop passes that point below the fraction"),
+        .doc("Past T_C, an epoch (of at least NODT samples) with the input at uMin/uMax in more than overSaturationLimit of its samples and of the last NODT (judged every NODT samples) is under-modelling: +DUM at once, once until a block below the fraction re-arms it"),
 ];
