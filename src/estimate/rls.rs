@@ -119,19 +119,25 @@ impl RlsConfig {
             ));
         }
         if let Some(t) = &self.theta0 {
-            if t.len() != 2 * self.order {
-                return Err(Error::invalid(
-                    "estimator.theta0",
-                    t.len(),
-                    format!("needs 2·order = {} values", 2 * self.order),
-                ));
-            }
-            if let Some(v) = t.iter().find(|v| !v.is_finite()) {
-                return Err(Error::invalid("estimator.theta0", v, "must be finite"));
-            }
+            check_theta0(t, self.order)?;
         }
         Ok(())
     }
+}
+
+/// θ₀ must hold 2·`order` finite values.
+fn check_theta0(theta0: &[f64], order: usize) -> Result<()> {
+    if theta0.len() != 2 * order {
+        return Err(Error::invalid(
+            "estimator.theta0",
+            theta0.len(),
+            format!("needs 2·order = {} values", 2 * order),
+        ));
+    }
+    if let Some(v) = theta0.iter().find(|v| !v.is_finite()) {
+        return Err(Error::invalid("estimator.theta0", v, "must be finite"));
+    }
+    Ok(())
 }
 
 /// What one update produced.
@@ -369,16 +375,7 @@ impl Rls {
     /// the regressor is kept. Allocates nothing. A `theta0` of another
     /// length than 2·order, or not finite, is refused with nothing changed.
     pub fn restart(&mut self, theta0: &[f64]) -> Result<()> {
-        if theta0.len() != 2 * self.n {
-            return Err(Error::invalid(
-                "estimator.theta0",
-                theta0.len(),
-                format!("needs 2·order = {} values", 2 * self.n),
-            ));
-        }
-        if let Some(v) = theta0.iter().find(|v| !v.is_finite()) {
-            return Err(Error::invalid("estimator.theta0", v, "must be finite"));
-        }
+        check_theta0(theta0, self.n)?;
         self.theta.copy_from_slice(theta0);
         self.reset_covariance();
         Ok(())
