@@ -75,8 +75,9 @@ fn a_prior_that_fits_at_its_delay_keeps_it_under_noise() {
 
 #[test]
 fn the_arm_finds_two_samples_of_transport_delay_and_tracks() {
-    // With only `delay` + 1 as a candidate the check took one sample and
-    // the MOD loop missed its bound (RMS 0.068 rad over the last 2 s).
+    // Candidates stopping at `delay` + 1 would take one of the two samples,
+    // and the MOD loop then misses its bound (RMS 0.068 rad over the last
+    // 2 s).
     let mut c = find("fig6.18-C").unwrap().config;
     set(&mut c, "plant.delay_steps", "2").unwrap();
     let out = simulate(&c).unwrap();
