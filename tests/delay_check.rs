@@ -3,9 +3,11 @@
 //! step-all-then-exchange master.
 
 use gpcmod::control::delay_check::{PriorDelayCheck, SPAN};
+use gpcmod::control::poles::closed_loop_poles;
 use gpcmod::params::set;
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
+use gpcmod::sim::{initial_theta, EstimatorInit};
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + 0.2 u(t−1−d) + 0.1 u(t−2−d) (+ noise):
 /// the check's verdict at every sample (the dead time in use follows each
@@ -133,4 +135,44 @@ fn a_dead_time_outside_the_candidates_is_left_alone() {
         .map(|_| check.observe(0.0, &y_past, &u_past, 0))
         .collect();
     assert!(found.contains(&Some(1)), "{found:?}");
+}
+
+#[test]
+fn the_summarys_poles_are_those_of_the_loop_with_its_dead_time() {
+    // Behind the master's extra sample the 2-mode link converges to its
+    // exact model one sample late; the poles the summary reports must be
+    // those of GPC on q⁻¹B̂/Â acting on the plant as the loop sees it.
+    let mut c = find("fig6.4-B").unwrap().config;
+    set(&mut c, "sim.exchange", "delayed").unwrap();
+    let run = simulate(&c).unwrap();
+    let l = &run.summary.loops[0];
+    assert_eq!((l.final_order, l.final_delay), (6, 1));
+    let theta = initial_theta(&c.plant, 0, 6, EstimatorInit::PlantFamily, 1.0)
+        .unwrap()
+        .unwrap();
+    let late = |b: &[f64]| [&[0.0][..], b].concat();
+    let gpc = &c.loops[0].controller.gpc;
+    let true_loop = closed_loop_poles(
+        &l.final_a,
+        &late(&l.final_b),
+        gpc,
+        &theta[..6],
+        &late(&theta[6..]),
+    )
+    .unwrap();
+    // The closed loop leaves part of θ unidentified: the poles that the
+    // data determine are the slow ones, the 2 modes' pairs.
+    let slow = |p: &[gpcmod::control::poles::Pole]| p[..4].to_vec();
+    let close = |p: &[gpcmod::control::poles::Pole], q: &[gpcmod::control::poles::Pole]| {
+        p.iter()
+            .zip(q)
+            .map(|(p, q)| (p.re - q.re).abs().max((p.im.abs() - q.im.abs()).abs()))
+            .fold(0.0, f64::max)
+    };
+    let reported = close(&slow(&l.poles), &slow(&true_loop));
+    assert!(reported < 1e-4, "{:?} against {:?}", l.poles, true_loop);
+    // Without the dead time the same model gives another loop.
+    let undelayed = closed_loop_poles(&l.final_a, &l.final_b, gpc, &l.final_a, &l.final_b).unwrap();
+    let moved = close(&slow(&undelayed), &slow(&true_loop));
+    assert!(moved > 1e-3, "largest change of a pole's modulus {moved:e}");
 }

@@ -50,7 +50,8 @@ pub struct LoopSummary {
     pub final_j: f64,
     /// Accumulated GPC cost.
     pub gpc_cost_total: f64,
-    /// Nominal closed-loop poles of the final model with the final GPC law.
+    /// Nominal closed-loop poles of the final model q^-d B̂/Â (its dead time
+    /// d included) with the final GPC law (T = 1).
     pub poles: Vec<Pole>,
     /// Order changes made by MOD, in time order.
     pub order_changes: Vec<OrderChange>,
@@ -58,6 +59,11 @@ pub struct LoopSummary {
     pub delay_changes: Vec<OrderChange>,
     /// The dead time in use at the end \[samples\].
     pub final_delay: usize,
+    /// Final estimate â₁ … â_n of Â(q⁻¹) = 1 + â₁q⁻¹ + … .
+    pub final_a: Vec<f64>,
+    /// Final estimate b̂₁ … b̂_n of B̂(q⁻¹) = b̂₁ + b̂₂q⁻¹ + … of the CARIMA
+    /// model Â y(t) = B̂ u(t − 1 − d) + ξ/Δ, d = `final_delay`.
+    pub final_b: Vec<f64>,
     /// Time of the last MOD order change \[s\], if any.
     pub time_to_last_order_change: Option<f64>,
     /// Wall time of the criterion selector per sample \[µs\] (0 without one).
@@ -268,8 +274,12 @@ fn summarise(
             let st = &stats[i];
             let c = ctrls[i].controller();
             let est = c.estimator();
-            let poles = closed_loop_poles(est.a(), est.b(), &c.config().gpc, est.a(), est.b())
-                .unwrap_or_default();
+            // GPC designs on q^-d B̂: its law, and so the nominal loop,
+            // depend on the dead time.
+            let mut b = vec![0.0; c.delay()];
+            b.extend_from_slice(est.b());
+            let poles =
+                closed_loop_poles(est.a(), &b, &c.config().gpc, est.a(), &b).unwrap_or_default();
             LoopSummary {
                 rms_error_last_2s: if diverged_at.is_some() {
                     f64::INFINITY
@@ -287,6 +297,8 @@ fn summarise(
                 order_changes: vec![],
                 delay_changes: vec![],
                 final_delay: c.delay(),
+                final_a: est.a().to_vec(),
+                final_b: est.b().to_vec(),
                 time_to_last_order_change: None,
                 selector_us_per_step: 0.0,
             }
