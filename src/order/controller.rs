@@ -46,9 +46,9 @@ pub struct ModGpc {
     mod_order: Option<ModOrder>,
     /// The last samples (y, applied u), for re-estimating at an order change.
     recent: RecentData,
-    /// The previous sample's |w − y| and the limit its input sat at (−1
-    /// u_min, 0 none, +1 u_max), for MOD's runaway guard.
-    previous_tracking: (f64, i8),
+    /// The previous sample's |w − y| and whether its input sat at a limit,
+    /// for MOD's runaway guard.
+    previous_tracking: (f64, bool),
 }
 
 /// A ring buffer of the last samples (y(t), u(t)), newest first on read.
@@ -147,7 +147,7 @@ impl ModGpc {
             controller: AdaptiveGpc::new(cfg)?,
             mod_order,
             recent,
-            previous_tracking: (f64::INFINITY, 0),
+            previous_tracking: (f64::INFINITY, false),
         })
     }
 
@@ -207,19 +207,13 @@ impl ModGpc {
             let (y_est, u_est) = self.controller.estimator_sample();
             self.recent.push(y_est, u_est);
             let limits = self.controller.config();
-            let limit: i8 = if control.u >= limits.u_max {
-                1
-            } else if control.u <= limits.u_min {
-                -1
-            } else {
-                0
-            };
+            let at_limit = control.u >= limits.u_max || control.u <= limits.u_min;
             let deviation = (w_now - y).abs();
-            let (previous_deviation, previous_limit) = self.previous_tracking;
-            self.previous_tracking = (deviation, limit);
+            let (previous_deviation, previously_at_limit) = self.previous_tracking;
+            self.previous_tracking = (deviation, at_limit);
             let input = LoopSample {
-                input_saturated: limit != 0,
-                running_away: limit != 0 && previous_limit != 0 && deviation > previous_deviation,
+                input_saturated: at_limit,
+                running_away: at_limit && previously_at_limit && deviation > previous_deviation,
             };
             if let Some(rows) = m.noise_estimate_due(self.recent.len) {
                 let (ys, us) = self.recent.newest_first();
@@ -370,7 +364,7 @@ impl Save for ModGpc {
             w.f64s(&y);
             w.f64s(&u);
             w.f64(self.previous_tracking.0);
-            w.usize((self.previous_tracking.1 + 1) as usize);
+            w.bool(self.previous_tracking.1);
         }
     }
 }
@@ -395,18 +389,9 @@ impl Restore for ModGpc {
                 }
                 let samples: Vec<_> = y.into_iter().zip(u).collect();
                 let deviation = r.f64()?;
-                let limit = match r.usize()? {
-                    code @ 0..=2 => code as i8 - 1,
-                    code => {
-                        return Err(crate::error::Error::invalid(
-                            "snapshot.mod.previous_limit",
-                            code,
-                            "must be 0 (u_min), 1 (none) or 2 (u_max)",
-                        ))
-                    }
-                };
+                let at_limit = r.bool()?;
                 self.recent = RecentData::from_newest_first(self.recent.ring.len(), &samples);
-                self.previous_tracking = (deviation, limit);
+                self.previous_tracking = (deviation, at_limit);
                 Ok(())
             }
             (None, false) => Ok(()),
