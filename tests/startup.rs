@@ -168,6 +168,30 @@ fn robustness_counts() {
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);
 }
 
+/// Started at its plant's order, noise-free, no MOD loop changes its order:
+/// every scenario but the one whose plant gains a mode mid-run, each
+/// accepted, none with a false alarm.
+#[test]
+fn loops_started_at_the_plant_order_keep_it_without_noise() {
+    let scenarios = mod_scenarios(&[]).unwrap();
+    let baseline = conditions()
+        .into_iter()
+        .find(|c| c.name == "baseline")
+        .unwrap();
+    let r = run_condition(&scenarios, &baseline.at_plant_order(), 2).unwrap();
+    assert_eq!(r.scenarios, 19);
+    assert!(r
+        .runs
+        .iter()
+        .all(|run| run.scenario != "mode-appears-at-5s"));
+    for run in &r.runs {
+        assert!(run.accepted, "{run:?}");
+        assert_eq!(run.final_orders, run.plant_orders, "{run:?}");
+        assert_eq!(run.order_changes, 0, "{run:?}");
+    }
+    assert_eq!(r.mean_changes_per_10s(), 0.0);
+}
+
 /// The noise conditions run every scenario over five seeds, each seed its
 /// own draws, judged with the noise window; the counts do not depend on
 /// the thread count.

@@ -74,6 +74,10 @@ pub struct Condition {
     pub judge: Judge,
     /// Seeds to run (`noise.seed`); one run without a seed if empty.
     pub seeds: Vec<u64>,
+    /// Every MOD loop starts at its plant's order (after the condition's
+    /// overrides; θ₀ as the scenario's `estimator.init` says), so that each
+    /// order change is a false alarm ([`Condition::at_plant_order`]).
+    pub from_plant_order: bool,
 }
 
 impl Condition {
@@ -86,7 +90,21 @@ impl Condition {
             applies: Applies::All,
             judge: Judge::Acceptance,
             seeds: vec![],
+            from_plant_order: false,
         }
+    }
+
+    /// The condition with every MOD loop started at its plant's order (the
+    /// plant's order once the condition's overrides apply: the arm's with
+    /// dead time counts the delay), from the plant family's model at that
+    /// order unless the condition starts from θ₀ = 0. A loop started at the
+    /// right order has nothing to correct, so each order change it makes is
+    /// a false alarm ([`Run::changes_per_10s`]). Scenarios whose plant
+    /// changes its order during the run (mode-appears-at-5s) have no one
+    /// right order and are left out.
+    pub fn at_plant_order(mut self) -> Self {
+        self.from_plant_order = true;
+        self
     }
 }
 
@@ -216,6 +234,8 @@ pub struct Run {
     pub time_to_informative: Vec<Option<f64>>,
     /// Order changes in all MOD loops.
     pub order_changes: usize,
+    /// Order changes in all MOD loops per 10 s of the run.
+    pub changes_per_10s: f64,
 }
 
 /// A condition's runs and counts.
@@ -243,6 +263,17 @@ impl ConditionResult {
     /// Fewest accepted over the seeds.
     pub fn worst_accepted(&self) -> usize {
         self.accepted.iter().copied().min().unwrap_or(0)
+    }
+    /// Order changes per 10 s, mean over every run.
+    pub fn mean_changes_per_10s(&self) -> f64 {
+        self.runs.iter().map(|r| r.changes_per_10s).sum::<f64>() / self.runs.len().max(1) as f64
+    }
+    /// Order changes per 10 s of the run with the most.
+    pub fn worst_changes_per_10s(&self) -> f64 {
+        self.runs
+            .iter()
+            .map(|r| r.changes_per_10s)
+            .fold(0.0, f64::max)
     }
 }
 
@@ -280,9 +311,16 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
     if let Some(d) = condition.min_duration {
         cfg.duration = cfg.duration.max(d);
     }
-    let o = simulate(&cfg)?;
     let mod_loops = cfg.mod_loops();
     let plant = cfg.plant.loop_orders();
+    if condition.from_plant_order {
+        for &i in &mod_loops {
+            let estimator = &mut cfg.loops[i].controller.estimator;
+            estimator.order = plant[i];
+            estimator.theta0 = None;
+        }
+    }
+    let o = simulate(&cfg)?;
     let pick = |f: &dyn Fn(usize) -> f64| mod_loops.iter().map(|&i| f(i)).collect::<Vec<_>>();
     let rms = pick(&|i| o.summary.loops[i].rms_error_last_2s);
     let bounds = pick(&|i| TRACKING_BAND * cfg.loops[i].setpoint.amplitude().abs());
@@ -302,6 +340,10 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         .iter()
         .zip(plant_orders.iter().zip(&io_orders))
         .all(|(n, (p, lo))| n >= lo && *n <= p + 2);
+    let order_changes: usize = mod_loops
+        .iter()
+        .map(|&i| o.summary.loops[i].order_changes.len())
+        .sum();
     Ok(Run {
         scenario: scenario.name,
         seed,
@@ -327,10 +369,8 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
             .iter()
             .map(|&i| o.summary.loops[i].time_to_informative)
             .collect(),
-        order_changes: mod_loops
-            .iter()
-            .map(|&i| o.summary.loops[i].order_changes.len())
-            .sum(),
+        order_changes,
+        changes_per_10s: order_changes as f64 * 10.0 / cfg.duration,
     })
 }
 
@@ -346,6 +386,16 @@ pub fn run_condition(
         .filter(|s| match condition.applies {
             Applies::All => true,
             Applies::HydraulicArm => matches!(s.config.plant, PlantSpec::HydraulicArm { .. }),
+        })
+        .filter(|s| {
+            !(condition.from_plant_order
+                && matches!(
+                    s.config.plant,
+                    PlantSpec::FlexibleLink {
+                        mode_change: Some(_),
+                        ..
+                    }
+                ))
         })
         .collect();
     let seeds: Vec<Option<u64>> = if condition.seeds.is_empty() {

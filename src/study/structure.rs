@@ -60,7 +60,7 @@ pub struct StructureConfig {
     pub delay_model: (usize, usize),
     /// Lags of the residual whiteness and cross-correlation tests.
     pub residual_lags: usize,
-    /// The longest validation simulation [samples] (its cost is per
+    /// The longest validation simulation \[samples\] (its cost is per
     /// structure and sample; the one-step figures use all the data).
     pub max_simulation: usize,
     /// Terms every structure fits besides A and B: 0 none, 1 a constant c,

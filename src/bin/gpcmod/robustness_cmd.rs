@@ -26,12 +26,17 @@ pub struct RobustnessArgs {
     /// Threads (default: the machine's); the result does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Start every MOD loop at its plant's order (θ₀ from the plant family at
+    /// that order): each order change is then a false alarm (column "changes
+    /// / 10 s"); mode-appears-at-5s is left out.
+    #[arg(long)]
+    from_plant_order: bool,
 }
 
 /// The counts as a Markdown table.
 fn table(results: &[ConditionResult]) -> String {
     let mut s = String::from(
-        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | what |\n|---|---|---|---|---|---|---|\n",
+        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | changes / 10 s (mean, worst run) | what |\n|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let seeds = r.accepted.len();
@@ -83,8 +88,16 @@ fn table(results: &[ConditionResult]) -> String {
             )),
             gpcmod::sim::robustness::Judge::Acceptance => {}
         }
+        if r.condition.from_plant_order {
+            what.push_str("; every MOD loop started at its plant's order");
+        }
+        let changes = format!(
+            "{:.2}, {:.1}",
+            r.mean_changes_per_10s(),
+            r.worst_changes_per_10s()
+        );
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {time} | {what} |\n",
+            "| {} | {} | {} | {} | {} | {time} | {changes} | {what} |\n",
             r.condition.name,
             r.scenarios * seeds,
             counts(&r.accepted, false),
@@ -126,7 +139,12 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
         if !a.json {
             eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
         }
-        results.push(run_condition(&scenarios, c, threads)?);
+        let c = if a.from_plant_order {
+            c.clone().at_plant_order()
+        } else {
+            c.clone()
+        };
+        results.push(run_condition(&scenarios, &c, threads)?);
     }
     let md = table(&results);
     if let Some(dir) = &a.out {
