@@ -174,5 +174,5 @@ fn the_summarys_poles_are_those_of_the_loop_with_its_dead_time() {
     // Without the dead time the same model gives another loop.
     let undelayed = closed_loop_poles(&l.final_a, &l.final_b, gpc, &l.final_a, &l.final_b).unwrap();
     let moved = close(&slow(&undelayed), &slow(&true_loop));
-    assert!(moved > 1e-3, "largest change of a pole's modulus {moved:e}");
+    assert!(moved > 1e-3, "largest move of a slow pole {moved:e}");
 }

@@ -234,7 +234,8 @@ pub struct Run {
     pub time_to_informative: Vec<Option<f64>>,
     /// Order changes in all MOD loops.
     pub order_changes: usize,
-    /// Order changes in all MOD loops per 10 s of the run.
+    /// Order changes in all MOD loops per 10 s of simulated time (up to the
+    /// divergence, in a run that diverged).
     pub changes_per_10s: f64,
 }
 
@@ -264,14 +265,22 @@ impl ConditionResult {
     pub fn worst_accepted(&self) -> usize {
         self.accepted.iter().copied().min().unwrap_or(0)
     }
-    /// Order changes per 10 s, mean over every run.
+    /// Order changes per 10 s, mean over the runs that do not diverge (a
+    /// diverged run's rate is over its last instants; the diverged count
+    /// reports it).
     pub fn mean_changes_per_10s(&self) -> f64 {
-        self.runs.iter().map(|r| r.changes_per_10s).sum::<f64>() / self.runs.len().max(1) as f64
+        let (sum, runs) = self
+            .runs
+            .iter()
+            .filter(|r| !r.diverged)
+            .fold((0.0, 0usize), |(s, n), r| (s + r.changes_per_10s, n + 1));
+        sum / runs.max(1) as f64
     }
-    /// Order changes per 10 s of the run with the most.
+    /// Order changes per 10 s of the run that does not diverge with the most.
     pub fn worst_changes_per_10s(&self) -> f64 {
         self.runs
             .iter()
+            .filter(|r| !r.diverged)
             .map(|r| r.changes_per_10s)
             .fold(0.0, f64::max)
     }
@@ -370,7 +379,8 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
             .map(|&i| o.summary.loops[i].time_to_informative)
             .collect(),
         order_changes,
-        changes_per_10s: order_changes as f64 * 10.0 / cfg.duration,
+        changes_per_10s: order_changes as f64 * 10.0
+            / (o.summary.steps as f64 * cfg.plant.h()).max(cfg.plant.h()),
     })
 }
 
