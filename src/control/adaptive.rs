@@ -198,6 +198,14 @@ pub struct ControlStep {
 /// Past samples kept for resizing: enough for the largest order and delay.
 const HISTORY: usize = MAX_ORDER + MAX_DELAY + 1;
 
+/// `out` ← [0 … 0 (`delay`), b]: q^-d B as GPC's B (no allocation within
+/// `out`'s capacity).
+fn delayed_b(out: &mut Vec<f64>, delay: usize, b: &[f64]) {
+    out.clear();
+    out.resize(delay, 0.0);
+    out.extend_from_slice(b);
+}
+
 /// RLS + GPC.
 #[derive(Debug, Clone)]
 pub struct AdaptiveGpc {
@@ -362,6 +370,13 @@ impl AdaptiveGpc {
     /// The dead time in use \[samples\].
     pub fn delay(&self) -> usize {
         self.delay
+    }
+
+    /// The B GPC designs on, q^-d B̂: `delay` zeros, then b̂₁ … b̂_n.
+    pub fn model_b(&self) -> Vec<f64> {
+        let mut b = Vec::with_capacity(self.delay + self.rls.order());
+        delayed_b(&mut b, self.delay, self.rls.b());
+        b
     }
 
     /// The prior's check found dead time `delay`: the estimator restarts
@@ -531,9 +546,7 @@ impl AdaptiveGpc {
             let b: &[f64] = if d == 0 {
                 self.rls.b()
             } else {
-                self.b_delayed.clear();
-                self.b_delayed.resize(d, 0.0);
-                self.b_delayed.extend_from_slice(self.rls.b());
+                delayed_b(&mut self.b_delayed, d, self.rls.b());
                 &self.b_delayed
             };
             let (y_past, du_past) = if filtered {

@@ -274,10 +274,7 @@ fn summarise(
             let st = &stats[i];
             let c = ctrls[i].controller();
             let est = c.estimator();
-            // GPC designs on q^-d B̂: its law, and so the nominal loop,
-            // depend on the dead time.
-            let mut b = vec![0.0; c.delay()];
-            b.extend_from_slice(est.b());
+            let b = c.model_b();
             let poles =
                 closed_loop_poles(est.a(), &b, &c.config().gpc, est.a(), &b).unwrap_or_default();
             LoopSummary {
