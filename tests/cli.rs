@@ -154,6 +154,19 @@ fn bad_input_is_named_and_fails() {
         "--link",
     );
     fails_naming(&["plant", "modes", "--count", "6"], "--count");
+    fails_naming(
+        &[
+            "robustness",
+            "--from-plant-order",
+            "--conditions",
+            "baseline",
+            "--scenarios",
+            "fig6.2-B",
+            "--set",
+            "mod.n_max=3",
+        ],
+        "`from_plant_order`",
+    );
 }
 
 #[test]
@@ -447,4 +460,19 @@ fn every_json_output_is_one_json_document_on_stdout() {
         serde_json::from_slice::<serde_json::Value>(&out.stdout)
             .unwrap_or_else(|e| panic!("{args:?}: stdout is not one JSON document: {e}"));
     }
+}
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    // `gpcmod params | head -0`: the reader is gone before the first write.
+    let (reader, writer) = std::io::pipe().expect("pipe");
+    drop(reader);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .arg("params")
+        .stdout(writer)
+        .output()
+        .expect("run gpcmod");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
 }

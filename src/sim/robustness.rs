@@ -324,6 +324,21 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
     let plant = cfg.plant.loop_orders();
     if condition.from_plant_order {
         for &i in &mod_loops {
+            if let Some(m) = cfg.loops[i].mod_config {
+                if !(m.n_min..=m.n_max).contains(&plant[i]) {
+                    return Err(crate::Error::invalid(
+                        "from_plant_order",
+                        plant[i],
+                        format!(
+                            "{} loop {}: its plant's order lies outside [mod.n_min, mod.n_max] = [{}, {}]",
+                            scenario.name,
+                            i + 1,
+                            m.n_min,
+                            m.n_max
+                        ),
+                    ));
+                }
+            }
             let estimator = &mut cfg.loops[i].controller.estimator;
             estimator.order = plant[i];
             estimator.theta0 = None;

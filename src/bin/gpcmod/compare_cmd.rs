@@ -116,14 +116,15 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         });
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "{} — {} (loop 1; settle = last time |w − y| > 5 % of the setpoint peak)",
-        base.name, base.description
+        base.name,
+        base.description
     );
-    println!(
+    outln!(
         "{:6} {:>6} {:>10} {:>10} {:>12} {:>9} {:>8} {:>14}",
         "method",
         "order",
@@ -135,7 +136,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         "selector µs/step"
     );
     for r in &rows {
-        println!(
+        outln!(
             "{:6} {:>6} {:>10} {:>9.0}% {:>12.2e} {:>9} {:>8} {:>14}",
             r.method,
             r.final_order,

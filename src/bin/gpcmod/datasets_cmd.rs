@@ -45,7 +45,7 @@ pub fn run(cmd: DatasetsCommand) -> Result<()> {
         Ok(())
     })?;
     staged.commit()?;
-    println!(
+    outln!(
         "wrote {} simulated 215B-style logs and closed_loop_boom.csv to {}",
         TRIALS.len(),
         a.out.display()

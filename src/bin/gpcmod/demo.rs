@@ -33,10 +33,10 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 /// The three FMUs, and the headline MOD loop run through them by the Rust
 /// master over the C ABI.
 fn fmus(args: &DemoArgs) -> Result<()> {
-    println!("\n== FMI 2.0 Co-Simulation FMUs ==");
+    outln!("\n== FMI 2.0 Co-Simulation FMUs ==");
     let dir = args.out.join("fmu");
     for p in crate::fmu_cmd::build(&dir, None, crate::fmu_cmd::FmiVersions::Two)? {
-        println!("  wrote {}", p.display());
+        outln!("  wrote {}", p.display());
     }
     // Load the binary the FMU ships, as a master would after unzipping it.
     let binary = crate::fmu_cmd::extract_binary(
@@ -50,7 +50,7 @@ fn fmus(args: &DemoArgs) -> Result<()> {
             Algorithm::Jacobi => "fig6.12-A",
         };
         let d = crate::fmu_cmd::compare_native(name, &[], algorithm, Some(&binary))?;
-        println!(
+        outln!(
             "  {name} through GpcMod.fmu + FlexibleLink.fmu ({algorithm:?} master, {} samples): max |difference| of w, y, u from the native run = {:.1e} — {}",
             d.samples,
             d.max,
@@ -63,13 +63,13 @@ fn fmus(args: &DemoArgs) -> Result<()> {
         }
     }
     let _ = std::fs::remove_dir_all(binary.parent().unwrap_or(&dir));
-    println!("  (the binary was loaded from GpcMod.fmu; fmpy and libcosim masters: tools/fmu_check.py; docs/fmu.md)");
+    outln!("  (the binary was loaded from GpcMod.fmu; fmpy and libcosim masters: tools/fmu_check.py; docs/fmu.md)");
     Ok(())
 }
 
 /// The 2-mode link started under-modelled (order 4), without and with MOD.
 fn mod_headline(args: &DemoArgs) -> Result<()> {
-    println!("\n== MOD: 2-mode link started at order 4 (plant order 6, u → y order 4: docs/mod.md), without and with MOD ==");
+    outln!("\n== MOD: 2-mode link started at order 4 (plant order 6, u → y order 4: docs/mod.md), without and with MOD ==");
     for name in ["fig6.4-A", "fig6.4-B"] {
         let s = sim_cmd::configure(name, &[], None)?;
         let o = simulate(&s.config)?;
@@ -80,7 +80,7 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
             .iter()
             .map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t))
             .collect();
-        println!(
+        outln!(
             "  {name} (MOD {}): final order {:2}, diverged {}, RMS error (last 2 s) {:.1e}, max |error| {:.1}, order changes: {}",
             if s.config.loops[0].mod_config.is_some() { "on" } else { "off" },
             l.final_order,
@@ -90,15 +90,15 @@ fn mod_headline(args: &DemoArgs) -> Result<()> {
             if changes.is_empty() { "none".to_string() } else { changes.join(", ") }
         );
     }
-    println!("  The same case with the comparison methods (gpcmod compare fig6.4-B):");
+    outln!("  The same case with the comparison methods (gpcmod compare fig6.4-B):");
     crate::compare_cmd::print_table("fig6.4-B", "mod,pls,aic,bic,fpe,aud")?;
-    println!("  (MOD's status and its open problems: docs/mod.md)");
+    outln!("  (MOD's status and its open problems: docs/mod.md)");
     Ok(())
 }
 
 /// The 2-mode link from θ₀ = 0: probing, the hand-over, MOD, tracking.
 fn cold_start(args: &DemoArgs) -> Result<()> {
-    println!("\n== Cold start: 2-mode link, MOD from order 2, estimator started from θ₀ = 0 (no model) ==");
+    outln!("\n== Cold start: 2-mode link, MOD from order 2, estimator started from θ₀ = 0 (no model) ==");
     let sets = ["estimator.init=zero".to_string()];
     let s = sim_cmd::configure("fig6.2-B", &sets, None)?;
     let o = simulate(&s.config)?;
@@ -118,11 +118,11 @@ fn cold_start(args: &DemoArgs) -> Result<()> {
         .map(|c| format!("{}→{} at {:.2} s", c.from, c.to, c.t))
         .collect();
     let secs = |t: Option<f64>| t.map_or("never".to_string(), |t| format!("{t:.2} s"));
-    println!(
+    outln!(
         "  probing (PRBS, |u| ≤ {probe_u:.2} N·m) until the estimate is informative at {}; GPC from then on",
         secs(l.time_to_informative)
     );
-    println!(
+    outln!(
         "  MOD: {}; final order {}, tracks (|w − y| < 5 %) from {}, RMS error (last 2 s) {:.1e}, diverged {}",
         if changes.is_empty() { "no change".to_string() } else { changes.join(", ") },
         l.final_order,
@@ -130,7 +130,7 @@ fn cold_start(args: &DemoArgs) -> Result<()> {
         l.rms_error_last_2s,
         o.summary.diverged
     );
-    println!("  (every MOD scenario under a cold start, delayed exchange, dead time, noise, a load step: gpcmod robustness; docs/robustness.md)");
+    outln!("  (every MOD scenario under a cold start, delayed exchange, dead time, noise, a load step: gpcmod robustness; docs/robustness.md)");
     Ok(())
 }
 
@@ -139,10 +139,14 @@ fn open_vs_closed() -> Result<()> {
     use gpcmod::study::order_study::{
         closed_loop_contrast, ContrastTwin, OpenLoopStudy, StudyConfig,
     };
-    println!("\n== Open loop vs closed loop: J after 2000 samples, orders 1..8, simulated 215B-style boom trials ==");
-    println!(
+    outln!("\n== Open loop vs closed loop: J after 2000 samples, orders 1..8, simulated 215B-style boom trials ==");
+    outln!(
         "  {:5} {:>18} {:>12} {:>22} {:>12}",
-        "trial", "open-loop pick", "separation", "closed-loop pick", "separation"
+        "trial",
+        "open-loop pick",
+        "separation",
+        "closed-loop pick",
+        "separation"
     );
     let cfg = StudyConfig {
         n_min: 1,
@@ -168,20 +172,22 @@ fn open_vs_closed() -> Result<()> {
             )?);
         }
         let c = closed.as_ref().expect("set above");
-        println!(
+        outln!(
             "  {:5} {:>18} {:>12.3} {:>22} {:>12.3}",
-            trial.name, result.picks.j_at, result.separation, c.pick, c.separation
+            trial.name,
+            result.picks.j_at,
+            result.separation,
+            c.pick,
+            c.separation
         );
     }
-    println!("  (separation = J(best)/J(next best): near 1, the orders are not told apart; docs/replay.md)");
+    outln!("  (separation = J(best)/J(next best): near 1, the orders are not told apart; docs/replay.md)");
     Ok(())
 }
 
 /// fig3.2 (correct order) and fig3.7 (under-modelled) side by side.
 fn closed_loop(args: &DemoArgs) -> Result<()> {
-    println!(
-        "\n== Adaptive GPC on the 2-mode flexible link: correct vs under-modelled estimator =="
-    );
+    outln!("\n== Adaptive GPC on the 2-mode flexible link: correct vs under-modelled estimator ==");
     let names = ["fig3.2", "fig3.7"];
     let mut rows: Vec<(String, Vec<String>)> = vec![];
     let labels = [
@@ -222,18 +228,18 @@ fn closed_loop(args: &DemoArgs) -> Result<()> {
             row.1.push(v);
         }
     }
-    println!("{:28} {:>28} {:>28}", "", names[0], names[1]);
+    outln!("{:28} {:>28} {:>28}", "", names[0], names[1]);
     for (label, vals) in rows {
-        println!("{label:28} {:>28} {:>28}", vals[0], vals[1]);
+        outln!("{label:28} {:>28} {:>28}", vals[0], vals[1]);
     }
     Ok(())
 }
 
 fn plants(args: &DemoArgs) -> Result<()> {
-    println!("== Cantilever modes of the thesis's arm (Appendix B, computed) ==");
+    outln!("== Cantilever modes of the thesis's arm (Appendix B, computed) ==");
     print_modes(&physics_mode_rows(5)?);
 
-    println!("\n== Flexible link, sampled at h = 0.01 s (eqs 3.19-3.23) ==");
+    outln!("\n== Flexible link, sampled at h = 0.01 s (eqs 3.19-3.23) ==");
     let h = 0.01;
     for modes in 0..=2 {
         for source in [ParameterSource::Thesis, ParameterSource::Physics] {
@@ -255,11 +261,11 @@ fn plants(args: &DemoArgs) -> Result<()> {
         if !w.is_empty() {
             let nyquist = std::f64::consts::PI / h;
             let list: Vec<String> = w.iter().map(|w| format!("{w:.0}")).collect();
-            println!("  hub-coupled mode frequencies [rad/s]: {} (Nyquist π/h = {nyquist:.0}: they alias)", list.join(", "));
+            outln!("  hub-coupled mode frequencies [rad/s]: {} (Nyquist π/h = {nyquist:.0}: they alias)", list.join(", "));
         }
     }
 
-    println!("\n== Linearised hydraulic joint, h = 0.005 s (eq. 4.21) ==");
+    outln!("\n== Linearised hydraulic joint, h = 0.005 s (eq. 4.21) ==");
     print_arx(&arx_model(
         ArxPlant::HydraulicLinear,
         ParameterSource::Thesis,
@@ -277,7 +283,7 @@ fn plants(args: &DemoArgs) -> Result<()> {
         Link::Two,
     )?);
 
-    println!("\n== Open loop, 2 s ==");
+    outln!("\n== Open loop, 2 s ==");
     let mut link = FlexibleLink::new(&FlexibleLinkConfig::default(), h)?;
     run_trace(
         &mut link,
@@ -293,7 +299,7 @@ fn plants(args: &DemoArgs) -> Result<()> {
         &args.out.join("open-loop").join("hydraulic_arm.csv"),
     )?;
     let p = arm.pressures();
-    println!(
+    outln!(
         "  hydraulic arm after a 0.25 s, 0.01 cm spool pulse on joint 1: θ1 = {:.4} rad, θ2 = {:.4} rad, P1 in/out = {:.1}/{:.1} kgf/cm²",
         arm.angles()[0],
         arm.angles()[1],
@@ -327,7 +333,7 @@ fn run_trace(
         .last()
         .map(|r| r[1 + plant.input_names().len()])
         .unwrap_or(0.0);
-    println!(
+    outln!(
         "  wrote {} ({} samples; final {} = {last:.5})",
         path.display(),
         steps,

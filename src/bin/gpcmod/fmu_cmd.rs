@@ -102,14 +102,14 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
     match cmd {
         FmuCommand::Build(a) => build(&a.out, a.library.as_deref(), a.fmi).map(|paths| {
             for p in paths {
-                println!("{}", p.display());
+                outln!("{}", p.display());
             }
         }),
         FmuCommand::Setup(a) => {
             let s = sim_cmd::configure(&a.name, &a.sets, None)?;
             let setup = cosim_setup(&s.config).map_err(|e| CliError(format!("{}: {e}", a.name)))?;
             let Some(out) = a.ssp else {
-                println!("{}", serde_json::to_string_pretty(&setup)?);
+                outln!("{}", serde_json::to_string_pretty(&setup)?);
                 return Ok(());
             };
             let w0: Vec<f64> = s.config.loops.iter().map(|l| l.setpoint.at(0.0)).collect();
@@ -136,7 +136,7 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
                 Ok(())
             })?;
             staged.commit()?;
-            println!("{}", out.display());
+            outln!("{}", out.display());
             Ok(())
         }
         FmuCommand::Run(a) => {
@@ -145,7 +145,7 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
                 MasterAlgorithm::Jacobi => Algorithm::Jacobi,
             };
             let d = compare_native(&a.name, &a.sets, algorithm, a.library.as_deref())?;
-            println!(
+            outln!(
                 "{}: {} samples through the FMUs ({algorithm:?} master) — max |difference| of w, y, u from `gpcmod simulate --exchange {}`: {d:.3e}",
                 a.name,
                 d.samples,

@@ -1,12 +1,14 @@
 //! `gpcmod`: the command-line shell around the library.
 
+// First: the stdout macros (out!, outln!) are textually scoped.
+#[macro_use]
+mod output;
 mod cli_error;
 mod compare_cmd;
 mod datasets_cmd;
 mod demo;
 mod fmu_cmd;
 mod log_reader;
-mod output;
 mod plant_cmd;
 mod plot;
 mod replay_cmd;
@@ -64,7 +66,7 @@ fn main() -> ExitCode {
         Command::Fmu(cmd) => fmu_cmd::run(cmd),
         Command::Robustness(args) => robustness_cmd::run(&args),
         Command::Params => {
-            print!("{}", gpcmod::params::markdown());
+            out!("{}", gpcmod::params::markdown());
             Ok(())
         }
     };

@@ -219,7 +219,7 @@ fn modes(a: &ModesArgs) -> Result<()> {
             .collect(),
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
         print_modes(&rows);
     }
@@ -228,12 +228,19 @@ fn modes(a: &ModesArgs) -> Result<()> {
 
 pub fn print_modes(rows: &[ModeRow]) {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
-    println!(
+    outln!(
         "{:>4} {:>9} {:>10} {:>10} {:>6} {:>10} {:>8} {:>12}",
-        "mode", "bL", "ω [rad/s]", "Δ", "D", "I1", "I2", "I3"
+        "mode",
+        "bL",
+        "ω [rad/s]",
+        "Δ",
+        "D",
+        "I1",
+        "I2",
+        "I3"
     );
     for (k, r) in rows.iter().enumerate() {
-        println!(
+        outln!(
             "{:>4} {:>9.5} {:>10.3} {:>10} {:>6} {:>10.5} {:>8} {:>12}",
             k + 1,
             r.bl,
@@ -351,7 +358,7 @@ fn arx(a: &ArxArgs) -> Result<()> {
     };
     let model = arx_model(a.plant, source, modes, h, damping, link)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&model)?);
+        outln!("{}", serde_json::to_string_pretty(&model)?);
     } else {
         print_arx(&model);
     }
@@ -359,9 +366,12 @@ fn arx(a: &ArxArgs) -> Result<()> {
 }
 
 pub fn print_arx(m: &ArxJson) {
-    println!(
+    outln!(
         "{} ({}), h = {} s, order {}",
-        m.plant, m.source, m.h, m.order
+        m.plant,
+        m.source,
+        m.h,
+        m.order
     );
     let fmt = |v: &[f64]| {
         v.iter()
@@ -369,8 +379,8 @@ pub fn print_arx(m: &ArxJson) {
             .collect::<Vec<_>>()
             .join(" ")
     };
-    println!("  a = [{}]", fmt(&m.a));
-    println!("  b = [{}]", fmt(&m.b));
+    outln!("  a = [{}]", fmt(&m.a));
+    outln!("  b = [{}]", fmt(&m.b));
 }
 
 fn signal(a: &SimulateArgs, default_amplitude: f64) -> Signal {
@@ -485,7 +495,7 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
         .skip(1)
         .map(|(n, v)| format!("{n}={v:.6e}"))
         .collect();
-    println!(
+    outln!(
         "wrote {} ({} samples, h = {h} s); last sample: {}",
         path.display(),
         steps,

@@ -452,7 +452,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             } else {
                 serde_json::Value::Array(jsons)
             };
-            println!("{}", serde_json::to_string_pretty(&out)?);
+            outln!("{}", serde_json::to_string_pretty(&out)?);
         }
         return Ok(());
     }
@@ -498,7 +498,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     write_summary(&a.out, &rows, &failed)?;
     if a.json {
         let doc = summary_document(&rows, &failed);
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        outln!("{}", serde_json::to_string_pretty(&doc)?);
     }
     if failed.is_empty() {
         Ok(())

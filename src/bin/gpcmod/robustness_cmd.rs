@@ -160,9 +160,9 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
         staged.commit()?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&results)?);
+        outln!("{}", serde_json::to_string_pretty(&results)?);
     } else {
-        print!("{md}");
+        out!("{md}");
     }
     Ok(())
 }

@@ -81,9 +81,12 @@ pub fn list() -> Result<()> {
         } else {
             String::new()
         };
-        println!(
+        outln!(
             "{:width$}  figs {:16} {}{}",
-            s.name, s.figures, s.description, differs
+            s.name,
+            s.figures,
+            s.description,
+            differs
         );
     }
     Ok(())
@@ -120,7 +123,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Ok(gpcmod::sim::simulate_into(&s.config, sink)?)
     })?;
     let m = &outcome.summary;
-    println!(
+    outln!(
         "{}: diverged = {}{}, rms error (last 2 s) = {:.3e}, max |error| = {:.3e}, final order = {}, {} steps -> {}",
         s.name,
         m.diverged,
