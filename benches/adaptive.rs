@@ -176,6 +176,38 @@ fn refit_at_a_change(c: &mut Criterion) {
             black_box((low.loss, high.loss))
         })
     });
+    // MOD's output-error window test from order 8 (docs/mod.md): the
+    // output-error fits of orders 2..=8 over the same 100 rows, with
+    // measurement noise σ = 1e-3 on y (noise-free data end every fit at
+    // its first steps), n_max = 12's dominant modes as the second start.
+    let mut seed = 7u64;
+    let noisy: Vec<f64> = ys
+        .iter()
+        .map(|y| {
+            let mut s = 0.0;
+            for _ in 0..12 {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                s += (seed >> 11) as f64 / (1u64 << 53) as f64;
+            }
+            y + 1e-3 * (s - 6.0)
+        })
+        .collect();
+    c.bench_function("window_test_output_error_orders2_to_8_window100", |b| {
+        b.iter(|| {
+            let window = gpcmod::estimate::output_error::OutputErrorWindow::new(
+                black_box(&noisy),
+                black_box(&us),
+                100,
+                12,
+            )
+            .unwrap();
+            (2..=8)
+                .map(|k| window.loss(k).unwrap())
+                .fold(f64::INFINITY, f64::min)
+        })
+    });
     // MOD's noise estimate, every refit_window samples: order n_max = 12
     // over the presets' 100 rows.
     c.bench_function("noise_estimate_order12_window100", |b| {

@@ -642,6 +642,12 @@ const WEAK_MODE: [f64; 11] = [
     1.0, 1.0, 1.0, 1.0, 7.7e-8, 3e-8, 2e-28, 1e-29, 1e-29, 1e-29, 1e-29,
 ];
 
+/// An output-error loss that no window's reference fits within the noise:
+/// the output-error window test does not apply, the least-squares one runs.
+fn no_output_error(_k: usize) -> gpcmod::error::Result<f64> {
+    Ok(f64::INFINITY)
+}
+
 /// A fresh MOD at order 4 (`cfg()`) that has run the look-ahead over
 /// `rows` rows whose least losses V_k are `v[k]` (the caller's side).
 fn look_ahead_from_4(
@@ -649,7 +655,9 @@ fn look_ahead_from_4(
     rows: usize,
 ) -> (ModOrder, Option<gpcmod::order::machine::OrderChange>) {
     let mut m = ModOrder::new(cfg(), H, 4).unwrap();
-    let change = m.lookahead(0.59, rows, &mut |k| Ok(v[k])).unwrap();
+    let change = m
+        .lookahead(0.59, rows, &mut |k| Ok(v[k]), &mut no_output_error)
+        .unwrap();
     (m, change)
 }
 
@@ -665,7 +673,7 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
     // Nothing found: not asked again in this epoch.
     let nothing = [1.0, 1.0, 1.0, 1.0, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1e-6];
     assert!(m
-        .lookahead(0.1, 40, &mut |k| Ok(nothing[k]))
+        .lookahead(0.1, 40, &mut |k| Ok(nothing[k]), &mut no_output_error)
         .unwrap()
         .is_none());
     assert_eq!(m.lookahead_due(1000), None);
@@ -696,7 +704,9 @@ fn the_look_ahead_is_asked_for_once_per_epoch_outside_settling_below_n_max() {
             "too few rows",
         ))
     };
-    assert!(m.lookahead(0.1, 40, &mut failing).is_err());
+    assert!(m
+        .lookahead(0.1, 40, &mut failing, &mut no_output_error)
+        .is_err());
     assert_eq!(m.lookahead_due(1000), None);
     assert_eq!(m.order(), 4);
 }
@@ -810,7 +820,8 @@ fn the_look_ahead_stands_on_the_noise_floor_when_told_the_noise() {
         let mut m = ModOrder::new(noisy, H, 4).unwrap();
         m.set_estimated_a(&[0.0; 4]);
         m.step(0.0, 0.0);
-        m.lookahead(0.1, 50, &mut |k| Ok(v[k])).unwrap()
+        m.lookahead(0.1, 50, &mut |k| Ok(v[k]), &mut no_output_error)
+            .unwrap()
     };
     assert!(run(5e-7).is_none());
     assert!(run(5e-6).is_some());
@@ -928,7 +939,10 @@ fn a_near_cancelled_pair_the_look_ahead_window_needs_is_left_alone() {
                 1.0
             })
         };
-        assert!(m.lookahead(1.01, rows, loss).unwrap().is_none());
+        assert!(m
+            .lookahead(1.01, rows, loss, &mut no_output_error)
+            .unwrap()
+            .is_none());
         assert!(m.structure_check_due());
         m.structure(1.02, 1, 1e-4)
     };
@@ -947,4 +961,80 @@ fn a_near_cancelled_pair_the_look_ahead_window_needs_is_left_alone() {
         },
     );
     assert!(m.structure(1.02, 1, 1e-4).is_some());
+}
+
+/// MOD converged at `n` (`cfg()` with DOM = `dom`), σ̂ = 1e-3 from a
+/// 100-row window, that has run the look-ahead with least-squares losses
+/// `arx(k)` and output-error losses `oe(k)`.
+fn window_judged(
+    n: usize,
+    dom: usize,
+    arx: &dyn Fn(usize) -> f64,
+    oe: &dyn Fn(usize) -> f64,
+) -> Option<gpcmod::order::machine::OrderChange> {
+    let mut m = converged_at(n, ModConfig { dom, ..cfg() });
+    let rows = 100;
+    m.set_noise_estimate(1e-6 * (rows - 20) as f64, rows);
+    assert!(m.lookahead_due(rows).is_some());
+    m.lookahead(1.01, rows, &mut |k| Ok(arx(k)), &mut |k| Ok(oe(k)))
+        .unwrap()
+}
+
+#[test]
+fn the_output_error_window_test_takes_an_over_modelled_loop_to_the_order_the_noise_leaves() {
+    // ARX losses under output noise keep falling with the order: the
+    // least-squares window test finds nothing to drop (V_k − V_8 is many
+    // bounds for every k < 8), and V_10 is not 1000× below V_8.
+    let arx = |k: usize| {
+        if k >= 8 {
+            1e-4
+        } else {
+            1e-4 * (1.0 + (8 - k) as f64)
+        }
+    };
+    assert!(window_judged(8, 1, &arx, &|_| f64::INFINITY).is_none());
+    // Output error: order 4 leaves the noise (100 σ²), each order above it
+    // gains ~3σ², orders below it miss a mode.
+    let oe = |k: usize| match k {
+        0..=3 => 1e-3,
+        _ => 1e-4 - 3e-6 * (k - 4) as f64,
+    };
+    let c = window_judged(8, 1, &arx, &oe).expect("over-modelled");
+    assert_eq!((c.from, c.to), (8, 4));
+    assert!(c.reason.contains("output error"), "{}", c.reason);
+    // An order-3 fit within the bound but off the DOM = 2 grid from 8
+    // (8, 6, 4, 2): the smallest grid order within it, 4.
+    let oe3 = |k: usize| match k {
+        0..=2 => 1e-3,
+        _ => 1e-4 - 3e-6 * (k - 3) as f64,
+    };
+    assert_eq!(window_judged(8, 1, &arx, &oe3).unwrap().to, 3);
+    assert_eq!(window_judged(8, 2, &arx, &oe3).unwrap().to, 4);
+}
+
+#[test]
+fn the_output_error_window_test_stands_down_when_its_reference_misses_the_noise() {
+    let arx = |k: usize| {
+        if k >= 8 {
+            1e-4
+        } else {
+            1e-4 * (1.0 + (8 - k) as f64)
+        }
+    };
+    // Order 8's output error is 10× the noise over the window (a nonlinear
+    // plant's simulation error, a local minimum): the test does not apply
+    // and the least-squares one decides (here: nothing).
+    let poor = |k: usize| if k >= 4 { 1e-3 } else { 1e-2 };
+    assert!(window_judged(8, 1, &arx, &poor).is_none());
+    // A local minimum at 8 above order 6's loss: the reference takes
+    // order 6's (an order-8 model holds it), and 4 is within the bound.
+    let local = |k: usize| match k {
+        0..=3 => 1e-3,
+        8 => 5e-4,
+        _ => 1e-4,
+    };
+    assert_eq!(window_judged(8, 1, &arx, &local).unwrap().to, 4);
+    // A quiet window, order 2 as good as 8: not informative, no change.
+    let quiet = |_k: usize| 1e-4;
+    assert!(window_judged(8, 1, &arx, &quiet).is_none());
 }

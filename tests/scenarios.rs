@@ -325,7 +325,7 @@ fn the_servovalve_arm_needs_a_forgetting_estimator_and_mod_recovers_its_order_wi
 }
 
 #[test]
-fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_mod_the_noise() {
+fn at_sigma_1e_4_the_noise_estimate_accepts_about_as_many_scenarios_as_telling_mod_the_noise() {
     // docs/mod.md, "Under measurement noise": σ = 1e-4 on y (noise seed 1).
     let accepted = |sets: &[(&str, &str)]| {
         let mut n = 0;
@@ -343,9 +343,10 @@ fn the_noise_estimate_keeps_as_many_scenarios_within_the_acceptance_as_telling_m
     // The thesis's absolute thresholds, not told.
     assert_eq!(accepted(&[("mod.noise_estimate", "false")]), 5);
     // Told σ.
-    assert_eq!(accepted(&[("mod.noise_std", "1e-4")]), 10);
-    // Not told: the thresholds stand on the on-line estimate.
-    assert_eq!(accepted(&[]), 10);
+    assert_eq!(accepted(&[("mod.noise_std", "1e-4")]), 13);
+    // Not told: the thresholds stand on the on-line estimate (one run
+    // fewer on this seed; over seeds 1–5 docs/mod.md).
+    assert_eq!(accepted(&[]), 12);
 }
 
 #[test]
@@ -395,6 +396,44 @@ fn over_modelled_starts_come_down_on_the_window_test() {
             final_order(&[("mod.preset", "thesis")]),
             thesis,
             "{name} {sets:?}"
+        );
+    }
+}
+
+#[test]
+fn under_noise_over_modelled_link_starts_come_down_to_the_orders_the_noise_leaves() {
+    // docs/mod.md, the output-error window test: σ = 1e-3 × the setpoint,
+    // seeds 1–5. Both starts end within their noise window [u → y order 4,
+    // state order + 2] either way; least-squares losses alone leave the
+    // 3-mode link from 12 at 6, 10, 10, 4, 9 and the 2-mode link from 10 at
+    // 6, 4, 4, 5, 7 (`mod.output_error=false`), output-error losses bring
+    // every start to within two of the u → y order.
+    let cases: [&[(&str, &str)]; 2] = [
+        &[
+            ("plant.modes", "3"),
+            ("estimator.order", "12"),
+            ("sim.duration", "15"),
+        ],
+        &[("estimator.order", "10")],
+    ];
+    for sets in cases {
+        let ends: Vec<usize> = (1..=5)
+            .map(|seed| {
+                let seed = seed.to_string();
+                let mut keys = vec![
+                    ("noise.std", "1e-3"),
+                    ("noise.relative", "true"),
+                    ("noise.seed", seed.as_str()),
+                ];
+                keys.extend_from_slice(sets);
+                let s = summary_of("fig6.2-B", &keys);
+                assert!(!s.diverged, "{sets:?} seed {seed}");
+                s.final_order
+            })
+            .collect();
+        assert!(
+            ends.iter().all(|o| (4..=6).contains(o)),
+            "{sets:?}: ends at {ends:?}, not all in 4..=6"
         );
     }
 }

@@ -19,4 +19,5 @@ pub mod aud;
 pub mod least_squares;
 pub mod nested_qr;
 pub mod order_criteria;
+pub mod output_error;
 pub mod rls;

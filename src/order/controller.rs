@@ -22,6 +22,7 @@
 use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
 use crate::estimate::least_squares::arx_loss;
+use crate::estimate::output_error::OutputErrorWindow;
 use crate::order::machine::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
@@ -249,8 +250,20 @@ impl ModGpc {
                     let (ys, us) = self.recent.newest_first();
                     delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
                     let d = self.controller.delay();
-                    change =
-                        m.lookahead(t, rows, &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss))?;
+                    let n_max = m.config().n_max;
+                    // Built at the first output-error fit the test asks for.
+                    let mut window: Option<OutputErrorWindow> = None;
+                    change = m.lookahead(
+                        t,
+                        rows,
+                        &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss),
+                        &mut |k| {
+                            if window.is_none() {
+                                window = Some(OutputErrorWindow::new(ys, &us[d..], rows, n_max)?);
+                            }
+                            window.as_ref().map_or(Ok(f64::INFINITY), |w| w.loss(k))
+                        },
+                    )?;
                 }
             }
             modelling = m.modelling();

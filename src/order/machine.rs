@@ -213,7 +213,21 @@ pub struct ModConfig {
     /// and a law that keeps banging its actuator between the limits is an
     /// under-modelled one's. Default true in both presets.
     pub saturated_epoch: bool,
+    /// Output-error window test (ours, `docs/mod.md`): the window
+    /// over-modelling test judges the orders on output-error losses
+    /// ([`crate::estimate::output_error`]) when the window allows it (the
+    /// reference order's output-error fit within the noise), and on the
+    /// least-squares losses otherwise. Under measurement noise an ARX loss
+    /// keeps falling past the plant's order (its equation error Â·e is
+    /// coloured); an output-error loss does not. false: least-squares
+    /// losses only. Default true in both presets.
+    pub output_error: bool,
 }
+
+/// Rows per parameter the output-error window test asks of its reference
+/// order: m = min(n, ⌊rows / (3 · this)⌋), three parameters per order (a,
+/// b and one initial output).
+pub const OUTPUT_ERROR_ROWS_PER_PARAMETER: usize = 3;
 
 /// The largest factor the thresholds are scaled by.
 pub const MAX_THRESHOLD_SCALE: f64 = 1e100;
@@ -399,6 +413,7 @@ impl ModConfig {
             noise_estimate: true,
             false_alarm: 0.01,
             saturated_epoch: true,
+            output_error: true,
         }
     }
 
@@ -1109,6 +1124,7 @@ impl ModOrder {
         t: f64,
         samples: usize,
         loss: &mut dyn FnMut(usize) -> Result<f64>,
+        output_error_loss: &mut dyn FnMut(usize) -> Result<f64>,
     ) -> Result<Option<OrderChange>> {
         let mut fitted = [f64::NAN; crate::estimate::rls::MAX_ORDER + 1];
         let mut once = |k: usize| -> Result<f64> {
@@ -1117,7 +1133,14 @@ impl ModOrder {
             }
             Ok(fitted[k])
         };
-        self.judge_window(t, samples, &mut once)
+        let mut fitted_oe = [f64::NAN; crate::estimate::rls::MAX_ORDER + 1];
+        let mut once_oe = |k: usize| -> Result<f64> {
+            if fitted_oe[k].is_nan() {
+                fitted_oe[k] = output_error_loss(k)?;
+            }
+            Ok(fitted_oe[k])
+        };
+        self.judge_window(t, samples, &mut once, &mut once_oe)
     }
 
     /// [`lookahead`](Self::lookahead) on its memoised losses.
@@ -1126,6 +1149,7 @@ impl ModOrder {
         t: f64,
         samples: usize,
         loss: &mut dyn FnMut(usize) -> Result<f64>,
+        output_error_loss: &mut dyn FnMut(usize) -> Result<f64>,
     ) -> Result<Option<OrderChange>> {
         self.lookahead_checked = true;
         let c = self.cfg;
@@ -1144,21 +1168,30 @@ impl ModOrder {
                 count,
             });
         }
-        let no_under = |s: &mut Self, loss: &mut dyn FnMut(usize) -> Result<f64>| {
-            if s.window_over_applies() {
+        let no_under =
+            |s: &mut Self,
+             loss: &mut dyn FnMut(usize) -> Result<f64>,
+             output_error_loss: &mut dyn FnMut(usize) -> Result<f64>| {
+                if !s.window_over_applies() {
+                    return Ok(None);
+                }
+                if s.cfg.output_error {
+                    if let Some(change) =
+                        s.window_over_output_error(t, samples, output_error_loss)?
+                    {
+                        return Ok(change);
+                    }
+                }
                 s.window_over(t, samples, v_n, loss)
-            } else {
-                Ok(None)
-            }
-        };
+            };
         if n >= c.n_max {
-            return no_under(self, loss);
+            return no_under(self, loss, output_error_loss);
         }
         let v_max = loss(c.n_max)?;
         let floor = c.j_zm.max(c.j_znl) * self.threshold_scale()
             + NOISE_SUM_FACTOR * samples as f64 * self.noise_floor;
         if !(v_n > floor && v_max < c.lookahead_ratio * v_n) {
-            return no_under(self, loss);
+            return no_under(self, loss, output_error_loss);
         }
         // Within the bound, and a ratio better than the current order: a
         // window whose loss is tiny in absolute terms (a small step, a
@@ -1206,6 +1239,108 @@ impl ModOrder {
             .n_min
             .max(self.proven_order)
             .max(self.runaway_order)
+    }
+
+    /// The window over-modelling test on output-error losses (ours,
+    /// [`ModConfig::output_error`]), tried before the least-squares one.
+    /// With s² = σ̂², n the current order, l the lowest allowed order (as in
+    /// `window_over` below), W_k the output-error loss of order k over the
+    /// window made monotone (W_k = min of the losses of orders l..=k: an
+    /// order-k model holds every lower one, so a larger W_k is a local
+    /// minimum of its fit), and the reference order m = min(n, ⌊rows /
+    /// (3·[`OUTPUT_ERROR_ROWS_PER_PARAMETER`])⌋):
+    ///
+    /// - it applies when m > l and the reference explains the window to
+    ///   the noise, W_m ≤ s² q(rows − 3m) (white residuals of the estimated
+    ///   level; a nonlinear plant's simulation error, or a window too short
+    ///   for n, fails this and leaves the decision to the least-squares
+    ///   test);
+    /// - and when the window is informative, W_l − W_m > s_m² q(3(m − l));
+    /// - then, with s_m² = W_m / (rows − 3m) the reference's own residual
+    ///   variance (unbiased once W_m is within the noise, where σ̂, order
+    ///   n_max's least-squares residual, still carries the equation
+    ///   error's colour), the smallest k in [l, m) with n − k a multiple
+    ///   of DOM and W_k − W_m ≤ s_m² q(3(m − k)) is the order the window
+    ///   justifies; with
+    ///   none, m itself when m < n (rounded up to n's DOM grid), else no
+    ///   change. The change is executed at once, as the least-squares
+    ///   test's.
+    ///
+    /// `None`: the test does not apply (the least-squares test runs);
+    /// `Some(change)` its decision, which may be no change.
+    fn window_over_output_error(
+        &mut self,
+        t: f64,
+        samples: usize,
+        loss: &mut dyn FnMut(usize) -> Result<f64>,
+    ) -> Result<Option<Option<OrderChange>>> {
+        let n = self.order;
+        let lowest = self.window_over_floor();
+        let m = n.min(samples / (3 * OUTPUT_ERROR_ROWS_PER_PARAMETER));
+        if m <= lowest {
+            return Ok(None);
+        }
+        let dom = self.cfg.dom.max(1);
+        let alpha = self.cfg.false_alarm;
+        let mut memo = [f64::NAN; crate::estimate::rls::MAX_ORDER + 1];
+        let mut monotone = |k: usize| -> Result<f64> {
+            let mut least = f64::INFINITY;
+            for j in lowest..=k {
+                if memo[j].is_nan() {
+                    memo[j] = loss(j)?;
+                }
+                least = least.min(memo[j]);
+            }
+            Ok(least)
+        };
+        let v_ref = monotone(m)?;
+        let residual_bound = self.noise_std().powi(2)
+            * chi2_upper_quantile(samples.saturating_sub(3 * m).max(1), alpha);
+        if !(v_ref <= residual_bound) {
+            return Ok(None);
+        }
+        // The reference's own residual variance: unbiased once it is
+        // within the noise, where σ̂ (order n_max's least-squares residual)
+        // carries the equation error's colour.
+        let s2 = v_ref / samples.saturating_sub(3 * m).max(1) as f64;
+        let bound = |orders: usize| s2 * chi2_upper_quantile(3 * orders, alpha);
+        let v_low = monotone(lowest)?;
+        if !(v_low - v_ref > bound(m - lowest)) {
+            return Ok(None);
+        }
+        let mut target = None;
+        for k in (lowest..m).filter(|k| (n - k) % dom == 0) {
+            let v_k = monotone(k)?;
+            if v_k - v_ref <= bound(m - k) {
+                target = Some((k, v_k));
+                break;
+            }
+        }
+        if target.is_none() && m < n {
+            let k = n - dom * ((n - m) / dom);
+            if k < n {
+                target = Some((k, monotone(k)?));
+            }
+        }
+        let Some((k, v_k)) = target else {
+            return Ok(Some(None));
+        };
+        self.modelling = Modelling::Over;
+        let guard = format!(
+            "over (output error over the last {samples} samples): W_{k} − W_{m} = {:.3e} ≤ s_{m}²·χ²_(1−{alpha})({}) = {:.3e} (s_{m} = {:.2e}), W_{m} = {v_ref:.3e} within the noise's {residual_bound:.3e} (σ̂ = {:.2e}), the window informative (W_{lowest} = {v_low:.3e})",
+            v_k - v_ref,
+            3 * m.saturating_sub(k),
+            bound(m.saturating_sub(k)),
+            s2.sqrt(),
+            self.noise_std(),
+        );
+        let (j, j_dot) = (self.cost.j, self.cost.j_dot);
+        let before = self.state;
+        let change = self.change(t, Modelling::Over, &guard, j, j_dot, n - k);
+        if change.is_none() {
+            self.state = before;
+        }
+        Ok(Some(change))
     }
 
     /// The window over-modelling test (ours, with the look-ahead when it

@@ -269,4 +269,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.saturated_epoch")
         .fmu_tunable("saturatedEpoch")
         .doc("Past T_C, an epoch (of at least NODT samples) with the input at uMin/uMax in more than overSaturationLimit of its samples and of the last NODT (judged every NODT samples) is under-modelling: +DUM at once, once until a block below the fraction re-arms it"),
+    flag!(mod_config.output_error)
+        .key("mod.output_error")
+        .fmu_tunable("outputErrorTest")
+        .doc("The window over-modelling test judges the orders on output-error losses (the model simulated from u over the window, its initial state fitted) when the reference order's fit is within the noise, and on least-squares losses otherwise; under measurement noise a least-squares loss keeps falling past the plant's order, an output-error loss does not; false: least-squares losses only"),
 ];
