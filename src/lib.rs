@@ -59,6 +59,7 @@ pub mod discrete;
 pub mod error;
 pub mod estimate;
 pub mod fmi;
+pub mod linalg;
 pub mod order;
 pub mod params;
 pub mod plant;

@@ -427,44 +427,9 @@ impl Gpc {
 /// Solves M x = r in place (M symmetric positive definite, n × n row-major),
 /// leaving x in `r`; returns x₀. Rejects an ill-conditioned M by its pivots.
 fn cholesky_solve_first(m: &mut [f64], r: &mut [f64], n: usize) -> Result<f64> {
-    let mut max_diag = 0.0f64;
-    for i in 0..n {
-        max_diag = max_diag.max(m[i * n + i].abs());
-    }
-    for j in 0..n {
-        let mut d = m[j * n + j];
-        for k in 0..j {
-            d -= m[j * n + k] * m[j * n + k];
-        }
-        if !(d > 1e-14 * max_diag) || max_diag == 0.0 {
-            return Err(Error::Numerical {
-                context: "gpc",
-                reason: format!("GᵀG + λI is singular or ill-conditioned (pivot {d:e}); the model has no input gain — use λ > 0"),
-            });
-        }
-        let d = d.sqrt();
-        m[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = m[i * n + j];
-            for k in 0..j {
-                s -= m[i * n + k] * m[j * n + k];
-            }
-            m[i * n + j] = s / d;
-        }
-    }
-    for i in 0..n {
-        let mut s = r[i];
-        for k in 0..i {
-            s -= m[i * n + k] * r[k];
-        }
-        r[i] = s / m[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = r[i];
-        for k in i + 1..n {
-            s -= m[k * n + i] * r[k];
-        }
-        r[i] = s / m[i * n + i];
-    }
+    crate::linalg::cholesky_solve(m, r, n, 1e-14).map_err(|d| Error::Numerical {
+        context: "gpc",
+        reason: format!("GᵀG + λI is singular or ill-conditioned (pivot {d:e}); the model has no input gain — use λ > 0"),
+    })?;
     Ok(r[0])
 }

@@ -417,42 +417,10 @@ fn damped_step(jtj: &[f64], jtr: &[f64], mu: f64) -> Option<Vec<f64>> {
     let m = jtr.len();
     let mut l = jtj.to_vec();
     for i in 0..m {
-        let d = jtj[i * m + i];
-        l[i * m + i] = d * (1.0 + mu) + f64::MIN_POSITIVE;
-    }
-    for j in 0..m {
-        let mut d = l[j * m + j];
-        for k in 0..j {
-            d -= l[j * m + k] * l[j * m + k];
-        }
-        if !(d > 0.0) {
-            return None;
-        }
-        let d = d.sqrt();
-        l[j * m + j] = d;
-        for i in j + 1..m {
-            let mut s = l[i * m + j];
-            for k in 0..j {
-                s -= l[i * m + k] * l[j * m + k];
-            }
-            l[i * m + j] = s / d;
-        }
+        l[i * m + i] = jtj[i * m + i] * (1.0 + mu) + f64::MIN_POSITIVE;
     }
     let mut x = jtr.to_vec();
-    for i in 0..m {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i * m + k] * x[k];
-        }
-        x[i] = s / l[i * m + i];
-    }
-    for i in (0..m).rev() {
-        let mut s = x[i];
-        for k in i + 1..m {
-            s -= l[k * m + i] * x[k];
-        }
-        x[i] = s / l[i * m + i];
-    }
+    crate::linalg::cholesky_solve(&mut l, &mut x, m, 0.0).ok()?;
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 

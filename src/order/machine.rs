@@ -1255,16 +1255,16 @@ impl ModOrder {
     ///   level; a nonlinear plant's simulation error, or a window too short
     ///   for n, fails this and leaves the decision to the least-squares
     ///   test);
-    /// - and when the window is informative, W_l − W_m > s_m² q(3(m − l));
-    /// - then, with s_m² = W_m / (rows − 3m) the reference's own residual
-    ///   variance (unbiased once W_m is within the noise, where σ̂, order
-    ///   n_max's least-squares residual, still carries the equation
-    ///   error's colour), the smallest k in [l, m) with n − k a multiple
-    ///   of DOM and W_k − W_m ≤ s_m² q(3(m − k)) is the order the window
-    ///   justifies; with
-    ///   none, m itself when m < n (rounded up to n's DOM grid), else no
-    ///   change. The change is executed at once, as the least-squares
-    ///   test's.
+    /// - its bounds stand on s_m² = W_m / (rows − 3m), the reference's own
+    ///   residual variance (unbiased once W_m is within the noise, where
+    ///   σ̂, order n_max's least-squares residual, still carries the
+    ///   equation error's colour);
+    /// - it decides when the window is informative, W_l − W_m > s_m²
+    ///   q(3(m − l)): the smallest k in [l, m) with n − k a multiple of DOM
+    ///   and W_k − W_m ≤ s_m² q(3(m − k)) is the order the window
+    ///   justifies; with none, m itself when m < n (rounded up to n's DOM
+    ///   grid), else no change. The change is executed at once, as the
+    ///   least-squares test's.
     ///
     /// `None`: the test does not apply (the least-squares test runs);
     /// `Some(change)` its decision, which may be no change.
@@ -1282,14 +1282,11 @@ impl ModOrder {
         }
         let dom = self.cfg.dom.max(1);
         let alpha = self.cfg.false_alarm;
-        let mut memo = [f64::NAN; crate::estimate::rls::MAX_ORDER + 1];
+        // `loss` is memoised by the caller ([`Self::lookahead`]).
         let mut monotone = |k: usize| -> Result<f64> {
             let mut least = f64::INFINITY;
             for j in lowest..=k {
-                if memo[j].is_nan() {
-                    memo[j] = loss(j)?;
-                }
-                least = least.min(memo[j]);
+                least = least.min(loss(j)?);
             }
             Ok(least)
         };
@@ -1326,14 +1323,20 @@ impl ModOrder {
             return Ok(Some(None));
         };
         self.modelling = Modelling::Over;
-        let guard = format!(
-            "over (output error over the last {samples} samples): W_{k} − W_{m} = {:.3e} ≤ s_{m}²·χ²_(1−{alpha})({}) = {:.3e} (s_{m} = {:.2e}), W_{m} = {v_ref:.3e} within the noise's {residual_bound:.3e} (σ̂ = {:.2e}), the window informative (W_{lowest} = {v_low:.3e})",
-            v_k - v_ref,
-            3 * m.saturating_sub(k),
-            bound(m.saturating_sub(k)),
-            s2.sqrt(),
-            self.noise_std(),
-        );
+        let sigma = self.noise_std();
+        let guard = if k < m {
+            format!(
+                "over (output error over the last {samples} samples): W_{k} − W_{m} = {:.3e} ≤ s_{m}²·χ²_(1−{alpha})({}) = {:.3e} (s_{m} = {:.2e}), W_{m} = {v_ref:.3e} within the noise's {residual_bound:.3e} (σ̂ = {sigma:.2e}), the window informative (W_{lowest} = {v_low:.3e})",
+                v_k - v_ref,
+                3 * (m - k),
+                bound(m - k),
+                s2.sqrt(),
+            )
+        } else {
+            format!(
+                "over (output error over the last {samples} samples): order {m}, the largest these rows allow, explains them within the noise (W_{m} = {v_ref:.3e} ≤ {residual_bound:.3e}, σ̂ = {sigma:.2e}; W_{lowest} = {v_low:.3e}) and no lower order on the DOM grid does; to {k}",
+            )
+        };
         let (j, j_dot) = (self.cost.j, self.cost.j_dot);
         let before = self.state;
         let change = self.change(t, Modelling::Over, &guard, j, j_dot, n - k);
