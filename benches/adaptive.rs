@@ -9,6 +9,8 @@ use gpcmod::control::adaptive::AdaptiveGpc;
 use gpcmod::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use gpcmod::plant::Plant;
 use gpcmod::sim::simulate;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
 use std::hint::black_box;
 
 fn adaptive_step(c: &mut Criterion) {
@@ -180,20 +182,9 @@ fn refit_at_a_change(c: &mut Criterion) {
     // output-error fits of orders 2..=8 over the same 100 rows, with
     // measurement noise σ = 1e-3 on y (noise-free data end every fit at
     // its first steps), n_max = 12's dominant modes as the second start.
-    let mut seed = 7u64;
-    let noisy: Vec<f64> = ys
-        .iter()
-        .map(|y| {
-            let mut s = 0.0;
-            for _ in 0..12 {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                s += (seed >> 11) as f64 / (1u64 << 53) as f64;
-            }
-            y + 1e-3 * (s - 6.0)
-        })
-        .collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let normal = Normal::new(0.0, 1e-3).unwrap();
+    let noisy: Vec<f64> = ys.iter().map(|y| y + normal.sample(&mut rng)).collect();
     c.bench_function("window_test_output_error_orders2_to_8_window100", |b| {
         b.iter(|| {
             let window = gpcmod::estimate::output_error::OutputErrorWindow::new(

@@ -77,35 +77,7 @@ pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<Arx
             u[r + 1 + c - order]
         }
     };
-    let norms: Vec<f64> = (0..cols)
-        .map(|c| (0..rows).map(|r| entry(r, c).powi(2)).sum::<f64>().sqrt())
-        .collect();
-    // A column that is zero throughout (an input that never moved) carries
-    // nothing: it stays zero, a dependent column below.
-    //
-    // [Φ | y] = QR: the last diagonal entry of R is the norm of y's
-    // component outside the span of the columns before it, so
-    // R[2n, 2n]² = V_n when Φ has full column rank. A column that depends
-    // on earlier ones (to DEPENDENT, relative: the columns have unit norm)
-    // leaves a diagonal entry at rounding level and a reflector built from
-    // rounding; the share of y it took, R[j, 2n]², is residual, not
-    // explained, and goes back into the loss.
-    let augmented = Mat::<f64>::from_fn(rows, cols + 1, |r, c| {
-        if c == cols {
-            y[r]
-        } else if norms[c] > 0.0 {
-            entry(r, c) / norms[c]
-        } else {
-            0.0
-        }
-    });
-    let qr = augmented.qr();
-    let r = qr.thin_R();
-    let loss = r[(cols, cols)].powi(2)
-        + (0..cols)
-            .filter(|&j| r[(j, j)].abs() <= DEPENDENT)
-            .map(|j| r[(j, cols)].powi(2))
-            .sum::<f64>();
+    let loss = ScaledQr::new(rows, cols, entry, |r| y[r]).loss();
     if !loss.is_finite() {
         return Err(Error::Numerical {
             context: "least_squares",
@@ -117,4 +89,82 @@ pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<Arx
         samples: rows,
         loss,
     })
+}
+
+/// The QR factorisation of a regressor matrix Φ with its target y appended,
+/// [Φ | y] = QR, Φ's columns scaled to unit norm (y in rad and a spool
+/// position in m differ by decades). Shared by the window losses and the
+/// coefficient fits that start the output-error search.
+pub(crate) struct ScaledQr {
+    r: Mat<f64>,
+    norms: Vec<f64>,
+}
+
+impl ScaledQr {
+    /// Factorises the `rows` × `cols` matrix `entry(r, c)` with the target
+    /// column `target(r)` appended. A column that is zero throughout (an
+    /// input that never moved) carries nothing: it stays zero, a dependent
+    /// column.
+    pub(crate) fn new(
+        rows: usize,
+        cols: usize,
+        entry: impl Fn(usize, usize) -> f64,
+        target: impl Fn(usize) -> f64,
+    ) -> Self {
+        let norms: Vec<f64> = (0..cols)
+            .map(|c| (0..rows).map(|r| entry(r, c).powi(2)).sum::<f64>().sqrt())
+            .collect();
+        let augmented = Mat::<f64>::from_fn(rows, cols + 1, |r, c| {
+            if c == cols {
+                target(r)
+            } else if norms[c] > 0.0 {
+                entry(r, c) / norms[c]
+            } else {
+                0.0
+            }
+        });
+        let r = augmented.qr().thin_R().to_owned();
+        ScaledQr { r, norms }
+    }
+
+    /// The least loss min_θ |y − Φθ|². The last diagonal entry of R is the
+    /// norm of y's component outside the span of the columns before it, so
+    /// R[c, c]² is the loss when Φ has full column rank. A column that
+    /// depends on earlier ones (to [`DEPENDENT`], relative: the columns
+    /// have unit norm) leaves a diagonal entry at rounding level and a
+    /// reflector built from rounding; the share of y it took, R[j, c]², is
+    /// residual, not explained, and goes back into the loss.
+    pub(crate) fn loss(&self) -> f64 {
+        let cols = self.norms.len();
+        let r = &self.r;
+        r[(cols, cols)].powi(2)
+            + (0..cols)
+                .filter(|&j| r[(j, j)].abs() <= DEPENDENT)
+                .map(|j| r[(j, cols)].powi(2))
+                .sum::<f64>()
+    }
+
+    /// The least-squares coefficients θ in Φ's own units, by back
+    /// substitution; a dependent or all-zero column's coefficient is zero.
+    pub(crate) fn coefficients(&self, theta: &mut [f64]) {
+        let cols = self.norms.len();
+        let rm = &self.r;
+        for i in (0..cols).rev() {
+            let d = rm[(i, i)];
+            if d.abs() <= DEPENDENT || self.norms[i] == 0.0 {
+                theta[i] = 0.0;
+                continue;
+            }
+            let mut s = rm[(i, cols)];
+            for j in i + 1..cols {
+                s -= rm[(i, j)] * theta[j];
+            }
+            theta[i] = s / d;
+        }
+        for (t, &norm) in theta.iter_mut().zip(&self.norms) {
+            if norm > 0.0 {
+                *t /= norm;
+            }
+        }
+    }
 }

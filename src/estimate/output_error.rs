@@ -39,8 +39,8 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::estimate::least_squares::DEPENDENT;
-use faer::{c64, Mat};
+use crate::estimate::least_squares::ScaledQr;
+use faer::c64;
 
 /// Levenberg–Marquardt iterations from each start, at most.
 pub const MAX_ITERATIONS: usize = 20;
@@ -176,8 +176,6 @@ pub fn oe_loss(
 /// `first` on (the columns scaled to unit norm; a dependent column's
 /// coefficient is zero).
 fn arx_fit(yo: &[f64], uo: &[f64], n: usize, first: usize, theta: &mut [f64]) {
-    let rows = yo.len() - first;
-    let cols = 2 * n;
     let entry = |r: usize, c: usize| {
         let t = first + r;
         if c < n {
@@ -186,37 +184,7 @@ fn arx_fit(yo: &[f64], uo: &[f64], n: usize, first: usize, theta: &mut [f64]) {
             uo[t - 1 - (c - n)]
         }
     };
-    let norms: Vec<f64> = (0..cols)
-        .map(|c| (0..rows).map(|r| entry(r, c).powi(2)).sum::<f64>().sqrt())
-        .collect();
-    let augmented = Mat::<f64>::from_fn(rows, cols + 1, |r, c| {
-        if c == cols {
-            yo[first + r]
-        } else if norms[c] > 0.0 {
-            entry(r, c) / norms[c]
-        } else {
-            0.0
-        }
-    });
-    let qr = augmented.qr();
-    let rm = qr.thin_R();
-    for i in (0..cols).rev() {
-        let d = rm[(i, i)];
-        if d.abs() <= DEPENDENT || norms[i] == 0.0 {
-            theta[i] = 0.0;
-            continue;
-        }
-        let mut s = rm[(i, cols)];
-        for j in i + 1..cols {
-            s -= rm[(i, j)] * theta[j];
-        }
-        theta[i] = s / d;
-    }
-    for (t, &norm) in theta.iter_mut().zip(&norms) {
-        if norm > 0.0 {
-            *t /= norm;
-        }
-    }
+    ScaledQr::new(yo.len() - first, 2 * n, entry, |r| yo[first + r]).coefficients(theta);
 }
 
 /// The modes of the order-`high` ARX fit of the rows from `high` on, most
@@ -427,6 +395,9 @@ fn damped_step(jtj: &[f64], jtr: &[f64], mu: f64) -> Option<Vec<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::order::machine::chi2_upper_quantile;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
 
     /// y = B/A u + e for the 1-mode link's sampled model, newest first.
     fn link_data(sigma: f64) -> (Vec<f64>, Vec<f64>) {
@@ -445,18 +416,8 @@ mod tests {
         let len = 160;
         let mut x = vec![0.0; len];
         let mut u = vec![0.0; len];
-        let mut seed = 12345u64;
-        let mut noise = || {
-            // Sum of uniforms: close enough to Gaussian for a loss level.
-            let mut s = 0.0;
-            for _ in 0..12 {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                s += (seed >> 11) as f64 / (1u64 << 53) as f64;
-            }
-            s - 6.0
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12345);
+        let mut noise = || Normal::new(0.0, 1.0).unwrap().sample(&mut rng);
         for t in 0..len {
             // A feedback of the measured output keeps the link near 1.
             let mut v = 0.0;
@@ -488,11 +449,14 @@ mod tests {
         let v2 = oe_loss(&y, &u, 2, 100, 8).unwrap();
         let v8 = oe_loss(&y, &u, 8, 100, 8).unwrap();
         // Order 4 leaves the noise (N σ², within its spread); order 8
-        // gains only the noise it fits; order 2 misses the mode.
+        // gains only the noise it fits, within the window test's bound for
+        // its 12 extra parameters; order 2 misses the mode by far more than
+        // the bound for the 6 it lacks.
         let noise = rows * sigma * sigma;
+        let bound = |extra: usize| sigma * sigma * chi2_upper_quantile(extra, 0.01);
         assert!(v4 < 1.5 * noise, "V4 = {v4:e}, Nσ² = {noise:e}");
-        assert!(v4 - v8 < 40.0 * sigma * sigma, "V4 − V8 = {:e}", v4 - v8);
-        assert!(v2 > 10.0 * noise, "V2 = {v2:e}");
+        assert!(v4 - v8 < bound(12), "V4 − V8 = {:e}", v4 - v8);
+        assert!(v2 - v4 > 10.0 * bound(6), "V2 − V4 = {:e}", v2 - v4);
     }
 
     #[test]
