@@ -403,20 +403,25 @@ fn over_modelled_starts_come_down_on_the_window_test() {
 #[test]
 fn under_noise_over_modelled_link_starts_come_down_to_the_orders_the_noise_leaves() {
     // docs/mod.md, the output-error window test: σ = 1e-3 × the setpoint,
-    // seeds 1–5. Both starts end within their noise window [u → y order 4,
-    // state order + 2] either way; least-squares losses alone leave the
-    // 3-mode link from 12 at 6, 10, 10, 4, 9 and the 2-mode link from 10 at
-    // 6, 4, 4, 5, 7 (`mod.output_error=false`), output-error losses bring
-    // every start to within two of the u → y order.
-    let cases: [&[(&str, &str)]; 2] = [
-        &[
-            ("plant.modes", "3"),
-            ("estimator.order", "12"),
-            ("sim.duration", "15"),
-        ],
-        &[("estimator.order", "10")],
+    // seeds 1–5. Every start ends within its noise window [u → y order 4,
+    // state order + 2] and within two of the u → y order: the 3-mode link
+    // from 12 and the 2-mode link from 10 at 4 in every seed, the 1-mode
+    // link from 10 at 6, 4, 4, 4, 6. Least-squares losses alone
+    // (`mod.output_error=false`) leave them at 4, 10, 4, 5, 9; 6, 7, 4, 7,
+    // 9; and 6, 10, 8, 4, 6.
+    let cases: [(&str, &[(&str, &str)]); 3] = [
+        (
+            "fig6.2-B",
+            &[
+                ("plant.modes", "3"),
+                ("estimator.order", "12"),
+                ("sim.duration", "15"),
+            ],
+        ),
+        ("fig6.2-B", &[("estimator.order", "10")]),
+        ("fig6.12-A", &[("estimator.order", "10")]),
     ];
-    for sets in cases {
+    for (name, sets) in cases {
         let ends: Vec<usize> = (1..=5)
             .map(|seed| {
                 let seed = seed.to_string();
@@ -426,14 +431,14 @@ fn under_noise_over_modelled_link_starts_come_down_to_the_orders_the_noise_leave
                     ("noise.seed", seed.as_str()),
                 ];
                 keys.extend_from_slice(sets);
-                let s = summary_of("fig6.2-B", &keys);
-                assert!(!s.diverged, "{sets:?} seed {seed}");
+                let s = summary_of(name, &keys);
+                assert!(!s.diverged, "{name} {sets:?} seed {seed}");
                 s.final_order
             })
             .collect();
         assert!(
             ends.iter().all(|o| (4..=6).contains(o)),
-            "{sets:?}: ends at {ends:?}, not all in 4..=6"
+            "{name} {sets:?}: ends at {ends:?}, not all in 4..=6"
         );
     }
 }

@@ -246,6 +246,17 @@ pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 /// robustness matrix by more than one run.
 pub const NOISE_ESTIMATE_WINDOWS: usize = 10;
 
+/// Residual degrees of freedom ν = rows − 2·n_max the order-n_max fit must
+/// leave before MOD takes its first noise estimate: σ̂² = V/ν then has a
+/// relative standard deviation of √(2/ν) = 0.35 (σ̂ within about ±18 %),
+/// whatever n_max. On the link's presets (n_max = 12) it arrives after 52
+/// samples, before the epoch that follows a first change at the start
+/// opens (NODT = 50 samples after it), so that epoch's decisions stand on
+/// the noise; ν = 2·n_max = 24 (two rows per parameter) comes 8 samples
+/// after it. docs/mod.md ("Not told, MOD estimates σ") gives the
+/// robustness matrix for ν from 12 to 24.
+pub const NOISE_ESTIMATE_DOF: usize = 16;
+
 /// The (1 − α) quantile of χ²(d), by the Wilson–Hilferty cube (within 1 %
 /// for d ≥ 2 and α ≥ 1e-4).
 ///
@@ -884,18 +895,19 @@ impl ModOrder {
     /// The rows the noise estimate should be fitted over now, given that the
     /// caller holds `buffered` recent samples, if one is due: every
     /// [`NOISE_ESTIMATE_WINDOWS`] × `refit_window` samples, the first as soon
-    /// as the buffer holds
-    /// [`LOOKAHEAD_ROWS_PER_PARAMETER`] rows per parameter of order n_max.
+    /// as the newest min(`refit_window`, `buffered` − n_max) rows leave an
+    /// order-n_max fit [`NOISE_ESTIMATE_DOF`] residual degrees of freedom.
     /// The caller fits order n_max by least squares over the newest rows and
     /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
     pub fn noise_estimate_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
+        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
         (c.enabled
             && c.noise_estimate
             && c.noise_std == 0.0
-            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window)
-            .then(|| self.window_rows(buffered))
-            .flatten()
+            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window
+            && rows >= 2 * c.n_max + NOISE_ESTIMATE_DOF)
+            .then_some(rows)
     }
 
     /// The newest rows a least-squares fit over the recent window uses,
