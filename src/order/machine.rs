@@ -241,9 +241,9 @@ pub const MIN_AMPLITUDE_FRACTION: f64 = 0.01;
 /// the presets' link, 5 s on the arm): one least-squares fit of order n_max
 /// per period, 40 µs every 1000 samples at n_max = 12, about 5 % of an
 /// adaptive step at order 6 (`cargo bench --bench adaptive -- noise_estimate`).
-/// The first estimate, as soon as the window is full, is the one that
-/// matters: refreshing every window instead changes no condition of the
-/// robustness matrix by more than one run.
+/// The first estimate ([`NOISE_ESTIMATE_DOF`]) is the one that matters:
+/// refreshing every window instead changes no condition of the robustness
+/// matrix by more than one run.
 pub const NOISE_ESTIMATE_WINDOWS: usize = 10;
 
 /// Residual degrees of freedom ν = rows − 2·n_max the order-n_max fit must

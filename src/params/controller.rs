@@ -241,7 +241,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(mod_config.noise_estimate)
         .key("mod.noise_estimate")
         .fmu_tunable("noiseEstimate")
-        .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, once the window is full and then every 10 windows) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
+        .doc("When noiseStd is 0, estimate the measurement noise on line (the residual variance of order orderMax fitted to the last refitWindow samples, as soon as that fit leaves 16 residual degrees of freedom and then every 10 windows) and stand the J and dJ thresholds on it; false: the thesis's absolute thresholds"),
     real!(controller.gpc.t_pole)
         .key("gpc.t_pole")
         .fmu_tunable("Tpole")
