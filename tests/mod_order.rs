@@ -963,6 +963,41 @@ fn a_near_cancelled_pair_the_look_ahead_window_needs_is_left_alone() {
     assert!(m.structure(1.02, 1, 1e-4).is_some());
 }
 
+#[test]
+fn the_first_noise_estimate_is_due_once_the_largest_fit_leaves_its_degrees_of_freedom() {
+    use gpcmod::order::machine::{NOISE_ESTIMATE_DOF, NOISE_ESTIMATE_WINDOWS};
+    // n_max = 10, refit window 100: the order-10 fit over the newest
+    // buffered − 10 rows needs 20 + ν rows, whatever the look-ahead needs.
+    let c = cfg();
+    let mut m = ModOrder::new(c, H, 4).unwrap();
+    let first = c.n_max + 2 * c.n_max + NOISE_ESTIMATE_DOF;
+    assert_eq!(m.noise_estimate_due(first - 1), None);
+    assert_eq!(
+        m.noise_estimate_due(first),
+        Some(2 * c.n_max + NOISE_ESTIMATE_DOF)
+    );
+    assert_eq!(m.noise_estimate_due(500), Some(c.refit_window));
+    m.set_noise_estimate(1e-6 * (c.refit_window - 2 * c.n_max) as f64, c.refit_window);
+    assert_relative_eq!(m.noise_std(), 1e-3, max_relative = 1e-12);
+    // Then every NOISE_ESTIMATE_WINDOWS windows, not every sample.
+    for k in 0..NOISE_ESTIMATE_WINDOWS * c.refit_window {
+        assert_eq!(m.noise_estimate_due(500), None, "sample {k}");
+        m.step(k as f64 * H, 1e-9);
+    }
+    assert_eq!(m.noise_estimate_due(500), Some(c.refit_window));
+    // Told the noise, MOD estimates nothing.
+    let told = ModOrder::new(
+        ModConfig {
+            noise_std: 1e-3,
+            ..c
+        },
+        H,
+        4,
+    )
+    .unwrap();
+    assert_eq!(told.noise_estimate_due(500), None);
+}
+
 /// MOD converged at `n` (`cfg()` with DOM = `dom`), σ̂ = 1e-3 from a
 /// 100-row window, that has run the look-ahead with least-squares losses
 /// `arx(k)` and output-error losses `oe(k)`.

@@ -417,7 +417,8 @@ mod tests {
         let mut x = vec![0.0; len];
         let mut u = vec![0.0; len];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12345);
-        let mut noise = || Normal::new(0.0, 1.0).unwrap().sample(&mut rng);
+        let unit = Normal::new(0.0, 1.0).unwrap();
+        let mut noise = || unit.sample(&mut rng);
         for t in 0..len {
             // A feedback of the measured output keeps the link near 1.
             let mut v = 0.0;

@@ -254,7 +254,7 @@ pub const NOISE_ESTIMATE_WINDOWS: usize = 10;
 /// opens (NODT = 50 samples after it), so that epoch's decisions stand on
 /// the noise; ν = 2·n_max = 24 (two rows per parameter) comes 8 samples
 /// after it. docs/mod.md ("Not told, MOD estimates σ") gives the
-/// robustness matrix for ν from 12 to 24.
+/// robustness matrix for ν from 8 to 20 and for ν = 2·n_max.
 pub const NOISE_ESTIMATE_DOF: usize = 16;
 
 /// The (1 − α) quantile of χ²(d), by the Wilson–Hilferty cube (within 1 %
