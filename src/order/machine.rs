@@ -901,7 +901,7 @@ impl ModOrder {
     /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
     pub fn noise_estimate_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
-        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
+        let rows = self.newest_rows(buffered);
         (c.enabled
             && c.noise_estimate
             && c.noise_std == 0.0
@@ -917,8 +917,16 @@ impl ModOrder {
     /// complete).
     fn window_rows(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
-        let rows = c.refit_window.min(buffered.saturating_sub(c.n_max));
+        let rows = self.newest_rows(buffered);
         (c.refit_window > 0 && rows >= LOOKAHEAD_ROWS_PER_PARAMETER * 2 * c.n_max).then_some(rows)
+    }
+
+    /// Rows of the recent window whose order-n_max regressor is complete,
+    /// given `buffered` samples: min(`refit_window`, `buffered` − n_max).
+    fn newest_rows(&self, buffered: usize) -> usize {
+        self.cfg
+            .refit_window
+            .min(buffered.saturating_sub(self.cfg.n_max))
     }
 
     /// The on-line noise estimate from the least-squares loss `v_max` of
