@@ -3,7 +3,7 @@
 
 use gpcmod::control::probing::Phase;
 use gpcmod::params::set;
-use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition};
+use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, MAX_SEEDS};
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
 
@@ -212,4 +212,31 @@ fn noise_conditions_run_per_seed() {
         assert!(run.io_orders[0] <= run.plant_orders[0]);
     }
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), r);
+}
+
+/// `--seeds N` runs a noisy condition over seeds 1..=N (the first five are
+/// the default's), leaves a noise-free one at its single run, and refuses
+/// a count outside 1..=MAX_SEEDS naming `seeds`.
+#[test]
+fn a_seed_count_replaces_the_noisy_conditions_seeds() {
+    let scenarios = mod_scenarios(&["fig6.10-B".into()]).unwrap();
+    let all = conditions();
+    let noisy = all.iter().find(|c| c.name == "noise-1e-3").unwrap();
+    let seven = noisy.clone().with_seed_count(7).unwrap();
+    assert_eq!(seven.seeds, (1..=7).collect::<Vec<u64>>());
+    let r = run_condition(&scenarios, &seven, 2).unwrap();
+    assert_eq!((r.runs.len(), r.accepted.len()), (7, 7));
+    let five = run_condition(&scenarios, noisy, 2).unwrap();
+    assert_eq!(r.runs[..5], five.runs[..]);
+    let baseline = all.iter().find(|c| c.name == "baseline").unwrap();
+    assert!(baseline
+        .clone()
+        .with_seed_count(7)
+        .unwrap()
+        .seeds
+        .is_empty());
+    for bad in [0, MAX_SEEDS + 1] {
+        let e = noisy.clone().with_seed_count(bad).unwrap_err().to_string();
+        assert!(e.contains("`seeds`"), "{e}");
+    }
 }

@@ -106,7 +106,28 @@ impl Condition {
         self.from_plant_order = true;
         self
     }
+
+    /// The condition over seeds 1..=`count` instead of [`NOISE_SEEDS`] if it
+    /// has seeds (a noisy condition); unchanged if it has none. More seeds
+    /// narrow the mean's sampling spread: a count out of 20 varies by about
+    /// one run from seed to seed. `count` must lie in 1..=[`MAX_SEEDS`].
+    pub fn with_seed_count(mut self, count: usize) -> Result<Self> {
+        if !(1..=MAX_SEEDS).contains(&count) {
+            return Err(crate::error::Error::invalid(
+                "seeds",
+                count,
+                format!("must lie in [1, {MAX_SEEDS}]"),
+            ));
+        }
+        if !self.seeds.is_empty() {
+            self.seeds = (1..=count as u64).collect();
+        }
+        Ok(self)
+    }
 }
+
+/// The most seeds [`Condition::with_seed_count`] accepts.
+pub const MAX_SEEDS: usize = 1000;
 
 /// Pole–zero pairs closer than this do not count in the u → y order of
 /// [`Judge::NoiseWindow`] (the tolerance `mod_acceptance` prints with).
@@ -191,6 +212,11 @@ pub fn conditions() -> Vec<Condition> {
             "coloured-3e-3",
             "AR(1) measurement noise (pole 0.9), σ = 3e-3 × the setpoint amplitude, not told to MOD",
             &[("noise.std", "3e-3"), ("noise.relative", "true"), ("noise.pole", "0.9")],
+        )),
+        noisy(Condition::new(
+            "delayed+noise-1e-3",
+            "the delayed exchange under white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
+            &[("sim.exchange", "delayed"), ("noise.std", "1e-3"), ("noise.relative", "true")],
         )),
         Condition::new(
             "load-step",

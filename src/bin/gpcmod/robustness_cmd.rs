@@ -3,7 +3,9 @@
 use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use clap::Args;
-use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, ConditionResult};
+use gpcmod::sim::robustness::{
+    conditions, mod_scenarios, run_condition, ConditionResult, MAX_SEEDS,
+};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -31,6 +33,10 @@ pub struct RobustnessArgs {
     /// / 10 s"); mode-appears-at-5s is left out.
     #[arg(long)]
     from_plant_order: bool,
+    /// Seeds per noisy condition: noise.seed = 1..=N (default 5, the table's
+    /// figures); the mean and the worst seed are over these.
+    #[arg(long, value_name = "N")]
+    seeds: Option<usize>,
 }
 
 /// The counts as a Markdown table.
@@ -118,6 +124,13 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
             gpcmod::params::set(&mut s.config, k.trim(), v.trim())?;
         }
     }
+    if let Some(n) = a.seeds {
+        if !(1..=MAX_SEEDS).contains(&n) {
+            return Err(CliError(format!(
+                "invalid --seeds {n}: must lie in [1, {MAX_SEEDS}]"
+            )));
+        }
+    }
     let all = conditions();
     for name in &a.conditions {
         if !all.iter().any(|c| c.name == name) {
@@ -136,14 +149,17 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
         .iter()
         .filter(|c| a.conditions.is_empty() || a.conditions.iter().any(|n| n == c.name))
     {
-        if !a.json {
-            eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
-        }
-        let c = if a.from_plant_order {
+        let mut c = if a.from_plant_order {
             c.clone().at_plant_order()
         } else {
             c.clone()
         };
+        if let Some(n) = a.seeds {
+            c = c.with_seed_count(n)?;
+        }
+        if !a.json {
+            eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
+        }
         results.push(run_condition(&scenarios, &c, threads)?);
     }
     let md = table(&results);
