@@ -3,9 +3,7 @@
 use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use clap::Args;
-use gpcmod::sim::robustness::{
-    conditions, mod_scenarios, run_condition, ConditionResult, MAX_SEEDS,
-};
+use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, ConditionResult};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -124,13 +122,6 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
             gpcmod::params::set(&mut s.config, k.trim(), v.trim())?;
         }
     }
-    if let Some(n) = a.seeds {
-        if !(1..=MAX_SEEDS).contains(&n) {
-            return Err(CliError(format!(
-                "invalid --seeds {n}: must lie in [1, {MAX_SEEDS}]"
-            )));
-        }
-    }
     let all = conditions();
     for name in &a.conditions {
         if !all.iter().any(|c| c.name == name) {
@@ -155,7 +146,10 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
             c.clone()
         };
         if let Some(n) = a.seeds {
-            c = c.with_seed_count(n)?;
+            // Checked before the first condition runs.
+            c = c
+                .with_seed_count(n)
+                .map_err(|e| CliError(format!("--seeds: {e}")))?;
         }
         if !a.json {
             eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
