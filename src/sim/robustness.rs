@@ -110,7 +110,8 @@ impl Condition {
     /// The condition over seeds 1..=`count` instead of [`NOISE_SEEDS`] if it
     /// has seeds (a noisy condition); unchanged if it has none. More seeds
     /// narrow the mean's sampling spread: a count out of 20 varies by about
-    /// two runs from seed to seed (docs/robustness.md). `count` must lie in 1..=[`MAX_SEEDS`].
+    /// two runs from seed to seed (docs/robustness.md). `count` must lie in
+    /// 1..=[`MAX_SEEDS`].
     pub fn with_seed_count(mut self, count: usize) -> Result<Self> {
         if !(1..=MAX_SEEDS).contains(&count) {
             return Err(crate::error::Error::invalid(
