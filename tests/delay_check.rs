@@ -176,3 +176,81 @@ fn the_summarys_poles_are_those_of_the_loop_with_its_dead_time() {
     let moved = close(&slow(&undelayed), &slow(&true_loop));
     assert!(moved > 1e-3, "largest move of a slow pole {moved:e}");
 }
+
+/// `set` every key of `sets` on a copy of scenario `name`'s configuration.
+fn configured(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::config::ClosedLoopConfig {
+    let mut c = find(name).unwrap().config;
+    for (key, value) in sets {
+        set(&mut c, key, value).unwrap();
+    }
+    c
+}
+
+#[test]
+fn an_extended_b_carries_the_two_mode_link_through_the_masters_sample_under_noise() {
+    // Under white noise of 1e-3 × the setpoint the check cannot see the
+    // master's sample, and with nb = na fig6.2-B (seed 2) diverges at 0.15 s.
+    let noisy = [
+        ("sim.exchange", "delayed"),
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", "2"),
+    ];
+    let plain = simulate(&configured("fig6.2-B", &noisy)).unwrap();
+    assert!(plain.summary.diverged);
+    let mut c = configured("fig6.2-B", &noisy);
+    set(&mut c, "estimator.b_extra", "1").unwrap();
+    let out = simulate(&c).unwrap();
+    assert!(!out.summary.diverged);
+    let l = &out.summary.loops[0];
+    assert!(
+        l.rms_error_last_2s < 5e-3,
+        "RMS error over the last 2 s {:e}",
+        l.rms_error_last_2s
+    );
+    // MOD's first look-ahead ended the extension: nb = na again.
+    assert_eq!(l.final_b.len(), l.final_order);
+}
+
+#[test]
+fn without_mod_the_extended_b_stays_and_absorbs_the_masters_sample() {
+    // fig6.10-A (order 2, MOD off) behind the delayed exchange, the
+    // prior's check off: nb = na diverges at 0.24 s.
+    let sets = [
+        ("sim.exchange", "delayed"),
+        ("estimator.delay_check", "false"),
+    ];
+    assert!(
+        simulate(&configured("fig6.10-A", &sets))
+            .unwrap()
+            .summary
+            .diverged
+    );
+    let mut c = configured("fig6.10-A", &sets);
+    set(&mut c, "estimator.b_extra", "1").unwrap();
+    let out = simulate(&c).unwrap();
+    assert!(!out.summary.diverged);
+    let l = &out.summary.loops[0];
+    assert!(l.rms_error_last_2s < 1e-6, "{:e}", l.rms_error_last_2s);
+    assert_eq!((l.final_order, l.final_b.len()), (2, 3));
+}
+
+#[test]
+fn an_extended_b_beyond_its_range_or_mods_window_is_refused_by_name() {
+    let mut c = find("fig6.2-B").unwrap().config;
+    let err = set(&mut c, "estimator.b_extra", "5")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("estimator.b_extra"), "{err}");
+    // MOD's look-ahead fits 2·n_max + b_extra parameters to 4·n_max rows.
+    let c = configured(
+        "fig6.2-B",
+        &[
+            ("mod.n_min", "1"),
+            ("mod.n_max", "2"),
+            ("estimator.b_extra", "4"),
+        ],
+    );
+    let err = simulate(&c).unwrap_err().to_string();
+    assert!(err.contains("estimator.b_extra"), "{err}");
+}

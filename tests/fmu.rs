@@ -40,6 +40,27 @@ fn closed_loops_through_the_c_abi_equal_the_native_simulation() {
 }
 
 #[test]
+fn an_extended_b_runs_through_the_c_abi_as_natively() {
+    // fig6.10-A keeps nb = na + 1 (MOD off); fig6.2-B's MOD ends the
+    // extension at its first look-ahead.
+    for name in ["fig6.10-A", "fig6.2-B"] {
+        let mut s = scenario::find(name).unwrap();
+        for (key, value) in [
+            ("estimator.b_extra", "1"),
+            ("estimator.delay_check", "false"),
+        ] {
+            gpcmod::params::set(&mut s.config, key, value).unwrap();
+        }
+        s.config.exchange = Algorithm::Jacobi.exchange();
+        let setup = cosim_setup(&s.config).unwrap();
+        let native = simulate(&s.config).unwrap();
+        assert!(!native.summary.diverged, "{name}");
+        let fmu = master::run(lib(), &setup, &s.config, Algorithm::Jacobi).unwrap();
+        assert_eq!(master::max_deviation(&fmu, &native.records), 0.0, "{name}");
+    }
+}
+
+#[test]
 fn jacobi_and_gauss_seidel_differ_by_the_exchange_delay() {
     let s = scenario::find("fig6.12-A").unwrap();
     let setup = cosim_setup(&s.config).unwrap();
@@ -170,6 +191,18 @@ fn parameters_are_checked_against_each_other_at_initialisation() {
     assert_eq!(s.exit_initialization_mode(), ERROR);
     assert!(last_error(&s).contains("order0"), "{}", last_error(&s));
     assert_eq!(s.set_integer(&[vr("GpcMod", "orderMin")], &[1]), OK);
+    // MOD's window fits at orderMax = 2 have no rows for four extra B
+    // coefficients; beyond 4 the parameter's own range refuses it.
+    assert_eq!(
+        s.set_integer(&[vr("GpcMod", "orderMax"), vr("GpcMod", "bExtra")], &[2, 4]),
+        OK
+    );
+    assert_eq!(s.exit_initialization_mode(), ERROR);
+    let e = last_error(&s);
+    assert!(e.contains("bExtra"), "{e}");
+    assert_eq!(s.set_integer(&[vr("GpcMod", "bExtra")], &[5]), ERROR);
+    assert!(last_error(&s).contains("bExtra"), "{}", last_error(&s));
+    assert_eq!(s.set_integer(&[vr("GpcMod", "bExtra")], &[1]), OK);
     assert_eq!(s.exit_initialization_mode(), OK);
 
     let mut p = lib()

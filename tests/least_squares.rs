@@ -2,7 +2,8 @@
 //! loss is known exactly.
 
 use approx::assert_relative_eq;
-use gpcmod::estimate::least_squares::arx_loss;
+use gpcmod::estimate::least_squares::{arx_loss, arx_loss_extended};
+use gpcmod::estimate::output_error::OutputErrorWindow;
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + u(t−1) + 0.5 u(t−2), driven by a
 /// deterministic rich input; newest first.
@@ -64,4 +65,28 @@ fn too_few_rows_or_a_non_finite_sample_is_an_error() {
     let mut bad = y.clone();
     bad[3] = f64::NAN;
     assert!(arx_loss(&bad, &u, 1, 5).is_err());
+}
+
+#[test]
+fn an_extended_b_fits_an_untold_sample_of_dead_time_exactly() {
+    // The inputs logged one sample before they act (newest first, so one
+    // sample later in the vector): `second_order`'s plant behind one more
+    // sample of dead time.
+    let (y, u) = second_order(201);
+    let late: Vec<f64> = std::iter::once(0.0).chain(u).collect();
+    let extended = arx_loss_extended(&y, &late, 2, 1, 100).unwrap();
+    assert_eq!(extended.samples, 100);
+    assert!(extended.loss < 1e-20, "{}", extended.loss);
+    let plain = arx_loss(&y, &late, 2, 100).unwrap();
+    assert!(plain.loss > 1e-3, "{}", plain.loss);
+    // The extra coefficient costs a row at the window's old end.
+    assert_eq!(arx_loss(&y, &late, 2, 1000).unwrap().samples, 199);
+    assert_eq!(
+        arx_loss_extended(&y, &late, 2, 1, 1000).unwrap().samples,
+        198
+    );
+    let window = OutputErrorWindow::extended(&y, &late, 100, 4, 1).unwrap();
+    assert!(window.loss(2).unwrap() < 1e-16);
+    let plain = OutputErrorWindow::new(&y, &late, 100, 4).unwrap();
+    assert!(plain.loss(2).unwrap() > 1e-3);
 }

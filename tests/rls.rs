@@ -176,6 +176,107 @@ fn resize_keeps_shared_coefficients_and_their_covariance() {
     assert!(rls.resize(0).is_err());
 }
 
+/// The plant of [`TRUE`] behind one more sample of dead time: y(t) =
+/// 1.5 y(t−1) − 0.7 y(t−2) + u(t−2) + 0.5 u(t−3).
+fn identify_delayed(cfg: RlsConfig, steps: usize) -> Rls {
+    let mut rls = Rls::new(cfg).unwrap();
+    let mut u = Signal::Prbs {
+        amplitude: 1.0,
+        hold: 3,
+        seed: 7,
+    }
+    .sampler(1.0)
+    .unwrap();
+    let (mut y1, mut y2, mut u1, mut u2, mut u3) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for _ in 0..steps {
+        let y = -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u2 + TRUE[3] * u3;
+        let ut = u.next().unwrap();
+        rls.update(y, ut).unwrap();
+        (y2, y1, u3, u2, u1) = (y1, y, u2, u1, ut);
+    }
+    rls
+}
+
+#[test]
+fn an_extended_b_finds_an_untold_sample_of_dead_time_as_a_zero_b1() {
+    let rls = identify_delayed(
+        RlsConfig {
+            order: 2,
+            b_extra: 1,
+            p0: 1e6,
+            max_trace: 1e9,
+            ..Default::default()
+        },
+        300,
+    );
+    assert_eq!((rls.order(), rls.nb(), rls.parameters()), (2, 3, 5));
+    let want = [TRUE[0], TRUE[1], 0.0, TRUE[2], TRUE[3]];
+    for (t, e) in rls.theta().iter().zip(want) {
+        assert_relative_eq!(*t, e, epsilon = 1e-6);
+    }
+    assert_eq!(rls.b().len(), 3);
+    assert_eq!(rls.covariance().len(), 25);
+}
+
+#[test]
+fn restructuring_the_extended_b_keeps_the_shared_coefficients() {
+    let mut rls = identify_delayed(
+        RlsConfig {
+            order: 2,
+            b_extra: 1,
+            p0: 50.0,
+            ..Default::default()
+        },
+        100,
+    );
+    let (theta, p) = (rls.theta().to_vec(), rls.covariance());
+    rls.resize(3).unwrap();
+    // na 3, nb 4: a₃ and b₄ are new.
+    assert_eq!(rls.nb(), 4);
+    assert_eq!(
+        rls.theta(),
+        &[theta[0], theta[1], 0.0, theta[2], theta[3], theta[4], 0.0]
+    );
+    rls.restructure(3, 0).unwrap();
+    assert_eq!(
+        rls.theta(),
+        &[theta[0], theta[1], 0.0, theta[2], theta[3], theta[4]]
+    );
+    let p6 = rls.covariance();
+    // Old index (block, lag) → new index block·3 + lag.
+    let map = [0usize, 1, 3, 4, 5];
+    for (i, &ni) in map.iter().enumerate() {
+        for (j, &nj) in map.iter().enumerate() {
+            assert_eq!(p6[ni * 6 + nj], p[i * 5 + j]);
+        }
+    }
+    assert!(rls.restructure(3, 5).is_err());
+    assert_eq!(rls.parameters(), 6);
+}
+
+#[test]
+fn an_extended_b_takes_a_prior_of_two_per_order_and_refuses_other_lengths() {
+    let cfg = |theta0: Vec<f64>| RlsConfig {
+        order: 2,
+        b_extra: 1,
+        theta0: Some(theta0),
+        ..Default::default()
+    };
+    let rls = Rls::new(cfg(TRUE.to_vec())).unwrap();
+    assert_eq!(rls.theta(), &[TRUE[0], TRUE[1], TRUE[2], TRUE[3], 0.0]);
+    let full = vec![-1.5, 0.7, 0.0, 1.0, 0.5];
+    assert_eq!(Rls::new(cfg(full.clone())).unwrap().theta(), &full[..]);
+    let err = Rls::new(cfg(vec![0.1; 3])).unwrap_err().to_string();
+    assert!(err.contains("estimator.theta0"), "{err}");
+    let err = Rls::new(RlsConfig {
+        b_extra: 5,
+        ..Default::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("estimator.b_extra"), "{err}");
+}
+
 fn controller(order: usize) -> AdaptiveGpc {
     AdaptiveGpc::new(AdaptiveGpcConfig {
         h: 1.0,
@@ -604,4 +705,70 @@ fn refit_from_a_scaled_prior_is_invariant_to_the_signal_level() {
         .unwrap_err()
         .to_string()
         .contains("estimator.p0"));
+}
+
+/// A controller with MOD and an extended B around y(t) = 0.9 y(t−1) +
+/// 0.1 u(t−2), one sample of dead time it is not told.
+fn extended_loop() -> gpcmod::order::controller::ModGpc {
+    use gpcmod::order::machine::ModConfig;
+    let cfg = AdaptiveGpcConfig {
+        estimator: RlsConfig {
+            order: 2,
+            b_extra: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let m = ModConfig {
+        n_min: 1,
+        n_max: 4,
+        ..ModConfig::default()
+    };
+    gpcmod::order::controller::ModGpc::new(cfg, Some(m)).unwrap()
+}
+
+/// Steps `c` from sample `k0` for `steps` samples on the plant state
+/// (y, u(t−1), u(t−2)); returns the inputs.
+fn run_extended(
+    c: &mut gpcmod::order::controller::ModGpc,
+    plant: &mut (f64, f64, f64),
+    k0: usize,
+    steps: usize,
+) -> Vec<f64> {
+    let w = vec![1.0; c.controller().config().max_n2()];
+    let mut out = vec![];
+    for k in k0..k0 + steps {
+        let (y, u1, u2) = *plant;
+        let u = c.step(k as f64 * 0.01, y, 1.0, &w).unwrap().control.u;
+        *plant = (0.9 * y + 0.1 * u2, u, u1);
+        out.push(u);
+    }
+    out
+}
+
+#[test]
+fn an_extended_bs_state_round_trips_before_and_after_mod_ends_it() {
+    use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+    let mut c = extended_loop();
+    let mut plant = (0.0, 0.0, 0.0);
+    run_extended(&mut c, &mut plant, 0, 20);
+    let mut k0 = 20;
+    for (steps, extended) in [(180, true), (50, false)] {
+        let est = c.controller().estimator();
+        assert_eq!(est.nb() > est.order(), extended, "at sample {k0}");
+        let mut w = SnapshotWriter::default();
+        c.save(&mut w);
+        let bytes = w.into_bytes();
+        let at = plant;
+        let first = run_extended(&mut c, &mut plant, k0, steps);
+        // Into a fresh controller configured with the extension.
+        let mut fresh = extended_loop();
+        fresh.restore(&mut SnapshotReader::new(&bytes)).unwrap();
+        let mut again = at;
+        assert_eq!(first, run_extended(&mut fresh, &mut again, k0, steps));
+        k0 += steps;
+    }
+    // The second state, saved after MOD's first look-ahead ended the
+    // extension, held nb = na and went into a controller built with
+    // nb = na + 1.
 }

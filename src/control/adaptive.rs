@@ -18,7 +18,7 @@ use crate::control::delay_check::{PriorDelayCheck, SPAN};
 use crate::control::gpc::{Gpc, GpcConfig, Observer};
 use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
-use crate::estimate::rls::{Rls, RlsConfig, MAX_ORDER};
+use crate::estimate::rls::{Rls, RlsConfig, MAX_B_EXTRA, MAX_ORDER};
 use serde::Serialize;
 
 /// When the N2 schedule switches from `gpc.n2` to `n2_final`.
@@ -196,7 +196,7 @@ pub struct ControlStep {
 }
 
 /// Past samples kept for resizing: enough for the largest order and delay.
-const HISTORY: usize = MAX_ORDER + MAX_DELAY + 1;
+const HISTORY: usize = MAX_ORDER + MAX_B_EXTRA + MAX_DELAY + 1;
 
 /// `out` ← [0 … 0 (`delay`), b]: q^-d B as GPC's B (no allocation within
 /// `out`'s capacity).
@@ -248,13 +248,13 @@ impl AdaptiveGpc {
         cfg.validate()?;
         let n = cfg.estimator.order;
         let rls = Rls::new(cfg.estimator.clone())?;
-        let mut gpc = Gpc::new(cfg.gpc, n, n)?;
+        let mut gpc = Gpc::new(cfg.gpc, n, n + cfg.estimator.b_extra)?;
         gpc.set_config(GpcConfig {
             n2: cfg.max_n2(),
             ..cfg.gpc
         })?;
         gpc.set_config(cfg.gpc)?;
-        gpc.reserve_for(MAX_ORDER, MAX_ORDER + MAX_DELAY);
+        gpc.reserve_for(MAX_ORDER, MAX_ORDER + MAX_B_EXTRA + MAX_DELAY);
         let prior = cfg
             .estimator
             .theta0
@@ -341,13 +341,13 @@ impl AdaptiveGpc {
     /// current order and delay (the next prediction uses the true past); a
     /// new model's informativeness test starts over.
     fn rebuild_regressor(&mut self) {
-        let (n, d) = (self.order(), self.delay);
+        let (n, nb, d) = (self.order(), self.rls.nb(), self.delay);
         let (y, u) = if self.estimator_filtered() {
             (&self.yf_hist, &self.uf_hist)
         } else {
             (&self.y_hist, &self.u_hist)
         };
-        self.rls.set_history(&y[..n], &u[d..d + n]);
+        self.rls.set_history(&y[..n], &u[d..d + nb]);
         self.probing.restart_window();
     }
 
@@ -412,6 +412,17 @@ impl AdaptiveGpc {
         Ok(())
     }
 
+    /// Changes the number of extra B coefficients
+    /// ([`RlsConfig::b_extra`]) on line: θ and P carry over as at an order
+    /// change ([`Rls::restructure`]), the regressor is rebuilt from the
+    /// controller's own history. u and Δu are untouched.
+    pub fn set_b_extra(&mut self, b_extra: usize) -> Result<()> {
+        self.rls.restructure(self.order(), b_extra)?;
+        self.cfg.estimator.b_extra = b_extra;
+        self.rebuild_regressor();
+        Ok(())
+    }
+
     /// Changes the model order and re-estimates the new model over the last
     /// samples (`y`, `u` newest first, see [`Rls::refit`]), from P₀ times
     /// `p0_factor` (1: the configured P₀). u and Δu are untouched: the
@@ -448,6 +459,7 @@ impl AdaptiveGpc {
     pub fn retune(&mut self, cfg: AdaptiveGpcConfig) -> Result<()> {
         let mut cfg = cfg;
         cfg.estimator.order = self.order();
+        cfg.estimator.b_extra = self.rls.nb() - self.order();
         cfg.estimator.theta0 = None;
         cfg.validate()?;
         if cfg.h != self.cfg.h {
@@ -536,9 +548,12 @@ impl AdaptiveGpc {
         self.y_hist[0] = y;
         self.update_n2(y, w_now)?;
         let n = self.rls.order();
+        let nb = self.rls.nb();
         let was = self.probing.phase();
         let b = self.rls.b();
-        let phase = self.probing.observe(y, est.error, || b.iter().sum(), 2 * n);
+        let phase = self
+            .probing
+            .observe(y, est.error, || b.iter().sum(), self.rls.parameters());
         // The increment asked for: GPC's in control; in probing the step to
         // the held level plus the PRBS. Both are limited alike.
         let (du_wanted, gpc_cost) = if phase == Phase::Control {
@@ -553,10 +568,10 @@ impl AdaptiveGpc {
                 let k = observer.degree();
                 (
                     &self.yf_hist[..(n + 1).max(k)],
-                    &self.duf_hist[..(n + d).max(k)],
+                    &self.duf_hist[..(nb + d).max(k)],
                 )
             } else {
-                (&self.y_hist[..n + 1], &self.du_hist[..n + d])
+                (&self.y_hist[..n + 1], &self.du_hist[..nb + d])
             };
             let plan = self
                 .gpc
@@ -680,6 +695,7 @@ impl crate::snapshot::Restore for AdaptiveGpc {
     fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
         self.rls.restore(r)?;
         self.cfg.estimator.order = self.rls.order();
+        self.cfg.estimator.b_extra = self.rls.nb() - self.rls.order();
         r.f64s_into("controller.y_history", &mut self.y_hist)?;
         r.f64s_into("controller.u_history", &mut self.u_hist)?;
         r.f64s_into("controller.du_history", &mut self.du_hist)?;

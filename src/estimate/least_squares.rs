@@ -1,6 +1,7 @@
 //! Batch least squares of an ARX model over a window of recorded samples:
 //! the loss V_n = min_θ Σ (y(t) − φ(t)ᵀθ)² (eq. 5.3 with the model of
-//! eq. 5.5, na = nb = n) that an order-n model leaves on those data.
+//! eq. 5.5, na = nb = n, or nb = n + e with an extended B:
+//! [`arx_loss_extended`]) that an order-n model leaves on those data.
 //!
 //! MOD's look-ahead ([`ModConfig::lookahead_ratio`](crate::order::machine::ModConfig::lookahead_ratio))
 //! compares V_n with V_{n_max} on the samples the loop has just produced.
@@ -54,9 +55,21 @@ pub struct ArxFit {
 /// complete. No more rows than parameters, or a non-finite sample, is an
 /// error.
 pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<ArxFit> {
+    arx_loss_extended(y, u, order, 0, window)
+}
+
+/// [`arx_loss`] with `b_extra` more B coefficients than A's `order` (nb =
+/// na + `b_extra`, Clarke's extended B: [`RlsConfig::b_extra`](crate::estimate::rls::RlsConfig::b_extra)).
+pub fn arx_loss_extended(
+    y: &[f64],
+    u: &[f64],
+    order: usize,
+    b_extra: usize,
+    window: usize,
+) -> Result<ArxFit> {
     let available = y.len().min(u.len());
-    let rows = window.min(available.saturating_sub(order));
-    let cols = 2 * order;
+    let rows = window.min(available.saturating_sub(order + b_extra));
+    let cols = 2 * order + b_extra;
     if order == 0 || rows <= cols {
         return Err(Error::invalid(
             "least_squares.window",
@@ -64,7 +77,8 @@ pub fn arx_loss(y: &[f64], u: &[f64], order: usize, window: usize) -> Result<Arx
             format!("an order-{order} fit needs more than {cols} complete rows"),
         ));
     }
-    if let Some(k) = (0..rows + order).find(|&k| !(y[k].is_finite() && u[k].is_finite())) {
+    if let Some(k) = (0..rows + order + b_extra).find(|&k| !(y[k].is_finite() && u[k].is_finite()))
+    {
         return Err(Error::NonFiniteInput {
             name: "least_squares sample",
             value: if y[k].is_finite() { u[k] } else { y[k] },

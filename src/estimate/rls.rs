@@ -2,7 +2,9 @@
 //!
 //! Model (5.2/5.3): y(t) = φᵀ(t) θ with
 //! φ = [−y(t−1) … −y(t−n), u(t−1) … u(t−n)] (5.4) and θ = [a₁ … a_n, b₁ … b_n]
-//! (5.5). Update (5.8/5.9), with exponential forgetting λ added:
+//! (5.5); with [`RlsConfig::b_extra`] = e > 0 (Clarke's extended B) B̂ has
+//! nb = n + e coefficients, φ ends at u(t−n−e) and θ at b_{n+e}. Update
+//! (5.8/5.9), with exponential forgetting λ added:
 //!
 //! ```text
 //! ŷ   = φᵀ θ(t−1)                                  (5.6)
@@ -31,10 +33,11 @@
 //! non-positive diagonal. The update then resets P to P₀ (θ kept) and says so
 //! in [`RlsStep::covariance_reset`], instead of failing or diverging.
 //!
-//! **Resizing** ([`Rls::resize`]): to order n′, the coefficients a_i, b_i with
-//! i ≤ min(n, n′) keep their values, new ones start at 0; the block of P for
-//! the kept coefficients (with its cross terms) is kept, new rows and columns
-//! are zero off the diagonal and P₀ on it.
+//! **Resizing** ([`Rls::resize`], [`Rls::restructure`]): to order n′ (and
+//! e′ extra B coefficients), the coefficients a_i with i ≤ min(n, n′) and
+//! b_i with i ≤ min(nb, nb′) keep their values, new ones start at 0; the
+//! block of P for the kept coefficients (with its cross terms) is kept, new
+//! rows and columns are zero off the diagonal and P₀ on it.
 
 use crate::error::{positive, Error, Result};
 use serde::Serialize;
@@ -43,8 +46,13 @@ use serde::Serialize;
 /// no forgetting, P₀ = 10⁶ (a vague prior: the data decide within a few samples), tr P ≤ 1e12, θ₀ = 0.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RlsConfig {
-    /// Model order n (na = nb = n). Default 2.
+    /// Model order n = na. Default 2.
     pub order: usize,
+    /// Extra B coefficients beyond the order, e: nb = n + e (Clarke et al.
+    /// 1987's extended B polynomial). A dead time of up to e samples that
+    /// the controller is not told shows as leading b̂ᵢ near zero, and GPC
+    /// designs on the B̂ estimated. Default 0 (nb = na).
+    pub b_extra: usize,
     /// Gain α of eq. 5.8, in (0, ΔT]. Default 1.
     pub alpha: f64,
     /// Normalisation γ > 0 of eq. 5.8. Default 1.
@@ -65,6 +73,7 @@ impl Default for RlsConfig {
     fn default() -> Self {
         RlsConfig {
             order: 2,
+            b_extra: 0,
             alpha: 1.0,
             gamma: 1.0,
             delta_t: 1.0,
@@ -79,6 +88,9 @@ impl Default for RlsConfig {
 /// Largest model order accepted.
 pub const MAX_ORDER: usize = 64;
 
+/// Largest [`RlsConfig::b_extra`] accepted.
+pub const MAX_B_EXTRA: usize = 4;
+
 impl RlsConfig {
     /// Checks every parameter, naming the offending one.
     pub fn validate(&self) -> Result<()> {
@@ -87,6 +99,13 @@ impl RlsConfig {
                 "estimator.order",
                 self.order,
                 format!("must be 1..={MAX_ORDER}"),
+            ));
+        }
+        if self.b_extra > MAX_B_EXTRA {
+            return Err(Error::invalid(
+                "estimator.b_extra",
+                self.b_extra,
+                format!("must be 0..={MAX_B_EXTRA}"),
             ));
         }
         positive("estimator.alpha", self.alpha)?;
@@ -111,23 +130,25 @@ impl RlsConfig {
         }
         positive("estimator.p0", self.p0)?;
         positive("estimator.max_trace", self.max_trace)?;
-        if self.max_trace < self.p0 * 2.0 * self.order as f64 {
+        if self.max_trace < self.p0 * (2 * self.order + self.b_extra) as f64 {
             return Err(Error::invalid(
                 "estimator.max_trace",
                 self.max_trace,
-                "must be ≥ tr P₀ = 2·order·p0",
+                "must be ≥ tr P₀ = (2·order + b_extra)·p0",
             ));
         }
         if let Some(t) = &self.theta0 {
-            check_theta0(t, self.order)?;
+            check_theta0(t, self.order, self.b_extra)?;
         }
         Ok(())
     }
 }
 
-/// θ₀ must hold 2·`order` finite values.
-fn check_theta0(theta0: &[f64], order: usize) -> Result<()> {
-    if theta0.len() != 2 * order {
+/// θ₀ must hold 2·`order` finite values ([a₁ … a_n, b₁ … b_n]; the
+/// `b_extra` coefficients after b_n start at zero) or all 2·`order` +
+/// `b_extra`.
+fn check_theta0(theta0: &[f64], order: usize, b_extra: usize) -> Result<()> {
+    if theta0.len() != 2 * order && theta0.len() != 2 * order + b_extra {
         return Err(Error::invalid(
             "estimator.theta0",
             theta0.len(),
@@ -159,9 +180,12 @@ pub struct RlsStep {
 #[derive(Debug, Clone)]
 pub struct Rls {
     cfg: RlsConfig,
+    /// na.
     n: usize,
+    /// nb = na + [`RlsConfig::b_extra`].
+    nb: usize,
     theta: Vec<f64>,
-    /// P, row-major 2n × 2n.
+    /// P, row-major (na + nb) × (na + nb).
     p: Vec<f64>,
     phi: Vec<f64>,
     p_phi: Vec<f64>,
@@ -172,14 +196,19 @@ impl Rls {
     pub fn new(cfg: RlsConfig) -> Result<Self> {
         cfg.validate()?;
         let n = cfg.order;
-        let d = 2 * n;
-        let theta = cfg.theta0.clone().unwrap_or_else(|| vec![0.0; d]);
+        let nb = n + cfg.b_extra;
+        let d = n + nb;
+        let mut theta = vec![0.0; d];
+        if let Some(t) = &cfg.theta0 {
+            theta[..t.len()].copy_from_slice(t);
+        }
         let mut p = vec![0.0; d * d];
         for i in 0..d {
             p[i * d + i] = cfg.p0;
         }
         Ok(Rls {
             n,
+            nb,
             theta,
             p,
             phi: vec![0.0; d],
@@ -188,12 +217,22 @@ impl Rls {
         })
     }
 
-    /// Model order n.
+    /// Model order n = na.
     pub fn order(&self) -> usize {
         self.n
     }
 
-    /// Current θ = [a₁ … a_n, b₁ … b_n].
+    /// nb = n + [`RlsConfig::b_extra`].
+    pub fn nb(&self) -> usize {
+        self.nb
+    }
+
+    /// Number of parameters na + nb.
+    pub fn parameters(&self) -> usize {
+        self.n + self.nb
+    }
+
+    /// Current θ = [a₁ … a_n, b₁ … b_nb].
     pub fn theta(&self) -> &[f64] {
         &self.theta
     }
@@ -203,14 +242,14 @@ impl Rls {
         &self.theta[..self.n]
     }
 
-    /// Estimated B coefficients b₁ … b_n.
+    /// Estimated B coefficients b₁ … b_nb.
     pub fn b(&self) -> &[f64] {
         &self.theta[self.n..]
     }
 
-    /// Covariance P (row-major, 2n × 2n, symmetric).
+    /// Covariance P (row-major, (na + nb) × (na + nb), symmetric).
     pub fn covariance(&self) -> Vec<f64> {
-        let d = 2 * self.n;
+        let d = self.parameters();
         let mut full = self.p.clone();
         for i in 1..d {
             for j in 0..i {
@@ -222,14 +261,14 @@ impl Rls {
 
     /// P_ij from the stored upper triangle.
     fn p_at(&self, i: usize, j: usize) -> f64 {
-        let d = 2 * self.n;
+        let d = self.parameters();
         let (r, c) = if i <= j { (i, j) } else { (j, i) };
         self.p[r * d + c]
     }
 
     /// tr P.
     pub fn trace(&self) -> f64 {
-        let d = 2 * self.n;
+        let d = self.parameters();
         (0..d).map(|i| self.p[i * d + i]).sum()
     }
 
@@ -274,7 +313,7 @@ impl Rls {
                 value: y,
             });
         }
-        let d = 2 * self.n;
+        let d = self.parameters();
         let yhat = self.predict();
         let error = y - yhat;
         let mut s = self.p_times_phi();
@@ -341,7 +380,7 @@ impl Rls {
     /// product) and P_ij φ_i to every (Pφ)_j, j > i (an axpy), both over
     /// the same contiguous slice.
     fn p_times_phi(&mut self) -> f64 {
-        let d = 2 * self.n;
+        let d = self.parameters();
         self.p_phi.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..d {
             let row = &self.p[i * d + i..(i + 1) * d];
@@ -358,11 +397,13 @@ impl Rls {
     }
 
     /// Changes the tuning (α, γ, ΔT, forgetting, P₀, tr P bound) between
-    /// samples; θ, P and the regressor are kept. The order and θ₀ of `cfg`
-    /// are ignored (the order changes through [`resize`](Self::resize)).
+    /// samples; θ, P and the regressor are kept. The order, `b_extra` and
+    /// θ₀ of `cfg` are ignored (the order changes through
+    /// [`resize`](Self::resize)).
     pub fn retune(&mut self, cfg: RlsConfig) -> Result<()> {
         let cfg = RlsConfig {
             order: self.n,
+            b_extra: self.nb - self.n,
             theta0: None,
             ..cfg
         };
@@ -373,10 +414,12 @@ impl Rls {
 
     /// Starts over from θ = `theta0` at the current order with P = P₀·I;
     /// the regressor is kept. Allocates nothing. A `theta0` of another
-    /// length than 2·order, or not finite, is refused with nothing changed.
+    /// length than 2·order (the extra B coefficients then start at zero)
+    /// or na + nb, or not finite, is refused with nothing changed.
     pub fn restart(&mut self, theta0: &[f64]) -> Result<()> {
-        check_theta0(theta0, self.n)?;
-        self.theta.copy_from_slice(theta0);
+        check_theta0(theta0, self.n, self.nb - self.n)?;
+        self.theta.fill(0.0);
+        self.theta[..theta0.len()].copy_from_slice(theta0);
         self.reset_covariance();
         Ok(())
     }
@@ -388,7 +431,7 @@ impl Rls {
 
     /// P ← p0·I.
     fn set_covariance(&mut self, p0: f64) {
-        let d = 2 * self.n;
+        let d = self.parameters();
         self.p.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..d {
             self.p[i * d + i] = p0;
@@ -405,12 +448,14 @@ impl Rls {
     }
 
     /// Overwrites the regressor with past outputs `y_past` = [y(t), y(t−1), …]
-    /// and inputs `u_past` = [u(t), u(t−1), …] (newest first, `order` each),
+    /// and inputs `u_past` = [u(t), u(t−1), …] (newest first, na and nb),
     /// as [`push`](Self::push) would have left it.
     pub fn set_history(&mut self, y_past: &[f64], u_past: &[f64]) {
         let n = self.n;
         for i in 0..n {
             self.phi[i] = -y_past.get(i).copied().unwrap_or(0.0);
+        }
+        for i in 0..self.nb {
             self.phi[n + i] = u_past.get(i).copied().unwrap_or(0.0);
         }
     }
@@ -419,6 +464,13 @@ impl Rls {
     /// carry over). The regressor keeps the shared history; new, older lags
     /// start at zero.
     pub fn resize(&mut self, order: usize) -> Result<()> {
+        self.restructure(order, self.nb - self.n)
+    }
+
+    /// Changes the order to `order` and the extra B coefficients to
+    /// `b_extra` (nb = `order` + `b_extra`), carrying θ, P and the regressor
+    /// over as [`resize`](Self::resize) does.
+    pub fn restructure(&mut self, order: usize, b_extra: usize) -> Result<()> {
         if order == 0 || order > MAX_ORDER {
             return Err(Error::invalid(
                 "estimator.order",
@@ -426,11 +478,26 @@ impl Rls {
                 format!("must be 1..={MAX_ORDER}"),
             ));
         }
+        if b_extra > MAX_B_EXTRA {
+            return Err(Error::invalid(
+                "estimator.b_extra",
+                b_extra,
+                format!("must be 0..={MAX_B_EXTRA}"),
+            ));
+        }
         let (old, new) = (self.n, order);
-        let keep = old.min(new);
-        let d_new = 2 * new;
-        // Index of coefficient (block, lag) in a θ of order m.
+        let (old_nb, new_nb) = (self.nb, order + b_extra);
+        let d_new = new + new_nb;
+        // Index of coefficient (block, lag) in a θ with m A coefficients,
+        // and the lags a block holds before and after.
         let idx = |m: usize, block: usize, lag: usize| block * m + lag;
+        let lags = |block: usize| {
+            if block == 0 {
+                old.min(new)
+            } else {
+                old_nb.min(new_nb)
+            }
+        };
         let mut theta = vec![0.0; d_new];
         let mut phi = vec![0.0; d_new];
         let mut p = vec![0.0; d_new * d_new];
@@ -438,11 +505,11 @@ impl Rls {
             p[i * d_new + i] = self.cfg.p0;
         }
         for block in 0..2 {
-            for lag in 0..keep {
+            for lag in 0..lags(block) {
                 theta[idx(new, block, lag)] = self.theta[idx(old, block, lag)];
                 phi[idx(new, block, lag)] = self.phi[idx(old, block, lag)];
                 for block2 in 0..2 {
-                    for lag2 in 0..keep {
+                    for lag2 in 0..lags(block2) {
                         p[idx(new, block, lag) * d_new + idx(new, block2, lag2)] =
                             self.p_at(idx(old, block, lag), idx(old, block2, lag2));
                     }
@@ -450,6 +517,8 @@ impl Rls {
             }
         }
         self.n = new;
+        self.nb = new_nb;
+        self.cfg.b_extra = b_extra;
         self.theta = theta;
         self.phi = phi;
         self.p = p;
@@ -489,7 +558,7 @@ impl Rls {
         next.resize(order)?;
         next.set_covariance(p0);
         let available = y.len().min(u.len());
-        let w = window.min(available.saturating_sub(order));
+        let w = window.min(available.saturating_sub(order + next.nb - next.n));
         next.set_history(&y[w..], &u[w..]);
         for i in (0..w).rev() {
             next.observe(y[i])?;
@@ -503,6 +572,7 @@ impl Rls {
 impl crate::snapshot::Save for Rls {
     fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
         w.usize(self.n);
+        w.usize(self.nb - self.n);
         w.f64s(&self.theta);
         w.f64s(&self.p);
         w.f64s(&self.phi);
@@ -512,8 +582,9 @@ impl crate::snapshot::Save for Rls {
 impl crate::snapshot::Restore for Rls {
     fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
         let n = r.usize()?;
-        if n != self.n {
-            self.resize(n)?;
+        let b_extra = r.usize()?;
+        if n != self.n || b_extra != self.nb - self.n {
+            self.restructure(n, b_extra)?;
         }
         r.f64s_into("estimator.theta", &mut self.theta)?;
         r.f64s_into("estimator.covariance", &mut self.p)?;

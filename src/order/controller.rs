@@ -21,7 +21,7 @@
 
 use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
-use crate::estimate::least_squares::arx_loss;
+use crate::estimate::least_squares::arx_loss_extended;
 use crate::estimate::output_error::OutputErrorWindow;
 use crate::order::machine::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
@@ -50,6 +50,10 @@ pub struct ModGpc {
     /// The previous sample's |w − y| and whether its input sat at a limit,
     /// for MOD's runaway guard.
     previous_tracking: (f64, bool),
+    /// Samples the recent data hold beyond MOD's windows for an extended
+    /// B's extra coefficients (the configured `b_extra`, kept after MOD
+    /// ends the extension).
+    b_extra_rows: usize,
 }
 
 /// A ring buffer of the last samples (y(t), u(t)), newest first on read.
@@ -86,12 +90,13 @@ impl RecentData {
         self.len = (self.len + 1).min(self.ring.len());
     }
 
-    /// The capacity MOD's configuration asks for.
-    fn capacity_for(m: &ModConfig) -> usize {
+    /// The capacity MOD's configuration asks for, with `b_extra` more
+    /// B coefficients than the order.
+    fn capacity_for(m: &ModConfig, b_extra: usize) -> usize {
         if m.refit_window == 0 {
             0
         } else {
-            m.refit_window + m.n_max + m.delay_max
+            m.refit_window + m.n_max + m.delay_max + b_extra
         }
     }
 
@@ -140,8 +145,11 @@ impl ModGpc {
             .filter(|m| m.enabled)
             .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
             .transpose()?;
+        let b_extra_rows = cfg.estimator.b_extra;
         let recent = match &mod_order {
-            Some(m) => RecentData::with_capacity(RecentData::capacity_for(m.config())),
+            Some(m) => {
+                RecentData::with_capacity(RecentData::capacity_for(m.config(), b_extra_rows))
+            }
             None => RecentData::default(),
         };
         Ok(ModGpc {
@@ -149,6 +157,7 @@ impl ModGpc {
             mod_order,
             recent,
             previous_tracking: (f64::INFINITY, false),
+            b_extra_rows,
         })
     }
 
@@ -181,7 +190,8 @@ impl ModGpc {
         self.controller = probe;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_mut(), mod_config) {
             m.set_config(cfg)?;
-            self.recent.resize(RecentData::capacity_for(&cfg));
+            self.recent
+                .resize(RecentData::capacity_for(&cfg, self.b_extra_rows));
         }
         Ok(())
     }
@@ -216,11 +226,13 @@ impl ModGpc {
                 input_saturated: at_limit,
                 running_away: at_limit && previously_at_limit && deviation > previous_deviation,
             };
-            if let Some(rows) = m.noise_estimate_due(self.recent.len) {
+            let buffered = self.recent.len.saturating_sub(self.b_extra_rows);
+            if let Some(rows) = m.noise_estimate_due(buffered) {
+                let b_extra = self.controller.config().estimator.b_extra;
                 let (ys, us) = self.recent.newest_first();
                 let d = self.controller.delay();
                 let n_max = m.config().n_max;
-                let v = arx_loss(ys, &us[d..], n_max, rows)?.loss;
+                let v = arx_loss_extended(ys, &us[d..], n_max, b_extra, rows)?.loss;
                 m.set_noise_estimate(v, rows);
             }
             if m.noise_std() > 0.0 {
@@ -245,21 +257,29 @@ impl ModGpc {
                 // The epoch's cost holds the wrong dead time's errors.
                 m.restart_epoch();
             } else if change.is_none() {
-                let spare = m.config().delay_max;
+                let spare = m.config().delay_max + self.b_extra_rows;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
+                    end_extended_b(&mut self.controller, m, ys, us)?;
                     delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
                     let d = self.controller.delay();
+                    let e = self.controller.config().estimator.b_extra;
                     let n_max = m.config().n_max;
                     // Built at the first output-error fit the test asks for.
                     let mut window: Option<OutputErrorWindow> = None;
                     change = m.lookahead(
                         t,
                         rows,
-                        &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss),
+                        &mut |k| Ok(arx_loss_extended(ys, &us[d..], k, e, rows)?.loss),
                         &mut |k| {
                             if window.is_none() {
-                                window = Some(OutputErrorWindow::new(ys, &us[d..], rows, n_max)?);
+                                window = Some(OutputErrorWindow::extended(
+                                    ys,
+                                    &us[d..],
+                                    rows,
+                                    n_max,
+                                    e,
+                                )?);
                             }
                             window.as_ref().map_or(Ok(f64::INFINITY), |w| w.loss(k))
                         },
@@ -300,8 +320,19 @@ impl ModGpc {
     }
 }
 
-/// A delay search's range must hold the configured delay.
+/// A delay search's range must hold the configured delay, and MOD's
+/// window fits at n_max must have rows to spare for the extra B
+/// coefficients (the look-ahead judges 4·n_max rows, 2·n_max + `b_extra`
+/// parameters).
 fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
+    let b_extra = cfg.estimator.b_extra;
+    if let Some(m) = m.filter(|m| m.enabled && b_extra > 0 && 2 * m.n_max <= b_extra) {
+        return Err(crate::error::Error::invalid(
+            "estimator.b_extra",
+            b_extra,
+            format!("must be < 2·mod.n_max = {}", 2 * m.n_max),
+        ));
+    }
     match m {
         Some(m) if m.delay_max > 0 && m.delay_max < cfg.delay => Err(crate::error::Error::invalid(
             "mod.delay_max",
@@ -310,6 +341,30 @@ fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
         )),
         _ => Ok(()),
     }
+}
+
+/// The start-up extended B ([`RlsConfig::b_extra`]) ends at MOD's first
+/// look-ahead: nb returns to na, and the model is re-estimated over the
+/// window at the current order and dead time (which MOD's delay search,
+/// [`ModConfig::delay_max`], judges from then on).
+///
+/// [`RlsConfig::b_extra`]: crate::estimate::rls::RlsConfig::b_extra
+fn end_extended_b(
+    controller: &mut AdaptiveGpc,
+    mod_order: &ModOrder,
+    ys: &[f64],
+    us: &[f64],
+) -> Result<()> {
+    if controller.config().estimator.b_extra == 0 {
+        return Ok(());
+    }
+    controller.set_b_extra(0)?;
+    let m = mod_order.config();
+    if m.refit_window > 0 {
+        let (n, d) = (controller.order(), controller.delay());
+        controller.set_order_refit(n, ys, &us[d..], m.refit_window, mod_order.refit_p0_factor())?;
+    }
+    Ok(())
 }
 
 /// The on-line delay estimate ([`ModConfig::delay_max`]): the current
@@ -332,7 +387,8 @@ fn search_delay(
     }
     let n = controller.order();
     let current = controller.delay();
-    let loss = |d: usize| -> Result<f64> { Ok(arx_loss(ys, &us[d..], n, rows)?.loss) };
+    let e = controller.config().estimator.b_extra;
+    let loss = |d: usize| -> Result<f64> { Ok(arx_loss_extended(ys, &us[d..], n, e, rows)?.loss) };
     let v_current = loss(current)?;
     let mut best = (current, v_current);
     for d in lowest..=m.delay_max {

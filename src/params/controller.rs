@@ -129,7 +129,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     real!(controller.du_max).key("gpc.du_max").fmu_tunable("duMax").range(Range::ANY.or_infinite())
         .doc("Rate limit |du| per sample (INF: none)"),
     count!(controller.estimator.order).key("estimator.order").fmu_fixed("order0").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER0 as f64))
-        .doc("Initial model order N0 (na = nb)"),
+        .doc("Initial model order N0 (na; nb = na + bExtra)"),
     count!(mod_config.n_min).key("mod.n_min").fmu_fixed("orderMin").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER as f64))
         .doc("Smallest order MOD may choose"),
     count!(mod_config.n_max).key("mod.n_max").fmu_fixed("orderMax").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER as f64))
@@ -273,4 +273,9 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.output_error")
         .fmu_tunable("outputErrorTest")
         .doc("The window over-modelling test judges the orders on output-error losses (the model simulated from u over the window, its initial state fitted) when the reference order's fit is within the noise, and on least-squares losses otherwise; under measurement noise a least-squares loss keeps falling past the plant's order, an output-error loss does not; false: least-squares losses only"),
+    count!(controller.estimator.b_extra)
+        .key("estimator.b_extra")
+        .fmu_fixed("bExtra")
+        .range(Range::new(0.0, crate::estimate::rls::MAX_B_EXTRA as f64))
+        .doc("Extra B coefficients e (Clarke's extended B): the estimator's B has nb = na + e coefficients, so that up to e samples of dead time the controller is not told show as leading b near zero; MOD returns nb to na at its first look-ahead (without MOD the extension stays); theta0 keeps its 2 x order0 values, the extra ones start at 0; must be < 2 x orderMax"),
 ];

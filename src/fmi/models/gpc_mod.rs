@@ -202,8 +202,47 @@ struct Vrs {
     phase: u32,
 }
 
+/// `e` with the controller's `--set` keys it names (the parameter, and
+/// any the reason mentions) replaced by their FMU variables: an FMU's user
+/// sets `bExtra` and `orderMax`, not `estimator.b_extra` and `mod.n_max`.
+fn in_fmu_names(e: Error) -> Error {
+    let Error::InvalidParameter {
+        name,
+        value,
+        mut reason,
+    } = e
+    else {
+        return e;
+    };
+    let fmu_name = |key: &str| {
+        CONTROLLER
+            .iter()
+            .find(|p| p.key == Some(key))
+            .and_then(|p| p.fmu)
+            .map(|f| f.name)
+    };
+    let mut keys: Vec<(&str, &str)> = CONTROLLER
+        .iter()
+        .filter_map(|p| Some((p.key?, p.fmu?.name)))
+        .collect();
+    // The longest first: `estimator.delay` is a prefix of `estimator.delay_check`.
+    keys.sort_by_key(|(k, _)| std::cmp::Reverse(k.len()));
+    for (key, fmu) in keys {
+        reason = reason.replace(key, fmu);
+    }
+    Error::InvalidParameter {
+        name: fmu_name(&name).map_or(name, str::to_string),
+        value,
+        reason,
+    }
+}
+
 /// Builds the controller at rest (u = 0).
 pub fn build(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
+    build_runtime(values, start_time).map_err(in_fmu_names)
+}
+
+fn build_runtime(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
     let (cfg, m) = config(values)?;
     let s = spec();
     let vr = Vrs {
