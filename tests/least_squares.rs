@@ -3,7 +3,6 @@
 
 use approx::assert_relative_eq;
 use gpcmod::estimate::least_squares::{arx_loss, arx_loss_extended};
-use gpcmod::estimate::output_error::OutputErrorWindow;
 
 /// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + u(t−1) + 0.5 u(t−2), driven by a
 /// deterministic rich input; newest first.
@@ -85,8 +84,4 @@ fn an_extended_b_fits_an_untold_sample_of_dead_time_exactly() {
         arx_loss_extended(&y, &late, 2, 1, 1000).unwrap().samples,
         198
     );
-    let window = OutputErrorWindow::extended(&y, &late, 100, 4, 1).unwrap();
-    assert!(window.loss(2).unwrap() < 1e-16);
-    let plain = OutputErrorWindow::new(&y, &late, 100, 4).unwrap();
-    assert!(plain.loss(2).unwrap() > 1e-3);
 }

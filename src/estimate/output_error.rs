@@ -6,8 +6,7 @@
 //! ```
 //!
 //! over the model's 2n coefficients and its n simulated outputs just before
-//! the window (the initial state), na = nb = n as in eq. 5.5 (or nb = n + e
-//! with an extended B: [`OutputErrorWindow::extended`]). With white
+//! the window (the initial state), na = nb = n as in eq. 5.5. With white
 //! measurement noise, y = B/A u + e, this is the prediction-error loss of
 //! the true noise model (H = 1): the plant's order explains the window to
 //! the noise level, Nσ², whatever the feedback does with the noise, and a
@@ -57,8 +56,6 @@ pub struct OutputErrorWindow {
     yo: Vec<f64>,
     uo: Vec<f64>,
     rows: usize,
-    /// B coefficients beyond the order (nb = na + `b_extra`).
-    b_extra: usize,
     /// Modes of the high-order ARX fit, most energetic first (each a real
     /// pole or a conjugate pair); empty without a modal start.
     modes: Vec<Vec<c64>>,
@@ -72,23 +69,9 @@ impl OutputErrorWindow {
     /// needs two rows per parameter; otherwise only the ARX starts run). A
     /// non-finite sample is an error.
     pub fn new(y: &[f64], u: &[f64], window: usize, high_order: usize) -> Result<Self> {
-        Self::extended(y, u, window, high_order, 0)
-    }
-
-    /// [`new`](Self::new) for models with `b_extra` more B coefficients
-    /// than their order (nb = na + `b_extra`, Clarke's extended B:
-    /// [`RlsConfig::b_extra`](crate::estimate::rls::RlsConfig::b_extra)).
-    pub fn extended(
-        y: &[f64],
-        u: &[f64],
-        window: usize,
-        high_order: usize,
-        b_extra: usize,
-    ) -> Result<Self> {
         let available = y.len().min(u.len());
-        let history = high_order.max(1) + b_extra;
-        let rows = window.min(available.saturating_sub(history));
-        let len = rows + history;
+        let rows = window.min(available.saturating_sub(high_order.max(1)));
+        let len = rows + high_order.max(1);
         let yo: Vec<f64> = (0..len).map(|i| y[len - 1 - i]).collect();
         let uo: Vec<f64> = (0..len).map(|i| u[len - 1 - i]).collect();
         if let Some(v) = yo.iter().chain(&uo).find(|v| !v.is_finite()) {
@@ -106,7 +89,6 @@ impl OutputErrorWindow {
             yo,
             uo,
             rows,
-            b_extra,
             modes,
         })
     }
@@ -123,9 +105,8 @@ impl OutputErrorWindow {
     /// (it explains nothing of the window).
     pub fn loss(&self, order: usize) -> Result<f64> {
         let n = order;
-        let e = self.b_extra;
         let skip = self.yo.len() - self.rows;
-        if n == 0 || n + e > skip || self.rows <= 3 * n + e {
+        if n == 0 || n > skip || self.rows <= 3 * n {
             return Err(Error::invalid(
                 "output_error.order",
                 n,
@@ -135,14 +116,13 @@ impl OutputErrorWindow {
                 ),
             ));
         }
-        // The fit's own slice: the e inputs and n initial outputs before
-        // the rows, then the rows.
-        let yo = &self.yo[skip - n - e..];
-        let uo = &self.uo[skip - n - e..];
-        let mut fit = Simulation::new(n, e, self.rows);
-        let mut start = vec![0.0; 3 * n + e];
-        arx_fit(yo, uo, n, e, n + e, &mut start[..2 * n + e]);
-        start[2 * n + e..].copy_from_slice(&yo[e..n + e]);
+        // The fit's own slice: its n initial samples, then the rows.
+        let yo = &self.yo[skip - n..];
+        let uo = &self.uo[skip - n..];
+        let mut fit = Simulation::new(n, self.rows);
+        let mut start = vec![0.0; 3 * n];
+        arx_fit(yo, uo, n, n, &mut start[..2 * n]);
+        start[2 * n..].copy_from_slice(&yo[..n]);
         let mut best = fit.minimise(yo, uo, start.clone());
         if let Some(a) = self.modal_start(n) {
             start[..n].copy_from_slice(&a);
@@ -192,10 +172,10 @@ pub fn oe_loss(
     OutputErrorWindow::new(y, u, window, high_order.max(order))?.loss(order)
 }
 
-/// The ARX least-squares coefficients [a₁…a_n, b₁…b_{n+e}] of the rows
-/// from `first` on (the columns scaled to unit norm; a dependent column's
+/// The ARX least-squares coefficients [a₁…a_n, b₁…b_n] of the rows from
+/// `first` on (the columns scaled to unit norm; a dependent column's
 /// coefficient is zero).
-fn arx_fit(yo: &[f64], uo: &[f64], n: usize, e: usize, first: usize, theta: &mut [f64]) {
+fn arx_fit(yo: &[f64], uo: &[f64], n: usize, first: usize, theta: &mut [f64]) {
     let entry = |r: usize, c: usize| {
         let t = first + r;
         if c < n {
@@ -204,7 +184,7 @@ fn arx_fit(yo: &[f64], uo: &[f64], n: usize, e: usize, first: usize, theta: &mut
             uo[t - 1 - (c - n)]
         }
     };
-    ScaledQr::new(yo.len() - first, 2 * n + e, entry, |r| yo[first + r]).coefficients(theta);
+    ScaledQr::new(yo.len() - first, 2 * n, entry, |r| yo[first + r]).coefficients(theta);
 }
 
 /// The modes of the order-`high` ARX fit of the rows from `high` on, most
@@ -214,7 +194,7 @@ fn arx_fit(yo: &[f64], uo: &[f64], n: usize, e: usize, first: usize, theta: &mut
 /// roots cannot be found.
 fn dominant_modes(yo: &[f64], uo: &[f64], high: usize) -> Option<Vec<Vec<c64>>> {
     let mut theta = vec![0.0; 2 * high];
-    arx_fit(yo, uo, high, 0, high, &mut theta);
+    arx_fit(yo, uo, high, high, &mut theta);
     let mut a = Vec::with_capacity(high + 1);
     a.push(1.0);
     a.extend_from_slice(&theta[..high]);
@@ -263,31 +243,26 @@ fn dominant_modes(yo: &[f64], uo: &[f64], high: usize) -> Option<Vec<Vec<c64>>> 
     Some(modes.into_iter().map(|(_, m)| m).collect())
 }
 
-/// The simulated output, residuals and sensitivities of one fit. The
-/// samples it is given (`yo`, `uo`) start e = nb − n samples before its n
-/// initial outputs: B's oldest lag reaches there.
+/// The simulated output, residuals and sensitivities of one fit.
 struct Simulation {
     n: usize,
-    /// nb − n.
-    e: usize,
     rows: usize,
     /// ŷ over the n samples before the window and the window.
     yhat: Vec<f64>,
     residual: Vec<f64>,
-    /// ∂ŷ/∂p, parameter-major: 3n + e rows of n + rows.
+    /// ∂ŷ/∂p, parameter-major: 3n rows of n + rows.
     sens: Vec<f64>,
 }
 
 impl Simulation {
-    fn new(n: usize, e: usize, rows: usize) -> Self {
+    fn new(n: usize, rows: usize) -> Self {
         let len = n + rows;
         Self {
             n,
-            e,
             rows,
             yhat: vec![0.0; len],
             residual: vec![0.0; rows],
-            sens: vec![0.0; (3 * n + e) * len],
+            sens: vec![0.0; 3 * n * len],
         }
     }
 
@@ -334,20 +309,17 @@ impl Simulation {
     /// Simulates p = [a, b, ŷ before the window]; Σ residual² (∞ if the
     /// simulation overflows).
     fn residuals(&mut self, yo: &[f64], uo: &[f64], p: &[f64]) -> f64 {
-        let (n, e) = (self.n, self.e);
-        let (a, b, start) = (&p[..n], &p[n..2 * n + e], &p[2 * n + e..]);
+        let n = self.n;
+        let (a, b, start) = (&p[..n], &p[n..2 * n], &p[2 * n..]);
         self.yhat[..n].copy_from_slice(start);
         let mut loss = 0.0;
         for t in n..n + self.rows {
             let mut v = 0.0;
             for i in 0..n {
-                v -= a[i] * self.yhat[t - 1 - i];
-            }
-            for (i, bi) in b.iter().enumerate() {
-                v += bi * uo[t + e - 1 - i];
+                v += b[i] * uo[t - 1 - i] - a[i] * self.yhat[t - 1 - i];
             }
             self.yhat[t] = v;
-            let r = yo[t + e] - v;
+            let r = yo[t] - v;
             self.residual[t - n] = r;
             loss += r * r;
         }
@@ -362,15 +334,14 @@ impl Simulation {
     /// Â ∂ŷ/∂a_j = −q⁻ʲ ŷ, Â ∂ŷ/∂b_j = q⁻ʲ u, and each initial output's
     /// free response.
     fn jacobian(&mut self, uo: &[f64], p: &[f64]) {
-        let (n, e) = (self.n, self.e);
-        let nb = n + e;
+        let n = self.n;
         let len = n + self.rows;
         let a = &p[..n];
-        for k in 0..2 * n + nb {
+        for k in 0..3 * n {
             let s = &mut self.sens[k * len..(k + 1) * len];
             s[..n].iter_mut().for_each(|v| *v = 0.0);
-            if k >= n + nb {
-                s[k - n - nb] = 1.0;
+            if k >= 2 * n {
+                s[k - 2 * n] = 1.0;
             }
             for t in n..len {
                 let mut v = 0.0;
@@ -379,8 +350,8 @@ impl Simulation {
                 }
                 if k < n {
                     v -= self.yhat[t - 1 - k];
-                } else if k < n + nb {
-                    v += uo[t + e - 1 - (k - n)];
+                } else if k < 2 * n {
+                    v += uo[t - 1 - (k - n)];
                 }
                 s[t] = v;
             }
@@ -390,7 +361,7 @@ impl Simulation {
     /// JᵀJ and Jᵀr over the window, J = ∂ŷ/∂p and r = y − ŷ.
     fn normal_equations(&self) -> (Vec<f64>, Vec<f64>) {
         let n = self.n;
-        let m = 3 * n + self.e;
+        let m = 3 * n;
         let len = n + self.rows;
         let column = |i: usize| &self.sens[i * len + n..(i + 1) * len];
         let mut jtj = vec![0.0; m * m];

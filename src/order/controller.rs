@@ -21,7 +21,7 @@
 
 use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
 use crate::error::Result;
-use crate::estimate::least_squares::arx_loss_extended;
+use crate::estimate::least_squares::{arx_loss, arx_loss_extended};
 use crate::estimate::output_error::OutputErrorWindow;
 use crate::order::machine::{LoopSample, ModConfig, ModOrder, Modelling, OrderChange};
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
@@ -260,26 +260,20 @@ impl ModGpc {
                 let spare = m.config().delay_max + self.b_extra_rows;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
+                    // The window fits from here on are nb = na's.
                     end_extended_b(&mut self.controller, m, ys, us)?;
                     delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
                     let d = self.controller.delay();
-                    let e = self.controller.config().estimator.b_extra;
                     let n_max = m.config().n_max;
                     // Built at the first output-error fit the test asks for.
                     let mut window: Option<OutputErrorWindow> = None;
                     change = m.lookahead(
                         t,
                         rows,
-                        &mut |k| Ok(arx_loss_extended(ys, &us[d..], k, e, rows)?.loss),
+                        &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss),
                         &mut |k| {
                             if window.is_none() {
-                                window = Some(OutputErrorWindow::extended(
-                                    ys,
-                                    &us[d..],
-                                    rows,
-                                    n_max,
-                                    e,
-                                )?);
+                                window = Some(OutputErrorWindow::new(ys, &us[d..], rows, n_max)?);
                             }
                             window.as_ref().map_or(Ok(f64::INFINITY), |w| w.loss(k))
                         },
@@ -344,9 +338,9 @@ fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
 }
 
 /// The start-up extended B ([`RlsConfig::b_extra`]) ends at MOD's first
-/// look-ahead: nb returns to na, and the model is re-estimated over the
-/// window at the current order and dead time (which MOD's delay search,
-/// [`ModConfig::delay_max`], judges from then on).
+/// look-ahead, before its fits: nb returns to na, and the model is
+/// re-estimated over the window at the current order and dead time (which
+/// MOD's delay search, [`ModConfig::delay_max`], judges from then on).
 ///
 /// [`RlsConfig::b_extra`]: crate::estimate::rls::RlsConfig::b_extra
 fn end_extended_b(
@@ -387,8 +381,7 @@ fn search_delay(
     }
     let n = controller.order();
     let current = controller.delay();
-    let e = controller.config().estimator.b_extra;
-    let loss = |d: usize| -> Result<f64> { Ok(arx_loss_extended(ys, &us[d..], n, e, rows)?.loss) };
+    let loss = |d: usize| -> Result<f64> { Ok(arx_loss(ys, &us[d..], n, rows)?.loss) };
     let v_current = loss(current)?;
     let mut best = (current, v_current);
     for d in lowest..=m.delay_max {
