@@ -11,6 +11,13 @@ use gpcmod::sim::signal::Signal;
 const TRUE: [f64; 4] = [-1.5, 0.7, 1.0, 0.5];
 
 fn identify(cfg: RlsConfig, steps: usize) -> Rls {
+    identify_behind(cfg, steps, 0)
+}
+
+/// RLS run on the plant of [`TRUE`] behind `delay` more samples of dead
+/// time, y(t) = 1.5 y(t−1) − 0.7 y(t−2) + u(t−1−delay) + 0.5 u(t−2−delay),
+/// under a PRBS.
+fn identify_behind(cfg: RlsConfig, steps: usize, delay: usize) -> Rls {
     let mut rls = Rls::new(cfg).unwrap();
     let mut u = Signal::Prbs {
         amplitude: 1.0,
@@ -19,12 +26,17 @@ fn identify(cfg: RlsConfig, steps: usize) -> Rls {
     }
     .sampler(1.0)
     .unwrap();
-    let (mut y1, mut y2, mut u1, mut u2) = (0.0, 0.0, 0.0, 0.0);
+    let (mut y1, mut y2) = (0.0, 0.0);
+    // u(t−1), u(t−2), … newest first.
+    let mut u_past = vec![0.0; delay + 2];
     for _ in 0..steps {
-        let y = -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u1 + TRUE[3] * u2;
+        let y =
+            -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u_past[delay] + TRUE[3] * u_past[delay + 1];
         let ut = u.next().unwrap();
         rls.update(y, ut).unwrap();
-        (y2, y1, u2, u1) = (y1, y, u1, ut);
+        (y2, y1) = (y1, y);
+        u_past.rotate_right(1);
+        u_past[0] = ut;
     }
     rls
 }
@@ -176,30 +188,9 @@ fn resize_keeps_shared_coefficients_and_their_covariance() {
     assert!(rls.resize(0).is_err());
 }
 
-/// The plant of [`TRUE`] behind one more sample of dead time: y(t) =
-/// 1.5 y(t−1) − 0.7 y(t−2) + u(t−2) + 0.5 u(t−3).
-fn identify_delayed(cfg: RlsConfig, steps: usize) -> Rls {
-    let mut rls = Rls::new(cfg).unwrap();
-    let mut u = Signal::Prbs {
-        amplitude: 1.0,
-        hold: 3,
-        seed: 7,
-    }
-    .sampler(1.0)
-    .unwrap();
-    let (mut y1, mut y2, mut u1, mut u2, mut u3) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for _ in 0..steps {
-        let y = -TRUE[0] * y1 - TRUE[1] * y2 + TRUE[2] * u2 + TRUE[3] * u3;
-        let ut = u.next().unwrap();
-        rls.update(y, ut).unwrap();
-        (y2, y1, u3, u2, u1) = (y1, y, u2, u1, ut);
-    }
-    rls
-}
-
 #[test]
 fn an_extended_b_finds_an_untold_sample_of_dead_time_as_a_zero_b1() {
-    let rls = identify_delayed(
+    let rls = identify_behind(
         RlsConfig {
             order: 2,
             b_extra: 1,
@@ -208,6 +199,7 @@ fn an_extended_b_finds_an_untold_sample_of_dead_time_as_a_zero_b1() {
             ..Default::default()
         },
         300,
+        1,
     );
     assert_eq!((rls.order(), rls.nb(), rls.parameters()), (2, 3, 5));
     let want = [TRUE[0], TRUE[1], 0.0, TRUE[2], TRUE[3]];
@@ -220,7 +212,7 @@ fn an_extended_b_finds_an_untold_sample_of_dead_time_as_a_zero_b1() {
 
 #[test]
 fn restructuring_the_extended_b_keeps_the_shared_coefficients() {
-    let mut rls = identify_delayed(
+    let mut rls = identify_behind(
         RlsConfig {
             order: 2,
             b_extra: 1,
@@ -228,6 +220,7 @@ fn restructuring_the_extended_b_keeps_the_shared_coefficients() {
             ..Default::default()
         },
         100,
+        1,
     );
     let (theta, p) = (rls.theta().to_vec(), rls.covariance());
     rls.resize(3).unwrap();
