@@ -51,7 +51,9 @@ pub struct RlsConfig {
     /// Extra B coefficients beyond the order, e: nb = n + e (Clarke et al.
     /// 1987's extended B polynomial). A dead time of up to e samples that
     /// the controller is not told shows as leading b̂ᵢ near zero, and GPC
-    /// designs on the B̂ estimated. Default 0 (nb = na).
+    /// designs on the B̂ estimated. Default 0 (nb = na). A loop with MOD
+    /// ([`ModGpc`](crate::order::controller::ModGpc)) returns it to 0 at
+    /// MOD's first look-ahead.
     pub b_extra: usize,
     /// Gain α of eq. 5.8, in (0, ΔT]. Default 1.
     pub alpha: f64,
@@ -65,7 +67,9 @@ pub struct RlsConfig {
     pub p0: f64,
     /// Upper bound on tr P (windup guard). Default 1e12.
     pub max_trace: f64,
-    /// Initial parameters [a₁ … a_n, b₁ … b_n]; `None` = zeros. Default `None`.
+    /// Initial parameters [a₁ … a_n, b₁ … b_n] (the `b_extra` coefficients
+    /// after b_n start at zero; or all na + nb of them); `None` = zeros.
+    /// Default `None`.
     pub theta0: Option<Vec<f64>>,
 }
 
