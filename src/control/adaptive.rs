@@ -459,7 +459,7 @@ impl AdaptiveGpc {
     pub fn retune(&mut self, cfg: AdaptiveGpcConfig) -> Result<()> {
         let mut cfg = cfg;
         cfg.estimator.order = self.order();
-        cfg.estimator.b_extra = self.rls.nb() - self.order();
+        cfg.estimator.b_extra = self.rls.config().b_extra;
         cfg.estimator.theta0 = None;
         cfg.validate()?;
         if cfg.h != self.cfg.h {
@@ -695,7 +695,7 @@ impl crate::snapshot::Restore for AdaptiveGpc {
     fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
         self.rls.restore(r)?;
         self.cfg.estimator.order = self.rls.order();
-        self.cfg.estimator.b_extra = self.rls.nb() - self.rls.order();
+        self.cfg.estimator.b_extra = self.rls.config().b_extra;
         r.f64s_into("controller.y_history", &mut self.y_hist)?;
         r.f64s_into("controller.u_history", &mut self.u_hist)?;
         r.f64s_into("controller.du_history", &mut self.du_hist)?;

@@ -95,23 +95,30 @@ pub const MAX_ORDER: usize = 64;
 /// Largest [`RlsConfig::b_extra`] accepted.
 pub const MAX_B_EXTRA: usize = 4;
 
+/// The order and the extra B coefficients must lie in 1..=[`MAX_ORDER`]
+/// and 0..=[`MAX_B_EXTRA`].
+fn check_structure(order: usize, b_extra: usize) -> Result<()> {
+    if order == 0 || order > MAX_ORDER {
+        return Err(Error::invalid(
+            "estimator.order",
+            order,
+            format!("must be 1..={MAX_ORDER}"),
+        ));
+    }
+    if b_extra > MAX_B_EXTRA {
+        return Err(Error::invalid(
+            "estimator.b_extra",
+            b_extra,
+            format!("must be 0..={MAX_B_EXTRA}"),
+        ));
+    }
+    Ok(())
+}
+
 impl RlsConfig {
     /// Checks every parameter, naming the offending one.
     pub fn validate(&self) -> Result<()> {
-        if self.order == 0 || self.order > MAX_ORDER {
-            return Err(Error::invalid(
-                "estimator.order",
-                self.order,
-                format!("must be 1..={MAX_ORDER}"),
-            ));
-        }
-        if self.b_extra > MAX_B_EXTRA {
-            return Err(Error::invalid(
-                "estimator.b_extra",
-                self.b_extra,
-                format!("must be 0..={MAX_B_EXTRA}"),
-            ));
-        }
+        check_structure(self.order, self.b_extra)?;
         positive("estimator.alpha", self.alpha)?;
         positive("estimator.gamma", self.gamma)?;
         positive("estimator.delta_t", self.delta_t)?;
@@ -184,10 +191,8 @@ pub struct RlsStep {
 #[derive(Debug, Clone)]
 pub struct Rls {
     cfg: RlsConfig,
-    /// na.
+    /// na (nb = na + `cfg.b_extra`).
     n: usize,
-    /// nb = na + [`RlsConfig::b_extra`].
-    nb: usize,
     theta: Vec<f64>,
     /// P, row-major (na + nb) × (na + nb).
     p: Vec<f64>,
@@ -212,7 +217,6 @@ impl Rls {
         }
         Ok(Rls {
             n,
-            nb,
             theta,
             p,
             phi: vec![0.0; d],
@@ -228,12 +232,12 @@ impl Rls {
 
     /// nb = n + [`RlsConfig::b_extra`].
     pub fn nb(&self) -> usize {
-        self.nb
+        self.n + self.cfg.b_extra
     }
 
     /// Number of parameters na + nb.
     pub fn parameters(&self) -> usize {
-        self.n + self.nb
+        self.n + self.nb()
     }
 
     /// Current θ = [a₁ … a_n, b₁ … b_nb].
@@ -407,7 +411,7 @@ impl Rls {
     pub fn retune(&mut self, cfg: RlsConfig) -> Result<()> {
         let cfg = RlsConfig {
             order: self.n,
-            b_extra: self.nb - self.n,
+            b_extra: self.cfg.b_extra,
             theta0: None,
             ..cfg
         };
@@ -421,7 +425,7 @@ impl Rls {
     /// length than 2·order (the extra B coefficients then start at zero)
     /// or na + nb, or not finite, is refused with nothing changed.
     pub fn restart(&mut self, theta0: &[f64]) -> Result<()> {
-        check_theta0(theta0, self.n, self.nb - self.n)?;
+        check_theta0(theta0, self.n, self.cfg.b_extra)?;
         self.theta.fill(0.0);
         self.theta[..theta0.len()].copy_from_slice(theta0);
         self.reset_covariance();
@@ -459,7 +463,7 @@ impl Rls {
         for i in 0..n {
             self.phi[i] = -y_past.get(i).copied().unwrap_or(0.0);
         }
-        for i in 0..self.nb {
+        for i in 0..self.nb() {
             self.phi[n + i] = u_past.get(i).copied().unwrap_or(0.0);
         }
     }
@@ -468,29 +472,16 @@ impl Rls {
     /// carry over). The regressor keeps the shared history; new, older lags
     /// start at zero.
     pub fn resize(&mut self, order: usize) -> Result<()> {
-        self.restructure(order, self.nb - self.n)
+        self.restructure(order, self.cfg.b_extra)
     }
 
     /// Changes the order to `order` and the extra B coefficients to
     /// `b_extra` (nb = `order` + `b_extra`), carrying θ, P and the regressor
     /// over as [`resize`](Self::resize) does.
     pub fn restructure(&mut self, order: usize, b_extra: usize) -> Result<()> {
-        if order == 0 || order > MAX_ORDER {
-            return Err(Error::invalid(
-                "estimator.order",
-                order,
-                format!("must be 1..={MAX_ORDER}"),
-            ));
-        }
-        if b_extra > MAX_B_EXTRA {
-            return Err(Error::invalid(
-                "estimator.b_extra",
-                b_extra,
-                format!("must be 0..={MAX_B_EXTRA}"),
-            ));
-        }
+        check_structure(order, b_extra)?;
         let (old, new) = (self.n, order);
-        let (old_nb, new_nb) = (self.nb, order + b_extra);
+        let (old_nb, new_nb) = (self.nb(), order + b_extra);
         let d_new = new + new_nb;
         // Index of coefficient (block, lag) in a θ with m A coefficients,
         // and the lags a block holds before and after.
@@ -521,7 +512,6 @@ impl Rls {
             }
         }
         self.n = new;
-        self.nb = new_nb;
         self.cfg.b_extra = b_extra;
         self.theta = theta;
         self.phi = phi;
@@ -562,7 +552,7 @@ impl Rls {
         next.resize(order)?;
         next.set_covariance(p0);
         let available = y.len().min(u.len());
-        let w = window.min(available.saturating_sub(order + next.nb - next.n));
+        let w = window.min(available.saturating_sub(next.nb()));
         next.set_history(&y[w..], &u[w..]);
         for i in (0..w).rev() {
             next.observe(y[i])?;
@@ -576,7 +566,7 @@ impl Rls {
 impl crate::snapshot::Save for Rls {
     fn save(&self, w: &mut crate::snapshot::SnapshotWriter) {
         w.usize(self.n);
-        w.usize(self.nb - self.n);
+        w.usize(self.cfg.b_extra);
         w.f64s(&self.theta);
         w.f64s(&self.p);
         w.f64s(&self.phi);
@@ -587,7 +577,7 @@ impl crate::snapshot::Restore for Rls {
     fn restore(&mut self, r: &mut crate::snapshot::SnapshotReader<'_>) -> Result<()> {
         let n = r.usize()?;
         let b_extra = r.usize()?;
-        if n != self.n || b_extra != self.nb - self.n {
+        if n != self.n || b_extra != self.cfg.b_extra {
             self.restructure(n, b_extra)?;
         }
         r.f64s_into("estimator.theta", &mut self.theta)?;

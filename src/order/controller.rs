@@ -140,7 +140,7 @@ impl RecentData {
 impl ModGpc {
     /// A controller at rest. `mod_config` = `None` or disabled keeps the order.
     pub fn new(cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<Self> {
-        check_delays(&cfg, mod_config.as_ref())?;
+        check_combinations(&cfg, mod_config.as_ref())?;
         let mod_order = mod_config
             .filter(|m| m.enabled)
             .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
@@ -180,7 +180,7 @@ impl ModGpc {
     /// Changes the tuning between samples (see [`AdaptiveGpc::retune`] and
     /// [`ModOrder::set_config`]); nothing changes if either is rejected.
     pub fn retune(&mut self, cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<()> {
-        check_delays(&cfg, mod_config.as_ref())?;
+        check_combinations(&cfg, mod_config.as_ref())?;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_ref(), mod_config) {
             let mut probe = m.clone();
             probe.set_config(cfg)?;
@@ -318,7 +318,7 @@ impl ModGpc {
 /// window fits at n_max must have rows to spare for the extra B
 /// coefficients (the look-ahead judges 4·n_max rows, 2·n_max + `b_extra`
 /// parameters).
-fn check_delays(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
+fn check_combinations(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<()> {
     let b_extra = cfg.estimator.b_extra;
     if let Some(m) = m.filter(|m| m.enabled && b_extra > 0 && 2 * m.n_max <= b_extra) {
         return Err(crate::error::Error::invalid(

@@ -214,24 +214,21 @@ fn in_fmu_names(e: Error) -> Error {
     else {
         return e;
     };
-    let fmu_name = |key: &str| {
-        CONTROLLER
-            .iter()
-            .find(|p| p.key == Some(key))
-            .and_then(|p| p.fmu)
-            .map(|f| f.name)
-    };
     let mut keys: Vec<(&str, &str)> = CONTROLLER
         .iter()
         .filter_map(|p| Some((p.key?, p.fmu?.name)))
         .collect();
     // The longest first: `estimator.delay` is a prefix of `estimator.delay_check`.
     keys.sort_by_key(|(k, _)| std::cmp::Reverse(k.len()));
+    let name = keys
+        .iter()
+        .find(|(key, _)| *key == name)
+        .map_or(name, |(_, fmu)| fmu.to_string());
     for (key, fmu) in keys {
         reason = reason.replace(key, fmu);
     }
     Error::InvalidParameter {
-        name: fmu_name(&name).map_or(name, str::to_string),
+        name,
         value,
         reason,
     }
