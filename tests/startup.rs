@@ -168,6 +168,24 @@ fn robustness_counts() {
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);
 }
 
+/// With MOD turned off by a `--set`, the matrix judges the same loops (at
+/// their start order) instead of accepting a run with nothing to judge:
+/// fig6.14-B's joints keep their start orders 2 and 3, and behind the
+/// arm's 3 samples of dead time joint 1 misses the RMS bound.
+#[test]
+fn mod_turned_off_still_judges_the_mod_loops() {
+    let mut scenarios = mod_scenarios(&["fig6.14-B".into()]).unwrap();
+    set(&mut scenarios[0].config, "mod.enabled", "false").unwrap();
+    let all = conditions();
+    let dead_time_3 = all.iter().find(|c| c.name == "arm-dead-time-3").unwrap();
+    let r = run_condition(&scenarios, dead_time_3, 1).unwrap();
+    let run = &r.runs[0];
+    assert_eq!(run.final_orders, vec![2, 3], "{run:?}");
+    assert_eq!(run.rms_last_2s.len(), 2, "{run:?}");
+    assert!(!run.tracks && !run.accepted, "{run:?}");
+    assert_eq!(run.order_changes, 0, "{run:?}");
+}
+
 /// Started at its plant's order, noise-free, no MOD loop changes its order:
 /// every scenario but the one whose plant gains a mode mid-run, each
 /// accepted, none with a false alarm.

@@ -411,6 +411,14 @@ impl ClosedLoopConfig {
             .collect()
     }
 
+    /// The loops configured with MOD, enabled or not: the loops a study of
+    /// MOD judges, so that the same loops are judged with `mod.enabled` off.
+    pub fn mod_configured_loops(&self) -> Vec<usize> {
+        (0..self.loops.len())
+            .filter(|&i| self.loops[i].mod_config.is_some())
+            .collect()
+    }
+
     /// Checks the whole configuration.
     pub fn validate(&self) -> Result<()> {
         positive("duration", self.duration)?;

@@ -227,7 +227,10 @@ pub fn conditions() -> Vec<Condition> {
     ]
 }
 
-/// One scenario under one condition and seed.
+/// One scenario under one condition and seed. Its "MOD loops" are the
+/// loops the scenario configures with MOD, judged also when `--set
+/// mod.enabled=false` turns MOD off (their final order is then the
+/// estimator's order throughout).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Run {
     /// Scenario name.
@@ -347,7 +350,7 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
     if let Some(d) = condition.min_duration {
         cfg.duration = cfg.duration.max(d);
     }
-    let mod_loops = cfg.mod_loops();
+    let mod_loops = cfg.mod_configured_loops();
     let plant = cfg.plant.loop_orders();
     if condition.from_plant_order {
         for &i in &mod_loops {
