@@ -1,9 +1,10 @@
 //! Start-up without a model (probing, hand-over, gain guard), the known
 //! dead time, and the robustness matrix's counts.
 
+use approx::assert_relative_eq;
 use gpcmod::control::probing::Phase;
 use gpcmod::params::set;
-use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, MAX_SEEDS};
+use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, run_one, MAX_SEEDS};
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
 
@@ -208,6 +209,28 @@ fn loops_started_at_the_plant_order_keep_it_without_noise() {
         assert_eq!(run.order_changes, 0, "{run:?}");
     }
     assert_eq!(r.mean_changes_per_10s(), 0.0);
+}
+
+/// The false-alarm rate after the start-up leaves out the changes in the
+/// first second: fig6.2-B from its plant's order 6 at σ = 1e-3 (seed 1)
+/// goes 6 → 8 on the J rule at 0.06 s and 8 → 4 on the window test at
+/// 0.59 s, and keeps 4 for the rest of its 10 s.
+#[test]
+fn false_alarms_after_the_start_up_leave_out_its_changes() {
+    let scenarios = mod_scenarios(&["fig6.2-B".into()]).unwrap();
+    let noise = conditions()
+        .into_iter()
+        .find(|c| c.name == "noise-1e-3")
+        .unwrap()
+        .at_plant_order();
+    let run = run_one(&scenarios[0], &noise, Some(1)).unwrap();
+    assert_eq!(
+        (run.order_changes, run.final_orders.clone()),
+        (2, vec![4]),
+        "{run:?}"
+    );
+    assert_relative_eq!(run.changes_per_10s, 2.0, max_relative = 1e-9);
+    assert_eq!(run.changes_after_start_up_per_10s, 0.0, "{run:?}");
 }
 
 /// The noise conditions run every scenario over five seeds, each seed its

@@ -134,6 +134,13 @@ pub const MAX_SEEDS: usize = 1000;
 /// [`Judge::NoiseWindow`] (the tolerance `mod_acceptance` prints with).
 pub const IO_CANCELLATION: f64 = 0.02;
 
+/// The start-up \[s\] that [`Run::changes_after_start_up_per_10s`] leaves
+/// out: it holds MOD's decisions before its first noise estimate (0.52 s
+/// into a link run) and its first look-ahead (0.59 s on the link, 0.2 s on
+/// the arm), so that the order changes after it are those of the loop in
+/// operation.
+pub const START_UP: f64 = 1.0;
+
 /// The seeds every noisy condition runs (`noise.seed`).
 pub const NOISE_SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 
@@ -267,6 +274,9 @@ pub struct Run {
     /// Order changes in all MOD loops per 10 s of simulated time (up to the
     /// divergence, in a run that diverged).
     pub changes_per_10s: f64,
+    /// Order changes in all MOD loops after the first [`START_UP`] seconds,
+    /// per 10 s of the run after them (0 for a run no longer than that).
+    pub changes_after_start_up_per_10s: f64,
 }
 
 /// A condition's runs and counts.
@@ -304,6 +314,18 @@ impl ConditionResult {
             .iter()
             .filter(|r| !r.diverged)
             .fold((0.0, 0usize), |(s, n), r| (s + r.changes_per_10s, n + 1));
+        sum / runs.max(1) as f64
+    }
+    /// Order changes after the first [`START_UP`] seconds, per 10 s of the
+    /// runs after them, mean over the runs that do not diverge.
+    pub fn mean_changes_after_start_up_per_10s(&self) -> f64 {
+        let (sum, runs) = self
+            .runs
+            .iter()
+            .filter(|r| !r.diverged)
+            .fold((0.0, 0usize), |(s, n), r| {
+                (s + r.changes_after_start_up_per_10s, n + 1)
+            });
         sum / runs.max(1) as f64
     }
     /// Order changes per 10 s of the run that does not diverge with the most.
@@ -398,6 +420,12 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         .iter()
         .map(|&i| o.summary.loops[i].order_changes.len())
         .sum();
+    let changes_after_start_up = mod_loops
+        .iter()
+        .flat_map(|&i| &o.summary.loops[i].order_changes)
+        .filter(|c| c.t > START_UP)
+        .count();
+    let simulated = o.summary.steps as f64 * cfg.plant.h();
     Ok(Run {
         scenario: scenario.name,
         seed,
@@ -424,8 +452,12 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
             .map(|&i| o.summary.loops[i].time_to_informative)
             .collect(),
         order_changes,
-        changes_per_10s: order_changes as f64 * 10.0
-            / (o.summary.steps as f64 * cfg.plant.h()).max(cfg.plant.h()),
+        changes_per_10s: order_changes as f64 * 10.0 / simulated.max(cfg.plant.h()),
+        changes_after_start_up_per_10s: if simulated > START_UP {
+            changes_after_start_up as f64 * 10.0 / (simulated - START_UP)
+        } else {
+            0.0
+        },
     })
 }
 

@@ -3,7 +3,9 @@
 use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use clap::Args;
-use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, ConditionResult};
+use gpcmod::sim::robustness::{
+    conditions, mod_scenarios, run_condition, ConditionResult, START_UP,
+};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -39,8 +41,8 @@ pub struct RobustnessArgs {
 
 /// The counts as a Markdown table.
 fn table(results: &[ConditionResult]) -> String {
-    let mut s = String::from(
-        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | changes / 10 s (mean, worst run) | what |\n|---|---|---|---|---|---|---|---|\n",
+    let mut s = format!(
+        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | changes / 10 s (mean, worst run) | after {START_UP} s (mean) | what |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let seeds = r.accepted.len();
@@ -100,8 +102,9 @@ fn table(results: &[ConditionResult]) -> String {
             r.mean_changes_per_10s(),
             r.worst_changes_per_10s()
         );
+        let after = format!("{:.2}", r.mean_changes_after_start_up_per_10s());
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {time} | {changes} | {what} |\n",
+            "| {} | {} | {} | {} | {} | {time} | {changes} | {after} | {what} |\n",
             r.condition.name,
             r.scenarios * seeds,
             counts(&r.accepted, false),
