@@ -211,8 +211,8 @@ fn loops_started_at_the_plant_order_keep_it_without_noise() {
     assert_eq!(r.mean_changes_per_10s(), 0.0);
 }
 
-/// The false-alarm rate after the start-up leaves out the changes in the
-/// first second: fig6.2-B from its plant's order 6 at σ = 1e-3 (seed 1)
+/// The order changes after the start-up leave out those in the first
+/// second: fig6.2-B from its plant's order 6 at σ = 1e-3 (seed 1)
 /// goes 6 → 8 on the J rule at 0.06 s and 8 → 4 on the window test at
 /// 0.59 s, and keeps 4 for the rest of its 10 s.
 #[test]
@@ -231,6 +231,20 @@ fn false_alarms_after_the_start_up_leave_out_its_changes() {
     );
     assert_relative_eq!(run.changes_per_10s, 2.0, max_relative = 1e-9);
     assert_eq!(run.changes_after_start_up_per_10s, 0.0, "{run:?}");
+    // Noise-free fig6.4-C goes 4 → 2 → 8 in its first 0.6 s and 8 → 7 → 6
+    // at 1.06 and 1.56 s: two changes in the 9 s after the start-up.
+    let scenarios = mod_scenarios(&["fig6.4-C".into()]).unwrap();
+    let baseline = conditions()
+        .into_iter()
+        .find(|c| c.name == "baseline")
+        .unwrap();
+    let run = run_one(&scenarios[0], &baseline, None).unwrap();
+    assert_eq!(run.order_changes, 4, "{run:?}");
+    assert_relative_eq!(
+        run.changes_after_start_up_per_10s,
+        20.0 / 9.0,
+        max_relative = 1e-9
+    );
 }
 
 /// The noise conditions run every scenario over five seeds, each seed its
