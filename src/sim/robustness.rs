@@ -309,23 +309,20 @@ impl ConditionResult {
     /// diverged run's rate is over its last instants; the diverged count
     /// reports it).
     pub fn mean_changes_per_10s(&self) -> f64 {
-        let (sum, runs) = self
-            .runs
-            .iter()
-            .filter(|r| !r.diverged)
-            .fold((0.0, 0usize), |(s, n), r| (s + r.changes_per_10s, n + 1));
-        sum / runs.max(1) as f64
+        self.mean_over_kept_runs(|r| r.changes_per_10s)
     }
     /// Order changes after the first [`START_UP`] seconds, per 10 s of the
     /// runs after them, mean over the runs that do not diverge.
     pub fn mean_changes_after_start_up_per_10s(&self) -> f64 {
+        self.mean_over_kept_runs(|r| r.changes_after_start_up_per_10s)
+    }
+    /// The mean of `rate` over the runs that do not diverge (0 without any).
+    fn mean_over_kept_runs(&self, rate: impl Fn(&Run) -> f64) -> f64 {
         let (sum, runs) = self
             .runs
             .iter()
             .filter(|r| !r.diverged)
-            .fold((0.0, 0usize), |(s, n), r| {
-                (s + r.changes_after_start_up_per_10s, n + 1)
-            });
+            .fold((0.0, 0usize), |(s, n), r| (s + rate(r), n + 1));
         sum / runs.max(1) as f64
     }
     /// Order changes per 10 s of the run that does not diverge with the most.
