@@ -563,3 +563,31 @@ fn a_mode_that_appears_after_convergence_is_found_at_every_amplitude() {
     assert_eq!((first.from, first.to), (4, 3));
     assert!(thesis.diverged);
 }
+
+/// The summary's excursion is the largest distance of the plant's output
+/// outside the range its initial value and the setpoints so far span, over
+/// the setpoint amplitude: recomputed here from the records.
+#[test]
+fn the_excursion_is_the_output_outside_the_setpoints_range() {
+    let mut cold_arm = find("fig6.14-C").unwrap().config;
+    set(&mut cold_arm, "estimator.init", "zero").unwrap();
+    for (name, cfg) in [
+        ("fig6.4-B", find("fig6.4-B").unwrap().config),
+        ("fig6.14-C cold", cold_arm),
+    ] {
+        let o = simulate(&cfg).unwrap();
+        for (i, l) in o.summary.loops.iter().enumerate() {
+            let amplitude = cfg.loops[i].setpoint.amplitude().abs();
+            let first = o.records[0][i].y_plant;
+            let (mut lo, mut hi, mut worst) = (first, first, 0.0_f64);
+            for row in &o.records {
+                let r = row[i];
+                lo = lo.min(r.w);
+                hi = hi.max(r.w);
+                worst = worst.max(lo - r.y_plant).max(r.y_plant - hi);
+            }
+            assert!(worst > 0.0, "{name}: the output leaves the range somewhere");
+            approx::assert_relative_eq!(l.excursion, worst / amplitude, max_relative = 1e-12);
+        }
+    }
+}

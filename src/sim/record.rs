@@ -36,6 +36,12 @@ pub struct LoopSummary {
     pub max_abs_error: f64,
     /// Largest overshoot past a setpoint step, relative to the step (0 = none).
     pub overshoot: f64,
+    /// Largest excursion: how far y left the range spanned by its initial
+    /// value and every setpoint so far, relative to the setpoint's
+    /// amplitude (0: y never left it). Unlike the overshoot it also counts
+    /// a swing the wrong way, as when a start-up's first model has the
+    /// wrong gain.
+    pub excursion: f64,
     /// Time to track \[s\]: the first instant from which |w − y| stays
     /// below [`TRACKING_BAND`] × the setpoint's amplitude until the setpoint
     /// next changes (or the run ends), in the first setpoint segment that
@@ -116,18 +122,20 @@ struct LoopStats {
     window: usize,
     max_abs_error: f64,
     overshoot: Overshoot,
+    excursion: Excursion,
     track: Track,
 }
 
 impl LoopStats {
-    fn new(window: usize, band: f64) -> Self {
+    fn new(window: usize, amplitude: f64) -> Self {
         LoopStats {
             ring: Vec::with_capacity(window),
             head: 0,
             window,
             max_abs_error: 0.0,
             overshoot: Overshoot::default(),
-            track: Track::new(band),
+            excursion: Excursion::new(amplitude),
+            track: Track::new(TRACKING_BAND * amplitude),
         }
     }
 
@@ -143,6 +151,7 @@ impl LoopStats {
         }
         self.max_abs_error = self.max_abs_error.max(e.abs());
         self.overshoot.push(r);
+        self.excursion.push(r);
         self.track.push(r);
     }
 
@@ -186,7 +195,7 @@ impl<'s> Recorder<'s> {
             stats: cfg
                 .loops
                 .iter()
-                .map(|l| LoopStats::new(window, TRACKING_BAND * l.setpoint.amplitude().abs()))
+                .map(|l| LoopStats::new(window, l.setpoint.amplitude().abs()))
                 .collect(),
             steps: 0,
             changes: vec![vec![]; loops],
@@ -285,6 +294,7 @@ fn summarise(
                 },
                 max_abs_error: st.max_abs_error,
                 overshoot: st.overshoot.worst(),
+                excursion: st.excursion.worst(),
                 time_to_track: st.track.time(),
                 time_to_informative: c.probing().first_informative().map(|k| k as f64 * h),
                 final_order: c.order(),
@@ -378,6 +388,41 @@ struct Overshoot {
     from: f64,
     target: f64,
     peak_excess: f64,
+}
+
+/// The range spanned by the initial output and the setpoints so far, and
+/// the largest distance of y outside it.
+#[derive(Debug, Clone)]
+struct Excursion {
+    amplitude: f64,
+    range: Option<(f64, f64)>,
+    worst: f64,
+}
+
+impl Excursion {
+    fn new(amplitude: f64) -> Self {
+        Excursion {
+            amplitude,
+            range: None,
+            worst: 0.0,
+        }
+    }
+
+    fn push(&mut self, r: &LoopRecord) {
+        let (lo, hi) = self.range.get_or_insert((r.y_plant, r.y_plant));
+        *lo = lo.min(r.w);
+        *hi = hi.max(r.w);
+        let outside = (*lo - r.y_plant).max(r.y_plant - *hi).max(0.0);
+        self.worst = self.worst.max(outside);
+    }
+
+    fn worst(&self) -> f64 {
+        if self.amplitude > 0.0 {
+            self.worst / self.amplitude
+        } else {
+            0.0
+        }
+    }
 }
 
 impl Overshoot {

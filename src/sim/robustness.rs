@@ -269,6 +269,10 @@ pub struct Run {
     pub time_to_track: Vec<Option<f64>>,
     /// Per MOD loop: time to the first informative estimate \[s\].
     pub time_to_informative: Vec<Option<f64>>,
+    /// Per MOD loop: the largest excursion of y outside the range its
+    /// setpoints span, relative to the setpoint amplitude
+    /// ([`LoopSummary::excursion`](crate::sim::record::LoopSummary::excursion)).
+    pub excursions: Vec<f64>,
     /// Order changes in all MOD loops.
     pub order_changes: usize,
     /// Order changes in all MOD loops per 10 s of simulated time (up to the
@@ -447,6 +451,10 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
         time_to_informative: mod_loops
             .iter()
             .map(|&i| o.summary.loops[i].time_to_informative)
+            .collect(),
+        excursions: mod_loops
+            .iter()
+            .map(|&i| o.summary.loops[i].excursion)
             .collect(),
         order_changes,
         changes_per_10s: order_changes as f64 * 10.0 / simulated.max(cfg.plant.h()),

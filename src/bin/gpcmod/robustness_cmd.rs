@@ -42,7 +42,7 @@ pub struct RobustnessArgs {
 /// The counts as a Markdown table.
 fn table(results: &[ConditionResult]) -> String {
     let mut s = format!(
-        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | changes / 10 s (mean, worst run) | after {START_UP} s (mean) | what |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| condition | runs | accepted | track | diverged | time to track (median, worst) [s] | excursion (median, worst) [× amplitude] | changes / 10 s (mean, worst run) | after {START_UP} s (mean) | what |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let seeds = r.accepted.len();
@@ -83,6 +83,17 @@ fn table(results: &[ConditionResult]) -> String {
                 fmt(times[times.len() - 1])
             )
         };
+        let mut excursions: Vec<f64> = r
+            .runs
+            .iter()
+            .filter(|run| !run.diverged)
+            .flat_map(|run| run.excursions.iter().copied())
+            .collect();
+        excursions.sort_by(f64::total_cmp);
+        let excursion = match (excursions.get(excursions.len() / 2), excursions.last()) {
+            (Some(median), Some(worst)) => format!("{median:.2}, {worst:.2}"),
+            _ => "—".to_string(),
+        };
         let mut what = r.condition.description.to_string();
         if let Some(d) = r.condition.min_duration {
             what.push_str(&format!("; runs ≥ {d} s"));
@@ -104,7 +115,7 @@ fn table(results: &[ConditionResult]) -> String {
         );
         let after = format!("{:.2}", r.mean_changes_after_start_up_per_10s());
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {time} | {changes} | {after} | {what} |\n",
+            "| {} | {} | {} | {} | {} | {time} | {excursion} | {changes} | {after} | {what} |\n",
             r.condition.name,
             r.scenarios * seeds,
             counts(&r.accepted, false),
