@@ -1,6 +1,7 @@
 //! What a closed-loop run leaves: a record per loop per sample, and the
 //! summary computed from them (RMS error over the last 2 s, overshoot,
-//! final order and model, the closed-loop poles, the order changes).
+//! excursion, final order and model, the closed-loop poles, the order
+//! changes).
 
 use crate::control::adaptive::ControlStep;
 use crate::control::poles::{closed_loop_poles, Pole};
