@@ -478,3 +478,38 @@ fn a_closed_pipe_ends_the_output_quietly() {
     assert!(out.status.success(), "exit {:?}: {err}", out.status);
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `compare` judges the plant's true output, as the matrix does: under
+/// measurement noise its settle time is the last sample at which the
+/// noise-free y is outside 5 % of the setpoint peak, not the noisy one.
+#[test]
+fn compare_settles_on_the_true_output_under_noise() {
+    let v = json(&[
+        "compare",
+        "fig6.4-B",
+        "--methods",
+        "mod",
+        "--set",
+        "noise.std=0.03",
+        "--json",
+    ]);
+    let settle = v[0]["settle_time"].as_f64().unwrap();
+    let mut s = gpcmod::sim::scenario::find("fig6.4-B").unwrap().config;
+    gpcmod::params::set(&mut s, "noise.std", "0.03").unwrap();
+    let o = gpcmod::sim::simulate(&s).unwrap();
+    let h = s.plant.h();
+    let peak = s.loops[0].setpoint.peak();
+    let last_out = |out: &dyn Fn(&gpcmod::sim::record::LoopRecord) -> f64| {
+        let k = o
+            .records
+            .iter()
+            .rposition(|r| (r[0].w - out(&r[0])).abs() > 0.05 * peak)
+            .unwrap();
+        (k + 1) as f64 * h
+    };
+    approx::assert_relative_eq!(settle, last_out(&|r| r.y_plant), max_relative = 1e-12);
+    assert!(
+        last_out(&|r| r.y) > settle + 0.1,
+        "the noisy y settles later"
+    );
+}

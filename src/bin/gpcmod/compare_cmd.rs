@@ -99,7 +99,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         let last_out = o
             .records
             .iter()
-            .rposition(|r| (r[0].w - r[0].y).abs() > 0.05 * peak);
+            .rposition(|r| (r[0].w - r[0].y_plant).abs() > 0.05 * peak);
         rows.push(Row {
             method: method.to_string(),
             final_order: l.final_order,
@@ -120,7 +120,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         return Ok(());
     }
     outln!(
-        "{} — {} (loop 1; settle = last time |w − y| > 5 % of the setpoint peak)",
+        "{} — {} (loop 1; settle = last time |w − y| > 5 % of the setpoint peak, y the plant's true output)",
         base.name,
         base.description
     );
