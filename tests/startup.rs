@@ -26,6 +26,9 @@ fn a_cold_started_link_probes_hands_over_and_tracks() {
     let track = l.time_to_track.expect("tracks");
     assert!(track <= 3.0, "time to track {track}");
     assert!(l.rms_error_last_2s < 0.05);
+    // Probing and the hand-over keep the tip within 10 % of the square
+    // wave's range (docs/robustness.md, column "excursion").
+    assert!(l.excursion < 0.1, "excursion {}", l.excursion);
     // Probing first, then control for the rest of the run.
     let phases: Vec<Phase> = o.records.iter().map(|r| r[0].control.phase).collect();
     let k = phases.iter().position(|p| *p == Phase::Control).unwrap();
