@@ -39,6 +39,16 @@ pub struct RobustnessArgs {
     seeds: Option<usize>,
 }
 
+/// "median, worst" of `values` (the largest is the worst), each through
+/// `fmt`; "—" without any.
+fn median_and_worst(mut values: Vec<f64>, fmt: impl Fn(f64) -> String) -> String {
+    values.sort_by(f64::total_cmp);
+    match (values.get(values.len() / 2), values.last()) {
+        (Some(&median), Some(&worst)) => format!("{}, {}", fmt(median), fmt(worst)),
+        _ => "—".to_string(),
+    }
+}
+
 /// The counts as a Markdown table.
 fn table(results: &[ConditionResult]) -> String {
     let mut s = format!(
@@ -61,39 +71,27 @@ fn table(results: &[ConditionResult]) -> String {
                 format!("{mean:.1} (worst {})", worst.unwrap_or(&0))
             }
         };
-        let mut times: Vec<f64> = r
-            .runs
-            .iter()
-            .flat_map(|run| run.time_to_track.iter().map(|t| t.unwrap_or(f64::INFINITY)))
-            .collect();
-        times.sort_by(f64::total_cmp);
-        let time = if times.is_empty() {
-            "—".to_string()
-        } else {
-            let fmt = |t: f64| {
+        let time = median_and_worst(
+            r.runs
+                .iter()
+                .flat_map(|run| run.time_to_track.iter().map(|t| t.unwrap_or(f64::INFINITY)))
+                .collect(),
+            |t| {
                 if t.is_finite() {
                     format!("{t:.2}")
                 } else {
                     "never".into()
                 }
-            };
-            format!(
-                "{}, {}",
-                fmt(times[times.len() / 2]),
-                fmt(times[times.len() - 1])
-            )
-        };
-        let mut excursions: Vec<f64> = r
-            .runs
-            .iter()
-            .filter(|run| !run.diverged)
-            .flat_map(|run| run.excursions.iter().copied())
-            .collect();
-        excursions.sort_by(f64::total_cmp);
-        let excursion = match (excursions.get(excursions.len() / 2), excursions.last()) {
-            (Some(median), Some(worst)) => format!("{median:.2}, {worst:.2}"),
-            _ => "—".to_string(),
-        };
+            },
+        );
+        let excursion = median_and_worst(
+            r.runs
+                .iter()
+                .filter(|run| !run.diverged)
+                .flat_map(|run| run.excursions.iter().copied())
+                .collect(),
+            |x| format!("{x:.2}"),
+        );
         let mut what = r.condition.description.to_string();
         if let Some(d) = r.condition.min_duration {
             what.push_str(&format!("; runs ≥ {d} s"));
