@@ -57,6 +57,27 @@ fn converges_to_the_true_parameters_on_exciting_data() {
     }
 }
 
+/// sᵀPs, the variance factor of the gain B̂(1), is the sum of P over B̂'s
+/// block, and shrinks as the data pin the gain down.
+#[test]
+fn the_gain_variance_factor_sums_the_b_block_of_p() {
+    let cfg = RlsConfig {
+        order: 2,
+        ..Default::default()
+    };
+    let early = identify(cfg.clone(), 1).gain_variance_factor();
+    let rls = identify(cfg, 40);
+    let d = rls.parameters();
+    let p = rls.covariance();
+    let b_block: f64 = (2..d)
+        .flat_map(|i| (2..d).map(move |j| (i, j)))
+        .map(|(i, j)| p[i * d + j])
+        .sum();
+    assert_relative_eq!(rls.gain_variance_factor(), b_block, max_relative = 1e-12);
+    assert!(rls.gain_variance_factor() > 0.0);
+    assert!(rls.gain_variance_factor() < 1e-3 * early, "{early}");
+}
+
 #[test]
 fn thesis_gain_form_with_alpha_equal_delta_t_is_rls_with_scaled_gamma() {
     // α P φ e / (γ + ΔT φᵀPφ) with α = ΔT equals P φ e / (γ/ΔT + φᵀPφ).

@@ -2,11 +2,16 @@
 //! dead time, and the robustness matrix's counts.
 
 use approx::assert_relative_eq;
+use gpcmod::control::adaptive::AdaptiveGpcConfig;
 use gpcmod::control::probing::Phase;
+use gpcmod::estimate::rls::RlsConfig;
+use gpcmod::order::controller::ModGpc;
+use gpcmod::order::machine::ModConfig;
 use gpcmod::params::set;
 use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, run_one, MAX_SEEDS};
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
+use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
 fn run(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::Outcome {
     let mut s = find(name).unwrap().config;
@@ -34,13 +39,62 @@ fn a_cold_started_link_probes_hands_over_and_tracks() {
     let k = phases.iter().position(|p| *p == Phase::Control).unwrap();
     assert!(k > 0 && phases[..k].iter().all(|p| *p == Phase::Probing));
     assert!(phases[k..].iter().all(|p| *p == Phase::Control));
-    // The probing input is the held level ± the automatic amplitude (1 without limits).
+    // The probing input is the held level ± the automatic amplitude (1
+    // without limits); noise-free it never grows.
+    assert_eq!(l.probing_scale, 1.0);
     assert!(o.records[..k]
         .iter()
         .all(|r| (r[0].control.u.abs() - 1.0).abs() < 1e-12));
     // The hand-over is bumpless: GPC's first move starts from the last probing input.
     let first = &o.records[k][0].control;
     assert_eq!(first.u - first.du, o.records[k - 1][0].control.u);
+}
+
+/// Under noise of 1 % of the step the 2-mode link's probing response lies
+/// below the noise: the ratio test never passes, the errors come within
+/// the noise with an insignificant gain, the amplitude doubles up to its
+/// cap, and the gain test then hands over (docs/robustness.md, "Cold
+/// start under noise").
+#[test]
+fn a_cold_start_under_noise_grows_its_probing_and_hands_over() {
+    let noisy = [
+        ("estimator.init", "zero"),
+        ("noise.std", "1e-2"),
+        ("noise.relative", "true"),
+        ("noise.seed", "1"),
+        ("sim.duration", "10"),
+    ];
+    let o = run("fig6.2-B", &noisy);
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged, "{:?}", o.summary.stop_reason);
+    let informative = l.time_to_informative.expect("hands over");
+    assert!(informative < 2.0, "{informative}");
+    assert_relative_eq!(l.probing_scale, 8.0);
+    let track = l.time_to_track.expect("tracks");
+    assert!(track < 3.0, "time to track {track}");
+    assert!(l.rms_error_last_2s < 0.01, "{}", l.rms_error_last_2s);
+    // The probing input starts at the automatic amplitude (1) and grows
+    // by doublings, never beyond 8.
+    let k = o
+        .records
+        .iter()
+        .position(|r| r[0].control.phase == Phase::Control)
+        .unwrap();
+    let levels: Vec<f64> = o.records[..k]
+        .iter()
+        .map(|r| r[0].control.u.abs())
+        .collect();
+    assert_relative_eq!(levels[0], 1.0);
+    assert!(levels
+        .iter()
+        .all(|u| [1.0, 2.0, 4.0, 8.0].iter().any(|a| (u - a).abs() < 1e-12)));
+    assert!(levels.windows(2).all(|w| w[1] >= w[0]));
+    // Without the growth the signal stays below the noise: no hand-over.
+    let mut fixed = noisy.to_vec();
+    fixed.push(("probe.max_scale", "1"));
+    let o = run("fig6.2-B", &fixed);
+    assert_eq!(o.summary.loops[0].time_to_informative, None);
+    assert_relative_eq!(o.summary.loops[0].probing_scale, 1.0);
 }
 
 #[test]
@@ -115,6 +169,7 @@ fn bad_start_up_and_delay_parameters_are_refused_by_name() {
         ("probe.amplitude", "-1", "probe.amplitude"),
         ("probe.informative_ratio", "0", "probe.informative_ratio"),
         ("probe.period", "0", "probe.period"),
+        ("probe.max_scale", "0.5", "probe.max_scale"),
         ("estimator.delay", "33", "estimator.delay"),
     ] {
         let err = set(&mut c, key, value).unwrap_err().to_string();
@@ -297,4 +352,66 @@ fn a_seed_count_replaces_the_noisy_conditions_seeds() {
         let e = noisy.clone().with_seed_count(bad).unwrap_err().to_string();
         assert!(e.contains("`seeds`"), "{e}");
     }
+}
+
+/// A cold-started loop with MOD on y(t) = 0.95 y(t−1) + 0.002 u(t−1) + v(t),
+/// v uniform noise of standard deviation 0.01: the probing response lies
+/// below the noise, so the amplitude grows.
+fn quiet_plant_loop() -> ModGpc {
+    let cfg = AdaptiveGpcConfig {
+        estimator: RlsConfig {
+            order: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let m = ModConfig {
+        n_min: 1,
+        n_max: 3,
+        ..ModConfig::default()
+    };
+    ModGpc::new(cfg, Some(m)).unwrap()
+}
+
+/// Steps `c` for `steps` samples on the plant state (x, u(t−1), noise
+/// generator); returns the inputs.
+fn run_quiet(c: &mut ModGpc, plant: &mut (f64, f64, u64), steps: usize) -> Vec<f64> {
+    let w = vec![1.0; c.controller().config().max_n2()];
+    let mut out = vec![];
+    for k in 0..steps {
+        let (x, u1, seed) = *plant;
+        let seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        // Uniform on [−√3, √3]·0.01: standard deviation 0.01.
+        let v = ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt() * 0.01;
+        let u = c.step(k as f64 * 0.01, x + v, 1.0, &w).unwrap().control.u;
+        *plant = (0.95 * x + 0.002 * u1, u, seed);
+        out.push(u);
+    }
+    out
+}
+
+#[test]
+fn a_grown_probing_amplitude_round_trips_through_a_snapshot() {
+    let mut c = quiet_plant_loop();
+    let mut plant = (0.0, 0.0, 7);
+    // Saved while probing, once the amplitude has grown; the run after it
+    // holds the hand-over.
+    let grown = (0..300).any(|_| {
+        run_quiet(&mut c, &mut plant, 1);
+        let p = c.controller().probing();
+        p.phase() == Phase::Probing && p.scale() > 1.0
+    });
+    assert!(grown);
+    let mut w = SnapshotWriter::default();
+    c.save(&mut w);
+    let bytes = w.into_bytes();
+    let at = plant;
+    let first = run_quiet(&mut c, &mut plant, 300);
+    assert_eq!(c.controller().probing().phase(), Phase::Control);
+    let mut fresh = quiet_plant_loop();
+    fresh.restore(&mut SnapshotReader::new(&bytes)).unwrap();
+    let mut again = at;
+    assert_eq!(first, run_quiet(&mut fresh, &mut again, 300));
 }

@@ -240,6 +240,8 @@ pub struct AdaptiveGpc {
     b_delayed: Vec<f64>,
     /// The prior's dead-time check, for a loop started from a prior.
     delay_check: Option<PriorDelayCheck>,
+    /// The measurement noise's standard deviation, if known (0: unknown).
+    noise_std: f64,
 }
 
 impl AdaptiveGpc {
@@ -266,6 +268,7 @@ impl AdaptiveGpc {
             .map(|t| PriorDelayCheck::new(t, cfg.delay, (cfg.delay + SPAN).min(MAX_DELAY)));
         Ok(AdaptiveGpc {
             delay_check,
+            noise_std: 0.0,
             probing: Probing::new(cfg.probing, prior.is_some(), prior_gain),
             u_hold: 0.0,
             delay: cfg.delay,
@@ -504,6 +507,17 @@ impl AdaptiveGpc {
         self.rebuild_regressor();
     }
 
+    /// Tells the controller the measurement noise's standard deviation σ
+    /// (0: noise-free or unknown), for probing's informativeness test under
+    /// noise ([`crate::control::probing`]).
+    pub fn set_noise_std(&mut self, sigma: f64) {
+        self.noise_std = if sigma.is_finite() && sigma > 0.0 {
+            sigma
+        } else {
+            0.0
+        };
+    }
+
     /// Restarts the accumulated cost functions (e.g. at an order change).
     pub fn reset_cost(&mut self) {
         self.cost.reset();
@@ -550,10 +564,9 @@ impl AdaptiveGpc {
         let n = self.rls.order();
         let nb = self.rls.nb();
         let was = self.probing.phase();
-        let b = self.rls.b();
         let phase = self
             .probing
-            .observe(y, est.error, || b.iter().sum(), self.rls.parameters());
+            .observe(y, est.error, &self.rls, self.noise_std);
         // The increment asked for: GPC's in control; in probing the step to
         // the held level plus the PRBS. Both are limited alike.
         let (du_wanted, gpc_cost) = if phase == Phase::Control {
@@ -585,7 +598,11 @@ impl AdaptiveGpc {
                 .cfg
                 .probing
                 .amplitude_for(self.cfg.u_min, self.cfg.u_max);
-            (self.u_hold + self.probing.signal(a) - self.u_prev, 0.0)
+            let half_range = 0.5 * (self.cfg.u_max - self.cfg.u_min);
+            (
+                self.u_hold + self.probing.signal(a, half_range) - self.u_prev,
+                0.0,
+            )
         };
         let du = du_wanted.clamp(-self.cfg.du_max, self.cfg.du_max);
         let u = (self.u_prev + du).clamp(self.cfg.u_min, self.cfg.u_max);

@@ -19,6 +19,20 @@
 //! effect. The hand-over is bumpless: GPC's incremental law continues from
 //! the last applied u. B̂(1)'s sign at the hand-over is the loop's sign.
 //!
+//! **Informative under noise** (ours). Under measurement noise the ratio
+//! test cannot pass: at a fast sample rate the output's increments are
+//! mostly noise, and a correct model's a-priori error keeps the noise's
+//! equation error A(q⁻¹)v, of variance f = σ²·(1 + Σâᵢ²) per sample. With
+//! a noise level σ known (MOD's on-line estimate, or the told `noiseStd`),
+//! the estimate is also informative when its errors lie within the noise,
+//! Σe² ≤ [`NOISE_FIT_FACTOR`]·f·(the window's weight), and its gain is
+//! significant, B̂(1)² ≥ z²·f·sᵀPs with z = [`GAIN_CONFIDENCE`] (sᵀPs the
+//! RLS covariance summed over B̂'s coefficients). A window that fits within
+//! the noise with an insignificant gain says the probing signal lies below
+//! the noise: the amplitude doubles, once per window, up to
+//! `max_scale` × its set value (and half the input range). On noise-free
+//! data f = 0 and neither rule acts.
+//!
 //! **Gain guard.** In control, a B̂(1) whose sign is not the loop's, or
 //! whose magnitude falls below `gain_floor` × its value at the hand-over,
 //! would make GPC's gain huge or of the wrong sign: the controller goes
@@ -26,6 +40,7 @@
 //! informative again.
 
 use crate::error::{Error, Result};
+use crate::estimate::rls::Rls;
 use serde::Serialize;
 
 /// Probing configuration. `Default`: on, amplitude 0 (automatic), ε = 0.01,
@@ -46,7 +61,17 @@ pub struct ProbingConfig {
     pub gain_floor: f64,
     /// Samples each PRBS bit is held (≥ 1).
     pub period: usize,
+    /// Largest factor, ≥ 1, the probing amplitude may grow by when the
+    /// signal lies below the measurement noise (1: it never grows).
+    pub max_scale: f64,
 }
+
+/// Under noise, the estimate's a-priori errors are within the noise when
+/// their mean square is at most this many times the noise floor f.
+pub const NOISE_FIT_FACTOR: f64 = 4.0;
+/// Under noise, the gain B̂(1) is significant at this many standard errors
+/// from zero (3: a chance of 0.27 % for a zero gain, Gaussian errors).
+pub const GAIN_CONFIDENCE: f64 = 3.0;
 
 /// Automatic amplitude, as a fraction of (u_max − u_min)/2.
 pub const AUTO_RANGE_FRACTION: f64 = 0.05;
@@ -61,6 +86,7 @@ impl Default for ProbingConfig {
             informative_ratio: 0.01,
             gain_floor: 0.1,
             period: 1,
+            max_scale: 8.0,
         }
     }
 }
@@ -104,10 +130,18 @@ impl ProbingConfig {
         if self.period == 0 {
             return Err(Error::invalid("probe.period", self.period, "must be ≥ 1"));
         }
+        if !(self.max_scale >= 1.0 && self.max_scale.is_finite()) {
+            return Err(Error::invalid(
+                "probe.max_scale",
+                self.max_scale,
+                "must be finite and ≥ 1 (1: the amplitude never grows)",
+            ));
+        }
         Ok(())
     }
 
-    /// The amplitude in use for input limits `u_min`, `u_max`.
+    /// The amplitude set for input limits `u_min`, `u_max` (before any
+    /// growth under noise, [`Probing::scale`]).
     pub fn amplitude_for(&self, u_min: f64, u_max: f64) -> f64 {
         if self.amplitude > 0.0 {
             self.amplitude
@@ -159,6 +193,10 @@ pub struct Probing {
     /// Samples since start until the first hand-over.
     first_informative: Option<u64>,
     t: u64,
+    /// The factor the amplitude has grown by under noise.
+    scale: f64,
+    /// Samples since the amplitude last grew.
+    since_growth: usize,
 }
 
 /// The LFSR's start state.
@@ -184,6 +222,8 @@ impl Probing {
             gain_ref: if gain.is_finite() { gain } else { 0.0 },
             first_informative: informative.then_some(0),
             t: 0,
+            scale: 1.0,
+            since_growth: 0,
         }
     }
 
@@ -208,6 +248,12 @@ impl Probing {
         self.first_informative
     }
 
+    /// The factor the probing amplitude has grown by under noise (1 until
+    /// the signal is found below the noise).
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
     /// Restarts the informativeness window (e.g. at an order change: the
     /// new model's errors are a new test).
     pub fn restart_window(&mut self) {
@@ -217,16 +263,10 @@ impl Probing {
     }
 
     /// Takes one sample — the estimator's a-priori error `error` on the
-    /// measurement `y`, the current B̂(1) (`gain`, evaluated only when it is
-    /// needed) of a model with `params` parameters — and decides the phase
-    /// for this sample's input.
-    pub fn observe(
-        &mut self,
-        y: f64,
-        error: f64,
-        gain: impl FnOnce() -> f64,
-        params: usize,
-    ) -> Phase {
+    /// measurement `y`, with the estimator `rls` after its update and the
+    /// measurement noise's standard deviation `noise_std` (0: noise-free or
+    /// unknown) — and decides the phase for this sample's input.
+    pub fn observe(&mut self, y: f64, error: f64, rls: &Rls, noise_std: f64) -> Phase {
         if !self.cfg.enabled {
             self.phase = Phase::Control;
             return self.phase;
@@ -236,20 +276,41 @@ impl Probing {
             // nothing here needs to be tracked.
             return self.phase;
         }
-        let gain = gain();
+        let gain: f64 = rls.b().iter().sum();
         self.t += 1;
         let dy = self.y_prev.map_or(0.0, |p| y - p);
         self.y_prev = Some(y);
-        let window = 2 * params.max(1);
+        let window = 2 * rls.parameters().max(1);
         let keep = 1.0 - 1.0 / window as f64;
         self.sum_e2 = keep * self.sum_e2 + error * error;
         self.sum_dy2 = keep * self.sum_dy2 + dy * dy;
         self.samples += 1;
         match self.phase {
             Phase::Probing => {
-                let informative = self.samples >= window
-                    && self.sum_dy2 > 0.0
-                    && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2
+                let full = self.samples >= window;
+                let explains_increments =
+                    self.sum_dy2 > 0.0 && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2;
+                // The window's weight Σ keepᵏ: the noise floor's sum over it.
+                let weight = (1.0 - keep.powf(self.samples as f64)) / (1.0 - keep);
+                // A correct model's a-priori error under output noise v is
+                // A(q⁻¹)v: f = σ²·(1 + Σâᵢ²) per sample.
+                let noise_floor =
+                    noise_std * noise_std * (1.0 + rls.a().iter().map(|a| a * a).sum::<f64>());
+                let within_noise =
+                    noise_floor > 0.0 && self.sum_e2 <= NOISE_FIT_FACTOR * noise_floor * weight;
+                let significant = within_noise
+                    && gain * gain
+                        >= GAIN_CONFIDENCE
+                            * GAIN_CONFIDENCE
+                            * noise_floor
+                            * rls.gain_variance_factor();
+                self.since_growth = self.since_growth.saturating_add(1);
+                if full && within_noise && !significant && self.since_growth >= window {
+                    self.scale = (2.0 * self.scale).min(self.cfg.max_scale);
+                    self.since_growth = 0;
+                }
+                let informative = full
+                    && (explains_increments || (within_noise && significant))
                     && gain != 0.0
                     && gain.is_finite();
                 if informative {
@@ -270,8 +331,9 @@ impl Probing {
         self.phase
     }
 
-    /// The probing signal's next value, ±amplitude (0 in control).
-    pub fn signal(&mut self, amplitude: f64) -> f64 {
+    /// The probing signal's next value, ±amplitude × [`scale`](Self::scale)
+    /// (0 in control), at most `half_range` in magnitude.
+    pub fn signal(&mut self, amplitude: f64, half_range: f64) -> f64 {
         if self.phase != Phase::Probing {
             return 0.0;
         }
@@ -281,6 +343,7 @@ impl Probing {
             self.lfsr = (self.lfsr >> 1) | (bit << 15);
         }
         self.held += 1;
+        let amplitude = (amplitude * self.scale).min(half_range.max(amplitude));
         if self.lfsr & 1 == 1 {
             amplitude
         } else {
@@ -301,6 +364,8 @@ impl crate::snapshot::Save for Probing {
         w.f64(self.gain_ref);
         w.opt_f64(self.first_informative.map(|t| t as f64));
         w.usize(self.t as usize);
+        w.f64(self.scale);
+        w.usize(self.since_growth);
     }
 }
 
@@ -327,6 +392,11 @@ impl crate::snapshot::Restore for Probing {
         self.gain_ref = r.f64()?;
         self.first_informative = r.opt_f64()?.map(|t| t as u64);
         self.t = r.usize()? as u64;
+        self.scale = r.f64()?;
+        self.since_growth = r.usize()?;
+        if !(self.scale >= 1.0 && self.scale.is_finite()) {
+            return Err(bad("scale", self.scale.to_string()));
+        }
         for (name, v) in [
             ("sum_e2", self.sum_e2),
             ("sum_dy2", self.sum_dy2),

@@ -280,6 +280,20 @@ impl Rls {
         (0..d).map(|i| self.p[i * d + i]).sum()
     }
 
+    /// sᵀPs for s selecting B̂'s coefficients: the variance of the gain
+    /// B̂(1) = Σb̂ is σ_e²·sᵀPs for an equation error of variance σ_e².
+    pub fn gain_variance_factor(&self) -> f64 {
+        let d = self.parameters();
+        let mut sum = 0.0;
+        for i in self.n..d {
+            sum += self.p[i * d + i];
+            for j in i + 1..d {
+                sum += 2.0 * self.p[i * d + j];
+            }
+        }
+        sum
+    }
+
     /// The configuration.
     pub fn config(&self) -> &RlsConfig {
         &self.cfg

@@ -201,6 +201,10 @@ impl ModGpc {
     /// [`AdaptiveGpc::step`]).
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
         let delay_before = self.controller.delay();
+        if let Some(m) = &self.mod_order {
+            // Probing's hand-over under noise stands on MOD's noise level.
+            self.controller.set_noise_std(m.noise_std());
+        }
         let control = self.controller.step(y, w_now, w_future)?;
         let mut change = None;
         let mut delay_change = (self.controller.delay() != delay_before).then(|| OrderChange {

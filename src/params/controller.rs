@@ -278,4 +278,9 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_fixed("bExtra")
         .range(Range::new(0.0, crate::estimate::rls::MAX_B_EXTRA as f64))
         .doc("Extra B coefficients e (Clarke's extended B): the estimator's B has nb = na + e coefficients, so that up to e samples of dead time the controller is not told show as leading b near zero; MOD returns nb to na at its first look-ahead (without MOD the extension stays); theta0 keeps its 2 x order0 values, the extra ones start at 0; must be < 2 x orderMax"),
+    real!(controller.probing.max_scale)
+        .key("probe.max_scale")
+        .fmu_tunable("probeMaxScale")
+        .range(Range::new(1.0, 1e6))
+        .doc("Largest factor the probing amplitude may grow by, doubling once per window, while the estimate's errors lie within the measurement noise (MOD's estimate or noiseStd) and its gain B(1) is not yet 3 standard errors from zero; never beyond half the input range (1: it never grows)"),
 ];

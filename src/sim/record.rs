@@ -51,6 +51,9 @@ pub struct LoopSummary {
     /// Time to the first informative estimate \[s\] (0 with a prior;
     /// `None` if the loop never left probing; see [`crate::control::probing`]).
     pub time_to_informative: Option<f64>,
+    /// The factor the probing amplitude grew by under measurement noise
+    /// (1 if it never grew; [`crate::control::probing`]).
+    pub probing_scale: f64,
     /// Final model order.
     pub final_order: usize,
     /// Final estimator cost J.
@@ -298,6 +301,7 @@ fn summarise(
                 excursion: st.excursion.worst(),
                 time_to_track: st.track.time(),
                 time_to_informative: c.probing().first_informative().map(|k| k as f64 * h),
+                probing_scale: c.probing().scale(),
                 final_order: c.order(),
                 final_j: c.cost().j,
                 gpc_cost_total: c.gpc_cost_total(),

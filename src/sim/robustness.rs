@@ -221,6 +221,16 @@ pub fn conditions() -> Vec<Condition> {
             "AR(1) measurement noise (pole 0.9), σ = 3e-3 × the setpoint amplitude, not told to MOD",
             &[("noise.std", "3e-3"), ("noise.relative", "true"), ("noise.pole", "0.9")],
         )),
+        cold(noisy(Condition::new(
+            "cold-start+noise-1e-3",
+            "the cold start under white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
+            &[("estimator.init", "zero"), ("noise.std", "1e-3"), ("noise.relative", "true")],
+        ))),
+        cold(noisy(Condition::new(
+            "cold-start+noise-1e-2",
+            "the cold start under white measurement noise, σ = 1e-2 × the setpoint amplitude, not told to MOD",
+            &[("estimator.init", "zero"), ("noise.std", "1e-2"), ("noise.relative", "true")],
+        ))),
         noisy(Condition::new(
             "delayed+noise-1e-3",
             "the delayed exchange under white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
