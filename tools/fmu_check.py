@@ -409,37 +409,58 @@ def rms_last_2s(w, y, h):
     return float(np.sqrt(np.mean(e * e)))
 
 
+COLD_NOISE = 1e-2
+
+
+def fmpy_cold_loop(fmus, setup, work, noise_std=0.0, seed=1):
+    """Runs `setup` (controller and plant) under the fmpy-API master for
+    COLD_SECONDS; the controller sees the plant's output plus white
+    Gaussian noise of `noise_std`. Returns the setpoints, the true outputs,
+    the controller's phases and its final order."""
+    h = setup["step"]
+    steps = int(round(COLD_SECONDS / h))
+    slaves = load_slaves(fmus, setup, work)
+    (c, cvr), (p, pvr) = slaves["controller"], slaves["plant"]
+    rng = np.random.default_rng(seed)
+    w, y, phase = [], [], []
+    for k in range(steps):
+        t = k * h
+        yk = p.getReal([pvr["y_tip"]])[0]
+        measured = yk + noise_std * rng.standard_normal() if noise_std > 0 else yk
+        c.setReal([cvr["w"], cvr["y"]], [square(t), measured])
+        c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        p.setReal([pvr["tau"]], c.getReal([cvr["u"]]))
+        p.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        w.append(square(t))
+        y.append(yk)
+        phase.append(c.getInteger([cvr["phase"]])[0])
+    order = c.getInteger([cvr["order"]])[0]
+    for s, _ in slaves.values():
+        s.terminate()
+        s.freeInstance()
+    return w, y, phase, order
+
+
 def cold_start(fmus, work):
     """GpcMod from its defaults (theta0 = 0) tracks the flexible link under
     the fmpy-API master (Gauss-Seidel) and libcosim (Jacobi): RMS error over
-    the last 2 s below 5 % of the unit square wave."""
+    the last 2 s below 5 % of the unit square wave; under fmpy also with
+    the measurement noisy (COLD_NOISE, 1 % of the step), judged on the true
+    output."""
     print(f"cold start: GpcMod with only h set around FlexibleLink, square wave, {COLD_SECONDS:.0f} s")
     for modes in [1, 2]:
         setup = link_loop_from_nothing(modes)
         h = setup["step"]
         steps = int(round(COLD_SECONDS / h))
-        slaves = load_slaves(fmus, setup, os.path.join(work, f"cold-{modes}"))
-        (c, cvr), (p, pvr) = slaves["controller"], slaves["plant"]
-        w, y, phase = [], [], []
-        for k in range(steps):
-            t = k * h
-            yk = p.getReal([pvr["y_tip"]])[0]
-            c.setReal([cvr["w"], cvr["y"]], [square(t), yk])
-            c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-            p.setReal([pvr["tau"]], c.getReal([cvr["u"]]))
-            p.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-            w.append(square(t))
-            y.append(yk)
-            phase.append(c.getInteger([cvr["phase"]])[0])
-        order = c.getInteger([cvr["order"]])[0]
-        for s, _ in slaves.values():
-            s.terminate()
-            s.freeInstance()
-        rms = rms_last_2s(w, y, h)
-        handover = phase.index(1) * h if 1 in phase else None
-        print(f"  fmpy, {modes} mode(s): probing until {handover} s, final order {order}, RMS error (last 2 s) = {rms:.2e}")
-        if not (rms < 0.05 and np.all(np.isfinite(y))):
-            raise SystemExit(f"cold start, fmpy, {modes} mode(s): RMS {rms:.3e} >= 0.05")
+        for noise in [0.0, COLD_NOISE]:
+            w, y, phase, order = fmpy_cold_loop(
+                fmus, setup, os.path.join(work, f"cold-{modes}-{noise:g}"), noise)
+            rms = rms_last_2s(w, y, h)
+            handover = phase.index(1) * h if 1 in phase else None
+            label = f"fmpy, {modes} mode(s), measurement noise {noise:g}"
+            print(f"  {label}: probing until {handover} s, final order {order}, RMS error (last 2 s) = {rms:.2e}")
+            if not (rms < 0.05 and np.all(np.isfinite(y))):
+                raise SystemExit(f"cold start, {label}: RMS {rms:.3e} >= 0.05")
 
         ex, index, vrs, manip, obs = libcosim_execution(fmus, setup)
         ci, cv = index["controller"], vrs["controller"]
