@@ -201,6 +201,16 @@ pub fn conditions() -> Vec<Condition> {
             "every setpoint amplitude 5 (rad)",
             &[("setpoint.amplitude", "5")],
         ),
+        cold(Condition::new(
+            "cold-start+amplitude-0.1",
+            "the cold start with every setpoint amplitude 0.1 (rad)",
+            &[("estimator.init", "zero"), ("setpoint.amplitude", "0.1")],
+        )),
+        cold(Condition::new(
+            "cold-start+amplitude-5",
+            "the cold start with every setpoint amplitude 5 (rad)",
+            &[("estimator.init", "zero"), ("setpoint.amplitude", "5")],
+        )),
         noisy(Condition::new(
             "noise-1e-3",
             "white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
