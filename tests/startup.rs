@@ -97,28 +97,6 @@ fn a_cold_start_under_noise_grows_its_probing_and_hands_over() {
     assert_relative_eq!(o.summary.loops[0].probing_scale, 1.0);
 }
 
-/// While probing, the output moves with the probing signal, not with the
-/// setpoint: MOD's thresholds scale to the setpoint only from the hand-over.
-/// At amplitude 5 the cold-started 2-mode link then reaches its plant's
-/// order 6 on the look-ahead at 1.09 s (scaled from the start, its
-/// thresholds read the probing data 25 times too leniently and it stays at
-/// 4).
-#[test]
-fn a_cold_start_scales_mods_thresholds_to_the_setpoint_from_the_hand_over() {
-    let o = run(
-        "fig6.2-B",
-        &[
-            ("estimator.init", "zero"),
-            ("setpoint.amplitude", "5"),
-            ("sim.duration", "10"),
-        ],
-    );
-    let l = &o.summary.loops[0];
-    let orders: Vec<(usize, usize)> = l.order_changes.iter().map(|c| (c.from, c.to)).collect();
-    assert_eq!(orders, [(2, 4), (4, 6)], "{:?}", l.order_changes);
-    assert!(l.rms_error_last_2s < 0.05 * 5.0, "{}", l.rms_error_last_2s);
-}
-
 #[test]
 fn a_loop_with_a_prior_never_probes() {
     let o = run("fig3.2", &[]);

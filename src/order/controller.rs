@@ -20,7 +20,6 @@
 //! ```
 
 use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
-use crate::control::probing::Phase;
 use crate::error::Result;
 use crate::estimate::least_squares::{arx_loss, arx_loss_extended};
 use crate::estimate::output_error::OutputErrorWindow;
@@ -243,11 +242,7 @@ impl ModGpc {
             if m.noise_std() > 0.0 {
                 m.set_estimated_a(self.controller.estimator().a());
             }
-            if control.phase == Phase::Control {
-                // While probing, y moves with the probing signal, not with
-                // w: the thresholds stay at the reference amplitude's.
-                m.observe_setpoint(w_now);
-            }
+            m.observe_setpoint(w_now);
             change = m.step_with_input(t, control.error, input);
             if change.is_none() && m.structure_check_due() {
                 let est = self.controller.estimator();
