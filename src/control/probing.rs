@@ -40,7 +40,7 @@
 //! informative again.
 
 use crate::error::{Error, Result};
-use crate::estimate::rls::Rls;
+use crate::estimate::rls::{output_noise_gain, Rls};
 use serde::Serialize;
 
 /// Probing configuration. `Default`: on, amplitude 0 (automatic), ε = 0.01,
@@ -292,10 +292,7 @@ impl Probing {
                     self.sum_dy2 > 0.0 && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2;
                 // The window's weight Σ keepᵏ: the noise floor's sum over it.
                 let weight = (1.0 - keep.powf(self.samples as f64)) / (1.0 - keep);
-                // A correct model's a-priori error under output noise v is
-                // A(q⁻¹)v: f = σ²·(1 + Σâᵢ²) per sample.
-                let noise_floor =
-                    noise_std * noise_std * (1.0 + rls.a().iter().map(|a| a * a).sum::<f64>());
+                let noise_floor = noise_std * noise_std * output_noise_gain(rls.a());
                 let within_noise =
                     noise_floor > 0.0 && self.sum_e2 <= NOISE_FIT_FACTOR * noise_floor * weight;
                 let significant = within_noise

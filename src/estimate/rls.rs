@@ -92,6 +92,13 @@ impl Default for RlsConfig {
 /// Largest model order accepted.
 pub const MAX_ORDER: usize = 64;
 
+/// The variance gain 1 + Σaᵢ² of the ARX equation error A(q⁻¹)v that white
+/// output noise v leaves in a model with Â = 1 + a₁q⁻¹ + … (`a` = a₁…):
+/// a correct model's a-priori error has variance σ²·(1 + Σaᵢ²) per sample.
+pub fn output_noise_gain(a: &[f64]) -> f64 {
+    1.0 + a.iter().map(|x| x * x).sum::<f64>()
+}
+
 /// Largest [`RlsConfig::b_extra`] accepted.
 pub const MAX_B_EXTRA: usize = 4;
 

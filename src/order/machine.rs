@@ -995,7 +995,7 @@ impl ModOrder {
     /// [`ModConfig::noise_std`] is computed; call before each
     /// [`step_with_input`](Self::step_with_input). Without it the floor is σ².
     pub fn set_estimated_a(&mut self, a: &[f64]) {
-        self.noise_gain = 1.0 + a.iter().map(|x| x * x).sum::<f64>();
+        self.noise_gain = crate::estimate::rls::output_noise_gain(a);
     }
 
     /// Records the setpoint w(t) for the amplitude scaling of the thresholds

@@ -150,7 +150,10 @@ pub const COLD_START_DURATION: f64 = 10.0;
 
 /// The conditions `gpcmod robustness` runs by default.
 pub fn conditions() -> Vec<Condition> {
+    // A cold start: θ₀ = 0, and a run long enough that probing stays out
+    // of the judged last 2 s.
     let cold = |mut c: Condition| {
+        c.sets.insert(0, ("estimator.init", "zero".to_string()));
         c.min_duration = Some(COLD_START_DURATION);
         c
     };
@@ -169,7 +172,7 @@ pub fn conditions() -> Vec<Condition> {
         cold(Condition::new(
             "cold-start",
             "estimator started from θ₀ = 0 (no plant-family prior)",
-            &[("estimator.init", "zero")],
+            &[],
         )),
         Condition::new(
             "delayed-exchange",
@@ -179,7 +182,7 @@ pub fn conditions() -> Vec<Condition> {
         cold(Condition::new(
             "cold-start+delayed",
             "both: θ₀ = 0 and the master's extra sample of delay",
-            &[("estimator.init", "zero"), ("sim.exchange", "delayed")],
+            &[("sim.exchange", "delayed")],
         )),
         arm(Condition::new(
             "arm-dead-time-1",
@@ -204,12 +207,12 @@ pub fn conditions() -> Vec<Condition> {
         cold(Condition::new(
             "cold-start+amplitude-0.1",
             "the cold start with every setpoint amplitude 0.1 (rad)",
-            &[("estimator.init", "zero"), ("setpoint.amplitude", "0.1")],
+            &[("setpoint.amplitude", "0.1")],
         )),
         cold(Condition::new(
             "cold-start+amplitude-5",
             "the cold start with every setpoint amplitude 5 (rad)",
-            &[("estimator.init", "zero"), ("setpoint.amplitude", "5")],
+            &[("setpoint.amplitude", "5")],
         )),
         noisy(Condition::new(
             "noise-1e-3",
@@ -234,12 +237,12 @@ pub fn conditions() -> Vec<Condition> {
         cold(noisy(Condition::new(
             "cold-start+noise-1e-3",
             "the cold start under white measurement noise, σ = 1e-3 × the setpoint amplitude, not told to MOD",
-            &[("estimator.init", "zero"), ("noise.std", "1e-3"), ("noise.relative", "true")],
+            &[("noise.std", "1e-3"), ("noise.relative", "true")],
         ))),
         cold(noisy(Condition::new(
             "cold-start+noise-1e-2",
             "the cold start under white measurement noise, σ = 1e-2 × the setpoint amplitude, not told to MOD",
-            &[("estimator.init", "zero"), ("noise.std", "1e-2"), ("noise.relative", "true")],
+            &[("noise.std", "1e-2"), ("noise.relative", "true")],
         ))),
         noisy(Condition::new(
             "delayed+noise-1e-3",
