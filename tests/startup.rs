@@ -227,22 +227,42 @@ fn robustness_counts() {
     assert_eq!(run_condition(&scenarios, c, 1).unwrap(), cold);
 }
 
-/// With MOD turned off by a `--set`, the matrix judges the same loops (at
-/// their start order) instead of accepting a run with nothing to judge:
-/// fig6.14-B's joints keep their start orders 2 and 3, and behind the
-/// arm's 3 samples of dead time joint 1 misses the RMS bound.
+/// With MOD turned off by a `--set`, the matrix judges the same loop (at
+/// its start order) instead of accepting a run with nothing to judge, and
+/// no more: the `--set` on every loop gives fig6.14-B's joint 2, which
+/// runs without MOD, a MOD configuration too, but only joint 1, the
+/// scenario's MOD loop, is judged. It keeps its start order 2, and behind
+/// the arm's 3 samples of dead time misses the RMS bound.
 #[test]
 fn mod_turned_off_still_judges_the_mod_loops() {
     let mut scenarios = mod_scenarios(&["fig6.14-B".into()]).unwrap();
     set(&mut scenarios[0].config, "mod.enabled", "false").unwrap();
+    assert_eq!(scenarios[0].config.mod_configured_loops(), vec![0, 1]);
     let all = conditions();
     let dead_time_3 = all.iter().find(|c| c.name == "arm-dead-time-3").unwrap();
     let r = run_condition(&scenarios, dead_time_3, 1).unwrap();
     let run = &r.runs[0];
-    assert_eq!(run.final_orders, vec![2, 3], "{run:?}");
-    assert_eq!(run.rms_last_2s.len(), 2, "{run:?}");
+    assert_eq!(run.final_orders, vec![2], "{run:?}");
+    assert_eq!(run.rms_last_2s.len(), 1, "{run:?}");
     assert!(!run.tracks && !run.accepted, "{run:?}");
     assert_eq!(run.order_changes, 0, "{run:?}");
+}
+
+/// A `mod.*` key set to the value a scenario already has changes nothing
+/// in the matrix: fig6.18-B's link 1, which runs without MOD, is not
+/// judged because the `--set` gave it a MOD configuration.
+#[test]
+fn a_mod_key_set_to_its_value_leaves_the_judged_loops_alone() {
+    let scenarios = mod_scenarios(&["fig6.18-B".into()]).unwrap();
+    let mut set_too = scenarios.clone();
+    set(&mut set_too[0].config, "mod.output_error", "true").unwrap();
+    assert_eq!(set_too[0].config.mod_configured_loops(), vec![0, 1]);
+    let all = conditions();
+    let baseline = all.iter().find(|c| c.name == "baseline").unwrap();
+    let plain = run_condition(&scenarios, baseline, 1).unwrap();
+    let with_set = run_condition(&set_too, baseline, 1).unwrap();
+    assert_eq!(plain.runs[0].final_orders.len(), 1);
+    assert_eq!(plain, with_set);
 }
 
 /// Started at its plant's order, noise-free, no MOD loop changes its order:

@@ -258,9 +258,9 @@ pub fn conditions() -> Vec<Condition> {
 }
 
 /// One scenario under one condition and seed. Its "MOD loops" are the
-/// loops the scenario configures with MOD, judged also when `--set
-/// mod.enabled=false` turns MOD off (their final order is then the
-/// estimator's order throughout).
+/// loops whose order MOD decides in the scenario as built in
+/// ([`judged_loops`]), judged also when `--set mod.enabled=false` turns
+/// MOD off (their final order is then the estimator's order throughout).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Run {
     /// Scenario name.
@@ -384,6 +384,20 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
         .collect()
 }
 
+/// The loops a study of MOD judges in `scenario`: those whose order MOD
+/// decides in the scenario as built in, whatever a `--set` or a condition
+/// does. A `mod.*` key set on every loop gives a loop without MOD a MOD
+/// configuration (off unless `mod.enabled` turns it on); judged, such a
+/// loop would count against a variant of MOD that never acts on it. A
+/// scenario that is not built in is judged on the loops it configures
+/// with MOD.
+pub fn judged_loops(scenario: &Scenario) -> Vec<usize> {
+    match crate::sim::scenario::find(scenario.name) {
+        Ok(builtin) => builtin.config.mod_loops(),
+        Err(_) => scenario.config.mod_configured_loops(),
+    }
+}
+
 /// Runs `scenario` under `condition` (with `seed`, if given).
 pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) -> Result<Run> {
     let mut cfg = scenario.config.clone();
@@ -396,7 +410,7 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
     if let Some(d) = condition.min_duration {
         cfg.duration = cfg.duration.max(d);
     }
-    let mod_loops = cfg.mod_configured_loops();
+    let mod_loops = judged_loops(scenario);
     let plant = cfg.plant.loop_orders();
     if condition.from_plant_order {
         for &i in &mod_loops {
