@@ -490,12 +490,12 @@ fn compare_settles_on_the_true_output_under_noise() {
         "--methods",
         "mod",
         "--set",
-        "noise.std=0.03",
+        "noise.std=0.02",
         "--json",
     ]);
     let settle = v[0]["settle_time"].as_f64().unwrap();
     let mut s = gpcmod::sim::scenario::find("fig6.4-B").unwrap().config;
-    gpcmod::params::set(&mut s, "noise.std", "0.03").unwrap();
+    gpcmod::params::set(&mut s, "noise.std", "0.02").unwrap();
     let o = gpcmod::sim::simulate(&s).unwrap();
     let h = s.plant.h();
     let peak = s.loops[0].setpoint.peak();

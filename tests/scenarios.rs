@@ -512,8 +512,9 @@ fn an_epoch_with_the_input_at_its_limits_past_t_c_raises_an_under_modelled_arm()
 #[test]
 fn the_window_test_judges_a_window_the_lowest_order_cannot_explain() {
     // docs/robustness.md, "Noise and load": the 1-mode link started at 10
-    // goes to 12 at 0.07 s on noise (σ = 1e-3, seed 1); its first window
-    // (V_2 significantly above V_12, not tenfold) brings it into [4, 6].
+    // goes to 12 at 0.07 s on noise (σ = 1e-3, seed 1); the window
+    // over-modelling test (a loss difference against the noise's χ² bound,
+    // not a tenfold margin) brings it from 12 into [4, 6].
     let summary = summary_of(
         "fig6.12-A",
         &[
@@ -525,9 +526,9 @@ fn the_window_test_judges_a_window_the_lowest_order_cannot_explain() {
     let l = &summary.loops[0];
     assert!((4..=6).contains(&l.final_order), "{:?}", l.order_changes);
     assert!(
-        l.order_changes
-            .iter()
-            .any(|c| c.from == 12 && c.reason.starts_with("over (least squares")),
+        l.order_changes.iter().any(|c| c.from == 12
+            && (c.reason.starts_with("over (least squares")
+                || c.reason.starts_with("over (output error"))),
         "{:?}",
         l.order_changes
     );
@@ -590,4 +591,123 @@ fn the_excursion_is_the_output_outside_the_setpoints_range() {
             approx::assert_relative_eq!(l.excursion, worst / amplitude, max_relative = 1e-12);
         }
     }
+}
+
+#[test]
+fn an_early_increase_waits_for_the_samples_that_determine_the_new_order() {
+    // docs/mod.md, "Executing a change": fig6.8-A under noise of 1e-3 × the
+    // setpoint, seed 1, goes 4 → 10 on the J rule at 0.05 s, six samples in
+    // and before MOD's first noise estimate. Refitted from those six
+    // samples, order 10 fits the noise and the loop diverges at 0.36 s; the
+    // estimator instead keeps order 4 until the window holds 40 samples.
+    let mut s = find("fig6.8-A").unwrap();
+    for (k, v) in [
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", "1"),
+    ] {
+        set(&mut s.config, k, v).unwrap();
+    }
+    let out = simulate(&s.config).unwrap();
+    assert!(!out.summary.diverged, "{:?}", out.summary.stop_reason);
+    let first = &out.summary.loops[0].order_changes[0];
+    assert_eq!((first.from, first.to), (4, 10));
+    assert!(
+        first
+            .reason
+            .contains("the estimator keeps order 4 until the last 40 samples"),
+        "{}",
+        first.reason
+    );
+    let h = s.config.plant.h();
+    let reached = out
+        .records
+        .iter()
+        .position(|r| r[0].control.order == 10)
+        .expect("the estimator takes order 10");
+    // The refit follows the 40th sample (t = 39·h): the next one is the
+    // first controlled at order 10.
+    approx::assert_relative_eq!(reached as f64 * h, 40.0 * h, epsilon = 1e-12);
+    assert!(out.records[..reached]
+        .iter()
+        .all(|r| r[0].control.order == 4));
+}
+
+#[test]
+fn a_deferred_order_round_trips_through_a_snapshot() {
+    use gpcmod::order::controller::ModGpc;
+    use gpcmod::plant::flexible_link::FlexibleLink;
+    use gpcmod::plant::Plant;
+    use gpcmod::sim::config::PlantSpec;
+    use gpcmod::sim::initial_theta;
+    use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+
+    let s = find("fig6.8-A").unwrap().config;
+    let PlantSpec::FlexibleLink { link, h, .. } = &s.plant else {
+        panic!("fig6.8-A is a link scenario");
+    };
+    let l = &s.loops[0];
+    let controller = || {
+        let mut c = l.controller.clone();
+        c.estimator.theta0 =
+            initial_theta(&s.plant, 0, c.estimator.order, l.init, l.input_scale).unwrap();
+        ModGpc::new(c, l.mod_config).unwrap()
+    };
+    let w = vec![1.0; l.controller.max_n2()];
+    // Measurement noise of 1e-2, uniform, from a fixed generator.
+    let noise = |state: &mut u64| {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt() * 1e-2
+    };
+    let run =
+        |c: &mut ModGpc, plant: &mut FlexibleLink, rng: &mut u64, from: usize, steps: usize| {
+            let mut us = vec![];
+            for k in from..from + steps {
+                let mut y = [0.0; 2];
+                plant.outputs(&mut y);
+                let step = c.step(k as f64 * h, y[0] + noise(rng), 1.0, &w).unwrap();
+                plant.step(&[step.control.u]).unwrap();
+                us.push(step.control.u.to_bits());
+            }
+            us
+        };
+    let mut c = controller();
+    let mut plant = FlexibleLink::new(link, *h).unwrap();
+    let mut rng = 3u64;
+    let mut k = 0;
+    let deferred = loop {
+        assert!(k < 20, "no deferred change in the first 20 samples");
+        let mut y = [0.0; 2];
+        plant.outputs(&mut y);
+        let step = c
+            .step(k as f64 * h, y[0] + noise(&mut rng), 1.0, &w)
+            .unwrap();
+        plant.step(&[step.control.u]).unwrap();
+        k += 1;
+        if let Some(change) = step
+            .change
+            .filter(|c| c.reason.contains("the estimator keeps order"))
+        {
+            break change;
+        }
+    };
+    let wanted = deferred.to;
+    assert_ne!(c.controller().order(), wanted);
+    let mut bytes = SnapshotWriter::default();
+    c.save(&mut bytes);
+    let bytes = bytes.into_bytes();
+    let (plant_at, rng_at) = (plant.clone(), rng);
+    let first = run(&mut c, &mut plant, &mut rng, k, 100);
+    assert_eq!(
+        c.controller().order(),
+        wanted,
+        "the deferred order is taken"
+    );
+    let mut fresh = controller();
+    fresh.restore(&mut SnapshotReader::new(&bytes)).unwrap();
+    let (mut plant, mut rng) = (plant_at, rng_at);
+    assert_eq!(first, run(&mut fresh, &mut plant, &mut rng, k, 100));
+    assert_eq!(fresh.controller().order(), wanted);
 }

@@ -54,6 +54,37 @@ pub struct ModGpc {
     /// B's extra coefficients (the configured `b_extra`, kept after MOD
     /// ends the extension).
     b_extra_rows: usize,
+    /// An order MOD changed to before it knew the noise level, on too few
+    /// recent samples to refit it ([`defers_the_refit`],
+    /// [`ModConfig::defer_refit`]): the estimator
+    /// keeps its order and model until the window holds two samples per
+    /// parameter of this order, then takes it refitted.
+    deferred_order: Option<usize>,
+}
+
+/// Whether a change from order `from` to `to` on `rows` recent samples
+/// waits, before MOD's first noise estimate, for two rows per parameter of
+/// the new order before the estimator takes it: an increase on fewer than
+/// that, a decrease on fewer than one row per parameter. Noise-free data
+/// fit any order exactly from fewer, noisy data do not, and before the
+/// first noise estimate the two cannot be told apart: a fit of more
+/// coefficients than the samples determine fits the noise (fig6.8-A under
+/// noise of 1e-3 × the setpoint, seed 1: 4 → 10 refitted from six samples
+/// diverges at 0.36 s). A decrease on at least one row per parameter is
+/// refitted at once: the thesis's own early decreases (fig6.4-B's 4 → 2 at
+/// 0.04 s) need the refit.
+fn defers_the_refit(from: usize, to: usize, rows: usize) -> bool {
+    if to > from {
+        rows < refit_rows(to)
+    } else {
+        rows < 2 * to
+    }
+}
+
+/// Rows of recent data that determine a refit of order `to` under noise:
+/// two per parameter.
+fn refit_rows(to: usize) -> usize {
+    4 * to
 }
 
 /// A ring buffer of the last samples (y(t), u(t)), newest first on read.
@@ -158,6 +189,7 @@ impl ModGpc {
             recent,
             previous_tracking: (f64::INFINITY, false),
             b_extra_rows,
+            deferred_order: None,
         })
     }
 
@@ -285,28 +317,57 @@ impl ModGpc {
                 }
             }
             modelling = m.modelling();
-            if let Some(c) = &change {
-                let window = m.config().refit_window;
-                // Noise-free data fit the new order exactly from any window;
-                // with noise, a fit from P₀ over fewer samples than twice the
-                // new parameter count amplifies it: then keep what the
-                // estimator has learnt instead (the thesis's change).
-                let enough = m.noise_std() == 0.0 || self.recent.len.min(window) >= 4 * c.to;
-                if window > 0 && enough {
+            let window = m.config().refit_window;
+            let rows = self.recent.len.min(window);
+            let current = self.controller.order();
+            if let Some(c) = change.as_mut() {
+                self.deferred_order = None;
+                let defer =
+                    m.config().defer_refit && m.config().noise_estimate && m.noise_std() == 0.0;
+                if c.to == current {
+                    // MOD returns to the order a deferral kept: nothing to change.
+                } else if window > 0 && defer && defers_the_refit(current, c.to, rows) {
+                    self.deferred_order = Some(c.to);
+                    c.reason.push_str(&format!(
+                        "; the estimator keeps order {current} until the last {} samples determine order {}",
+                        refit_rows(c.to),
+                        c.to
+                    ));
+                } else {
+                    // With a noise level known, a fit from P₀ over fewer
+                    // samples than twice the new parameter count amplifies
+                    // the noise: then keep what the estimator has learnt
+                    // instead (the thesis's change).
+                    let enough = m.noise_std() == 0.0 || rows >= refit_rows(c.to);
+                    if window > 0 && enough {
+                        let (ys, us) = self.recent.newest_first();
+                        let d = self.controller.delay();
+                        self.controller.set_order_refit(
+                            c.to,
+                            ys,
+                            &us[d.min(us.len())..],
+                            window,
+                            m.refit_p0_factor(),
+                        )?;
+                    } else {
+                        self.controller.set_order(c.to)?;
+                    }
+                }
+                // The trace's J restarts at each change; MOD keeps its own epoch cost.
+                self.controller.reset_cost();
+            } else if let Some(to) = self.deferred_order {
+                if rows >= refit_rows(to) {
+                    self.deferred_order = None;
                     let (ys, us) = self.recent.newest_first();
                     let d = self.controller.delay();
                     self.controller.set_order_refit(
-                        c.to,
+                        to,
                         ys,
                         &us[d.min(us.len())..],
                         window,
                         m.refit_p0_factor(),
                     )?;
-                } else {
-                    self.controller.set_order(c.to)?;
                 }
-                // The trace's J restarts at each change; MOD keeps its own epoch cost.
-                self.controller.reset_cost();
             }
         }
         Ok(ModGpcStep {
@@ -431,6 +492,7 @@ impl Save for ModGpc {
             w.f64s(&u);
             w.f64(self.previous_tracking.0);
             w.bool(self.previous_tracking.1);
+            w.usize(self.deferred_order.unwrap_or(0));
         }
     }
 }
@@ -456,8 +518,18 @@ impl Restore for ModGpc {
                 let samples: Vec<_> = y.into_iter().zip(u).collect();
                 let deviation = r.f64()?;
                 let at_limit = r.bool()?;
+                let deferred = r.usize()?;
+                let (n_min, n_max) = (m.config().n_min, m.config().n_max);
+                if deferred != 0 && !(n_min..=n_max).contains(&deferred) {
+                    return Err(crate::error::Error::invalid(
+                        "snapshot.mod.deferred_order",
+                        deferred,
+                        format!("must be 0 (none) or in [{n_min}, {n_max}]"),
+                    ));
+                }
                 self.recent = RecentData::from_newest_first(self.recent.ring.len(), &samples);
                 self.previous_tracking = (deviation, at_limit);
+                self.deferred_order = (deferred != 0).then_some(deferred);
                 Ok(())
             }
             (None, false) => Ok(()),

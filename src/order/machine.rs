@@ -222,6 +222,15 @@ pub struct ModConfig {
     /// coloured); an output-error loss does not. false: least-squares
     /// losses only. Default true in both presets.
     pub output_error: bool,
+    /// Deferred refit (ours, `docs/mod.md`, "Executing a change"): before
+    /// the first noise estimate (with `noise_estimate` on and no told
+    /// level), an increase decided on fewer recent samples than two per
+    /// parameter of the new order, or a decrease on fewer than one,
+    /// leaves the estimator at its order and model until the window
+    /// holds two per parameter, and then refits it at the new order.
+    /// false: refitted at once from the samples there are. Default true
+    /// in both presets.
+    pub defer_refit: bool,
 }
 
 /// Rows per parameter the output-error window test asks of its reference
@@ -425,6 +434,7 @@ impl ModConfig {
             false_alarm: 0.01,
             saturated_epoch: true,
             output_error: true,
+            defer_refit: true,
         }
     }
 

@@ -283,4 +283,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_tunable("probeMaxScale")
         .range(Range::new(1.0, 1e6))
         .doc("Largest factor the probing amplitude may grow by, doubling once per window, while the estimate's errors lie within the measurement noise (MOD's estimate or noiseStd) and its gain B(1) is not yet 3 standard errors from zero; never beyond half the input range (1: it never grows)"),
+    flag!(mod_config.defer_refit)
+        .key("mod.defer_refit")
+        .fmu_tunable("deferRefit")
+        .doc("Before MOD's first noise estimate (noiseEstimate on, no noiseStd told), an order increase decided on fewer recent samples than two per parameter of the new order, or a decrease on fewer than one, leaves the estimator at its order until the window holds two per parameter, then refits it at the new order; false: refitted at once from the samples there are"),
 ];
