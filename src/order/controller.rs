@@ -20,6 +20,7 @@
 //! ```
 
 use crate::control::adaptive::{AdaptiveGpc, AdaptiveGpcConfig, ControlStep};
+use crate::control::probing::Phase;
 use crate::error::Result;
 use crate::estimate::least_squares::{arx_loss, arx_loss_extended};
 use crate::estimate::output_error::OutputErrorWindow;
@@ -234,8 +235,12 @@ impl ModGpc {
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
         let delay_before = self.controller.delay();
         if let Some(m) = &self.mod_order {
-            // Probing's hand-over under noise stands on MOD's noise level.
-            self.controller.set_noise_std(m.noise_std());
+            // Probing's hand-over under noise stands on MOD's noise level;
+            // only a probing loop reads it (a loop in control hands back on
+            // its gain alone).
+            if self.controller.probing().phase() == Phase::Probing {
+                self.controller.set_noise_std(m.noise_std());
+            }
         }
         let control = self.controller.step(y, w_now, w_future)?;
         let mut change = None;
@@ -318,9 +323,9 @@ impl ModGpc {
             }
             modelling = m.modelling();
             let window = m.config().refit_window;
-            let rows = self.recent.len.min(window);
-            let current = self.controller.order();
             if let Some(c) = change.as_mut() {
+                let rows = self.recent.len.min(window);
+                let current = self.controller.order();
                 self.deferred_order = None;
                 let defer =
                     m.config().defer_refit && m.config().noise_estimate && m.noise_std() == 0.0;
@@ -356,7 +361,7 @@ impl ModGpc {
                 // The trace's J restarts at each change; MOD keeps its own epoch cost.
                 self.controller.reset_cost();
             } else if let Some(to) = self.deferred_order {
-                if rows >= refit_rows(to) {
+                if self.recent.len.min(window) >= refit_rows(to) {
                     self.deferred_order = None;
                     let (ys, us) = self.recent.newest_first();
                     let d = self.controller.delay();
