@@ -4,7 +4,9 @@
 //! Each sample: the adaptive step (estimate, control, apply limits), then
 //! MOD sees the a-priori prediction error; an accepted change resizes the
 //! estimator and the controller's polynomials for the next sample (bumpless:
-//! u and Δu are untouched) and restarts the trace's J. The closed-loop
+//! u and Δu are untouched) and restarts the trace's J. A change MOD makes
+//! before its first noise estimate on too few samples to determine the new
+//! order waits for them ([`ModConfig::defer_refit`]). The closed-loop
 //! simulator and the `GpcMod` FMU both run this type, so their traces agree
 //! bit for bit.
 //!
