@@ -633,81 +633,133 @@ fn an_early_increase_waits_for_the_samples_that_determine_the_new_order() {
         .all(|r| r[0].control.order == 4));
 }
 
-#[test]
-fn a_deferred_order_round_trips_through_a_snapshot() {
-    use gpcmod::order::controller::ModGpc;
-    use gpcmod::plant::flexible_link::FlexibleLink;
-    use gpcmod::plant::Plant;
-    use gpcmod::sim::config::PlantSpec;
-    use gpcmod::sim::initial_theta;
-    use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+/// fig6.8-A's controller on its 2-mode link under uniform measurement
+/// noise of 1e-2 from a fixed generator, stepped sample by sample.
+struct NoisyLink {
+    controller: gpcmod::order::controller::ModGpc,
+    plant: gpcmod::plant::flexible_link::FlexibleLink,
+    rng: u64,
+    k: usize,
+    h: f64,
+    w: Vec<f64>,
+}
 
-    let s = find("fig6.8-A").unwrap().config;
-    let PlantSpec::FlexibleLink { link, h, .. } = &s.plant else {
-        panic!("fig6.8-A is a link scenario");
-    };
-    let l = &s.loops[0];
-    let controller = || {
+impl NoisyLink {
+    fn new() -> Self {
+        use gpcmod::sim::config::PlantSpec;
+        let s = find("fig6.8-A").unwrap().config;
+        let PlantSpec::FlexibleLink { link, h, .. } = &s.plant else {
+            panic!("fig6.8-A is a link scenario");
+        };
+        NoisyLink {
+            controller: Self::controller(),
+            plant: gpcmod::plant::flexible_link::FlexibleLink::new(link, *h).unwrap(),
+            rng: 3,
+            k: 0,
+            h: *h,
+            w: vec![1.0; s.loops[0].controller.max_n2()],
+        }
+    }
+
+    /// The loop's controller as the simulator builds it (θ₀ from the plant).
+    fn controller() -> gpcmod::order::controller::ModGpc {
+        let s = find("fig6.8-A").unwrap().config;
+        let l = &s.loops[0];
         let mut c = l.controller.clone();
         c.estimator.theta0 =
-            initial_theta(&s.plant, 0, c.estimator.order, l.init, l.input_scale).unwrap();
-        ModGpc::new(c, l.mod_config).unwrap()
-    };
-    let w = vec![1.0; l.controller.max_n2()];
-    // Measurement noise of 1e-2, uniform, from a fixed generator.
-    let noise = |state: &mut u64| {
-        *state = state
+            gpcmod::sim::initial_theta(&s.plant, 0, c.estimator.order, l.init, l.input_scale)
+                .unwrap();
+        gpcmod::order::controller::ModGpc::new(c, l.mod_config).unwrap()
+    }
+
+    /// One sample; the applied u (its bits) and the order change, if any.
+    fn step(&mut self) -> (u64, Option<gpcmod::order::machine::OrderChange>) {
+        use gpcmod::plant::Plant;
+        self.rng = self
+            .rng
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt() * 1e-2
-    };
-    let run =
-        |c: &mut ModGpc, plant: &mut FlexibleLink, rng: &mut u64, from: usize, steps: usize| {
-            let mut us = vec![];
-            for k in from..from + steps {
-                let mut y = [0.0; 2];
-                plant.outputs(&mut y);
-                let step = c.step(k as f64 * h, y[0] + noise(rng), 1.0, &w).unwrap();
-                plant.step(&[step.control.u]).unwrap();
-                us.push(step.control.u.to_bits());
-            }
-            us
-        };
-    let mut c = controller();
-    let mut plant = FlexibleLink::new(link, *h).unwrap();
-    let mut rng = 3u64;
-    let mut k = 0;
-    let deferred = loop {
-        assert!(k < 20, "no deferred change in the first 20 samples");
+        let v = ((self.rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt() * 1e-2;
         let mut y = [0.0; 2];
-        plant.outputs(&mut y);
-        let step = c
-            .step(k as f64 * h, y[0] + noise(&mut rng), 1.0, &w)
-            .unwrap();
-        plant.step(&[step.control.u]).unwrap();
-        k += 1;
-        if let Some(change) = step
-            .change
-            .filter(|c| c.reason.contains("the estimator keeps order"))
-        {
-            break change;
+        self.plant.outputs(&mut y);
+        let t = self.k as f64 * self.h;
+        let step = self.controller.step(t, y[0] + v, 1.0, &self.w).unwrap();
+        self.plant.step(&[step.control.u]).unwrap();
+        self.k += 1;
+        (step.control.u.to_bits(), step.change)
+    }
+
+    /// Steps until MOD makes a change the estimator waits for; its order.
+    fn until_deferred(&mut self) -> usize {
+        for _ in 0..20 {
+            if let (_, Some(c)) = self.step() {
+                if c.reason.contains("the estimator keeps order") {
+                    assert_ne!(self.controller.controller().order(), c.to);
+                    return c.to;
+                }
+            }
         }
-    };
-    let wanted = deferred.to;
-    assert_ne!(c.controller().order(), wanted);
+        panic!("no deferred change in the first 20 samples");
+    }
+}
+
+#[test]
+fn a_deferred_order_round_trips_through_a_snapshot() {
+    use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+    let mut run = NoisyLink::new();
+    let wanted = run.until_deferred();
     let mut bytes = SnapshotWriter::default();
-    c.save(&mut bytes);
+    run.controller.save(&mut bytes);
     let bytes = bytes.into_bytes();
-    let (plant_at, rng_at) = (plant.clone(), rng);
-    let first = run(&mut c, &mut plant, &mut rng, k, 100);
+    let (plant, rng, k) = (run.plant.clone(), run.rng, run.k);
+    let first: Vec<u64> = (0..100).map(|_| run.step().0).collect();
     assert_eq!(
-        c.controller().order(),
+        run.controller.controller().order(),
         wanted,
         "the deferred order is taken"
     );
-    let mut fresh = controller();
-    fresh.restore(&mut SnapshotReader::new(&bytes)).unwrap();
-    let (mut plant, mut rng) = (plant_at, rng_at);
-    assert_eq!(first, run(&mut fresh, &mut plant, &mut rng, k, 100));
-    assert_eq!(fresh.controller().order(), wanted);
+    let mut again = NoisyLink::new();
+    again
+        .controller
+        .restore(&mut SnapshotReader::new(&bytes))
+        .unwrap();
+    (again.plant, again.rng, again.k) = (plant, rng, k);
+    let second: Vec<u64> = (0..100).map(|_| again.step().0).collect();
+    let differ = first.iter().zip(&second).position(|(a, b)| a != b);
+    assert_eq!(
+        differ, None,
+        "the restored loop's inputs differ from sample {differ:?}"
+    );
+    assert_eq!(again.controller.controller().order(), wanted);
+}
+
+#[test]
+fn a_deferred_order_is_taken_when_a_retune_shortens_or_ends_the_refit_window() {
+    // A window shorter than the rows the new order needs: the deferral
+    // waits for the whole window and no longer.
+    let short_window = |window: usize| {
+        let mut run = NoisyLink::new();
+        let wanted = run.until_deferred();
+        let cfg = run.controller.controller().config().clone();
+        let m = gpcmod::order::machine::ModConfig {
+            refit_window: window,
+            ..*run.controller.mod_order().unwrap().config()
+        };
+        run.controller.retune(cfg, Some(m)).unwrap();
+        let mut waited = 0;
+        while run.controller.controller().order() != wanted {
+            assert!(
+                waited < 200,
+                "order {wanted} never taken at window {window}"
+            );
+            run.step();
+            waited += 1;
+        }
+        run.k
+    };
+    // refitWindow 0 (the thesis's change): at the next sample.
+    let k0 = short_window(0);
+    let k10 = short_window(10);
+    assert!(k10 <= 10 + 1, "taken after sample {k10}");
+    assert!(k0 < k10, "{k0} {k10}");
 }

@@ -65,10 +65,11 @@ pub struct ModGpc {
     deferred_order: Option<usize>,
 }
 
-/// Whether a change from order `from` to `to` on `rows` recent samples
-/// waits, before MOD's first noise estimate, for two rows per parameter of
-/// the new order before the estimator takes it: an increase on fewer than
-/// that, a decrease on fewer than one row per parameter. Noise-free data
+/// Whether a change from order `from` to `to` on `rows` recent samples of
+/// a refit window of `window` waits, before MOD's first noise estimate,
+/// for the rows that determine the new order ([`refit_rows`]) before the
+/// estimator takes it: an increase on fewer than those, a decrease on
+/// fewer than one row per parameter (or the whole window). Noise-free data
 /// fit any order exactly from fewer, noisy data do not, and before the
 /// first noise estimate the two cannot be told apart: a fit of more
 /// coefficients than the samples determine fits the noise (fig6.8-A under
@@ -76,18 +77,18 @@ pub struct ModGpc {
 /// diverges at 0.36 s). A decrease on at least one row per parameter is
 /// refitted at once: the thesis's own early decreases (fig6.4-B's 4 → 2 at
 /// 0.04 s) need the refit.
-fn defers_the_refit(from: usize, to: usize, rows: usize) -> bool {
+fn defers_the_refit(from: usize, to: usize, rows: usize, window: usize) -> bool {
     if to > from {
-        rows < refit_rows(to)
+        rows < refit_rows(to, window)
     } else {
-        rows < 2 * to
+        rows < (2 * to).min(window)
     }
 }
 
 /// Rows of recent data that determine a refit of order `to` under noise:
-/// two per parameter.
-fn refit_rows(to: usize) -> usize {
-    4 * to
+/// two per parameter, or the whole refit window if it is shorter.
+fn refit_rows(to: usize, window: usize) -> usize {
+    (4 * to).min(window)
 }
 
 /// A ring buffer of the last samples (y(t), u(t)), newest first on read.
@@ -333,11 +334,11 @@ impl ModGpc {
                     m.config().defer_refit && m.config().noise_estimate && m.noise_std() == 0.0;
                 if c.to == current {
                     // MOD returns to the order a deferral kept: nothing to change.
-                } else if window > 0 && defer && defers_the_refit(current, c.to, rows) {
+                } else if window > 0 && defer && defers_the_refit(current, c.to, rows, window) {
                     self.deferred_order = Some(c.to);
                     c.reason.push_str(&format!(
                         "; the estimator keeps order {current} until the last {} samples determine order {}",
-                        refit_rows(c.to),
+                        refit_rows(c.to, window),
                         c.to
                     ));
                 } else {
@@ -345,7 +346,7 @@ impl ModGpc {
                     // samples than twice the new parameter count amplifies
                     // the noise: then keep what the estimator has learnt
                     // instead (the thesis's change).
-                    let enough = m.noise_std() == 0.0 || rows >= refit_rows(c.to);
+                    let enough = m.noise_std() == 0.0 || rows >= 4 * c.to;
                     if window > 0 && enough {
                         let (ys, us) = self.recent.newest_first();
                         let d = self.controller.delay();
@@ -363,7 +364,11 @@ impl ModGpc {
                 // The trace's J restarts at each change; MOD keeps its own epoch cost.
                 self.controller.reset_cost();
             } else if let Some(to) = self.deferred_order {
-                if self.recent.len.min(window) >= refit_rows(to) {
+                if window == 0 {
+                    // A retune turned the refit off: the thesis's change.
+                    self.deferred_order = None;
+                    self.controller.set_order(to)?;
+                } else if self.recent.len.min(window) >= refit_rows(to, window) {
                     self.deferred_order = None;
                     let (ys, us) = self.recent.newest_first();
                     let d = self.controller.delay();

@@ -227,7 +227,8 @@ pub struct ModConfig {
     /// level), an increase decided on fewer recent samples than two per
     /// parameter of the new order, or a decrease on fewer than one,
     /// leaves the estimator at its order and model until the window
-    /// holds two per parameter, and then refits it at the new order.
+    /// holds two per parameter (or all of `refit_window`, if shorter), and
+    /// then refits it at the new order.
     /// false: refitted at once from the samples there are. Default true
     /// in both presets.
     pub defer_refit: bool,

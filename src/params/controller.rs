@@ -286,5 +286,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(mod_config.defer_refit)
         .key("mod.defer_refit")
         .fmu_tunable("deferRefit")
-        .doc("Before MOD's first noise estimate (noiseEstimate on, no noiseStd told), an order increase decided on fewer recent samples than two per parameter of the new order, or a decrease on fewer than one, leaves the estimator at its order until the window holds two per parameter, then refits it at the new order; false: refitted at once from the samples there are"),
+        .doc("Before MOD's first noise estimate (noiseEstimate on, no noiseStd told), an order increase decided on fewer recent samples than two per parameter of the new order, or a decrease on fewer than one, leaves the estimator at its order until the window holds two per parameter (or refitWindow samples, if fewer), then refits it at the new order (refitWindow 0: the thesis's change at once); false: refitted at once from the samples there are"),
 ];
