@@ -348,15 +348,7 @@ impl ModGpc {
                     // instead (the thesis's change).
                     let enough = m.noise_std() == 0.0 || rows >= 4 * c.to;
                     if window > 0 && enough {
-                        let (ys, us) = self.recent.newest_first();
-                        let d = self.controller.delay();
-                        self.controller.set_order_refit(
-                            c.to,
-                            ys,
-                            &us[d.min(us.len())..],
-                            window,
-                            m.refit_p0_factor(),
-                        )?;
+                        refit_over_recent(&mut self.controller, &mut self.recent, m, c.to)?;
                     } else {
                         self.controller.set_order(c.to)?;
                     }
@@ -370,15 +362,7 @@ impl ModGpc {
                     self.controller.set_order(to)?;
                 } else if self.recent.len.min(window) >= refit_rows(to, window) {
                     self.deferred_order = None;
-                    let (ys, us) = self.recent.newest_first();
-                    let d = self.controller.delay();
-                    self.controller.set_order_refit(
-                        to,
-                        ys,
-                        &us[d.min(us.len())..],
-                        window,
-                        m.refit_p0_factor(),
-                    )?;
+                    refit_over_recent(&mut self.controller, &mut self.recent, m, to)?;
                 }
             }
         }
@@ -389,6 +373,27 @@ impl ModGpc {
             delay_change,
         })
     }
+}
+
+/// The executed order change: `order` re-estimated over MOD's refit
+/// window of the recent samples, at the dead time in use. Cold: it runs
+/// once per order change, out of line from the per-sample step.
+#[cold]
+fn refit_over_recent(
+    controller: &mut AdaptiveGpc,
+    recent: &mut RecentData,
+    mod_order: &ModOrder,
+    order: usize,
+) -> Result<()> {
+    let (ys, us) = recent.newest_first();
+    let d = controller.delay();
+    controller.set_order_refit(
+        order,
+        ys,
+        &us[d.min(us.len())..],
+        mod_order.config().refit_window,
+        mod_order.refit_p0_factor(),
+    )
 }
 
 /// A delay search's range must hold the configured delay, and MOD's
