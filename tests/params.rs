@@ -195,7 +195,10 @@ fn set_refuses_what_no_parameter_accepts() {
         ("mod.k_wait", "0", "must be ≥ 1"),
         ("mod.lookahead_ratio", "2", "must be ≤ 1"),
         ("estimator.forgetting", "nan", "must be finite"),
-        ("mod.nudt", "1.5", "cannot parse"),
+        ("mod.nudt", "1.5", "must be a whole number"),
+        ("estimator.delay", "-1", "must be ≥ 0"),
+        ("estimator.delay", "three", "expected a whole number"),
+        ("gpc.lambda", "small", "expected a number"),
         ("sim.exchange", "sideways", "expected immediate or delayed"),
         (
             "gpc.n2_switch",

@@ -345,11 +345,17 @@ impl<T> Param<T> {
         let v = match self.kind {
             Kind::Real => text
                 .parse::<f64>()
-                .map_err(|_| Error::invalid(name, text, "cannot parse the value"))?,
-            Kind::Count => text
-                .parse::<u64>()
-                .map_err(|_| Error::invalid(name, text, "cannot parse the value"))?
-                as f64,
+                .map_err(|_| Error::invalid(name, text, "expected a number"))?,
+            // Read as a number first, so that -1 or 1.5 is told what is
+            // wrong with it (the range, whole numbers) by `check`.
+            Kind::Count => match text.parse::<u64>() {
+                Ok(v) => v as f64,
+                Err(_) => text
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| Error::invalid(name, text, "expected a whole number"))?,
+            },
             Kind::Flag => match text {
                 "true" | "1" | "on" | "yes" => 1.0,
                 "false" | "0" | "off" | "no" => 0.0,

@@ -185,9 +185,13 @@ pub fn set(cfg: &mut ClosedLoopConfig, key: &str, value: &str) -> Result<()> {
     let loops: Vec<usize> = if digits.is_empty() {
         (0..cfg.loops.len()).collect()
     } else {
-        let i: usize = digits
-            .parse()
-            .map_err(|_| Error::invalid(key, value, "cannot parse the value"))?;
+        let i: usize = digits.parse().map_err(|_| {
+            Error::invalid(
+                key,
+                value,
+                "the loop number in the key is not a whole number",
+            )
+        })?;
         if i == 0 || i > cfg.loops.len() {
             return Err(Error::invalid(
                 key,
