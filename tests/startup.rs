@@ -56,6 +56,32 @@ fn a_cold_started_link_probes_hands_over_and_tracks() {
 /// cap, and the gain test then hands over (docs/robustness.md, "Cold
 /// start under noise").
 #[test]
+fn a_cold_start_judges_its_order_on_the_controlled_loop_not_on_the_probing_signal() {
+    // At a setpoint of 5 MOD's look-ahead bound is 25 times the reference
+    // one, while the probing signal's window is as large as at 1: judged
+    // on it alone, the 2-mode link stays at order 4.
+    let o = run(
+        "fig6.4-B",
+        &[("estimator.init", "zero"), ("setpoint.amplitude", "5")],
+    );
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged);
+    let hand_over = l.time_to_informative.expect("hands over");
+    let raised: Vec<_> = l
+        .order_changes
+        .iter()
+        .filter(|c| c.to > c.from && c.reason.starts_with("under (least squares"))
+        .collect();
+    assert!(
+        raised.iter().any(|c| c.t > hand_over && c.to == 6),
+        "{:?} (hand-over at {hand_over} s)",
+        l.order_changes
+    );
+    assert_eq!(l.final_order, 6);
+    assert!(l.rms_error_last_2s < 0.05 * 5.0);
+}
+
+#[test]
 fn a_cold_start_under_noise_grows_its_probing_and_hands_over() {
     let noisy = [
         ("estimator.init", "zero"),

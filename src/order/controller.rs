@@ -237,15 +237,21 @@ impl ModGpc {
     /// [`AdaptiveGpc::step`]).
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
         let delay_before = self.controller.delay();
+        let probing = self.controller.probing().phase() == Phase::Probing;
         if let Some(m) = &self.mod_order {
             // Probing's hand-over under noise stands on MOD's noise level;
             // only a probing loop reads it (a loop in control hands back on
             // its gain alone).
-            if self.controller.probing().phase() == Phase::Probing {
+            if probing {
                 self.controller.set_noise_std(m.noise_std());
             }
         }
         let control = self.controller.step(y, w_now, w_future)?;
+        if probing && control.phase == Phase::Control {
+            if let Some(m) = self.mod_order.as_mut() {
+                m.hand_over();
+            }
+        }
         let mut change = None;
         let mut delay_change = (self.controller.delay() != delay_before).then(|| OrderChange {
             t,

@@ -1060,6 +1060,20 @@ impl ModOrder {
         base * self.threshold_scale() + NOISE_SAMPLE_FACTOR * self.noise_floor / self.h
     }
 
+    /// The loop has handed over from probing to control: the look-ahead
+    /// (and with it the window over-modelling test) is due again once the
+    /// window holds NODT samples of the controlled loop. A look-ahead made
+    /// while the loop probed judged the probing signal, whose amplitude
+    /// does not follow the setpoint's as the thresholds do (at a setpoint
+    /// of 5 its window falls below the scaled bound and the 2-mode link
+    /// stays at order 4); the controlled response to the setpoint is what
+    /// the thresholds are scaled to. The epoch (its cost, T_C and the J
+    /// rules' state) goes on.
+    pub fn hand_over(&mut self) {
+        self.lookahead_checked = false;
+        self.lookahead_after = self.steps + self.cfg.nodt;
+    }
+
     /// Starts the epoch over (its cost, T_C and checks), e.g. after the
     /// controller changed its dead time: the epoch's errors were those of
     /// the old one.
