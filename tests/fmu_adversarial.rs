@@ -248,7 +248,7 @@ fn resealed(bytes: &[u8], edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
 
 /// The byte offset of value reference `vr` in a blob's values section.
 fn value_offset(bytes: &[u8], vr: u32) -> usize {
-    let magic = b"gpcmod-fmu-state-v4";
+    let magic = gpcmod::fmi::instance::STATE_MAGIC;
     let guid_len =
         u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
     // magic (len + bytes), GUID (len + bytes), state code, time, start, stop (flag + f64), value count.
@@ -286,7 +286,7 @@ fn findings_8_and_9_restored_values_obey_the_setters_rules() {
         );
     }
     // A state code that claims an initialised instance without a model.
-    let magic = b"gpcmod-fmu-state-v4";
+    let magic = gpcmod::fmi::instance::STATE_MAGIC;
     let guid_len =
         u64::from_le_bytes(bytes[8 + magic.len()..16 + magic.len()].try_into().unwrap()) as usize;
     let state_at = 8 + magic.len() + 8 + guid_len;

@@ -82,6 +82,31 @@ fn a_cold_start_judges_its_order_on_the_controlled_loop_not_on_the_probing_signa
 }
 
 #[test]
+fn the_look_ahead_after_a_hand_over_is_made_in_the_wait_after_an_order_change() {
+    // fig6.8-A waits NUDT = 2 s after an increase. Its cold start goes
+    // 2 → 4 on the probing data at 0.59 s and hands over at 0.76 s, inside
+    // that wait; the controlled transient has left the window by its end.
+    let o = run("fig6.8-A", &[("estimator.init", "zero")]);
+    let l = &o.summary.loops[0];
+    assert!(!o.summary.diverged);
+    let hand_over = l.time_to_informative.expect("hands over");
+    let before = l
+        .order_changes
+        .iter()
+        .filter(|c| c.t < hand_over)
+        .last()
+        .expect("a change while probing");
+    let after = l
+        .order_changes
+        .iter()
+        .find(|c| c.t > hand_over)
+        .expect("a change after the hand-over");
+    assert!(after.t < before.t + 2.0, "{:?}", l.order_changes);
+    assert_eq!((after.from, after.to), (4, 6), "{:?}", l.order_changes);
+    assert_eq!(l.final_order, 6);
+}
+
+#[test]
 fn a_cold_start_under_noise_grows_its_probing_and_hands_over() {
     let noisy = [
         ("estimator.init", "zero"),

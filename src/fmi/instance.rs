@@ -78,7 +78,7 @@ pub struct Snapshot {
 /// instance's state code, times and values, the model's dynamic state as a
 /// length-prefixed section, then an FNV-1a checksum of everything before
 /// it. The version changes whenever a model's state layout does.
-const MAGIC: &[u8] = b"gpcmod-fmu-state-v4";
+pub const STATE_MAGIC: &[u8] = b"gpcmod-fmu-state-v5";
 
 /// FNV-1a, 64 bits: detects any altered, truncated or extended blob (a
 /// flipped bit changes it; it is not a defence against forgery).
@@ -793,7 +793,7 @@ impl Instance {
     /// `fmi2SerializeFMUstate`'s bytes.
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
         let mut w = SnapshotWriter::default();
-        w.bytes(MAGIC);
+        w.bytes(STATE_MAGIC);
         w.bytes(s.guid.as_bytes());
         w.usize(s.state.code());
         w.f64(s.time);
@@ -829,7 +829,7 @@ impl Instance {
                 return Err(bad("checksum (altered, truncated or extended)"));
             }
             let mut r = SnapshotReader::new(payload);
-            if r.bytes()? != MAGIC {
+            if r.bytes()? != STATE_MAGIC {
                 return Err(bad("magic or format version"));
             }
             if r.bytes()? != self.token().as_bytes() {

@@ -703,6 +703,9 @@ pub struct ModOrder {
     /// Samples of the epoch before its look-ahead may run (NODT in a
     /// re-opened epoch, else 0).
     lookahead_after: usize,
+    /// Samples until the look-ahead that a hand-over from probing asked
+    /// for is due (counted through a wait after an order change too).
+    handover_lookahead: Option<usize>,
     /// The epoch was re-opened by a converged loop's rise of J
     /// ([`ModOrder::reopen`]); its J rules' over indications are not acted on.
     reopened: bool,
@@ -763,6 +766,7 @@ impl ModOrder {
             lookahead_checked: false,
             window_evidence: None,
             lookahead_after: 0,
+            handover_lookahead: None,
             reopened: false,
             proven_order: 0,
             setpoint_peak: 0.0,
@@ -831,6 +835,9 @@ impl ModOrder {
     ) -> Option<OrderChange> {
         if !self.cfg.enabled {
             return None;
+        }
+        if let Some(wait) = self.handover_lookahead.as_mut() {
+            *wait = wait.saturating_sub(1);
         }
         if let ModState::Settling { remaining } = self.state {
             if remaining > 1 {
@@ -1061,17 +1068,21 @@ impl ModOrder {
     }
 
     /// The loop has handed over from probing to control: the look-ahead
-    /// (and with it the window over-modelling test) is due again once the
-    /// window holds NODT samples of the controlled loop. A look-ahead made
-    /// while the loop probed judged the probing signal, whose amplitude
-    /// does not follow the setpoint's as the thresholds do (at a setpoint
-    /// of 5 its window falls below the scaled bound and the 2-mode link
-    /// stays at order 4); the controlled response to the setpoint is what
-    /// the thresholds are scaled to. The epoch (its cost, T_C and the J
-    /// rules' state) goes on.
+    /// (and with it the window over-modelling test) is due once the window
+    /// holds NODT samples of the controlled loop, in place of the epoch's
+    /// own. A look-ahead made while the loop probed judged the probing
+    /// signal, whose amplitude does not follow the setpoint's as the
+    /// thresholds do (at a setpoint of 5 its window falls below the scaled
+    /// bound and the 2-mode link stays at order 4); the controlled
+    /// response to the setpoint is what the thresholds are scaled to. It
+    /// is due in a wait after an order change too: its window fits do not
+    /// depend on the estimator, whose settling the wait is for, and the
+    /// controlled transient would leave the window before a long wait ends
+    /// (fig6.8-A's NUDT = 2 s). The epoch (its cost, T_C and the J rules'
+    /// state) goes on.
     pub fn hand_over(&mut self) {
-        self.lookahead_checked = false;
-        self.lookahead_after = self.steps + self.cfg.nodt;
+        self.lookahead_checked = true;
+        self.handover_lookahead = Some(self.cfg.nodt);
     }
 
     /// Starts the epoch over (its cost, T_C and checks), e.g. after the
@@ -1128,12 +1139,13 @@ impl ModOrder {
     /// The caller then runs [`lookahead`](Self::lookahead) with them.
     pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
+        let epoch_due = !self.lookahead_checked
+            && self.steps >= self.lookahead_after
+            && !matches!(self.state, ModState::Settling { .. });
         (c.enabled
             && c.lookahead_ratio > 0.0
             && (self.order < c.n_max || self.window_over_applies())
-            && !self.lookahead_checked
-            && self.steps >= self.lookahead_after
-            && !matches!(self.state, ModState::Settling { .. }))
+            && (epoch_due || self.handover_lookahead == Some(0)))
         .then(|| self.window_rows(buffered))
         .flatten()
     }
@@ -1197,6 +1209,7 @@ impl ModOrder {
         output_error_loss: &mut dyn FnMut(usize) -> Result<f64>,
     ) -> Result<Option<OrderChange>> {
         self.lookahead_checked = true;
+        self.handover_lookahead = None;
         let c = self.cfg;
         let n = self.order;
         let v_n = loss(n)?;
@@ -1732,6 +1745,8 @@ impl crate::snapshot::Save for ModOrder {
             }
         }
         w.usize(self.lookahead_after);
+        w.bool(self.handover_lookahead.is_some());
+        w.usize(self.handover_lookahead.unwrap_or(0));
         w.bool(self.reopened);
         w.usize(self.proven_order);
         w.f64(self.setpoint_peak);
@@ -1821,6 +1836,16 @@ impl crate::snapshot::Restore for ModOrder {
             None
         };
         self.lookahead_after = r.usize()?;
+        let handover_pending = r.bool()?;
+        let handover_wait = r.usize()?;
+        if handover_wait > self.cfg.nodt {
+            return Err(Error::invalid(
+                "snapshot.mod.handover_lookahead",
+                handover_wait,
+                format!("must be ≤ NODT = {}", self.cfg.nodt),
+            ));
+        }
+        self.handover_lookahead = handover_pending.then_some(handover_wait);
         self.reopened = r.bool()?;
         self.proven_order = r.usize()?;
         self.setpoint_peak = r.f64()?;
