@@ -93,8 +93,8 @@ fn the_look_ahead_after_a_hand_over_is_made_in_the_wait_after_an_order_change() 
     let before = l
         .order_changes
         .iter()
-        .filter(|c| c.t < hand_over)
-        .last()
+        .rev()
+        .find(|c| c.t < hand_over)
         .expect("a change while probing");
     let after = l
         .order_changes
