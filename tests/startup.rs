@@ -21,6 +21,18 @@ fn run(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::Outcome {
     simulate(&s).unwrap()
 }
 
+/// A cold start of `name` (θ₀ = 0) with `sets`: its first loop's summary
+/// and the time of its first hand-over; it must not diverge.
+fn cold_start(name: &str, sets: &[(&str, &str)]) -> (gpcmod::sim::LoopSummary, f64) {
+    let mut all = vec![("estimator.init", "zero")];
+    all.extend_from_slice(sets);
+    let o = run(name, &all);
+    assert!(!o.summary.diverged, "{name} diverged");
+    let l = o.summary.loops[0].clone();
+    let hand_over = l.time_to_informative.expect("hands over");
+    (l, hand_over)
+}
+
 #[test]
 fn a_cold_started_link_probes_hands_over_and_tracks() {
     let o = run("fig6.2-B", &[("estimator.init", "zero")]);
@@ -60,13 +72,7 @@ fn a_cold_start_judges_its_order_on_the_controlled_loop_not_on_the_probing_signa
     // At a setpoint of 5 MOD's look-ahead bound is 25 times the reference
     // one, while the probing signal's window is as large as at 1: judged
     // on it alone, the 2-mode link stays at order 4.
-    let o = run(
-        "fig6.4-B",
-        &[("estimator.init", "zero"), ("setpoint.amplitude", "5")],
-    );
-    let l = &o.summary.loops[0];
-    assert!(!o.summary.diverged);
-    let hand_over = l.time_to_informative.expect("hands over");
+    let (l, hand_over) = cold_start("fig6.4-B", &[("setpoint.amplitude", "5")]);
     let raised: Vec<_> = l
         .order_changes
         .iter()
@@ -86,10 +92,7 @@ fn the_look_ahead_after_a_hand_over_is_made_in_the_wait_after_an_order_change() 
     // fig6.8-A waits NUDT = 2 s after an increase. Its cold start goes
     // 2 → 4 on the probing data at 0.59 s and hands over at 0.76 s, inside
     // that wait; the controlled transient has left the window by its end.
-    let o = run("fig6.8-A", &[("estimator.init", "zero")]);
-    let l = &o.summary.loops[0];
-    assert!(!o.summary.diverged);
-    let hand_over = l.time_to_informative.expect("hands over");
+    let (l, hand_over) = cold_start("fig6.8-A", &[]);
     let before = l
         .order_changes
         .iter()
