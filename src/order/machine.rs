@@ -1129,7 +1129,9 @@ impl ModOrder {
 
     /// The rows the look-ahead should be fitted over now, given that the
     /// caller holds `buffered` recent samples, if it is due: once per
-    /// epoch, outside Settling, with [`ModConfig::lookahead_ratio`] > 0, a
+    /// epoch, outside Settling (or NODT samples after a hand-over from
+    /// probing, Settling or not: [`hand_over`](Self::hand_over)), with
+    /// [`ModConfig::lookahead_ratio`] > 0, a
     /// refit buffer, the order below n_max (or above the window
     /// over-modelling test's floor, with the noise estimate on), and enough
     /// data — the newest
