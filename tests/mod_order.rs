@@ -1073,3 +1073,33 @@ fn the_output_error_window_test_stands_down_when_its_reference_misses_the_noise(
     let quiet = |_k: usize| 1e-4;
     assert!(window_judged(8, 1, &arx, &quiet).is_none());
 }
+
+/// The sample index (from 0) at which `m`'s look-ahead first falls due,
+/// stepping it with zero errors (nothing else to decide) for at most
+/// `limit` samples.
+fn samples_to_lookahead(m: &mut ModOrder, limit: usize) -> Option<usize> {
+    (0..limit).find(|&k| {
+        m.step(k as f64 * H, 0.0);
+        m.lookahead_due(1000).is_some()
+    })
+}
+
+#[test]
+fn the_look_ahead_a_hand_over_asks_for_falls_due_nodt_samples_later_and_survives_a_snapshot() {
+    use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
+    let mut m = ModOrder::new(cfg(), H, 4).unwrap();
+    // Without a hand-over the epoch's own look-ahead is due at once.
+    assert!(m.lookahead_due(1000).is_some());
+    m.hand_over();
+    assert!(m.lookahead_due(1000).is_none());
+    assert_eq!(samples_to_lookahead(&mut m, 2), None);
+    let mut w = SnapshotWriter::default();
+    m.save(&mut w);
+    let bytes = w.into_bytes();
+    let mut fresh = ModOrder::new(cfg(), H, 4).unwrap();
+    fresh.restore(&mut SnapshotReader::new(&bytes)).unwrap();
+    // NODT = 4 samples from the hand-over: two are gone, the second
+    // of the remaining two makes it due, in both.
+    assert_eq!(samples_to_lookahead(&mut m, 10), Some(1));
+    assert_eq!(samples_to_lookahead(&mut fresh, 10), Some(1));
+}
