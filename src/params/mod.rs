@@ -343,19 +343,16 @@ impl<T> Param<T> {
     pub fn parse(&self, name: &str, text: &str) -> Result<f64> {
         let text = text.trim();
         let v = match self.kind {
-            Kind::Real => text
-                .parse::<f64>()
-                .map_err(|_| Error::invalid(name, text, "expected a number"))?,
-            // Read as a number first, so that -1 or 1.5 is told what is
-            // wrong with it (the range, whole numbers) by `check`.
-            Kind::Count => match text.parse::<u64>() {
-                Ok(v) => v as f64,
-                Err(_) => text
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| Error::invalid(name, text, "expected a whole number"))?,
-            },
+            // A count is read as a number too, so that `check` tells -1 or
+            // 1.5 what is wrong with it (the range, whole numbers).
+            Kind::Real | Kind::Count => text.parse::<f64>().map_err(|_| {
+                let expected = if self.kind == Kind::Count {
+                    "expected a whole number"
+                } else {
+                    "expected a number"
+                };
+                Error::invalid(name, text, expected)
+            })?,
             Kind::Flag => match text {
                 "true" | "1" | "on" | "yes" => 1.0,
                 "false" | "0" | "off" | "no" => 0.0,
