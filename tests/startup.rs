@@ -3,8 +3,8 @@
 
 use approx::assert_relative_eq;
 use gpcmod::control::adaptive::AdaptiveGpcConfig;
-use gpcmod::control::probing::Phase;
-use gpcmod::estimate::rls::RlsConfig;
+use gpcmod::control::probing::{Phase, Probing, ProbingConfig};
+use gpcmod::estimate::rls::{Rls, RlsConfig};
 use gpcmod::order::controller::ModGpc;
 use gpcmod::order::machine::ModConfig;
 use gpcmod::params::set;
@@ -184,6 +184,67 @@ fn a_cold_start_under_noise_grows_its_probing_and_hands_over() {
     let o = run("fig6.2-B", &fixed);
     assert_eq!(o.summary.loops[0].time_to_informative, None);
     assert_relative_eq!(o.summary.loops[0].probing_scale, 1.0);
+}
+
+/// One sample of a probing state whose output rises by 1 a sample, with
+/// the a-priori error `error` of the model `rls`.
+fn rising(p: &mut Probing, y: &mut f64, rls: &Rls, error: f64) -> Phase {
+    *y += 1.0;
+    p.observe(*y, error, rls, 0.0)
+}
+
+#[test]
+fn a_gain_sign_corrected_in_control_keeps_control_and_an_unexplained_one_hands_back() {
+    // y(t) = y(t−1) + b·u(t−1): B̂(1) = b.
+    let model = |b: f64| {
+        Rls::new(RlsConfig {
+            order: 1,
+            theta0: Some(vec![-1.0, b]),
+            ..RlsConfig::default()
+        })
+        .unwrap()
+    };
+    let (plus, minus) = (model(1.0), model(-1.0));
+    let mut p = Probing::new(ProbingConfig::default(), false, 0.0);
+    let mut y = 0.0;
+    let mut probed = 0;
+    while rising(&mut p, &mut y, &plus, 0.01) == Phase::Probing {
+        probed += 1;
+        assert!(probed < 100, "never handed over");
+    }
+    // Errors of 1 % of the increments pass the ratio test (ε = 0.01 on
+    // squares): the turned sign is a correction, and becomes the loop's.
+    assert_eq!(rising(&mut p, &mut y, &minus, 0.01), Phase::Control);
+    assert_eq!(rising(&mut p, &mut y, &minus, 0.01), Phase::Control);
+    // Errors as large as the increments: the model explains nothing, and
+    // a sign change then hands back to probing.
+    for _ in 0..20 {
+        assert_eq!(rising(&mut p, &mut y, &minus, 1.0), Phase::Control);
+    }
+    assert_eq!(rising(&mut p, &mut y, &plus, 1.0), Phase::Probing);
+}
+
+#[test]
+fn the_arms_cold_start_at_a_small_setpoint_corrects_its_gain_sign_in_control() {
+    // The servo's two joints hand over on estimates whose gain sign the
+    // controlled data then turn. Handing back to probing there held the
+    // spool at its limit and ran joint 2 away (diverged at 1.83 s).
+    let o = run(
+        "servo-from-3",
+        &[
+            ("estimator.init", "zero"),
+            ("setpoint.amplitude", "0.1"),
+            ("sim.duration", "10"),
+        ],
+    );
+    assert!(!o.summary.diverged, "{:?}", o.summary.stop_reason);
+    for l in &o.summary.loops {
+        assert!(
+            l.rms_error_last_2s < 0.05 * 0.1,
+            "RMS {}",
+            l.rms_error_last_2s
+        );
+    }
 }
 
 #[test]

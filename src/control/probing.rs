@@ -37,7 +37,11 @@
 //! whose magnitude falls below `gain_floor` × its value at the hand-over,
 //! would make GPC's gain huge or of the wrong sign: the controller goes
 //! back to probing (u held at its last value) until the estimate is
-//! informative again.
+//! informative again. A sign change whose model still passes the
+//! informativeness ratio test on the current window (Σe² ≤ ε·Σ(Δy)²) is
+//! not that: the input's larger moves in control have corrected a sign the
+//! probing window got wrong, and the new sign becomes the loop's, control
+//! going on. A gain below the floor always hands back.
 
 use crate::error::{Error, Result};
 use crate::estimate::rls::{output_noise_gain, Rls};
@@ -319,7 +323,21 @@ impl Probing {
             Phase::Control => {
                 let wrong_sign = gain * self.gain_ref <= 0.0 && self.gain_ref != 0.0;
                 let too_small = gain.abs() < self.cfg.gain_floor * self.gain_ref.abs();
-                if wrong_sign || too_small {
+                // A sign the controlled data have turned while the model
+                // still explains the output's increments is the estimate
+                // correcting the hand-over's sign (the probing window's gain
+                // can be wrong at a few standard errors): control goes on
+                // with the new sign, instead of holding an input the failing
+                // sign drove to its limit.
+                let corrected = wrong_sign
+                    && !too_small
+                    && gain != 0.0
+                    && gain.is_finite()
+                    && self.sum_dy2 > 0.0
+                    && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2;
+                if corrected {
+                    self.gain_ref = gain;
+                } else if wrong_sign || too_small {
                     self.phase = Phase::Probing;
                     self.restart_window();
                 }
