@@ -227,8 +227,9 @@ fn a_gain_sign_corrected_in_control_keeps_control_and_an_unexplained_one_hands_b
 #[test]
 fn the_arms_cold_start_at_a_small_setpoint_corrects_its_gain_sign_in_control() {
     // The servo's two joints hand over on estimates whose gain sign the
-    // controlled data then turn. Handing back to probing there held the
-    // spool at its limit and ran joint 2 away (diverged at 1.83 s).
+    // controlled data then turn. A hand-back to probing at such a
+    // correction holds the spool where the wrong sign drove it, and joint 2
+    // runs away.
     let o = run(
         "servo-from-3",
         &[

@@ -222,7 +222,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("probe.gain_floor")
         .fmu_tunable("gainFloor")
         .range(Range::new(0.0, 1.0).open_above())
-        .doc("After a hand-over from probing, control hands back to probing when the estimated B(1) falls below gainFloor x its value at the hand-over or changes sign (0: sign only)"),
+        .doc("After a hand-over from probing, control hands back to probing when the estimated B(1) falls below gainFloor x its value at the hand-over, or changes sign with a model that no longer predicts the output's increments (a sign change whose model does becomes the loop's sign); 0: sign changes only"),
     count!(controller.probing.period)
         .key("probe.period")
         .fmu_tunable("probePeriod")
