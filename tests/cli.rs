@@ -479,6 +479,39 @@ fn a_closed_pipe_ends_the_output_quietly() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `robustness --fmu-defaults` judges every loop on GpcMod.fmu's defaults,
+/// and a `--set` applies on top of them, not beneath.
+#[test]
+fn the_matrix_on_the_fmus_defaults_takes_overrides_on_top() {
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "robustness",
+            "--fmu-defaults",
+            "--conditions",
+            "baseline",
+            "--scenarios",
+            "fig6.14-B",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        json(&args)
+    };
+    let defaults = run(&[]);
+    assert_eq!(defaults[0]["condition"]["fmu_defaults"], true);
+    assert_eq!(
+        defaults[0]["runs"][0]["final_orders"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    let weighted = run(&["--set", "gpc.lambda=1000"]);
+    assert_ne!(
+        defaults[0]["runs"][0]["rms_last_2s"],
+        weighted[0]["runs"][0]["rms_last_2s"]
+    );
+}
+
 /// `compare` judges the plant's true output, as the matrix does: under
 /// measurement noise its settle time is the last sample at which the
 /// noise-free y is outside 5 % of the setpoint peak, not the noisy one.

@@ -8,7 +8,11 @@ use gpcmod::estimate::rls::{Rls, RlsConfig};
 use gpcmod::order::controller::ModGpc;
 use gpcmod::order::machine::ModConfig;
 use gpcmod::params::set;
-use gpcmod::sim::robustness::{conditions, mod_scenarios, run_condition, run_one, MAX_SEEDS};
+use gpcmod::params::Tuning;
+use gpcmod::sim::config::EstimatorInit;
+use gpcmod::sim::robustness::{
+    conditions, mod_scenarios, run_condition, run_one, use_fmu_defaults, MAX_SEEDS,
+};
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
 use gpcmod::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
@@ -474,6 +478,39 @@ fn false_alarms_after_the_start_up_leave_out_its_changes() {
         20.0 / 9.0,
         max_relative = 1e-9
     );
+}
+
+/// On `GpcMod.fmu`'s defaults every loop runs the FMU's controller from
+/// θ₀ = 0, keeping the scenario's sample period and input limits, and every
+/// loop is judged: fig6.14-B's fixed-order joint runs MOD too.
+#[test]
+fn a_scenario_on_the_fmus_defaults_runs_its_tuning_and_judges_every_loop() {
+    let mut scenarios = mod_scenarios(&["fig6.14-B".into()]).unwrap();
+    let thesis = scenarios[0].config.clone();
+    use_fmu_defaults(&mut scenarios[0].config);
+    let defaults = Tuning::default();
+    for (l, t) in scenarios[0].config.loops.iter().zip(&thesis.loops) {
+        assert_eq!(l.init, EstimatorInit::Zero);
+        assert_eq!(l.mod_config, Some(defaults.mod_config));
+        assert_eq!(l.controller.gpc, defaults.controller.gpc);
+        assert_eq!(l.controller.estimator, defaults.controller.estimator);
+        assert_eq!(
+            (l.controller.h, l.controller.u_min, l.controller.u_max),
+            (t.controller.h, t.controller.u_min, t.controller.u_max)
+        );
+        assert_eq!(l.input_scale, t.input_scale);
+    }
+    let all = conditions();
+    let baseline = all.iter().find(|c| c.name == "baseline").unwrap();
+    let thesis_run = run_one(&scenarios[0], baseline, None).unwrap();
+    assert_eq!(thesis_run.final_orders.len(), 1);
+    let run = run_one(&scenarios[0], &baseline.clone().on_fmu_defaults(), None).unwrap();
+    assert_eq!(run.final_orders.len(), 2);
+    let o = simulate(&scenarios[0].config).unwrap();
+    for (i, l) in o.summary.loops.iter().enumerate() {
+        assert_eq!(run.rms_last_2s[i], l.rms_error_last_2s);
+        assert_eq!(run.final_orders[i], l.final_order);
+    }
 }
 
 /// The noise conditions run every scenario over five seeds, each seed its

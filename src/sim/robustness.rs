@@ -26,8 +26,16 @@
 //! Every error statistic is taken on the plant's true output, without the
 //! measurement noise (the simulator knows it), so that noise itself is not
 //! counted as tracking error.
+//!
+//! **On `GpcMod.fmu`'s defaults.** [`use_fmu_defaults`] gives every loop of
+//! a scenario the controller the FMU runs from its start values (θ₀ = 0,
+//! the library's tuning, MOD on), keeping only what an FMU user sets: the
+//! sample period and the input limits. [`Condition::on_fmu_defaults`] then
+//! judges every loop, not only the scenario's MOD loops.
 
+use crate::control::adaptive::AdaptiveGpcConfig;
 use crate::error::Result;
+use crate::sim::config::{ClosedLoopConfig, EstimatorInit};
 use crate::sim::record::TRACKING_BAND;
 use crate::sim::scenario::{builtin, Scenario};
 use crate::sim::{simulate, PlantSpec};
@@ -78,6 +86,9 @@ pub struct Condition {
     /// overrides; θ₀ as the scenario's `estimator.init` says), so that each
     /// order change is a false alarm ([`Condition::at_plant_order`]).
     pub from_plant_order: bool,
+    /// Every loop is judged, for scenarios on `GpcMod.fmu`'s defaults
+    /// ([`Condition::on_fmu_defaults`]).
+    pub fmu_defaults: bool,
 }
 
 impl Condition {
@@ -91,7 +102,16 @@ impl Condition {
             judge: Judge::Acceptance,
             seeds: vec![],
             from_plant_order: false,
+            fmu_defaults: false,
         }
+    }
+
+    /// The condition for scenarios whose loops all run `GpcMod.fmu`'s
+    /// defaults ([`use_fmu_defaults`]): every loop is judged, since every
+    /// loop runs MOD (a scenario's fixed-order joint included).
+    pub fn on_fmu_defaults(mut self) -> Self {
+        self.fmu_defaults = true;
+        self
     }
 
     /// The condition with every MOD loop started at its plant's order (the
@@ -403,6 +423,32 @@ pub fn judged_loops(scenario: &Scenario) -> Vec<usize> {
     }
 }
 
+/// Gives every loop of `cfg` the controller `GpcMod.fmu` runs from its
+/// start values: [`Tuning::default`](crate::params::Tuning) (its estimator,
+/// GPC law and MOD, MOD on), θ₀ = 0, no order switches, selector or
+/// setpoint preview. The loop keeps what an FMU user sets: the sample
+/// period `h` and the input limits `u_min`, `u_max`, `du_max` (and the
+/// plant side: the input scale, the setpoint).
+pub fn use_fmu_defaults(cfg: &mut ClosedLoopConfig) {
+    let defaults = crate::params::Tuning::default();
+    for l in &mut cfg.loops {
+        let kept = &l.controller;
+        let controller = AdaptiveGpcConfig {
+            h: kept.h,
+            u_min: kept.u_min,
+            u_max: kept.u_max,
+            du_max: kept.du_max,
+            ..defaults.controller.clone()
+        };
+        l.controller = controller;
+        l.mod_config = Some(defaults.mod_config);
+        l.init = EstimatorInit::Zero;
+        l.order_switches.clear();
+        l.selector = None;
+        l.preview = false;
+    }
+}
+
 /// Runs `scenario` under `condition` (with `seed`, if given).
 pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) -> Result<Run> {
     let mut cfg = scenario.config.clone();
@@ -415,7 +461,11 @@ pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) ->
     if let Some(d) = condition.min_duration {
         cfg.duration = cfg.duration.max(d);
     }
-    let mod_loops = judged_loops(scenario);
+    let mod_loops = if condition.fmu_defaults {
+        (0..cfg.loops.len()).collect()
+    } else {
+        judged_loops(scenario)
+    };
     let plant = cfg.plant.loop_orders();
     if condition.from_plant_order {
         for &i in &mod_loops {

@@ -4,7 +4,7 @@ use crate::cli_error::{CliError, Result};
 use crate::output::Staged;
 use clap::Args;
 use gpcmod::sim::robustness::{
-    conditions, mod_scenarios, run_condition, ConditionResult, START_UP,
+    conditions, mod_scenarios, run_condition, use_fmu_defaults, ConditionResult, START_UP,
 };
 use std::path::PathBuf;
 
@@ -33,6 +33,11 @@ pub struct RobustnessArgs {
     /// / 10 s"); mode-appears-at-5s is left out.
     #[arg(long)]
     from_plant_order: bool,
+    /// Run every loop on GpcMod.fmu's defaults (θ₀ = 0, the library's
+    /// tuning, MOD on), keeping only h and the input limits, and judge every
+    /// loop; --set overrides apply on top of the defaults.
+    #[arg(long)]
+    fmu_defaults: bool,
     /// Seeds per noisy condition: noise.seed = 1..=N (default 5, the table's
     /// figures); the mean and the worst seed are over these.
     #[arg(long, value_name = "N")]
@@ -106,6 +111,11 @@ fn table(results: &[ConditionResult]) -> String {
         if r.condition.from_plant_order {
             what.push_str("; every MOD loop started at its plant's order");
         }
+        if r.condition.fmu_defaults {
+            what.push_str(
+                "; every loop on GpcMod.fmu's defaults (h and the input limits kept), all judged",
+            );
+        }
         let changes = format!(
             "{:.2}, {:.1}",
             r.mean_changes_per_10s(),
@@ -127,6 +137,9 @@ fn table(results: &[ConditionResult]) -> String {
 pub fn run(a: &RobustnessArgs) -> Result<()> {
     let mut scenarios = mod_scenarios(&a.scenarios)?;
     for s in &mut scenarios {
+        if a.fmu_defaults {
+            use_fmu_defaults(&mut s.config);
+        }
         for kv in &a.sets {
             let (k, v) = kv
                 .split_once('=')
@@ -157,6 +170,9 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
         } else {
             c.clone()
         };
+        if a.fmu_defaults {
+            c = c.on_fmu_defaults();
+        }
         if let Some(n) = a.seeds {
             // Checked before the first condition runs.
             c = c
