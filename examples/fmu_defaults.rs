@@ -1,5 +1,5 @@
 //! The simulator running what `GpcMod.fmu` runs from its start values: two
-//! controllers with the library's defaults (`Tuning::default()`, θ₀ = 0) and
+//! controllers with the library's defaults (`use_fmu_defaults`, θ₀ = 0) and
 //! only `h` = 5 ms and the valve's ±0.5 limits set, around the hydraulic arm
 //! on steps of +0.5 and −0.5 rad — the loop `tools/fmu_check.py
 //! --arm-cold-start` runs through fmpy and libcosim, here in milliseconds.
@@ -10,9 +10,8 @@
 //! [SECONDS] [step=A] [key=value …]`: `step=A` makes the steps +A and −A
 //! rad; the other overrides are `gpcmod params` keys and apply to both
 //! controllers, e.g. `gpc.lambda=0.05`.
-use gpcmod::params::controller::Tuning;
 use gpcmod::params::set;
-use gpcmod::sim::config::EstimatorInit;
+use gpcmod::sim::robustness::use_fmu_defaults;
 use gpcmod::sim::scenario::find;
 use gpcmod::sim::{simulate, Setpoint};
 
@@ -26,20 +25,17 @@ fn main() {
         .find_map(|kv| kv.strip_prefix("step="))
         .map_or(0.5, |a| a.parse().expect("step=A: a number"));
     let mut cfg = find("fig4.4").expect("fig4.4").config;
-    let defaults = Tuning::default();
     for (l, step) in cfg.loops.iter_mut().zip([step, -step]) {
-        l.controller = defaults.controller.clone();
         l.controller.h = 0.005;
         l.controller.u_min = -0.5;
         l.controller.u_max = 0.5;
-        l.mod_config = Some(defaults.mod_config);
-        l.init = EstimatorInit::Zero;
         l.setpoint = Setpoint::Step {
             amplitude: step,
             start: 0.0,
             offset: 0.0,
         };
     }
+    use_fmu_defaults(&mut cfg);
     cfg.duration = seconds;
     set(&mut cfg, "sim.exchange", exchange).expect("immediate or delayed");
     for kv in args.iter().skip(2).filter(|kv| !kv.starts_with("step=")) {

@@ -266,6 +266,11 @@ impl Probing {
         self.samples = 0;
     }
 
+    /// The ratio test of the current window: Σe² ≤ ε·Σ(Δy)².
+    fn explains_increments(&self) -> bool {
+        self.sum_dy2 > 0.0 && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2
+    }
+
     /// Takes one sample — the estimator's a-priori error `error` on the
     /// measurement `y`, with the estimator `rls` after its update and the
     /// measurement noise's standard deviation `noise_std` (0: noise-free or
@@ -292,8 +297,7 @@ impl Probing {
         match self.phase {
             Phase::Probing => {
                 let full = self.samples >= window;
-                let explains_increments =
-                    self.sum_dy2 > 0.0 && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2;
+                let explains_increments = self.explains_increments();
                 // The window's weight Σ keepᵏ: the noise floor's sum over it.
                 let weight = (1.0 - keep.powf(self.samples as f64)) / (1.0 - keep);
                 let noise_floor = noise_std * noise_std * output_noise_gain(rls.a());
@@ -333,8 +337,7 @@ impl Probing {
                     && !too_small
                     && gain != 0.0
                     && gain.is_finite()
-                    && self.sum_dy2 > 0.0
-                    && self.sum_e2 <= self.cfg.informative_ratio * self.sum_dy2;
+                    && self.explains_increments();
                 if corrected {
                     self.gain_ref = gain;
                 } else if wrong_sign || too_small {
