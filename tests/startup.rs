@@ -317,6 +317,50 @@ fn a_known_dead_time_keeps_the_arm_from_diverging() {
     }
 }
 
+/// fig4.4's arm, both joints stepped from rest: +A at joint 1 and −A at
+/// joint 2.
+fn arm_steps_from_rest(a: f64, p0: &str) -> gpcmod::sim::Outcome {
+    let (up, down) = (a.to_string(), (-a).to_string());
+    run(
+        "fig4.4",
+        &[
+            ("setpoint1.kind", "step"),
+            ("setpoint1.amplitude", &up),
+            ("setpoint2.kind", "step"),
+            ("setpoint2.amplitude", &down),
+            ("estimator.p0", p0),
+        ],
+    )
+}
+
+/// The arm's start-up recipe of docs/fmu.md: the plant family's model
+/// trusted (P₀ = 10⁻²) holds steps from rest of every size behind a
+/// Gauss–Seidel master, where the thesis's P₀ = 10⁴ lets the first
+/// samples overwrite the model and a step of 0.1 rad runs away.
+#[test]
+fn the_arm_from_a_trusted_prior_holds_steps_from_rest() {
+    for a in [0.1, 0.5, 2.0] {
+        let o = arm_steps_from_rest(a, "1e-2");
+        assert!(!o.summary.diverged, "A = {a}: {:?}", o.summary.stop_reason);
+        for (i, l) in o.summary.loops.iter().enumerate() {
+            assert!(
+                l.rms_error_last_2s < 0.05 * a,
+                "A = {a}, joint {}: RMS {}",
+                i + 1,
+                l.rms_error_last_2s
+            );
+            assert!(
+                l.max_abs_error <= 2.5 * a,
+                "A = {a}, joint {}: swings {} rad",
+                i + 1,
+                l.max_abs_error
+            );
+        }
+    }
+    let untrusted = arm_steps_from_rest(0.1, "1e4");
+    assert!(untrusted.summary.diverged);
+}
+
 #[test]
 fn bad_start_up_and_delay_parameters_are_refused_by_name() {
     let mut c = find("fig6.18-C").unwrap().config;
