@@ -50,6 +50,51 @@ fn json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap()).unwrap()
 }
 
+/// A pick at the grid's largest na, nb or nk may be the grid's, not the
+/// data's: the verdict and study.json say so, and say nothing when the
+/// grid contains the order.
+#[test]
+fn a_pick_on_the_grids_edge_is_flagged_and_one_inside_is_not() {
+    let d = tmp("edge");
+    let log = d.join("log.csv");
+    std::fs::write(&log, arx_log(2500, ",", "\n")).unwrap();
+    let study = |orders: &str, name: &str| {
+        let out = d.join(name);
+        succeeds(&[
+            "replay",
+            log.to_str().unwrap(),
+            "--orders",
+            orders,
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        json(&out)
+    };
+    let cut = study("1..2", "cut");
+    assert_eq!(parsimonious(&cut), (2, 2, 1));
+    assert_eq!(
+        cut["structure"]["pick_on_edge"],
+        serde_json::json!(["na", "nb"])
+    );
+    let verdict = cut["verdict"].as_str().unwrap();
+    assert!(
+        verdict.contains(
+            "on the grid's edge (na = 2 and nb = 2 are the largest tried): a wider --orders"
+        ),
+        "{verdict}"
+    );
+    assert!(verdict.contains("2, the largest order tried"), "{verdict}");
+    let wide = study("1..6", "wide");
+    assert_eq!(parsimonious(&wide), (3, 3, 1));
+    assert_eq!(wide["structure"]["pick_on_edge"], serde_json::json!([]));
+    let verdict = wide["verdict"].as_str().unwrap();
+    assert!(
+        !verdict.contains("grid's edge") && !verdict.contains("largest order tried"),
+        "{verdict}"
+    );
+}
+
 #[test]
 fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     let d = tmp("good");

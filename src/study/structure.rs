@@ -46,6 +46,30 @@ pub struct Grid {
     pub diagonal: bool,
 }
 
+impl Grid {
+    /// Which of a structure's na, nb and nk is the largest value the grid
+    /// offers, where it offers more than one: a pick there may have been
+    /// cut short by the grid, and a wider one may fit better.
+    ///
+    /// ```
+    /// use gpcmod::study::structure::Grid;
+    /// let g = Grid { na: (1, 6), nb: (1, 6), nk: (1, 1), diagonal: false };
+    /// assert_eq!(g.edges_of(6, 3, 1), ["na"]);
+    /// assert!(g.edges_of(5, 3, 1).is_empty());
+    /// ```
+    pub fn edges_of(&self, na: usize, nb: usize, nk: usize) -> Vec<&'static str> {
+        [
+            ("na", na, self.na),
+            ("nb", nb, self.nb),
+            ("nk", nk, self.nk),
+        ]
+        .into_iter()
+        .filter(|(_, v, (lo, hi))| hi > lo && v == hi)
+        .map(|(name, ..)| name)
+        .collect()
+    }
+}
+
 /// Study parameters. `Default`: na, nb 1..=4, nk 1..=1, tolerance 1 %,
 /// delay model ARX(2, 2), residual tests over 25 lags, simulation over at
 /// most 10⁵ validation samples.
@@ -230,6 +254,9 @@ pub struct StructureStudy {
     /// The residual tests of the parsimonious pick (or, without
     /// validation data, of the BIC pick).
     pub residuals: ResidualTest,
+    /// Which of that pick's na, nb, nk lie on the grid's upper edge
+    /// ([`Grid::edges_of`]): empty when the grid contains the pick.
+    pub pick_on_edge: Vec<&'static str>,
 }
 
 /// The largest lag any column of the grid (and the delay model) needs,
@@ -779,6 +806,10 @@ pub fn study(
         tested,
         label,
     );
+    let pick_on_edge = {
+        let t = &structures[tested];
+        g.edges_of(t.na, t.nb, t.nk)
+    };
     Ok(StructureStudy {
         grid: g,
         estimation_samples: est.samples,
@@ -792,6 +823,7 @@ pub fn study(
         delay_estimate,
         delay_losses,
         residuals,
+        pick_on_edge,
     })
 }
 

@@ -852,15 +852,65 @@ fn verdict(
         st.residuals.cross_correlation_beyond,
         st.residuals.cross_correlation.len()
     );
+    // An order pick at the largest order offered may be the grid's, not
+    // the data's.
+    let largest = r.orders.last().map(|o| o.order);
+    let edge = |k: usize| {
+        if r.orders.len() > 1 && Some(k) == largest {
+            ", the largest order tried"
+        } else {
+            ""
+        }
+    };
     let flat = if r.separation > 0.9 {
         format!(
-            "the open-loop RLS cost does not tell the orders apart (BIC picks {}, separation {:.3})",
-            r.picks.bic, r.separation
+            "the open-loop RLS cost does not tell the orders apart (BIC picks {}{}, separation {:.3})",
+            r.picks.bic,
+            edge(r.picks.bic),
+            r.separation
         )
     } else {
         format!(
-            "the open-loop RLS cost picks order {} (BIC {}, separation {:.3})",
-            r.picks.j_at, r.picks.bic, r.separation
+            "the open-loop RLS cost picks order {}{} (BIC {}{}, separation {:.3})",
+            r.picks.j_at,
+            edge(r.picks.j_at),
+            r.picks.bic,
+            edge(r.picks.bic),
+            r.separation
+        )
+    };
+    let on_edge = if st.pick_on_edge.is_empty() {
+        String::new()
+    } else {
+        let what: Vec<String> = st
+            .pick_on_edge
+            .iter()
+            .map(|name| match *name {
+                "na" => format!("na = {}", pick.na),
+                "nb" => format!("nb = {}", pick.nb),
+                _ => format!("nk = {}", pick.nk),
+            })
+            .collect();
+        let flags: Vec<&str> = st
+            .pick_on_edge
+            .iter()
+            .map(|name| match *name {
+                "nk" => "--delays",
+                _ if st.grid.diagonal => "--orders",
+                "na" => "--na",
+                _ => "--nb",
+            })
+            .fold(Vec::new(), |mut v, f| {
+                if !v.contains(&f) {
+                    v.push(f);
+                }
+                v
+            });
+        let verb = if what.len() == 1 { "is" } else { "are" };
+        format!(
+            "; the pick is on the grid's edge ({} {verb} the largest tried): a wider {} may fit better",
+            what.join(" and "),
+            flags.join("/")
         )
     };
     let closed = contrast.map_or(String::new(), |c| {
@@ -877,7 +927,7 @@ fn verdict(
         ),
     };
     format!(
-        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}); delay estimate {}; {white}; {flat}{closed}{left_out}",
+        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}){on_edge}; delay estimate {}; {white}; {flat}{closed}{left_out}",
         pick.na, pick.nb, pick.nk, st.delay_estimate
     )
 }
