@@ -915,8 +915,10 @@ fn verdict(
     };
     let closed = contrast.map_or(String::new(), |c| {
         format!(
-            "; in closed loop J picks order {} (separation {:.3})",
-            c.pick, c.separation
+            "; in closed loop J picks order {}{} (separation {:.3})",
+            c.pick,
+            edge(c.pick),
+            c.separation
         )
     });
     let left_out = match st.ill_conditioned.len() {
