@@ -361,6 +361,54 @@ fn the_arm_from_a_trusted_prior_holds_steps_from_rest() {
     assert!(untrusted.summary.diverged);
 }
 
+/// docs/fmu.md: a model of the arm's own Gauss–Seidel log (fig6.18-B's
+/// run, an order-3 RLS per joint, as `gpcmod replay` estimates it),
+/// trusted, holds steps from rest without a joint ever further from its
+/// setpoint than the step (`examples/arm_prior.rs` runs every size).
+#[test]
+fn the_arm_from_a_model_of_its_own_log_holds_steps_without_a_swing() {
+    let log = run("fig6.18-B", &[]);
+    let models: Vec<Vec<f64>> = (0..2)
+        .map(|j| {
+            let cfg = RlsConfig {
+                order: 3,
+                p0: 1000.0,
+                ..RlsConfig::default()
+            };
+            let mut rls = Rls::new(cfg).unwrap();
+            for row in &log.records {
+                rls.update(row[j].y, row[j].control.u).unwrap();
+            }
+            rls.theta().to_vec()
+        })
+        .collect();
+    for a in [0.1, 2.0] {
+        let mut s = find("fig4.4").unwrap().config;
+        for (l, theta) in s.loops.iter_mut().zip(&models) {
+            l.controller.estimator.theta0 = Some(theta.clone());
+        }
+        for (k, v) in [
+            ("estimator.p0", "1e-2".to_string()),
+            ("setpoint1.kind", "step".to_string()),
+            ("setpoint1.amplitude", a.to_string()),
+            ("setpoint2.kind", "step".to_string()),
+            ("setpoint2.amplitude", (-a).to_string()),
+        ] {
+            set(&mut s, k, &v).unwrap();
+        }
+        let o = simulate(&s).unwrap();
+        assert!(!o.summary.diverged, "A = {a}");
+        for l in &o.summary.loops {
+            assert!(
+                l.rms_error_last_2s < 0.05 * a,
+                "A = {a}: {}",
+                l.rms_error_last_2s
+            );
+            assert!(l.max_abs_error <= 1.05 * a, "A = {a}: {}", l.max_abs_error);
+        }
+    }
+}
+
 #[test]
 fn bad_start_up_and_delay_parameters_are_refused_by_name() {
     let mut c = find("fig6.18-C").unwrap().config;
