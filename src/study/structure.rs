@@ -46,26 +46,39 @@ pub struct Grid {
     pub diagonal: bool,
 }
 
+/// One of a structure's three numbers, na, nb or nk (serialised as
+/// `"na"`, `"nb"`, `"nk"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GridAxis {
+    /// Poles.
+    Na,
+    /// Input terms.
+    Nb,
+    /// Lag of the first input term.
+    Nk,
+}
+
 impl Grid {
     /// Which of a structure's na, nb and nk is the largest value the grid
     /// offers, where it offers more than one: a pick there may have been
     /// cut short by the grid, and a wider one may fit better.
     ///
     /// ```
-    /// use gpcmod::study::structure::Grid;
+    /// use gpcmod::study::structure::{Grid, GridAxis};
     /// let g = Grid { na: (1, 6), nb: (1, 6), nk: (1, 1), diagonal: false };
-    /// assert_eq!(g.edges_of(6, 3, 1), ["na"]);
+    /// assert_eq!(g.edges_of(6, 3, 1), [GridAxis::Na]);
     /// assert!(g.edges_of(5, 3, 1).is_empty());
     /// ```
-    pub fn edges_of(&self, na: usize, nb: usize, nk: usize) -> Vec<&'static str> {
+    pub fn edges_of(&self, na: usize, nb: usize, nk: usize) -> Vec<GridAxis> {
         [
-            ("na", na, self.na),
-            ("nb", nb, self.nb),
-            ("nk", nk, self.nk),
+            (GridAxis::Na, na, self.na),
+            (GridAxis::Nb, nb, self.nb),
+            (GridAxis::Nk, nk, self.nk),
         ]
         .into_iter()
         .filter(|(_, v, (lo, hi))| hi > lo && v == hi)
-        .map(|(name, ..)| name)
+        .map(|(axis, ..)| axis)
         .collect()
     }
 }
@@ -256,7 +269,7 @@ pub struct StructureStudy {
     pub residuals: ResidualTest,
     /// Which of that pick's na, nb, nk lie on the grid's upper edge
     /// ([`Grid::edges_of`]): empty when the grid contains the pick.
-    pub pick_on_edge: Vec<&'static str>,
+    pub pick_on_edge: Vec<GridAxis>,
 }
 
 /// The largest lag any column of the grid (and the delay model) needs,

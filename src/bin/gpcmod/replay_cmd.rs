@@ -14,7 +14,7 @@ use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
     StudyResult,
 };
-use gpcmod::study::structure::{self, Grid, StructureConfig, StructureStudy};
+use gpcmod::study::structure::{self, Grid, GridAxis, StructureConfig, StructureStudy};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -885,27 +885,24 @@ fn verdict(
         let what: Vec<String> = st
             .pick_on_edge
             .iter()
-            .map(|name| match *name {
-                "na" => format!("na = {}", pick.na),
-                "nb" => format!("nb = {}", pick.nb),
-                _ => format!("nk = {}", pick.nk),
+            .map(|axis| match axis {
+                GridAxis::Na => format!("na = {}", pick.na),
+                GridAxis::Nb => format!("nb = {}", pick.nb),
+                GridAxis::Nk => format!("nk = {}", pick.nk),
             })
             .collect();
-        let flags: Vec<&str> = st
+        let mut flags: Vec<&str> = st
             .pick_on_edge
             .iter()
-            .map(|name| match *name {
-                "nk" => "--delays",
+            .map(|axis| match axis {
+                GridAxis::Nk => "--delays",
                 _ if st.grid.diagonal => "--orders",
-                "na" => "--na",
-                _ => "--nb",
+                GridAxis::Na => "--na",
+                GridAxis::Nb => "--nb",
             })
-            .fold(Vec::new(), |mut v, f| {
-                if !v.contains(&f) {
-                    v.push(f);
-                }
-                v
-            });
+            .collect();
+        // na and nb of a diagonal grid are both --orders.
+        flags.dedup();
         let verb = if what.len() == 1 { "is" } else { "are" };
         format!(
             "; the pick is on the grid's edge ({} {verb} the largest tried): a wider {} may fit better",
