@@ -18,6 +18,10 @@
    hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
    masters; two GpcMod with nothing but h and the spool's +-0.5 cm limits
    set track HydraulicArm on steps of +-0.5 rad under both masters.
+7. The arm from a trusted prior (docs/fmu.md): fig4.4's set-up with
+   P0 = 1e-2 on steps from rest of +-0.1 and +-2 rad under the fmpy-API
+   master, bit-identical to the simulator, tracking without a joint
+   further than 2.5 x the step from its setpoint.
 
 Every comparison asserts bit-identical w, y, u (max |difference| = 0); the cold
 starts assert an RMS error over the last 2 s below 5 % of the setpoint.
@@ -37,17 +41,22 @@ TOL = 0.0
 GLIBC_FLOOR = (2, 17)
 
 
-def native_trace(gpcmod, name, exchange, work):
-    out = os.path.join(work, f"native-{name}-{exchange}")
-    subprocess.run([gpcmod, "simulate", name, "--exchange", exchange, "--out", out],
+def set_args(sets):
+    return [a for kv in sets for a in ("--set", kv)]
+
+
+def native_trace(gpcmod, name, exchange, work, sets=()):
+    out = os.path.join(work, f"native-{name}-{exchange}" + "".join("-" + kv for kv in sets))
+    subprocess.run([gpcmod, "simulate", name, "--exchange", exchange, "--out", out, *set_args(sets)],
                    check=True, stdout=subprocess.DEVNULL)
     with open(os.path.join(out, "trace.csv"), newline="") as f:
         rows = list(csv.DictReader(f))
     return rows
 
 
-def setup_of(gpcmod, name):
-    p = subprocess.run([gpcmod, "fmu", "setup", name], check=True, capture_output=True, text=True)
+def setup_of(gpcmod, name, sets=()):
+    p = subprocess.run([gpcmod, "fmu", "setup", name, *set_args(sets)], check=True,
+                       capture_output=True, text=True)
     return json.loads(p.stdout)
 
 
@@ -241,8 +250,16 @@ def load_slaves(fmus, setup, work, fmi=2):
 
 def fmpy_master(gpcmod, fmus, work, name, fmi=2):
     print(f"fmpy-API master (Gauss-Seidel, FMI {fmi}), {name}")
-    setup = setup_of(gpcmod, name)
-    rows = native_trace(gpcmod, name, "immediate", work)
+    dev, _, _ = fmpy_loop(gpcmod, fmus, work, name, fmi)
+    check(f"{name}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
+
+
+def fmpy_loop(gpcmod, fmus, work, name, fmi=2, sets=()):
+    """`name`'s FMUs (with `sets`) in the fmpy-API master: the largest
+    deviation from `gpcmod simulate`'s trace, the setpoints and the
+    measurements per loop."""
+    setup = setup_of(gpcmod, name, sets)
+    rows = native_trace(gpcmod, name, "immediate", work, sets)
     slaves = load_slaves(fmus, setup, work, fmi)
     plant, pvr = slaves["plant"]
     ctrls = [c for c in setup["instances"] if c["model"] == "GpcMod"]
@@ -252,11 +269,13 @@ def fmpy_master(gpcmod, fmus, work, name, fmi=2):
     h = setup["step"]
     w = [col(rows, "w", i, loops) for i in range(loops)]
     dev = 0.0
+    ys = [[] for _ in range(loops)]
     for k in range(len(rows)):
         t = k * h
         for i, (cname, pin, pout) in enumerate(wires):
             c, cvr = slaves[cname]
             y = plant.getReal([pvr[pout]])[0]
+            ys[i].append(y)
             c.setReal([cvr["w"], cvr["y"]], [w[i][k], y])
             c.doStep(currentCommunicationPoint=t, communicationStepSize=h)
             u = c.getReal([cvr["u"]])[0]
@@ -266,7 +285,28 @@ def fmpy_master(gpcmod, fmus, work, name, fmi=2):
     for s, _ in slaves.values():
         s.terminate()
         s.freeInstance()
-    check(f"{name}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
+    return dev, w, [np.array(y) for y in ys]
+
+
+def arm_trusted_prior(gpcmod, fmus, work):
+    """docs/fmu.md's recipe for the arm: the plant family's model in theta0
+    trusted (P0 = 1e-2) with the thesis's tuning (fig4.4's set-up), on
+    steps from rest of +A / -A, A = 0.1 and 2 rad, under the fmpy-API
+    master (Gauss-Seidel): bit-identical to the simulator, every joint
+    within 5 % RMS of its step over the last 2 s and never further than
+    2.5 x the step from its setpoint. Exits non-zero otherwise."""
+    print("arm from a trusted prior (docs/fmu.md): fig4.4's set-up with P0 = 1e-2, fmpy-API master")
+    for a in (0.1, 2.0):
+        sets = ("estimator.p0=1e-2", "setpoint1.kind=step", f"setpoint1.amplitude={a}",
+                "setpoint2.kind=step", f"setpoint2.amplitude={-a}")
+        dev, w, ys = fmpy_loop(gpcmod, fmus, work, "fig4.4", 2, sets)
+        check(f"arm from a trusted prior, steps of +-{a} rad: fmpy master vs gpcmod simulate", dev)
+        h = 0.005
+        rms = [rms_last_2s(wi, yi, h) for wi, yi in zip(w, ys)]
+        swing = [float(np.max(np.abs(wi - yi))) for wi, yi in zip(w, ys)]
+        print(f"  RMS error (last 2 s) {rms[0]:.2e}, {rms[1]:.2e} rad; largest |w - y| {swing[0]:.3f}, {swing[1]:.3f} rad")
+        if not all(r < 0.05 * a for r in rms) or not all(s_ <= 2.5 * a for s_ in swing):
+            raise SystemExit(f"arm from a trusted prior at +-{a}: RMS {rms}, swings {swing}")
 
 
 def libcosim_observed(ex, index, vrs):
@@ -581,6 +621,7 @@ def main():
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
     cold_start(a.fmus, a.work)
     arm_cold_start(a.fmus, a.work)
+    arm_trusted_prior(a.gpcmod, a.fmus, a.work)
     print("all FMU checks passed")
 
 
