@@ -122,6 +122,9 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     }
     let j = json(&out);
     assert_eq!(j["picks"]["bic"], 3);
+    // B̂(1) of the third-order fit: the log's b₁ + b₂ + b₃ = 1.7.
+    let gain = j["orders"][2]["gain"].as_f64().unwrap();
+    assert!((gain - 1.7).abs() < 0.02, "B̂(1) = {gain}");
     // With the mean removed the structure study fits a constant for what
     // the sample means leave (edge terms ~ lag·|y|/N ≈ 0.01 here, against
     // noise of 0.006 and a DC gain of 17) and still finds (3, 3, 1).

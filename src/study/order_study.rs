@@ -92,6 +92,11 @@ pub struct OrderResult {
     pub criteria: Criteria,
     /// Final [a₁…a_k, b₁…b_k].
     pub parameters: Vec<f64>,
+    /// B̂(1) = b̂₁ + … + b̂_k of those parameters (NaN without them): the
+    /// gain whose sign a controller started from this model takes as the
+    /// loop's (the gain guard, `control::probing`). On closed-loop data it
+    /// can come out with the wrong sign; check it against the machine's.
+    pub gain: f64,
 }
 
 /// The order each criterion picks.
@@ -372,6 +377,10 @@ impl OpenLoopStudy {
                 j_at: j_at[i],
                 j_final: j_final[i],
                 criteria: c,
+                gain: parameters
+                    .get(c.order..)
+                    .filter(|b| !b.is_empty())
+                    .map_or(f64::NAN, |b| b.iter().sum()),
                 parameters,
             })
             .collect();
