@@ -317,20 +317,31 @@ fn a_known_dead_time_keeps_the_arm_from_diverging() {
     }
 }
 
-/// fig4.4's arm, both joints stepped from rest: +A at joint 1 and −A at
-/// joint 2.
-fn arm_steps_from_rest(a: f64, p0: &str) -> gpcmod::sim::Outcome {
+/// fig4.4's arm, both joints stepped from rest (+A at joint 1, −A at joint
+/// 2), its estimators started from `theta0` (per joint; `None`: the plant
+/// family's model) with P₀ = `p0`.
+fn arm_steps_from_rest_with(a: f64, p0: &str, theta0: Option<&[Vec<f64>]>) -> gpcmod::sim::Outcome {
+    let mut s = find("fig4.4").unwrap().config;
+    if let Some(models) = theta0 {
+        for (l, theta) in s.loops.iter_mut().zip(models) {
+            l.controller.estimator.theta0 = Some(theta.clone());
+        }
+    }
     let (up, down) = (a.to_string(), (-a).to_string());
-    run(
-        "fig4.4",
-        &[
-            ("setpoint1.kind", "step"),
-            ("setpoint1.amplitude", &up),
-            ("setpoint2.kind", "step"),
-            ("setpoint2.amplitude", &down),
-            ("estimator.p0", p0),
-        ],
-    )
+    for (k, v) in [
+        ("setpoint1.kind", "step"),
+        ("setpoint1.amplitude", &up),
+        ("setpoint2.kind", "step"),
+        ("setpoint2.amplitude", &down),
+        ("estimator.p0", p0),
+    ] {
+        set(&mut s, k, v).unwrap();
+    }
+    simulate(&s).unwrap()
+}
+
+fn arm_steps_from_rest(a: f64, p0: &str) -> gpcmod::sim::Outcome {
+    arm_steps_from_rest_with(a, p0, None)
 }
 
 /// The arm's start-up recipe of docs/fmu.md: the plant family's model
@@ -383,20 +394,7 @@ fn the_arm_from_a_model_of_its_own_log_holds_steps_without_a_swing() {
         })
         .collect();
     for a in [0.1, 2.0] {
-        let mut s = find("fig4.4").unwrap().config;
-        for (l, theta) in s.loops.iter_mut().zip(&models) {
-            l.controller.estimator.theta0 = Some(theta.clone());
-        }
-        for (k, v) in [
-            ("estimator.p0", "1e-2".to_string()),
-            ("setpoint1.kind", "step".to_string()),
-            ("setpoint1.amplitude", a.to_string()),
-            ("setpoint2.kind", "step".to_string()),
-            ("setpoint2.amplitude", (-a).to_string()),
-        ] {
-            set(&mut s, k, &v).unwrap();
-        }
-        let o = simulate(&s).unwrap();
+        let o = arm_steps_from_rest_with(a, "1e-2", Some(&models));
         assert!(!o.summary.diverged, "A = {a}");
         for l in &o.summary.loops {
             assert!(

@@ -250,14 +250,14 @@ def load_slaves(fmus, setup, work, fmi=2):
 
 def fmpy_master(gpcmod, fmus, work, name, fmi=2):
     print(f"fmpy-API master (Gauss-Seidel, FMI {fmi}), {name}")
-    dev, _, _ = fmpy_loop(gpcmod, fmus, work, name, fmi)
+    dev = fmpy_loop(gpcmod, fmus, work, name, fmi)[0]
     check(f"{name}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
 
 
 def fmpy_loop(gpcmod, fmus, work, name, fmi=2, sets=()):
     """`name`'s FMUs (with `sets`) in the fmpy-API master: the largest
     deviation from `gpcmod simulate`'s trace, the setpoints and the
-    measurements per loop."""
+    measurements per loop, and the step."""
     setup = setup_of(gpcmod, name, sets)
     rows = native_trace(gpcmod, name, "immediate", work, sets)
     slaves = load_slaves(fmus, setup, work, fmi)
@@ -285,7 +285,7 @@ def fmpy_loop(gpcmod, fmus, work, name, fmi=2, sets=()):
     for s, _ in slaves.values():
         s.terminate()
         s.freeInstance()
-    return dev, w, [np.array(y) for y in ys]
+    return dev, w, [np.array(y) for y in ys], h
 
 
 def arm_trusted_prior(gpcmod, fmus, work):
@@ -299,9 +299,8 @@ def arm_trusted_prior(gpcmod, fmus, work):
     for a in (0.1, 2.0):
         sets = ("estimator.p0=1e-2", "setpoint1.kind=step", f"setpoint1.amplitude={a}",
                 "setpoint2.kind=step", f"setpoint2.amplitude={-a}")
-        dev, w, ys = fmpy_loop(gpcmod, fmus, work, "fig4.4", 2, sets)
+        dev, w, ys, h = fmpy_loop(gpcmod, fmus, work, "fig4.4", 2, sets)
         check(f"arm from a trusted prior, steps of +-{a} rad: fmpy master vs gpcmod simulate", dev)
-        h = 0.005
         rms = [rms_last_2s(wi, yi, h) for wi, yi in zip(w, ys)]
         swing = [float(np.max(np.abs(wi - yi))) for wi, yi in zip(w, ys)]
         print(f"  RMS error (last 2 s) {rms[0]:.2e}, {rms[1]:.2e} rad; largest |w - y| {swing[0]:.3f}, {swing[1]:.3f} rad")

@@ -379,7 +379,6 @@ impl OpenLoopStudy {
                 criteria: c,
                 gain: parameters
                     .get(c.order..)
-                    .filter(|b| !b.is_empty())
                     .map_or(f64::NAN, |b| b.iter().sum()),
                 parameters,
             })
