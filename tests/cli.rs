@@ -167,6 +167,8 @@ fn bad_input_is_named_and_fails() {
         ],
         "`from_plant_order`",
     );
+    fails_naming(&["robustness", "--scenarios", "fig3.2"], "has no MOD loop");
+    fails_naming(&["robustness", "--scenarios", "links"], "`scenarios`");
     fails_naming(&["robustness", "--seeds", "0"], "--seeds");
     fails_naming(&["robustness", "--seeds", "1001"], "--seeds");
 }

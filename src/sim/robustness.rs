@@ -387,7 +387,32 @@ impl ConditionResult {
     }
 }
 
-/// The MOD scenarios called `names` (all of them if empty).
+/// The names that stand for every MOD scenario on one plant in
+/// [`mod_scenarios`]: `link` (the flexible link) and `arm` (the hydraulic
+/// arm), so that a row can be read per plant.
+pub const PLANT_GROUPS: [&str; 2] = ["link", "arm"];
+
+/// Whether `scenario` runs on the plant [`PLANT_GROUPS`] calls `group`.
+fn in_plant_group(scenario: &Scenario, group: &str) -> bool {
+    matches!(
+        (group, &scenario.config.plant),
+        ("link", PlantSpec::FlexibleLink { .. }) | ("arm", PlantSpec::HydraulicArm { .. })
+    )
+}
+
+/// The MOD scenarios called `names` (all of them if empty), in the order
+/// given; a name of [`PLANT_GROUPS`] stands for every MOD scenario on that
+/// plant, in the built-in order.
+///
+/// ```
+/// use gpcmod::sim::robustness::mod_scenarios;
+/// let arm = mod_scenarios(&["arm".into()]).unwrap();
+/// assert_eq!(arm.len(), 6);
+/// assert!(arm.iter().any(|s| s.name == "servo-from-3"));
+/// let all = mod_scenarios(&[]).unwrap();
+/// let link = mod_scenarios(&["link".into()]).unwrap();
+/// assert_eq!(link.len() + arm.len(), all.len());
+/// ```
 pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
     let all: Vec<Scenario> = builtin()
         .into_iter()
@@ -396,17 +421,29 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
     if names.is_empty() {
         return Ok(all);
     }
-    names
-        .iter()
-        .map(|n| {
-            let s = crate::sim::scenario::find(n)?;
-            if !s.config.mod_loops().is_empty() {
-                Ok(s)
-            } else {
-                Err(crate::Error::invalid("scenarios", n, "has no MOD loop"))
-            }
-        })
-        .collect()
+    let mut chosen = Vec::new();
+    for n in names {
+        if PLANT_GROUPS.contains(&n.as_str()) {
+            chosen.extend(all.iter().filter(|s| in_plant_group(s, n)).cloned());
+            continue;
+        }
+        let s = crate::sim::scenario::find(n).map_err(|_| {
+            crate::Error::invalid(
+                "scenarios",
+                n,
+                format!(
+                    "unknown; MOD scenarios: {}, or a plant's: {}",
+                    all.iter().map(|s| s.name).collect::<Vec<_>>().join(", "),
+                    PLANT_GROUPS.join(", ")
+                ),
+            )
+        })?;
+        if s.config.mod_loops().is_empty() {
+            return Err(crate::Error::invalid("scenarios", n, "has no MOD loop"));
+        }
+        chosen.push(s);
+    }
+    Ok(chosen)
 }
 
 /// The loops a study of MOD judges in `scenario`: those whose order MOD

@@ -10,7 +10,8 @@ use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct RobustnessArgs {
-    /// Scenarios, comma-separated (default: every scenario with MOD on).
+    /// Scenarios, comma-separated (default: every scenario with MOD on);
+    /// `link` or `arm` stands for every MOD scenario on that plant.
     #[arg(long, value_delimiter = ',')]
     scenarios: Vec<String>,
     /// Conditions, comma-separated (default: all; see the table for names).
