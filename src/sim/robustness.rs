@@ -432,7 +432,7 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
                 "scenarios",
                 n,
                 format!(
-                    "unknown; MOD scenarios: {}, or a plant's: {}",
+                    "unknown; MOD scenarios: {}; plant groups: {}",
                     all.iter().map(|s| s.name).collect::<Vec<_>>().join(", "),
                     PLANT_GROUPS.join(", ")
                 ),
