@@ -392,12 +392,14 @@ impl ConditionResult {
 /// arm), so that a row can be read per plant.
 pub const PLANT_GROUPS: [&str; 2] = ["link", "arm"];
 
-/// Whether `scenario` runs on the plant [`PLANT_GROUPS`] calls `group`.
-fn in_plant_group(scenario: &Scenario, group: &str) -> bool {
-    matches!(
-        (group, &scenario.config.plant),
-        ("link", PlantSpec::FlexibleLink { .. }) | ("arm", PlantSpec::HydraulicArm { .. })
-    )
+/// The name of [`PLANT_GROUPS`] that `plant` belongs to (none for a
+/// logged machine's twin).
+fn plant_group(plant: &PlantSpec) -> Option<&'static str> {
+    match plant {
+        PlantSpec::FlexibleLink { .. } => Some(PLANT_GROUPS[0]),
+        PlantSpec::HydraulicArm { .. } => Some(PLANT_GROUPS[1]),
+        PlantSpec::ArxTwin { .. } => None,
+    }
 }
 
 /// The MOD scenarios called `names` (all of them if empty), in the order
@@ -424,7 +426,11 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
     let mut chosen = Vec::new();
     for n in names {
         if PLANT_GROUPS.contains(&n.as_str()) {
-            chosen.extend(all.iter().filter(|s| in_plant_group(s, n)).cloned());
+            chosen.extend(
+                all.iter()
+                    .filter(|s| plant_group(&s.config.plant) == Some(n.as_str()))
+                    .cloned(),
+            );
             continue;
         }
         let s = crate::sim::scenario::find(n).map_err(|_| {
