@@ -190,6 +190,45 @@ fn energy_is_conserved_with_the_valves_closed() {
     assert_relative_eq!(arm.energy(), e0, max_relative = 1e-6);
 }
 
+/// Largest joint speed over the first and over the last 100 samples of 2 s
+/// with both spools closed, after a short push.
+fn closed_valve_speeds(motor_damping: f64) -> (f64, f64) {
+    let cfg = HydraulicArmConfig {
+        motor_damping,
+        relief_valves: false,
+        substeps: 40,
+        ..Default::default()
+    };
+    let mut arm = HydraulicArm::new(cfg).unwrap();
+    for _ in 0..40 {
+        arm.step(&[1e-4, -1e-4]).unwrap();
+    }
+    let (mut first, mut last) = (0.0f64, 0.0f64);
+    for k in 0..400 {
+        arm.step(&[0.0, 0.0]).unwrap();
+        let speed = arm.state()[3].abs().max(arm.state()[7].abs());
+        if k < 100 {
+            first = first.max(speed);
+        } else if k >= 300 {
+            last = last.max(speed);
+        }
+    }
+    (first, last)
+}
+
+#[test]
+fn closed_valves_leave_the_oil_column_undamped_unless_the_motor_is() {
+    // At a closed spool the square-root law has no flow–pressure gain, so
+    // the thesis's arm with b_m = 0 (eq. 4.15, no value given) oscillates on
+    // its oil columns without decay; b_m = 6 N·m·s/rad (ζ ≈ 0.4 at joint 1)
+    // damps it: the envelope e^(−b_m t / 2J₁), J₁ ≈ 1.2 kg·m², falls to 0.02
+    // in the 1.5 s between the two windows.
+    let (first, last) = closed_valve_speeds(0.0);
+    assert!(first > 0.1 && last > 0.3 * first, "{first} {last}");
+    let (first, last) = closed_valve_speeds(6.0);
+    assert!(first > 0.1 && last < 0.05 * first, "{first} {last}");
+}
+
 #[test]
 fn initial_pressures_hold_the_arm_against_gravity() {
     let cfg = HydraulicArmConfig {

@@ -96,7 +96,7 @@ fn keys_and_fmu_names_are_unique() {
     }
     assert!(fmu_names(CONTROLLER) > 40);
     assert_eq!(fmu_names(FLEXIBLE_LINK), 5);
-    assert_eq!(fmu_names(HYDRAULIC_ARM), 9);
+    assert_eq!(fmu_names(HYDRAULIC_ARM), 10);
     for p in CONTROLLER {
         assert!(p.key.is_some() || p.fmu.is_some(), "{p:?} is unreachable");
         assert!(!p.doc.is_empty(), "{} has no description", p.name());

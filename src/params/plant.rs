@@ -126,4 +126,10 @@ pub static HYDRAULIC_ARM: &[Param<ArmSettings>] = &[
         .unit("m")
         .range(Range::new(1e-12, 1e12))
         .doc("Spool position per unit of input (0.01 when a controller works in cm)"),
+    real!(ArmSettings; arm.motor_damping)
+        .key("plant.motor_damping")
+        .fmu_fixed("motorDamping")
+        .unit("N.m.s/rad")
+        .range(Range::NON_NEGATIVE)
+        .doc("Viscous damping b_m of each hydraulic motor (eq. 4.15; the thesis gives no value): with b_m = 0 a joint at rest, its spool closed, is an undamped oil column"),
 ];
