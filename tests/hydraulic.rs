@@ -169,9 +169,11 @@ fn pressures_stay_within_return_and_supply_without_relief_valves() {
     );
 }
 
-#[test]
-fn energy_is_conserved_with_the_valves_closed() {
+/// The arm (relief valves off, 40 sub-steps) after a 0.2 s push on both
+/// spools, ready to run with them closed.
+fn pushed_arm(motor_damping: f64) -> HydraulicArm {
     let cfg = HydraulicArmConfig {
+        motor_damping,
         relief_valves: false,
         substeps: 40,
         ..Default::default()
@@ -180,6 +182,12 @@ fn energy_is_conserved_with_the_valves_closed() {
     for _ in 0..40 {
         arm.step(&[1e-4, -1e-4]).unwrap();
     }
+    arm
+}
+
+#[test]
+fn energy_is_conserved_with_the_valves_closed() {
+    let mut arm = pushed_arm(0.0);
     let e0 = arm.energy();
     let mut moved = 0.0f64;
     for _ in 0..200 {
@@ -193,16 +201,7 @@ fn energy_is_conserved_with_the_valves_closed() {
 /// Largest joint speed over the first and over the last 100 samples of 2 s
 /// with both spools closed, after a short push.
 fn closed_valve_speeds(motor_damping: f64) -> (f64, f64) {
-    let cfg = HydraulicArmConfig {
-        motor_damping,
-        relief_valves: false,
-        substeps: 40,
-        ..Default::default()
-    };
-    let mut arm = HydraulicArm::new(cfg).unwrap();
-    for _ in 0..40 {
-        arm.step(&[1e-4, -1e-4]).unwrap();
-    }
+    let mut arm = pushed_arm(motor_damping);
     let (mut first, mut last) = (0.0f64, 0.0f64);
     for k in 0..400 {
         arm.step(&[0.0, 0.0]).unwrap();
