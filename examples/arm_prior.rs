@@ -26,16 +26,16 @@ fn main() {
     let run = simulate(&log).expect("the log runs");
     let models: Vec<Vec<f64>> = (0..2)
         .map(|j| {
-            let mut rls = Rls::new(RlsConfig {
+            let cfg = RlsConfig {
                 order: 3,
                 p0: 1000.0,
                 ..RlsConfig::default()
-            })
-            .expect("an RLS of order 3");
-            for row in &run.records {
-                rls.update(row[j].y, row[j].control.u).expect("finite log");
-            }
-            rls.theta().to_vec()
+            };
+            let joint = run.records.iter().map(|row| (row[j].y, row[j].control.u));
+            Rls::over_record(cfg, joint)
+                .expect("an RLS of order 3 over a finite log")
+                .theta()
+                .to_vec()
         })
         .collect();
     for (j, theta) in models.iter().enumerate() {

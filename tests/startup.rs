@@ -386,11 +386,8 @@ fn the_arm_from_a_model_of_its_own_log_holds_steps_without_a_swing() {
                 p0: 1000.0,
                 ..RlsConfig::default()
             };
-            let mut rls = Rls::new(cfg).unwrap();
-            for row in &log.records {
-                rls.update(row[j].y, row[j].control.u).unwrap();
-            }
-            rls.theta().to_vec()
+            let joint = log.records.iter().map(|row| (row[j].y, row[j].control.u));
+            Rls::over_record(cfg, joint).unwrap().theta().to_vec()
         })
         .collect();
     for a in [0.1, 2.0] {

@@ -317,6 +317,39 @@ impl Rls {
         self.phi.iter().zip(&self.theta).map(|(a, b)| a * b).sum()
     }
 
+    /// An estimator run over a record of samples (y(t), u(t)) in time
+    /// order, each taken by [`update`](Self::update): the model a log
+    /// gives, as `gpcmod replay` estimates it at one order.
+    ///
+    /// ```
+    /// use gpcmod::estimate::rls::{Rls, RlsConfig};
+    /// // y(t) = 0.5 y(t−1) + u(t−1), A = 1 − 0.5q⁻¹, B = q⁻¹, driven by ±1.
+    /// let mut y = 0.0;
+    /// let record: Vec<(f64, f64)> = (0..50)
+    ///     .map(|t| {
+    ///         let u = if (t * 7) % 3 == 0 { 1.0 } else { -1.0 };
+    ///         let sample = (y, u);
+    ///         y = 0.5 * y + u;
+    ///         sample
+    ///     })
+    ///     .collect();
+    /// let cfg = RlsConfig { order: 1, ..RlsConfig::default() };
+    /// let rls = Rls::over_record(cfg, record)?;
+    /// approx::assert_abs_diff_eq!(rls.a()[0], -0.5, epsilon = 1e-6);
+    /// approx::assert_abs_diff_eq!(rls.b()[0], 1.0, epsilon = 1e-6);
+    /// # Ok::<(), gpcmod::Error>(())
+    /// ```
+    pub fn over_record(
+        cfg: RlsConfig,
+        record: impl IntoIterator<Item = (f64, f64)>,
+    ) -> Result<Self> {
+        let mut rls = Self::new(cfg)?;
+        for (y, u) in record {
+            rls.update(y, u)?;
+        }
+        Ok(rls)
+    }
+
     /// Open-loop use: [`observe`](Self::observe) y(t), then
     /// [`push`](Self::push) y(t) and the input u(t) applied at t.
     pub fn update(&mut self, y: f64, u: f64) -> Result<RlsStep> {
