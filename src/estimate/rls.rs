@@ -318,8 +318,8 @@ impl Rls {
     }
 
     /// An estimator run over a record of samples (y(t), u(t)) in time
-    /// order, each taken by [`update`](Self::update): the model a log
-    /// gives, as `gpcmod replay` estimates it at one order.
+    /// order, each taken by [`update`](Self::update): one order's model of
+    /// a log.
     ///
     /// ```
     /// use gpcmod::estimate::rls::{Rls, RlsConfig};
