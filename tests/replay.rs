@@ -486,6 +486,132 @@ fn a_log_shorter_than_2000_samples_reports_at_its_end_unless_at_is_given() {
     assert!(!out2.exists());
 }
 
+/// `--from`/`--to` study the rows inside the window, with the rows just
+/// before it as the RLS study's initial conditions: a log whose first
+/// stretch is unusable (a bad value, a gap) is studied from after it, and
+/// the study of a window that starts mid-motion has no start-up transient
+/// that a file cut at the same row has.
+#[test]
+fn a_time_window_studies_its_rows_with_the_rows_before_it_as_initial_conditions() {
+    let d = tmp("window");
+    let good = arx_log(3000, ",", "\n");
+    let mut lines: Vec<String> = good.lines().map(String::from).collect();
+    // Row k is lines[k + 1]: a bad value at k = 50, a gap over k = 100..110.
+    lines[51] = "0.5,abc,1".into();
+    lines.drain(101..111);
+    let log = d.join("log.csv");
+    std::fs::write(&log, lines.join("\n") + "\n").unwrap();
+    let study = |extra: &[&str], name: &str| {
+        let out = d.join(name);
+        let mut args = vec![
+            "replay",
+            log.to_str().unwrap(),
+            "--orders",
+            "1..6",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        (gpcmod(&args), out)
+    };
+    let (whole, _) = study(&[], "whole");
+    assert!(!whole.status.success());
+    assert!(String::from_utf8_lossy(&whole.stderr).contains("log.csv:52:2"));
+
+    let (r, out) = study(&["--from", "5", "--to", "25"], "window");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v = json(&out);
+    let w = &v["window"];
+    // t = 5.00 is row k = 500, on line k + 2 − 10 (the gap's ten rows).
+    assert_eq!(w["first_line"], 492);
+    assert_eq!(w["last_line"], 2492);
+    assert_eq!(w["history_rows"], 6);
+    assert_eq!(v["samples"], 2001);
+    assert_eq!(parsimonious(&v), (3, 3, 1));
+    assert_eq!(v["picks"]["bic"], 3);
+
+    // The same rows as a file of their own: the RLS study starts from a
+    // zero regressor in the middle of the motion.
+    let cut: Vec<String> = std::iter::once(lines[0].clone())
+        .chain(lines[492 - 1..2492].iter().cloned())
+        .collect();
+    let cut_log = d.join("cut.csv");
+    std::fs::write(&cut_log, cut.join("\n") + "\n").unwrap();
+    let out_cut = d.join("cut");
+    succeeds(&[
+        "replay",
+        cut_log.to_str().unwrap(),
+        "--orders",
+        "1..6",
+        "--out",
+        out_cut.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let c = json(&out_cut);
+    assert_eq!(c["samples"], 2001);
+    let j3 = |s: &serde_json::Value| s["orders"][2]["j_at"].as_f64().unwrap();
+    assert!(
+        j3(&v) < j3(&c),
+        "window J₃ {} should be below the cut file's {}",
+        j3(&v),
+        j3(&c)
+    );
+
+    // A window whose initial conditions hold the bad value is refused,
+    // naming it.
+    let (r, out) = study(&["--from", "0.53"], "history-bad");
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("log.csv:52:2") && err.contains("initial conditions"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    // Initial conditions across the gap are refused too (the row after
+    // it, k = 110, is on line 102); six rows after it they are whole.
+    let (r, _) = study(&["--from", "1.12"], "history-gap");
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("log.csv:102") && err.contains("gap"), "{err}");
+    let (r, out) = study(&["--from", "1.16"], "after-gap");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(json(&out)["window"]["history_rows"], 6);
+}
+
+/// Bad windows are refused by name, with nothing written.
+#[test]
+fn bad_windows_are_refused_by_name() {
+    let good = arx_log(300, ",", "\n");
+    fails(
+        "inverted",
+        &good,
+        &["--from", "2", "--to", "1"],
+        &["--from 2 --to 1", "must end after it starts"],
+    );
+    fails(
+        "past-end",
+        &good,
+        &["--from", "100"],
+        &["no row inside --from 100", "runs from 0 to 2.99"],
+    );
+    fails(
+        "before-start",
+        &good,
+        &["--from", "-5", "--to", "-1"],
+        &["no row inside --from -5 --to -1", "starts at 0"],
+    );
+    fails("nan", &good, &["--to", "nan"], &["invalid --to NaN"]);
+    let lines: Vec<String> = good.lines().map(String::from).collect();
+    let gap: Vec<String> = lines[..150].iter().chain(&lines[160..]).cloned().collect();
+    fails(
+        "gap-inside",
+        &(gap.join("\n") + "\n"),
+        &["--from", "1", "--to", "2"],
+        &["bad.csv:151", "gap"],
+    );
+}
+
 /// `arx_log` with an operating point: u + 5, y + 100.
 fn offset_log(rows: usize) -> String {
     let base = arx_log(rows, ",", "\n");

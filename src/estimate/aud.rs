@@ -132,6 +132,22 @@ impl Aud {
         Ok(())
     }
 
+    /// Shifts y(t) and u(t) into the regressor without an update: a
+    /// sample known before the estimation starts (initial conditions).
+    /// Non-finite data are rejected with no change.
+    pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
+        for (name, value) in [("y", y), ("u", u)] {
+            if !value.is_finite() {
+                return Err(Error::NonFiniteInput { name, value });
+            }
+        }
+        let m = self.m;
+        self.phi.copy_within(2..m, 0);
+        self.phi[m - 3] = -y;
+        self.phi[m - 2] = u;
+        Ok(())
+    }
+
     /// Bierman's UD update of C with regressor φ and noise λ, then C /= λ.
     fn bierman(&mut self) {
         let m = self.m;

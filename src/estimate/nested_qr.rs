@@ -168,6 +168,20 @@ impl NestedRls {
         Ok(())
     }
 
+    /// Shifts y(t) and u(t) into the regressor without an update: a
+    /// sample known before the estimation starts (initial conditions). A
+    /// non-finite sample is rejected with no change.
+    pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
+        if !y.is_finite() || !u.is_finite() {
+            let (name, value) = if y.is_finite() { ("u", u) } else { ("y", y) };
+            return Err(Error::NonFiniteInput { name, value });
+        }
+        self.x.rotate_right(2);
+        self.x[0] = -y;
+        self.x[1] = u;
+        Ok(())
+    }
+
     /// Order k's accumulated a-priori error PLS_k (J of eq. 5.1), k in 1..=n_max.
     pub fn pls(&self, k: usize) -> Option<f64> {
         k.checked_sub(1).and_then(|i| self.pls.get(i)).copied()

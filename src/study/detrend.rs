@@ -28,6 +28,14 @@ pub struct Removed {
     pub slope: f64,
 }
 
+impl Removed {
+    /// The trend removed at sample `k` (counted as in [`detrend`]; a
+    /// negative `k` lies before the detrended samples): offset + slope·k.
+    pub fn at(&self, k: f64) -> f64 {
+        self.offset + self.slope * k
+    }
+}
+
 /// Removes the trend `how` from `x` in place and says what it removed.
 ///
 /// ```

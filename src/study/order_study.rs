@@ -220,6 +220,31 @@ impl OpenLoopStudy {
         self.samples
     }
 
+    /// Feeds y(t) and u(t) as initial conditions: into every estimator's
+    /// regressor (and the `delay` line), not into J, the sample count or
+    /// the excitation check. For a study that starts inside a log, with
+    /// the rows before it.
+    pub fn push_history(&mut self, y: f64, u: f64) -> Result<()> {
+        for (name, value) in [("y", y), ("u", u)] {
+            if !value.is_finite() {
+                return Err(Error::NonFiniteInput { name, value });
+            }
+        }
+        let mut u = u;
+        if !self.delay_line.is_empty() {
+            self.delay_line.rotate_right(1);
+            std::mem::swap(&mut u, &mut self.delay_line[0]);
+        }
+        match &mut self.engine {
+            Engine::Bank(b) => b.push(y, u)?,
+            Engine::Aud(a) => a.push(y, u)?,
+        }
+        if let Some(t) = self.twin.as_mut() {
+            t.rls.push(y, u);
+        }
+        Ok(())
+    }
+
     /// Feeds y(t) and u(t).
     pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
         self.u_min = self.u_min.min(u);

@@ -81,8 +81,9 @@ impl LogReader {
         })
     }
 
-    /// The next row's selected values, `None` at the end of the file.
-    pub fn next_row(&mut self, out: &mut [f64]) -> Result<Option<u64>> {
+    /// Reads the next row and checks its shape, leaving its values
+    /// unparsed (see [`LogReader::value`]); `None` at the end of the file.
+    pub fn next_record(&mut self) -> Result<Option<u64>> {
         let more = self.reader.read_record(&mut self.record).map_err(|e| {
             let line = e.position().map_or(self.line + 1, |p| p.line());
             CliError(format!("{}:{line}: {e}", self.path.display()))
@@ -100,42 +101,41 @@ impl LogReader {
                 self.width
             )));
         }
-        for (k, (&i, name)) in self.indices.iter().zip(&self.names).enumerate() {
-            let field = self.record.get(i).unwrap_or("").trim();
-            let col = i + 1;
-            if field.is_empty() {
-                return Err(CliError(format!(
-                    "{}:{}:{col}: column `{name}` is empty",
-                    self.path.display(),
-                    self.line
-                )));
-            }
-            let v: f64 = field.parse().map_err(|_| {
-                CliError(format!(
-                    "{}:{}:{col}: column `{name}`: `{field}` is not a number",
-                    self.path.display(),
-                    self.line
-                ))
-            })?;
-            if !v.is_finite() {
-                return Err(CliError(format!(
-                    "{}:{}:{col}: column `{name}` is {field} (not finite)",
-                    self.path.display(),
-                    self.line
-                )));
-            }
-            out[k] = v;
-        }
         Ok(Some(self.line))
+    }
+
+    /// The current row's value of the `k`-th selected column: a finite
+    /// number, or an error naming the line and column.
+    pub fn value(&self, k: usize) -> Result<f64> {
+        let (i, name) = (self.indices[k], &self.names[k]);
+        let field = self.record.get(i).unwrap_or("").trim();
+        let col = i + 1;
+        if field.is_empty() {
+            return Err(CliError(format!(
+                "{}:{}:{col}: column `{name}` is empty",
+                self.path.display(),
+                self.line
+            )));
+        }
+        let v: f64 = field.parse().map_err(|_| {
+            CliError(format!(
+                "{}:{}:{col}: column `{name}`: `{field}` is not a number",
+                self.path.display(),
+                self.line
+            ))
+        })?;
+        if !v.is_finite() {
+            return Err(CliError(format!(
+                "{}:{}:{col}: column `{name}` is {field} (not finite)",
+                self.path.display(),
+                self.line
+            )));
+        }
+        Ok(v)
     }
 
     /// Bytes consumed so far (for progress reporting).
     pub fn bytes_read(&self) -> u64 {
         self.reader.position().byte()
-    }
-
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 }

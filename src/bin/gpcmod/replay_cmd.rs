@@ -46,7 +46,7 @@ pub enum DetrendArg {
 
 #[derive(Args)]
 #[command(
-    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written for that log):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a log too short for the structure grid (its largest lag and parameter count) is an error\n  a --w column marks the data as closed-loop: the study runs and says so\n\nMany logs (several LOG arguments, or a folder: every *.csv in it, in name order): each log is studied on its own (in parallel; the results do not depend on --threads) into OUT/<log name>/, and OUT/summary.csv, summary.json and summary.md tabulate them. A log that fails is reported with its name and line on stderr and gets no folder; the others' results are written, and the exit status is non-zero.\n\nStructures: A(q) y(t) = B(q) u(t − nk) + e(t) with na poles, nb input terms and nk the lag of the first input term (nk = 1: u(t − 1) is the first; nk = 0: direct feedthrough). Every structure is estimated by least squares on the same samples. The parsimonious pick is the smallest na + nb whose one-step validation RMS is within --tolerance % of the best."
+    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written for that log):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  with --from/--to, the value, gap and Ts checks apply to the window and to the rows just before it that the RLS study takes as initial conditions (its largest lag); a window with no row is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a log too short for the structure grid (its largest lag and parameter count) is an error\n  a --w column marks the data as closed-loop: the study runs and says so\n\nMany logs (several LOG arguments, or a folder: every *.csv in it, in name order): each log is studied on its own (in parallel; the results do not depend on --threads) into OUT/<log name>/, and OUT/summary.csv, summary.json and summary.md tabulate them. A log that fails is reported with its name and line on stderr and gets no folder; the others' results are written, and the exit status is non-zero.\n\nStructures: A(q) y(t) = B(q) u(t − nk) + e(t) with na poles, nb input terms and nk the lag of the first input term (nk = 1: u(t − 1) is the first; nk = 0: direct feedthrough). Every structure is estimated by least squares on the same samples. The parsimonious pick is the smallest na + nb whose one-step validation RMS is within --tolerance % of the best."
 )]
 pub struct ReplayArgs {
     /// The logs: CSV files with a header row, or folders of them.
@@ -70,6 +70,13 @@ pub struct ReplayArgs {
     /// Allowed deviation of each time step from Ts, as a fraction of Ts.
     #[arg(long, default_value_t = 0.01)]
     time_tolerance: f64,
+    /// Study only the rows from this time on [s, in the time column's
+    /// values; with --ts, k·Ts from the first row]. Not applied to --validation.
+    #[arg(long, allow_hyphen_values = true, value_name = "SECONDS")]
+    from: Option<f64>,
+    /// Study only the rows up to this time (inclusive) [s, as --from].
+    #[arg(long, allow_hyphen_values = true, value_name = "SECONDS")]
+    to: Option<f64>,
     /// Field delimiter (one character, e.g. ';').
     #[arg(long, default_value = ",")]
     delimiter: char,
@@ -172,7 +179,8 @@ fn parse_range(flag: &str, s: &str, min: usize) -> Result<(usize, usize)> {
 struct DetrendJson {
     method: Detrend,
     /// What was removed from each column: x(k) − (offset + slope·k), k
-    /// counted from the log's first sample.
+    /// counted from the first sample studied (the window's, with
+    /// `--from`).
     removed: Vec<(String, Removed)>,
 }
 
@@ -198,6 +206,9 @@ struct StudyJson<'a> {
     delay: usize,
     /// How `at` (in the result) was chosen.
     at_rule: &'static str,
+    /// The rows studied (`--from`/`--to`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    window: Option<WindowJson>,
     forgetting: f64,
     detrend: DetrendJson,
     validation: ValidationJson,
@@ -243,6 +254,9 @@ struct Plan<'a> {
     us: Vec<String>,
     ys: Vec<String>,
     columns: Vec<String>,
+    /// Rows before `--from` the RLS study needs as initial conditions: its
+    /// largest lag (orders, ARX twin, `--delay`).
+    history: usize,
 }
 
 /// The selected columns of a log and its sampling time.
@@ -250,6 +264,11 @@ struct LogData {
     ts: f64,
     /// Per selected column (time excluded), its samples.
     columns: Vec<Vec<f64>>,
+    /// Per selected column, the rows before `--from` that the RLS study
+    /// takes as initial conditions (oldest first; empty without `--from`).
+    history: Vec<Vec<f64>>,
+    /// The rows studied; `None` for a log without data rows.
+    window: Option<WindowJson>,
 }
 
 fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
@@ -284,6 +303,20 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
             "invalid --tolerance {}: must be finite and ≥ 0 (%)",
             a.tolerance
         )));
+    }
+    for (flag, v) in [("--from", a.from), ("--to", a.to)] {
+        if let Some(v) = v {
+            if !v.is_finite() {
+                return Err(CliError(format!("invalid {flag} {v}: must be finite")));
+            }
+        }
+    }
+    if let (Some(f), Some(t)) = (a.from, a.to) {
+        if f >= t {
+            return Err(CliError(format!(
+                "invalid --from {f} --to {t}: the window must end after it starts"
+            )));
+        }
     }
     if let Some(ts) = a.ts {
         if !(ts.is_finite() && ts > 0.0) {
@@ -332,57 +365,198 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
         us,
         ys,
         columns,
+        history: match a.closed_loop {
+            Some(ClosedLoop::ArxTwin) => orders.1.max(a.twin_order.unwrap_or(orders.1 + 8)),
+            _ => orders.1,
+        } + a.delay,
     })
 }
 
-/// Reads and checks the selected columns of `path`.
-fn read_log(p: &Plan<'_>, path: &Path) -> Result<LogData> {
+/// The rows of a log that were studied: the `--from`/`--to` window as
+/// given and where it fell in the log.
+#[derive(Serialize, Clone, Copy)]
+struct WindowJson {
+    /// `--from` [s], if given.
+    from: Option<f64>,
+    /// `--to` [s], if given.
+    to: Option<f64>,
+    /// Line of the first row studied (the header is line 1).
+    first_line: u64,
+    /// Line of the last row studied.
+    last_line: u64,
+    /// Time of the first and the last row studied: the time column's
+    /// values, or k·Ts (k from 0 at the log's first row) with `--ts`.
+    t_first: f64,
+    t_last: f64,
+    /// Rows before the window fed to the RLS study as initial conditions
+    /// (its largest lag, as far as the log has them).
+    history_rows: usize,
+}
+
+/// Reads and checks the selected columns of `path`, keeping the rows
+/// whose time lies in the `--from`/`--to` window when `windowed`.
+///
+/// Every row is checked for its shape and, with a time column, for
+/// increasing time. The rows inside the window and the `p.history` rows
+/// just before it (the estimators' initial conditions) are checked for
+/// their values and for a uniform Ts; rows further before the window are
+/// not, so a window can leave out a gap or a bad stretch of the log.
+/// Reading stops at the first row past `--to`.
+fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
     let a = p.a;
     let use_t = a.ts.is_none();
     let mut columns = p.columns.clone();
     if use_t {
         columns.insert(0, a.t.clone());
     }
+    let (from, to) = if windowed {
+        (a.from, a.to)
+    } else {
+        (None, None)
+    };
+    // Times printed with fewer digits than they were computed with must
+    // still fall on the window's edges.
+    let slack = 1e-9
+        * from
+            .unwrap_or(0.0)
+            .abs()
+            .max(to.unwrap_or(0.0).abs())
+            .max(1.0);
+    let keep_before = if from.is_some() { p.history } else { 0 };
     let mut reader = LogReader::open(path, a.delimiter as u8, &columns)?;
     let progress = progress_bar(path, !p.progress);
-    let mut row = vec![0.0; columns.len()];
-    let (mut t_prev, mut ts) = (None::<f64>, a.ts);
     let off = usize::from(use_t);
-    let mut data = vec![Vec::new(); p.columns.len()];
-    while let Some(line) = reader.next_row(&mut row)? {
-        if use_t {
-            let t = row[0];
-            if let Some(tp) = t_prev {
-                let dt = t - tp;
-                if dt <= 0.0 {
-                    return Err(CliError(format!(
-                        "{}:{line}: time `{}` does not increase ({t} after {tp})",
-                        reader.path().display(),
-                        a.t
-                    )));
+    let width = p.columns.len();
+    let (mut t_prev, mut ts) = (None::<f64>, a.ts);
+    let mut t_log_first = None::<f64>;
+    let mut stopped_past_to = false;
+    // The rows just before the window: line, time, values (or the error
+    // their values raise, if they end up among the initial conditions).
+    let mut before = std::collections::VecDeque::<(u64, f64, Result<Vec<f64>>)>::new();
+    let mut history = vec![Vec::new(); width];
+    let mut data = vec![Vec::new(); width];
+    let mut window: Option<WindowJson> = None;
+    let mut row_index = 0usize;
+    // Judges one step of the studied stretch (history and window).
+    let judge_step = |line: u64, dt: f64, ts: &mut Option<f64>| -> Result<()> {
+        match *ts {
+            None => *ts = Some(dt),
+            Some(h) if (dt - h).abs() > a.time_tolerance * h => {
+                let what = if dt > h { "gap" } else { "irregular step" };
+                return Err(CliError(format!(
+                    "{}:{line}: {what} in `{}`: Δt = {dt} where Ts = {h} (tolerance {} × Ts)",
+                    path.display(),
+                    a.t,
+                    a.time_tolerance
+                )));
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    };
+    let values = |reader: &LogReader| -> Result<Vec<f64>> {
+        (0..width).map(|k| reader.value(k + off)).collect()
+    };
+    while let Some(line) = reader.next_record()? {
+        let t = if use_t {
+            reader.value(0)?
+        } else {
+            row_index as f64 * a.ts.unwrap_or(1.0)
+        };
+        row_index += 1;
+        t_log_first.get_or_insert(t);
+        if let (true, Some(tp)) = (use_t, t_prev) {
+            if t - tp <= 0.0 {
+                return Err(CliError(format!(
+                    "{}:{line}: time `{}` does not increase ({t} after {tp})",
+                    path.display(),
+                    a.t
+                )));
+            }
+        }
+        if to.is_some_and(|e| t > e + slack) {
+            stopped_past_to = true;
+            break;
+        }
+        if from.is_some_and(|f| t < f - slack) {
+            if keep_before > 0 {
+                if before.len() == keep_before {
+                    before.pop_front();
                 }
-                match ts {
-                    None => ts = Some(dt),
-                    Some(h) if (dt - h).abs() > a.time_tolerance * h => {
-                        let what = if dt > h { "gap" } else { "irregular step" };
-                        return Err(CliError(format!("{}:{line}: {what} in `{}`: Δt = {dt} where Ts = {h} (tolerance {} × Ts)", reader.path().display(), a.t, a.time_tolerance)));
-                    }
-                    Some(_) => {}
-                }
+                before.push_back((line, t, values(&reader)));
             }
             t_prev = Some(t);
+            continue;
         }
-        for (c, v) in data.iter_mut().zip(&row[off..]) {
-            c.push(*v);
+        if window.is_none() {
+            // The initial conditions: checked as the window is.
+            let mut t_h = None::<f64>;
+            for (l, th, v) in before.drain(..) {
+                if let (true, Some(tp)) = (use_t, t_h) {
+                    judge_step(l, th - tp, &mut ts)?;
+                }
+                t_h = Some(th);
+                let v = v.map_err(|e| {
+                    CliError(format!(
+                        "{} (a row before --from that the RLS study takes as one of its {} initial conditions: start the window after it)",
+                        e.0, keep_before
+                    ))
+                })?;
+                for (c, x) in history.iter_mut().zip(v) {
+                    c.push(x);
+                }
+            }
+            if let (true, Some(tp)) = (use_t, t_h) {
+                judge_step(line, t - tp, &mut ts)?;
+            }
+        } else if let (true, Some(tp)) = (use_t, t_prev) {
+            judge_step(line, t - tp, &mut ts)?;
         }
+        t_prev = Some(t);
+        for (c, x) in data.iter_mut().zip(values(&reader)?) {
+            c.push(x);
+        }
+        let w = window.get_or_insert(WindowJson {
+            from,
+            to,
+            first_line: line,
+            last_line: line,
+            t_first: t,
+            t_last: t,
+            history_rows: history[0].len(),
+        });
+        w.last_line = line;
+        w.t_last = t;
         if line % 4096 == 0 {
             progress.set_position(reader.bytes_read());
         }
     }
     progress.finish_and_clear();
+    if window.is_none() && (from.is_some() || to.is_some()) {
+        let edge = |x: Option<f64>| x.map_or("…".to_string(), |x| x.to_string());
+        let span = match (t_log_first, t_prev, stopped_past_to) {
+            (None, _, _) => "the log has no data rows".to_string(),
+            (Some(f), _, true) => format!("the log starts at {f}"),
+            (Some(f), Some(l), false) => format!("the log's time runs from {f} to {l}"),
+            (Some(f), None, false) => format!("the log's time runs from {f}"),
+        };
+        return Err(CliError(format!(
+            "{}: no row inside --from {} --to {} ({span}; {})",
+            path.display(),
+            edge(from),
+            edge(to),
+            if use_t {
+                format!("time from column `{}`", a.t)
+            } else {
+                "time k·Ts from --ts".to_string()
+            }
+        )));
+    }
     Ok(LogData {
         ts: ts.unwrap_or(1.0),
         columns: data,
+        history,
+        window,
     })
 }
 
@@ -611,7 +785,7 @@ fn run_one(
 ) -> Result<(Vec<SummaryRow>, Vec<serde_json::Value>)> {
     let a = p.a;
     let named = |e: gpcmod::Error| CliError(format!("{}: {e}", log.display()));
-    let mut data = read_log(p, log)?;
+    let mut data = read_log(p, log, true)?;
     let ts = data.ts;
     let method = match a.detrend {
         DetrendArg::None => Detrend::None,
@@ -619,12 +793,23 @@ fn run_one(
         DetrendArg::Linear => Detrend::Linear,
     };
     let mut removed = vec![];
-    for (name, c) in p.columns.iter().zip(data.columns.iter_mut()) {
-        removed.push((name.clone(), detrend(c, method)));
+    for ((name, c), h) in p
+        .columns
+        .iter()
+        .zip(data.columns.iter_mut())
+        .zip(data.history.iter_mut())
+    {
+        let r = detrend(c, method);
+        // The rows before the window continue its trend backwards.
+        let n = h.len() as f64;
+        for (k, v) in h.iter_mut().enumerate() {
+            *v -= r.at(k as f64 - n);
+        }
+        removed.push((name.clone(), r));
     }
     let other = match &a.validation {
         Some(v) => {
-            let mut d = read_log(p, v)?;
+            let mut d = read_log(p, v, false)?;
             if (d.ts - ts).abs() > a.time_tolerance * ts {
                 return Err(CliError(format!(
                     "{}: validation log has Ts = {} but {} has Ts = {ts}",
@@ -686,6 +871,9 @@ fn run_one(
     for (i, (uname, yname)) in p.us.iter().zip(&p.ys).enumerate() {
         let (u, y) = (&data.columns[2 * i], &data.columns[2 * i + 1]);
         let mut s = OpenLoopStudy::new(cfg, Some(samples)).map_err(named)?;
+        for (yk, uk) in data.history[2 * i + 1].iter().zip(&data.history[2 * i]) {
+            s.push_history(*yk, *uk).map_err(named)?;
+        }
         for (yk, uk) in y.iter().zip(u) {
             s.push(*yk, *uk).map_err(named)?;
         }
@@ -767,6 +955,7 @@ fn run_one(
             } else {
                 "default: min(2000, samples)"
             },
+            window: data.window,
             forgetting: a.forgetting,
             detrend: DetrendJson {
                 method,
