@@ -394,6 +394,93 @@ fn closed_loop_logs_are_studied_as_such() {
     assert_eq!(json(&d)["data"], "closed-loop");
 }
 
+/// A first-order plant y(t+1) = 0.9 y(t) + 0.5 u(t) + e under the feedback
+/// u(t) = 2 (w(t) − y(t)) + a small dither, as CSV with t, u, y, w.
+fn feedback_log(rows: usize) -> String {
+    let mut state: u64 = 777;
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut s = String::from("t,u,y,w\n");
+    let mut y = 0.0;
+    for k in 0..rows {
+        let w = if (k / 100) % 2 == 0 { 1.0 } else { -1.0 };
+        let u = 2.0 * (w - y) + 0.005 * uniform();
+        s += &format!("{},{u},{y},{w}\n", k as f64 * 0.01);
+        y = 0.9 * y + 0.5 * u + 0.05 * uniform();
+    }
+    s
+}
+
+/// On closed-loop data u(t) is computed from y(t), so a structure with a
+/// direct term (nk = 0) can fit the controller instead of the plant:
+/// without `--w` the feedback log's best one-step structure and its delay
+/// estimate have nk = 0; with `--w` nk = 0 is left out of the picks and
+/// the delay estimate, which find the plant's nk = 1.
+#[test]
+fn closed_loop_data_leave_direct_feedthrough_out_of_the_picks() {
+    let d = tmp("feedthrough");
+    let log = d.join("loop.csv");
+    std::fs::write(&log, feedback_log(3000)).unwrap();
+    let study = |extra: &[&str], name: &str| {
+        let out = d.join(name);
+        let mut args = vec![
+            "replay",
+            log.to_str().unwrap(),
+            "--orders",
+            "1..3",
+            "--delays",
+            "0..2",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        succeeds(&args);
+        json(&out)
+    };
+    let best_one_step = |v: &serde_json::Value| {
+        let s = &v["structure"];
+        s["structures"][s["picks"]["validation_one_step"].as_u64().unwrap() as usize]["nk"]
+            .as_u64()
+            .unwrap()
+    };
+    let open = study(&[], "open");
+    assert_eq!(best_one_step(&open), 0, "{}", open["verdict"]);
+    assert_eq!(open["structure"]["delay_estimate"], 0);
+    assert_eq!(open["structure"]["feedthrough_left_out"], false);
+    let closed = study(&["--w", "w"], "closed");
+    assert_eq!(best_one_step(&closed), 1, "{}", closed["verdict"]);
+    assert_eq!(parsimonious(&closed), (1, 1, 1), "{}", closed["verdict"]);
+    assert_eq!(closed["structure"]["delay_estimate"], 1);
+    assert_eq!(closed["structure"]["feedthrough_left_out"], true);
+    assert!(closed["verdict"]
+        .as_str()
+        .unwrap()
+        .contains("nk = 0 left out"));
+    // nk = 0 estimated and reported all the same.
+    let structures = closed["structure"]["structures"].as_array().unwrap();
+    assert!(structures.iter().any(|s| s["nk"] == 0));
+    // A closed-loop grid of nk = 0 alone is refused by name.
+    let r = gpcmod(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--w",
+        "w",
+        "--delays",
+        "0..0",
+        "--out",
+        d.join("zero").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("delays") && err.contains("nk ≥ 1"), "{err}");
+}
+
 #[test]
 fn closed_loop_contrast_runs_against_the_boom_and_an_arx_twin() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/S2f.csv");

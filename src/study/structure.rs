@@ -107,6 +107,14 @@ pub struct StructureConfig {
     /// plant of high DC gain under little noise would fit that leftover
     /// offset with extra poles. They count as parameters in AIC, BIC, FPE.
     pub offset_terms: usize,
+    /// The data are closed-loop: u(t) was computed by a controller from
+    /// y(t) (and w(t)). Structures with nk = 0 are then estimated and
+    /// reported but left out of the picks and the delay estimate: a direct
+    /// term u(t) → y(t) fits the controller's feedback, not the plant (the
+    /// direct method of closed-loop identification needs a delay in the
+    /// loop; Ljung, *System Identification*, 1999, on closed-loop
+    /// experiments). Default `false`.
+    pub closed_loop: bool,
 }
 
 impl Default for StructureConfig {
@@ -123,6 +131,7 @@ impl Default for StructureConfig {
             residual_lags: 25,
             max_simulation: 100_000,
             offset_terms: 0,
+            closed_loop: false,
         }
     }
 }
@@ -270,6 +279,10 @@ pub struct StructureStudy {
     /// Which of that pick's na, nb, nk lie on the grid's upper edge
     /// ([`Grid::edges_of`]): empty when the grid contains the pick.
     pub pick_on_edge: Vec<GridAxis>,
+    /// Whether structures with nk = 0 were left out of the picks and the
+    /// delay estimate ([`StructureConfig::closed_loop`] with nk = 0 in the
+    /// grid).
+    pub feedthrough_left_out: bool,
 }
 
 /// The largest lag any column of the grid (and the delay model) needs,
@@ -696,6 +709,13 @@ pub fn study(
             "must be finite and ≥ 0 (%)",
         ));
     }
+    if cfg.closed_loop && cfg.grid.nk.1 == 0 {
+        return Err(Error::invalid(
+            "delays",
+            "0..0",
+            "closed-loop data need a delay nk ≥ 1 in the grid: with nk = 0 a structure fits the controller's u(t) from y(t)",
+        ));
+    }
     let (na_cols, last_u_lag, _) = first_sample(cfg);
     let u_lags = (cfg.grid.nk.0, last_u_lag);
     let est = Products::new(estimation, na_cols, u_lags, t0);
@@ -766,9 +786,10 @@ pub fn study(
             reason: "every structure's normal equations are singular (an input that does not excite the data?)".into(),
         });
     }
+    let eligible = |s: &StructureResult| !(cfg.closed_loop && s.nk == 0);
     let argmin = |f: &dyn Fn(&StructureResult) -> f64| {
         (0..structures.len())
-            .filter(|&i| f(&structures[i]).is_finite())
+            .filter(|&i| eligible(&structures[i]) && f(&structures[i]).is_finite())
             .min_by(|&i, &j| f(&structures[i]).total_cmp(&f(&structures[j])))
     };
     let rms_of = |s: &StructureResult| s.validation.map_or(f64::NAN, |v| v.one_step_rms);
@@ -777,7 +798,7 @@ pub fn study(
         let threshold = rms_of(&structures[best]) * (1.0 + cfg.tolerance / 100.0);
         let size = structures
             .iter()
-            .filter(|s| rms_of(s) <= threshold)
+            .filter(|s| eligible(s) && rms_of(s) <= threshold)
             .map(StructureResult::size)
             .min()?;
         argmin(&|s| match rms_of(s) {
@@ -795,6 +816,7 @@ pub fn study(
     };
     let (dna, dnb) = cfg.delay_model;
     let delay_losses: Vec<(usize, f64)> = (g.nk.0..=g.nk.1)
+        .filter(|&nk| !(cfg.closed_loop && nk == 0))
         .filter_map(|nk| {
             let cols = est.columns(dna, dnb, nk, cfg.offset_terms);
             let (gm, b, _) = est.normal_equations(&cols);
@@ -837,6 +859,7 @@ pub fn study(
         delay_losses,
         residuals,
         pick_on_edge,
+        feedthrough_left_out: cfg.closed_loop && g.nk.0 == 0,
     })
 }
 

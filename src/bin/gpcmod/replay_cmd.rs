@@ -864,6 +864,7 @@ fn run_one(
             Detrend::Mean => 1,
             Detrend::Linear => 2,
         },
+        closed_loop: a.w.is_some(),
         ..StructureConfig::default()
     };
     let mut staged = Staged::default();
@@ -1114,8 +1115,13 @@ fn verdict(
             n + st.structures.len()
         ),
     };
+    let feedthrough = if st.feedthrough_left_out {
+        " (nk = 0 left out: on closed-loop data a direct term fits the controller's u(t) from y(t))"
+    } else {
+        ""
+    };
     format!(
-        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {} ({fits}; {against}){on_edge}; delay estimate {}; {white}; {flat}{closed}{left_out}",
+        "{log} ({input} → {output}): na = {}, nb = {}, delay nk = {}{feedthrough} ({fits}; {against}){on_edge}; delay estimate {}; {white}; {flat}{closed}{left_out}",
         pick.na, pick.nb, pick.nk, st.delay_estimate
     )
 }
