@@ -50,6 +50,14 @@ fn json(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("study.json")).unwrap()).unwrap()
 }
 
+/// `gpcmod replay LOG ARGS… --out OUT --quiet`, its output.
+fn replay(log: &Path, out: &Path, args: &[&str]) -> std::process::Output {
+    let mut all = vec!["replay", log.to_str().unwrap()];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out.to_str().unwrap(), "--quiet"]);
+    gpcmod(&all)
+}
+
 /// A pick at the grid's largest na, nb or nk may be the grid's, not the
 /// data's: the verdict and study.json say so, and say nothing when the
 /// grid contains the order.
@@ -427,19 +435,10 @@ fn closed_loop_data_leave_direct_feedthrough_out_of_the_picks() {
     std::fs::write(&log, feedback_log(3000)).unwrap();
     let study = |extra: &[&str], name: &str| {
         let out = d.join(name);
-        let mut args = vec![
-            "replay",
-            log.to_str().unwrap(),
-            "--orders",
-            "1..3",
-            "--delays",
-            "0..2",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
+        let mut args = vec!["--orders", "1..3", "--delays", "0..2"];
         args.extend_from_slice(extra);
-        succeeds(&args);
+        let r = replay(&log, &out, &args);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         json(&out)
     };
     let best_one_step = |v: &serde_json::Value| {
@@ -465,17 +464,7 @@ fn closed_loop_data_leave_direct_feedthrough_out_of_the_picks() {
     let structures = closed["structure"]["structures"].as_array().unwrap();
     assert!(structures.iter().any(|s| s["nk"] == 0));
     // A closed-loop grid of nk = 0 alone is refused by name.
-    let r = gpcmod(&[
-        "replay",
-        log.to_str().unwrap(),
-        "--w",
-        "w",
-        "--delays",
-        "0..0",
-        "--out",
-        d.join("zero").to_str().unwrap(),
-        "--quiet",
-    ]);
+    let r = replay(&log, &d.join("zero"), &["--w", "w", "--delays", "0..0"]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("delays") && err.contains("nk ≥ 1"), "{err}");
@@ -590,17 +579,9 @@ fn a_time_window_studies_its_rows_with_the_rows_before_it_as_initial_conditions(
     std::fs::write(&log, lines.join("\n") + "\n").unwrap();
     let study = |extra: &[&str], name: &str| {
         let out = d.join(name);
-        let mut args = vec![
-            "replay",
-            log.to_str().unwrap(),
-            "--orders",
-            "1..6",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
+        let mut args = vec!["--orders", "1..6"];
         args.extend_from_slice(extra);
-        (gpcmod(&args), out)
+        (replay(&log, &out, &args), out)
     };
     let (whole, _) = study(&[], "whole");
     assert!(!whole.status.success());
@@ -626,15 +607,9 @@ fn a_time_window_studies_its_rows_with_the_rows_before_it_as_initial_conditions(
     let cut_log = d.join("cut.csv");
     std::fs::write(&cut_log, cut.join("\n") + "\n").unwrap();
     let out_cut = d.join("cut");
-    succeeds(&[
-        "replay",
-        cut_log.to_str().unwrap(),
-        "--orders",
-        "1..6",
-        "--out",
-        out_cut.to_str().unwrap(),
-        "--quiet",
-    ]);
+    assert!(replay(&cut_log, &out_cut, &["--orders", "1..6"])
+        .status
+        .success());
     let c = json(&out_cut);
     assert_eq!(c["samples"], 2001);
     let j3 = |s: &serde_json::Value| s["orders"][2]["j_at"].as_f64().unwrap();
