@@ -58,6 +58,13 @@ fn replay(log: &Path, out: &Path, args: &[&str]) -> std::process::Output {
     gpcmod(&all)
 }
 
+/// [`replay`] that must succeed; its study.json.
+fn replay_ok(log: &Path, out: &Path, args: &[&str]) -> serde_json::Value {
+    let r = replay(log, out, args);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    json(out)
+}
+
 /// A pick at the grid's largest na, nb or nk may be the grid's, not the
 /// data's: the verdict and study.json say so, and say nothing when the
 /// grid contains the order.
@@ -437,9 +444,7 @@ fn closed_loop_data_leave_direct_feedthrough_out_of_the_picks() {
         let out = d.join(name);
         let mut args = vec!["--orders", "1..3", "--delays", "0..2"];
         args.extend_from_slice(extra);
-        let r = replay(&log, &out, &args);
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        json(&out)
+        replay_ok(&log, &out, &args)
     };
     let best_one_step = |v: &serde_json::Value| {
         let s = &v["structure"];
@@ -587,9 +592,11 @@ fn a_time_window_studies_its_rows_with_the_rows_before_it_as_initial_conditions(
     assert!(!whole.status.success());
     assert!(String::from_utf8_lossy(&whole.stderr).contains("log.csv:52:2"));
 
-    let (r, out) = study(&["--from", "5", "--to", "25"], "window");
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let v = json(&out);
+    let v = replay_ok(
+        &log,
+        &d.join("window"),
+        &["--orders", "1..6", "--from", "5", "--to", "25"],
+    );
     let w = &v["window"];
     // t = 5.00 is row k = 500, on line k + 2 − 10 (the gap's ten rows).
     assert_eq!(w["first_line"], 492);
@@ -636,9 +643,52 @@ fn a_time_window_studies_its_rows_with_the_rows_before_it_as_initial_conditions(
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("log.csv:102") && err.contains("gap"), "{err}");
-    let (r, out) = study(&["--from", "1.16"], "after-gap");
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert_eq!(json(&out)["window"]["history_rows"], 6);
+    let v = replay_ok(
+        &log,
+        &d.join("after-gap"),
+        &["--orders", "1..6", "--from", "1.16"],
+    );
+    assert_eq!(v["window"]["history_rows"], 6);
+}
+
+/// `--decimate K` studies every K-th sample of the low-passed log at
+/// K·Ts, counts --at and the samples after decimation, takes the window's
+/// initial conditions from decimated rows, and refuses K = 0 by name.
+#[test]
+fn decimation_studies_every_kth_sample_at_k_times_ts() {
+    let d = tmp("decimate");
+    let log = d.join("log.csv");
+    std::fs::write(&log, arx_log(3000, ",", "\n")).unwrap();
+    let v = replay_ok(
+        &log,
+        &d.join("k3"),
+        &["--orders", "1..4", "--decimate", "3"],
+    );
+    assert_eq!(v["decimate"], 3);
+    approx::assert_relative_eq!(v["ts"].as_f64().unwrap(), 0.03, max_relative = 1e-9);
+    assert_eq!(v["samples"], 1000);
+    assert_eq!(v["at"], 1000);
+    let window = [
+        "--orders",
+        "1..4",
+        "--decimate",
+        "3",
+        "--from",
+        "5",
+        "--to",
+        "25",
+    ];
+    let v = replay_ok(&log, &d.join("window"), &window);
+    // Rows k = 500..=2500 of the log, every third from the first.
+    assert_eq!(v["samples"], 667);
+    assert_eq!(v["window"]["history_rows"], 4);
+    assert_eq!(v["window"]["first_line"], 502);
+    fails(
+        "decimate-0",
+        &arx_log(300, ",", "\n"),
+        &["--decimate", "0"],
+        &["invalid --decimate 0"],
+    );
 }
 
 /// Bad windows are refused by name, with nothing written.

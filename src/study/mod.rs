@@ -6,6 +6,7 @@
 //! - [`structure`]: ARX structure selection over (na, nb, nk) with
 //!   validation data, a delay estimate and residual tests;
 //! - [`detrend`]: the offsets removed before either study;
+//! - [`decimate`]: the anti-aliased down-sampling of an oversampled log;
 //! - [`datasets`]: simulated counterparts of the Caterpillar 215B boom
 //!   trials, generated from the hydraulic arm with fixed seeds.
 //!
@@ -13,6 +14,7 @@
 //! and writes the results; this module sees only samples.
 
 pub mod datasets;
+pub mod decimate;
 pub mod detrend;
 pub mod order_study;
 pub mod structure;

@@ -9,6 +9,7 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Mark, Panel, Series};
 use clap::{Args, ValueEnum};
+use gpcmod::study::decimate::zero_phase_lowpass;
 use gpcmod::study::detrend::{detrend, Detrend, Removed};
 use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
@@ -77,6 +78,13 @@ pub struct ReplayArgs {
     /// Study only the rows up to this time (inclusive) [s, as --from].
     #[arg(long, allow_hyphen_values = true, value_name = "SECONDS")]
     to: Option<f64>,
+    /// Keep every K-th sample after a zero-phase anti-aliasing low-pass
+    /// (order-8 Butterworth at 0.8 × the new Nyquist frequency, run
+    /// forwards and backwards), for a log sampled much faster than its
+    /// dynamics. Ts, --at and every sample count are then the decimated
+    /// ones; the log's checks are on its own rows.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    decimate: usize,
     /// Field delimiter (one character, e.g. ';').
     #[arg(long, default_value = ",")]
     delimiter: char,
@@ -209,6 +217,9 @@ struct StudyJson<'a> {
     /// The rows studied (`--from`/`--to`).
     #[serde(skip_serializing_if = "Option::is_none")]
     window: Option<WindowJson>,
+    /// Every `decimate`-th sample kept after the anti-aliasing low-pass
+    /// (1: all); `ts` is the decimated one.
+    decimate: usize,
     forgetting: f64,
     detrend: DetrendJson,
     validation: ValidationJson,
@@ -318,6 +329,11 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
             )));
         }
     }
+    if a.decimate == 0 {
+        return Err(CliError(
+            "invalid --decimate 0: must be ≥ 1 (1 keeps every sample)".into(),
+        ));
+    }
     if let Some(ts) = a.ts {
         if !(ts.is_finite() && ts > 0.0) {
             return Err(CliError(format!(
@@ -389,7 +405,8 @@ struct WindowJson {
     t_first: f64,
     t_last: f64,
     /// Rows before the window fed to the RLS study as initial conditions
-    /// (its largest lag, as far as the log has them).
+    /// (its largest lag, as far as the log has them; decimated rows with
+    /// `--decimate`).
     history_rows: usize,
 }
 
@@ -422,7 +439,12 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
             .abs()
             .max(to.unwrap_or(0.0).abs())
             .max(1.0);
-    let keep_before = if from.is_some() { p.history } else { 0 };
+    // In raw rows: the decimated study needs `p.history` decimated ones.
+    let keep_before = if from.is_some() {
+        p.history * a.decimate
+    } else {
+        0
+    };
     let mut reader = LogReader::open(path, a.delimiter as u8, &columns)?;
     let progress = progress_bar(path, !p.progress);
     let off = usize::from(use_t);
@@ -558,6 +580,40 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
         history,
         window,
     })
+}
+
+/// Decimates `data` by `factor` ([`gpcmod::study::decimate`]): each
+/// column is filtered together with its rows before the window, so that
+/// the window's first row is kept and the rows before it continue the
+/// filtered signal; at most `history` of them stay. Ts becomes factor·Ts.
+fn decimate_log(data: &mut LogData, factor: usize, history: usize) {
+    if factor <= 1 {
+        return;
+    }
+    for (c, h) in data.columns.iter_mut().zip(data.history.iter_mut()) {
+        let before = h.len();
+        let mut all = std::mem::take(h);
+        all.extend_from_slice(c);
+        let filtered = zero_phase_lowpass(&all, factor);
+        let (mut kept_before, mut kept) = (vec![], vec![]);
+        for (i, v) in filtered.into_iter().enumerate() {
+            if (i + factor - before % factor) % factor == 0 {
+                if i < before {
+                    kept_before.push(v);
+                } else {
+                    kept.push(v);
+                }
+            }
+        }
+        let extra = kept_before.len().saturating_sub(history);
+        kept_before.drain(..extra);
+        *h = kept_before;
+        *c = kept;
+    }
+    if let Some(w) = data.window.as_mut() {
+        w.history_rows = data.history.first().map_or(0, Vec::len);
+    }
+    data.ts *= factor as f64;
 }
 
 /// The logs the arguments name: files as given, folders as their *.csv
@@ -786,6 +842,7 @@ fn run_one(
     let a = p.a;
     let named = |e: gpcmod::Error| CliError(format!("{}: {e}", log.display()));
     let mut data = read_log(p, log, true)?;
+    decimate_log(&mut data, a.decimate, p.history);
     let ts = data.ts;
     let method = match a.detrend {
         DetrendArg::None => Detrend::None,
@@ -810,6 +867,7 @@ fn run_one(
     let other = match &a.validation {
         Some(v) => {
             let mut d = read_log(p, v, false)?;
+            decimate_log(&mut d, a.decimate, 0);
             if (d.ts - ts).abs() > a.time_tolerance * ts {
                 return Err(CliError(format!(
                     "{}: validation log has Ts = {} but {} has Ts = {ts}",
@@ -957,6 +1015,7 @@ fn run_one(
                 "default: min(2000, samples)"
             },
             window: data.window,
+            decimate: a.decimate,
             forgetting: a.forgetting,
             detrend: DetrendJson {
                 method,
