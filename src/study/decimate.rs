@@ -9,8 +9,9 @@
 //! sections, run forwards and then backwards so that it shifts nothing in
 //! time: the same zero-phase filter on u and on y leaves the relation
 //! between them (the plant) as it was. Both ends are padded with the
-//! signal's odd reflection so that the filter starts and ends on the
-//! signal's own level (a constant passes unchanged).
+//! signal's odd reflection and each pass starts in its steady state, so
+//! that the filter starts and ends on the signal's own level (a constant
+//! or a ramp passes unchanged).
 
 use crate::error::{Error, Result};
 
