@@ -9,7 +9,7 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Mark, Panel, Series};
 use clap::{Args, ValueEnum};
-use gpcmod::study::decimate::zero_phase_lowpass;
+use gpcmod::study::decimate::decimate;
 use gpcmod::study::detrend::{detrend, Detrend, Removed};
 use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
@@ -594,17 +594,11 @@ fn decimate_log(data: &mut LogData, factor: usize, history: usize) {
         let before = h.len();
         let mut all = std::mem::take(h);
         all.extend_from_slice(c);
-        let filtered = zero_phase_lowpass(&all, factor);
-        let (mut kept_before, mut kept) = (vec![], vec![]);
-        for (i, v) in filtered.into_iter().enumerate() {
-            if (i + factor - before % factor) % factor == 0 {
-                if i < before {
-                    kept_before.push(v);
-                } else {
-                    kept.push(v);
-                }
-            }
-        }
+        // The phase that keeps the window's first row: `before / factor`
+        // kept samples lie before it.
+        let mut kept =
+            decimate(&all, factor, before % factor).expect("a factor ≥ 2 and a phase below it");
+        let mut kept_before: Vec<f64> = kept.drain(..before / factor).collect();
         let extra = kept_before.len().saturating_sub(history);
         kept_before.drain(..extra);
         *h = kept_before;
