@@ -567,6 +567,34 @@ fn false_alarms_after_the_start_up_leave_out_its_changes() {
     );
 }
 
+/// docs/fmu.md's advice for a trusted model on the link: from the plant's
+/// order with P₀ = 10⁻² and MOD off, the 1- and 2-mode links track under
+/// white noise of 1 % of the step (seed 1), while MOD on the same model
+/// (P₀ = 10⁻⁸, 0.1 % noise) leaves the 1-mode link's order 4 for 3 on
+/// the rise-phase over rule at 0.08 s, and the loop diverges.
+#[test]
+fn a_trusted_model_on_the_link_tracks_under_noise_with_mod_off() {
+    let at_plant_order = |name: &str| {
+        conditions()
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap()
+            .at_plant_order()
+    };
+    let noisy = at_plant_order("noise-1e-2");
+    for name in ["fig6.4-B", "fig6.10-B"] {
+        let mut scenarios = mod_scenarios(&[name.into()]).unwrap();
+        set(&mut scenarios[0].config, "estimator.p0", "1e-2").unwrap();
+        set(&mut scenarios[0].config, "mod.enabled", "false").unwrap();
+        let run = run_one(&scenarios[0], &noisy, Some(1)).unwrap();
+        assert!(run.accepted && !run.diverged, "{name}: {run:?}");
+    }
+    let mut scenarios = mod_scenarios(&["fig6.10-B".into()]).unwrap();
+    set(&mut scenarios[0].config, "estimator.p0", "1e-8").unwrap();
+    let run = run_one(&scenarios[0], &at_plant_order("noise-1e-3"), Some(1)).unwrap();
+    assert!(run.diverged, "{run:?}");
+}
+
 /// On `GpcMod.fmu`'s defaults every loop runs the FMU's controller from
 /// θ₀ = 0, keeping the scenario's sample period and input limits, and every
 /// loop is judged: fig6.14-B's fixed-order joint runs MOD too.
