@@ -67,6 +67,17 @@ pub(crate) fn finite(name: &str, value: f64) -> Result<f64> {
     }
 }
 
+/// Checks that a sample's output `y` and input `u` are finite, naming the
+/// first that is not ([`Error::NonFiniteInput`]).
+pub(crate) fn finite_sample(y: f64, u: f64) -> Result<()> {
+    for (name, value) in [("y", y), ("u", u)] {
+        if !value.is_finite() {
+            return Err(Error::NonFiniteInput { name, value });
+        }
+    }
+    Ok(())
+}
+
 /// Checks that `value` is finite and strictly positive.
 pub(crate) fn positive(name: &str, value: f64) -> Result<f64> {
     if value.is_finite() && value > 0.0 {

@@ -103,18 +103,7 @@ impl Aud {
     /// Takes y(t) and the input u(t) applied at t; the history of previous
     /// calls forms the regressor. Non-finite data are rejected with no change.
     pub fn update(&mut self, y: f64, u: f64) -> Result<()> {
-        if !y.is_finite() {
-            return Err(Error::NonFiniteInput {
-                name: "y",
-                value: y,
-            });
-        }
-        if !u.is_finite() {
-            return Err(Error::NonFiniteInput {
-                name: "u",
-                value: u,
-            });
-        }
+        crate::error::finite_sample(y, u)?;
         let m = self.m;
         self.phi[m - 1] = -y;
         self.bierman();
@@ -136,11 +125,7 @@ impl Aud {
     /// sample known before the estimation starts (initial conditions).
     /// Non-finite data are rejected with no change.
     pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
-        for (name, value) in [("y", y), ("u", u)] {
-            if !value.is_finite() {
-                return Err(Error::NonFiniteInput { name, value });
-            }
-        }
+        crate::error::finite_sample(y, u)?;
         let m = self.m;
         self.phi.copy_within(2..m, 0);
         self.phi[m - 3] = -y;

@@ -123,10 +123,7 @@ impl NestedRls {
     /// the regressor held now, then the shift. A non-finite sample is
     /// rejected with no change.
     pub fn update(&mut self, y: f64, u: f64) -> Result<()> {
-        if !y.is_finite() || !u.is_finite() {
-            let (name, value) = if y.is_finite() { ("u", u) } else { ("y", y) };
-            return Err(Error::NonFiniteInput { name, value });
-        }
+        crate::error::finite_sample(y, u)?;
         let d = 2 * self.n_max;
         let w = d + 1;
         let lambda = self.forgetting;
@@ -172,10 +169,7 @@ impl NestedRls {
     /// sample known before the estimation starts (initial conditions). A
     /// non-finite sample is rejected with no change.
     pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
-        if !y.is_finite() || !u.is_finite() {
-            let (name, value) = if y.is_finite() { ("u", u) } else { ("y", y) };
-            return Err(Error::NonFiniteInput { name, value });
-        }
+        crate::error::finite_sample(y, u)?;
         self.x.rotate_right(2);
         self.x[0] = -y;
         self.x[1] = u;

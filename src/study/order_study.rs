@@ -225,16 +225,8 @@ impl OpenLoopStudy {
     /// the excitation check. For a study that starts inside a log, with
     /// the rows before it.
     pub fn push_history(&mut self, y: f64, u: f64) -> Result<()> {
-        for (name, value) in [("y", y), ("u", u)] {
-            if !value.is_finite() {
-                return Err(Error::NonFiniteInput { name, value });
-            }
-        }
-        let mut u = u;
-        if !self.delay_line.is_empty() {
-            self.delay_line.rotate_right(1);
-            std::mem::swap(&mut u, &mut self.delay_line[0]);
-        }
+        crate::error::finite_sample(y, u)?;
+        let u = self.delayed(u);
         match &mut self.engine {
             Engine::Bank(b) => b.push(y, u)?,
             Engine::Aud(a) => a.push(y, u)?,
@@ -245,15 +237,21 @@ impl OpenLoopStudy {
         Ok(())
     }
 
-    /// Feeds y(t) and u(t).
-    pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
-        self.u_min = self.u_min.min(u);
-        self.u_max = self.u_max.max(u);
+    /// u(t) into the `delay` line, and the input it releases: u(t − delay).
+    fn delayed(&mut self, u: f64) -> f64 {
         let mut u = u;
         if !self.delay_line.is_empty() {
             self.delay_line.rotate_right(1);
             std::mem::swap(&mut u, &mut self.delay_line[0]);
         }
+        u
+    }
+
+    /// Feeds y(t) and u(t).
+    pub fn push(&mut self, y: f64, u: f64) -> Result<()> {
+        self.u_min = self.u_min.min(u);
+        self.u_max = self.u_max.max(u);
+        let u = self.delayed(u);
         if let Some(t) = self.twin.as_mut() {
             let e = t.rls.update(y, u)?.error;
             if t.residuals.len() < self.cfg.at {
