@@ -355,3 +355,76 @@ fn finding_5_a_gpcmod_step_does_not_slow_the_next_fmus_step() {
         "the arm's step after GpcMod's: {ratio:.1} × alone ({arm_interleaved:?} / {alone:?})"
     );
 }
+
+/// The closed loop of a default `GpcMod` around a 1-mode `FlexibleLink`
+/// on a unit step, both at sample period `h`, the master's times `start +
+/// k·h` as a master computes them: the link's tip after each of `steps`.
+fn link_loop(start: f64, h: f64, ints: &[(&str, i32)], steps: usize) -> Vec<f64> {
+    let mut c = initialised_at("GpcMod", "c", (start, None), &[("h", h)], ints);
+    let mut p = initialised_at(
+        "FlexibleLink",
+        "p",
+        (start, None),
+        &[("h", h)],
+        &[("modes", 1)],
+    );
+    let (w, y, u) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
+    let (tau, tip) = (vr("FlexibleLink", "tau"), vr("FlexibleLink", "y_tip"));
+    (0..steps)
+        .map(|k| {
+            let t = start + k as f64 * h;
+            let mut v = [0.0];
+            assert_eq!(p.get_real(&[tip], &mut v), OK);
+            assert_eq!(c.set_real(&[w, y], &[1.0, v[0]]), OK);
+            assert_eq!(c.do_step(t, h), OK, "step {k}: {}", last_error(&c));
+            assert_eq!(c.get_real(&[u], &mut v), OK);
+            assert_eq!(p.set_real(&[tau], &v), OK);
+            assert_eq!(p.do_step(t, h), OK, "step {k}: {}", last_error(&p));
+            assert_eq!(p.get_real(&[tip], &mut v), OK);
+            v[0]
+        })
+        .collect()
+}
+
+#[test]
+fn finding_11_every_step_of_h_runs_one_sample_at_any_start_time() {
+    // Where one ulp of t is a sizeable part of h, the master's rounded
+    // t0 + k·h used to end some steps just short of their sample (two
+    // samples on one y, then none).
+    for (start, h) in [(3e5, 0.01), (200.0, 1e-5), (20.0, 1e-6)] {
+        let from_zero = link_loop(0.0, h, &[], 300);
+        let late = link_loop(start, h, &[], 300);
+        for (k, (a, b)) in from_zero.iter().zip(&late).enumerate() {
+            assert!(
+                approx::relative_eq!(*a, *b, epsilon = 1e-12, max_relative = 1e-6),
+                "startTime {start}, h = {h}: tip {b} after step {k}, {a} from t = 0"
+            );
+        }
+    }
+}
+
+#[test]
+fn finding_12_a_long_dead_time_keeps_mods_windows_whole() {
+    // MOD's noise estimate and look-ahead fit the recent data behind the
+    // dead time; at 16 samples and more their rows ran short mid-run.
+    for delay in [16, 32] {
+        let tip = link_loop(0.0, 0.01, &[("delay", delay)], 200);
+        assert!(tip.iter().all(|y| y.is_finite()), "delay {delay}");
+    }
+}
+
+#[test]
+fn finding_13_a_refused_retune_names_the_fmu_variables() {
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    assert_eq!(c.do_step(0.0, 0.01), OK);
+    let (u_min, u_max) = (vr("GpcMod", "uMin"), vr("GpcMod", "uMax"));
+    assert_eq!(c.set_real(&[u_min, u_max], &[1.0, -1.0]), ERROR);
+    let e = last_error(&c);
+    assert!(e.contains("`uMin`") && e.contains("uMax"), "{e}");
+    assert_eq!(c.set_integer(&[vr("GpcMod", "Nu")], &[40]), ERROR);
+    assert!(last_error(&c).contains("`Nu`"), "{}", last_error(&c));
+    assert_eq!(c.set_real(&[vr("GpcMod", "tCmin")], &[1e3]), ERROR);
+    let e = last_error(&c);
+    assert!(e.contains("tCmax") && e.contains("tCmin"), "{e}");
+    assert_eq!(c.do_step(0.01, 0.01), OK);
+}

@@ -114,13 +114,13 @@ impl AdaptiveGpcConfig {
         self.gpc.validate()?;
         if self.u_min.is_nan() || self.u_max.is_nan() || !(self.u_min < self.u_max) {
             return Err(Error::invalid(
-                "u_min",
+                "gpc.u_min",
                 self.u_min,
-                format!("must be < u_max = {}", self.u_max),
+                format!("must be < gpc.u_max = {}", self.u_max),
             ));
         }
         if !(self.du_max > 0.0) {
-            return Err(Error::invalid("du_max", self.du_max, "must be > 0"));
+            return Err(Error::invalid("gpc.du_max", self.du_max, "must be > 0"));
         }
         self.probing.validate(self.u_min, self.u_max)?;
         if self.delay > MAX_DELAY {
@@ -138,19 +138,19 @@ impl AdaptiveGpcConfig {
             .validate()
             .map_err(|_| {
                 Error::invalid(
-                    "n2_final",
+                    "gpc.n2_final",
                     s.n2_final,
                     format!("must be ≥ gpc.n1 and give gpc.nu = {} room", self.gpc.nu),
                 )
             })?;
             match s.switch {
                 N2Switch::AfterTime { seconds } => {
-                    crate::error::non_negative("n2_switch.seconds", seconds)?;
+                    crate::error::non_negative("gpc.n2_switch_value", seconds)?;
                 }
                 N2Switch::TrackingError { fraction } => {
                     if !(fraction > 0.0 && fraction < 1.0) {
                         return Err(Error::invalid(
-                            "n2_switch.fraction",
+                            "gpc.n2_switch_value",
                             fraction,
                             "must be in (0, 1)",
                         ));

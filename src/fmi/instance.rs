@@ -730,8 +730,11 @@ impl Instance {
             let f = self.function("DoStep");
             return self.error(format!("{f}: the instance has no model (not initialised)"));
         };
-        // The models check the step before they change anything, so a
-        // refused step leaves the outputs as they were.
+        if let Err(e) = rt.check_step(&self.values, t, dt) {
+            // Refused before anything changed: the instance stays as it was.
+            let f = self.function("DoStep");
+            return self.error(format!("{f}: {e}"));
+        }
         let result = rt.do_step(&mut self.values, t, dt, &mut events);
         for e in events {
             self.event(e);
@@ -740,11 +743,6 @@ impl Instance {
             Ok(()) => {
                 self.time = t + dt;
                 Status::Ok
-            }
-            Err(e @ crate::Error::InvalidParameter { .. }) => {
-                // The step size did not suit the model: nothing happened.
-                let f = self.function("DoStep");
-                self.error(format!("{f}: {e}"))
             }
             Err(e) => {
                 self.state = FmuState::Error;

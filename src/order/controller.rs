@@ -126,12 +126,13 @@ impl RecentData {
     }
 
     /// The capacity MOD's configuration asks for, with `b_extra` more
-    /// B coefficients than the order.
-    fn capacity_for(m: &ModConfig, b_extra: usize) -> usize {
+    /// B coefficients than the order and a dead time of up to `delay`: its
+    /// windows then hold their full rows behind the delay.
+    fn capacity_for(m: &ModConfig, b_extra: usize, delay: usize) -> usize {
         if m.refit_window == 0 {
             0
         } else {
-            m.refit_window + m.n_max + m.delay_max + b_extra
+            m.refit_window + m.n_max + m.delay_max.max(delay) + b_extra
         }
     }
 
@@ -182,9 +183,11 @@ impl ModGpc {
             .transpose()?;
         let b_extra_rows = cfg.estimator.b_extra;
         let recent = match &mod_order {
-            Some(m) => {
-                RecentData::with_capacity(RecentData::capacity_for(m.config(), b_extra_rows))
-            }
+            Some(m) => RecentData::with_capacity(RecentData::capacity_for(
+                m.config(),
+                b_extra_rows,
+                largest_delay(&cfg),
+            )),
             None => RecentData::default(),
         };
         Ok(ModGpc {
@@ -226,8 +229,11 @@ impl ModGpc {
         self.controller = probe;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_mut(), mod_config) {
             m.set_config(cfg)?;
-            self.recent
-                .resize(RecentData::capacity_for(&cfg, self.b_extra_rows));
+            self.recent.resize(RecentData::capacity_for(
+                &cfg,
+                self.b_extra_rows,
+                largest_delay(self.controller.config()),
+            ));
         }
         Ok(())
     }
@@ -276,7 +282,11 @@ impl ModGpc {
                 input_saturated: at_limit,
                 running_away: at_limit && previously_at_limit && deviation > previous_deviation,
             };
-            let buffered = self.recent.len.saturating_sub(self.b_extra_rows);
+            // The rows whose regressor is complete behind the dead time in use.
+            let buffered = self
+                .recent
+                .len
+                .saturating_sub(self.b_extra_rows + self.controller.delay());
             if let Some(rows) = m.noise_estimate_due(buffered) {
                 let b_extra = self.controller.config().estimator.b_extra;
                 let (ys, us) = self.recent.newest_first();
@@ -307,7 +317,7 @@ impl ModGpc {
                 // The epoch's cost holds the wrong dead time's errors.
                 m.restart_epoch();
             } else if change.is_none() {
-                let spare = m.config().delay_max + self.b_extra_rows;
+                let spare = m.config().delay_max.max(self.controller.delay()) + self.b_extra_rows;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
                     // The window fits from here on are nb = na's.
@@ -400,6 +410,12 @@ fn refit_over_recent(
         mod_order.config().refit_window,
         mod_order.refit_p0_factor(),
     )
+}
+
+/// The longest dead time the controller can come to use: its configured one
+/// and the prior's dead-time check's [`SPAN`](crate::control::delay_check::SPAN) beyond it.
+fn largest_delay(cfg: &AdaptiveGpcConfig) -> usize {
+    cfg.delay + crate::control::delay_check::SPAN
 }
 
 /// A delay search's range must hold the configured delay, and MOD's

@@ -275,13 +275,58 @@ fn build_runtime(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime
     Ok(Box::new(rt))
 }
 
+impl GpcModRuntime {
+    /// The samples a step from `t` by `dt` runs, or why it cannot be taken.
+    fn samples_due(&self, t: f64, dt: f64) -> Result<u64> {
+        // Sample k lies at t_k = startTime + k·h, and the step [t, t + dt)
+        // holds the samples below index k_end. They are counted in index
+        // space, with a slack of the times' own rounding: at large t one
+        // ulp of t is a sizeable part of h, and a comparison of times
+        // would run two samples in one step and none in the next.
+        let span = (t + dt - self.start_time) / self.h;
+        let slack =
+            1e-6 + 8.0 * f64::EPSILON * (t.abs() + dt.abs() + self.start_time.abs()) / self.h;
+        if !(slack < 0.25 && span.is_finite()) {
+            return Err(Error::invalid(
+                "h",
+                self.h,
+                format!("is below the time resolution at t = {t}: the samples would not advance"),
+            ));
+        }
+        let k_end = if (span - span.round()).abs() <= slack {
+            span.round()
+        } else {
+            span.ceil()
+        };
+        let due = (k_end - self.next_sample as f64).max(0.0);
+        let cfg = self.controller.controller().config();
+        let (n2, nu) = (cfg.max_n2(), cfg.gpc.nu);
+        let max = crate::fmi::instance::MAX_CONTROLLER_WORK_PER_STEP;
+        if !(due * n2 as f64 * (nu as f64 + 1.0) <= max) {
+            return Err(Error::invalid(
+                "communicationStepSize",
+                dt,
+                format!(
+                    "{due:e} samples of h = {} at N2 = {n2}, Nu = {nu} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
+                    self.h,
+                ),
+            ));
+        }
+        Ok(due as u64)
+    }
+}
+
 impl Runtime for GpcModRuntime {
     fn retune(&mut self, values: &Values) -> Result<()> {
-        let (cfg, m) = config(values)?;
-        self.controller.retune(cfg, Some(m))?;
+        let (cfg, m) = config(values).map_err(in_fmu_names)?;
+        self.controller.retune(cfg, Some(m)).map_err(in_fmu_names)?;
         self.w_future
             .resize(self.controller.controller().config().max_n2(), 0.0);
         Ok(())
+    }
+
+    fn check_step(&self, _values: &Values, t: f64, dt: f64) -> Result<()> {
+        self.samples_due(t, dt).map(|_| ())
     }
 
     fn do_step(
@@ -291,41 +336,9 @@ impl Runtime for GpcModRuntime {
         dt: f64,
         events: &mut Vec<String>,
     ) -> Result<()> {
-        let end = t + dt - 1e-9 * self.h;
-        // The samples t_k = startTime + k·h in [t, t + dt), counted up front:
-        // at extreme times h may be below the resolution of t.
-        let first = self.next_sample as f64;
-        let last = ((end - self.start_time) / self.h).ceil();
-        let cfg = self.controller.controller().config();
-        let (n2, nu) = (cfg.max_n2(), cfg.gpc.nu);
-        let max = crate::fmi::instance::MAX_CONTROLLER_WORK_PER_STEP;
-        if !((last - first) * n2 as f64 * (nu as f64 + 1.0) <= max) {
-            return Err(Error::invalid(
-                "communicationStepSize",
-                dt,
-                format!(
-                    "{:e} samples of h = {} at N2 = {n2}, Nu = {nu} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
-                    last - first,
-                    self.h,
-                ),
-            ));
-        }
-        // One more than the count: the loop stops at t_k ≥ t + dt itself.
-        let due = (last - first).max(0.0) as u64 + 1;
-        if self.start_time + (self.next_sample + due) as f64 * self.h
-            == self.start_time + self.next_sample as f64 * self.h
-        {
-            return Err(Error::invalid(
-                "h",
-                self.h,
-                format!("is below the time resolution at t = {t}: the samples would not advance"),
-            ));
-        }
+        let due = self.samples_due(t, dt)?;
         for _ in 0..due {
             let tk = self.start_time + self.next_sample as f64 * self.h;
-            if tk >= end {
-                break;
-            }
             let (w, y) = (values.get(self.vr.w), values.get(self.vr.y));
             self.w_future.iter_mut().for_each(|x| *x = w);
             let s = self.controller.step(tk, y, w, &self.w_future)?;

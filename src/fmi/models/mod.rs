@@ -14,8 +14,13 @@ use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 pub trait Runtime: Send + std::fmt::Debug {
     /// Applies tunable parameters changed while stepping; on error nothing changed.
     fn retune(&mut self, values: &Values) -> Result<()>;
+    /// Refuses a step from `t` by `dt` that the model cannot take (its size,
+    /// its work bound), before anything changes.
+    fn check_step(&self, values: &Values, t: f64, dt: f64) -> Result<()>;
     /// Advances from `t` by `dt`, reading inputs from and writing outputs to
-    /// `values`; messages for the `logEvents` category go to `events`.
+    /// `values`; messages for the `logEvents` category go to `events`. Only
+    /// called for a step [`check_step`](Self::check_step) accepted: an error
+    /// here comes from inside the step, which may have changed the state.
     fn do_step(
         &mut self,
         values: &mut Values,
@@ -162,6 +167,16 @@ where
     fn retune(&mut self, _values: &Values) -> Result<()> {
         // The plants have no tunable parameters.
         Ok(())
+    }
+
+    fn check_step(&self, _values: &Values, _t: f64, dt: f64) -> Result<()> {
+        whole_samples(
+            self.model,
+            self.plant.sample_period(),
+            dt,
+            self.work_per_sample,
+        )
+        .map(|_| ())
     }
 
     fn do_step(
