@@ -211,7 +211,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     real!(controller.probing.amplitude)
         .key("probe.amplitude")
         .fmu_tunable("probeAmplitude")
-        .range(Range::NON_NEGATIVE)
+        .range(Range::new(0.0, MAX_SIGNAL))
         .doc("Amplitude of the probing PRBS in u's units (0: automatic, 5 % of (uMax - uMin)/2 with finite limits, else 1); 2 x amplitude must fit in [uMin, uMax]"),
     real!(controller.probing.informative_ratio)
         .key("probe.informative_ratio")
