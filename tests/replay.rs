@@ -323,7 +323,12 @@ fn every_bad_log_fails_naming_where() {
         &[],
         &["bad.csv:11", "gap"],
     );
-    fails("short", &lines[..50].join("\n"), &[], &["too few", "100"]);
+    fails(
+        "short",
+        &lines[..50].join("\n"),
+        &[],
+        &["--at 100", "49 samples"],
+    );
     let constant: String = std::iter::once("t,u,y".to_string())
         .chain((0..300).map(|k| format!("{},1,{}", k as f64 * 0.01, k)))
         .collect::<Vec<_>>()
@@ -900,4 +905,127 @@ fn bad_structure_and_validation_arguments_are_refused_by_name() {
         &["--validation", other_ts.to_str().unwrap()],
         &["slow.csv", "Ts = 0.02"],
     );
+}
+
+#[test]
+fn line_numbers_count_every_line_end_and_lengths_and_ranges_are_bounded() {
+    let good = arx_log(300, ",", "\n");
+    let lines: Vec<&str> = good.lines().collect();
+    let mut bad = lines.clone();
+    bad[10] = "0.09,abc,0.5";
+    for (name, eol) in [("lf", "\n"), ("crlf", "\r\n"), ("cr", "\r")] {
+        fails(
+            &format!("eol-{name}"),
+            &(bad.join(eol) + eol),
+            &[],
+            &["bad.csv:11:2", "`abc` is not a number"],
+        );
+    }
+    let d = tmp("eol-window");
+    for (name, eol) in [("crlf", "\r\n"), ("cr", "\r")] {
+        let log = d.join(format!("{name}.csv"));
+        std::fs::write(&log, lines.join(eol) + eol).unwrap();
+        let w = &replay_ok(&log, &d.join(name), &["--orders", "1..4"])["window"];
+        assert_eq!(
+            (w["first_line"].as_u64(), w["last_line"].as_u64()),
+            (Some(2), Some(301)),
+            "{name}"
+        );
+    }
+    for (flag, value, needle) in [
+        ("--delay", "18446744073709551615", "--delay"),
+        ("--delays", "0..18446744073709551615", "--delays"),
+        ("--na", "1..18446744073709551615", "--na"),
+        ("--orders", "1..65", "--orders"),
+        ("--twin-order", "0", "--twin-order"),
+        ("--time-tolerance", "NaN", "--time-tolerance"),
+        ("--time-tolerance=-1", "", "--time-tolerance"),
+    ] {
+        let extra: Vec<&str> = [flag, value]
+            .into_iter()
+            .filter(|s| !s.is_empty())
+            .collect();
+        fails(&format!("bound{flag}{value}"), &good, &extra, &[needle]);
+    }
+    // A delay past the input's motion leaves the regressor without input.
+    fails(
+        "delay-outlasts",
+        &good,
+        &["--delay", "400", "--delays", "1..1"],
+        &["`delay` = 400", "never changes"],
+    );
+    let flat_y: String = std::iter::once("t,u,y".to_string())
+        .chain((0..300).map(|k| format!("{},{},3.5", k as f64 * 0.01, k % 3)))
+        .collect::<Vec<_>>()
+        .join("\n");
+    fails("flat-output", &flat_y, &[], &["output never changes"]);
+}
+
+#[test]
+fn channels_are_one_folder_each_and_undefined_criteria_pick_nothing() {
+    let d = tmp("channels");
+    let text = arx_log(600, ",", "\n")
+        .replacen("t,u,y", "t,../../up,y [m/s²],u,y", 1)
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return l.to_string();
+            }
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{l},{},{}", f[1], f[2])
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let log = d.join("log.csv");
+    std::fs::write(&log, text).unwrap();
+    let out = d.join("a").join("out");
+    let r = replay(
+        &log,
+        &out,
+        &["--u", "../../up,u", "--y", "y [m/s²],y", "--orders", "1..4"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let mut dirs: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    dirs.sort();
+    assert_eq!(dirs, ["______up__y__m_s²_", "u__y"]);
+    assert_eq!(
+        std::fs::read_dir(&d).unwrap().count(),
+        2,
+        "log.csv and a/ only"
+    );
+    let twice = replay(&log, &d.join("twice"), &["--u", "u,u", "--y", "y,y"]);
+    assert!(!twice.status.success());
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("given twice"));
+    assert!(!d.join("twice").exists());
+    let same = replay(&log, &d.join("same"), &["--u", "y", "--y", "y"]);
+    assert!(String::from_utf8_lossy(&same.stderr).contains("both input and output"));
+    // AUD has no a-priori errors: no PLS, and study.csv leaves it empty.
+    let plain = d.join("plain.csv");
+    std::fs::write(&plain, arx_log(600, ",", "\n")).unwrap();
+    let aud = replay_ok(
+        &plain,
+        &d.join("aud"),
+        &["--orders", "1..4", "--method", "aud"],
+    );
+    assert!(aud["picks"]["pls"].is_null(), "{}", aud["picks"]);
+    assert_eq!(aud["picks"]["bic"], 3);
+    let csv = std::fs::read_to_string(d.join("aud/study.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert!(!header.contains(&"J_cl_at"), "{header:?}");
+    let pls = header.iter().position(|h| *h == "pls").unwrap();
+    assert!(csv
+        .lines()
+        .skip(1)
+        .all(|l| l.split(',').nth(pls) == Some("")));
+    // One candidate order has no separation.
+    let one = replay_ok(&plain, &d.join("one"), &["--orders", "3..3"]);
+    assert!(one["separation"].is_null());
+    assert!(one["verdict"]
+        .as_str()
+        .unwrap()
+        .contains("one candidate order"));
 }

@@ -162,7 +162,7 @@ fn the_parsimonious_validation_pick_finds_the_true_structure() {
 #[test]
 fn bad_grids_and_short_data_are_refused_by_name() {
     let u = vec![1.0; 50];
-    let y = vec![0.0; 50];
+    let y: Vec<f64> = (0..50).map(|k| (k % 7) as f64).collect();
     let d = Data {
         u: &u,
         y: &y,
@@ -188,6 +188,23 @@ fn bad_grids_and_short_data_are_refused_by_name() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("validation"), "{e}");
+    // A constant output has nothing to fit (here, in the validation data).
+    let flat = vec![0.5; 50];
+    let e = study(
+        d,
+        Some(Data {
+            u: &u,
+            y: &flat,
+            origin: 0,
+        }),
+        &cfg,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("validation data") && e.contains("never changes"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -195,3 +195,22 @@ pub fn best_of(criteria: &[Criteria], criterion: Criterion) -> usize {
         .min_by(|a, b| criterion.of(a).total_cmp(&criterion.of(b)))
         .map_or(0, |c| c.order)
 }
+
+/// The order minimising `criterion` among the orders where it is finite (the
+/// smallest on ties); `None` where it is finite for none.
+///
+/// ```
+/// use gpcmod::estimate::order_criteria::{best_defined, Criteria, Criterion};
+/// // Two parameters per order on four effective samples: FPE is finite at
+/// // order 1 only, and PLS at none.
+/// let c: Vec<Criteria> = (1..=3).map(|k| Criteria::new(k, f64::NAN, 1.0, 4.0)).collect();
+/// assert_eq!(best_defined(&c, Criterion::Fpe), Some(1));
+/// assert_eq!(best_defined(&c, Criterion::Pls), None);
+/// ```
+pub fn best_defined(criteria: &[Criteria], criterion: Criterion) -> Option<usize> {
+    criteria
+        .iter()
+        .filter(|c| criterion.of(c).is_finite())
+        .min_by(|a, b| criterion.of(a).total_cmp(&criterion.of(b)))
+        .map(|c| c.order)
+}

@@ -18,8 +18,12 @@
 use crate::error::{Error, Result};
 use crate::estimate::aud::Aud;
 use crate::estimate::nested_qr::NestedRls;
-use crate::estimate::order_criteria::{best_of, Criteria, Criterion};
+use crate::estimate::order_criteria::{best_defined, Criteria, Criterion};
 use serde::Serialize;
+
+/// The longest `delay` a study takes [samples]: its delay line is held in
+/// memory.
+pub const MAX_DELAY: usize = 100_000;
 
 /// Which estimator runs the study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -99,19 +103,21 @@ pub struct OrderResult {
     pub gain: f64,
 }
 
-/// The order each criterion picks.
+/// The order each criterion picks; `None` where the criterion is defined
+/// for no order (PLS under AUD, which has no a-priori errors; FPE when the
+/// effective sample count is not above every order's parameter count).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Picks {
     /// argmin J at `at`.
     pub j_at: usize,
     /// argmin PLS.
-    pub pls: usize,
+    pub pls: Option<usize>,
     /// argmin AIC.
-    pub aic: usize,
+    pub aic: Option<usize>,
     /// argmin BIC/MDL.
-    pub bic: usize,
+    pub bic: Option<usize>,
     /// argmin FPE.
-    pub fpe: usize,
+    pub fpe: Option<usize>,
 }
 
 /// The result of a study.
@@ -126,8 +132,9 @@ pub struct StudyResult {
     pub orders: Vec<OrderResult>,
     /// The picks.
     pub picks: Picks,
-    /// J(min)/J(next best) at `at`: how clearly the best order stands out (≤ 1; small = clear).
-    pub separation: f64,
+    /// J(min)/J(next best) at `at`: how clearly the best order stands out
+    /// (≤ 1; small = clear); `None` with a single candidate order.
+    pub separation: Option<f64>,
     /// J(t) history: (sample count, J per order).
     pub history: Vec<(usize, Vec<f64>)>,
 }
@@ -141,13 +148,26 @@ enum Engine {
 pub struct OpenLoopStudy {
     cfg: StudyConfig,
     engine: Engine,
+    /// The `delay` line: u(t − 1) … u(t − delay), a ring whose oldest
+    /// entry is at `delay_head`.
     delay_line: Vec<f64>,
+    delay_head: usize,
     samples: usize,
     j_at: Option<Vec<f64>>,
     history: Vec<(usize, Vec<f64>)>,
     every: usize,
+    /// The range of the inputs.
     u_min: f64,
     u_max: f64,
+    /// The range of the delayed inputs that entered the regressor (the
+    /// delay line's initial zeros left out).
+    regressor_u_min: f64,
+    regressor_u_max: f64,
+    /// Inputs fed to the delay line so far (initial conditions included).
+    fed: usize,
+    /// The range of the outputs.
+    y_min: f64,
+    y_max: f64,
     twin: Option<TwinId>,
 }
 
@@ -178,6 +198,13 @@ impl OpenLoopStudy {
         if cfg.at == 0 {
             return Err(Error::invalid("at", cfg.at, "must be ≥ 1"));
         }
+        if cfg.delay > MAX_DELAY {
+            return Err(Error::invalid(
+                "delay",
+                cfg.delay,
+                format!("must be ≤ {MAX_DELAY} samples"),
+            ));
+        }
         let engine = match cfg.method {
             StudyMethod::Bank => Engine::Bank(NestedRls::new(cfg.n_max, cfg.forgetting, cfg.p0)?),
             StudyMethod::Aud => Engine::Aud(Aud::new(cfg.n_max, cfg.forgetting, cfg.p0)?),
@@ -206,12 +233,18 @@ impl OpenLoopStudy {
             cfg,
             engine,
             delay_line: vec![0.0; cfg.delay],
+            delay_head: 0,
             samples: 0,
             j_at: None,
             history: vec![],
             every,
             u_min: f64::INFINITY,
             u_max: f64::NEG_INFINITY,
+            regressor_u_min: f64::INFINITY,
+            regressor_u_max: f64::NEG_INFINITY,
+            fed: 0,
+            y_min: f64::INFINITY,
+            y_max: f64::NEG_INFINITY,
         })
     }
 
@@ -239,12 +272,15 @@ impl OpenLoopStudy {
 
     /// u(t) into the `delay` line, and the input it releases: u(t − delay).
     fn delayed(&mut self, u: f64) -> f64 {
-        let mut u = u;
-        if !self.delay_line.is_empty() {
-            self.delay_line.rotate_right(1);
-            std::mem::swap(&mut u, &mut self.delay_line[0]);
+        self.fed += 1;
+        match self.delay_line.get_mut(self.delay_head) {
+            Some(oldest) => {
+                let out = std::mem::replace(oldest, u);
+                self.delay_head = (self.delay_head + 1) % self.delay_line.len();
+                out
+            }
+            None => u,
         }
-        u
     }
 
     /// Feeds y(t) and u(t).
@@ -252,6 +288,12 @@ impl OpenLoopStudy {
         self.u_min = self.u_min.min(u);
         self.u_max = self.u_max.max(u);
         let u = self.delayed(u);
+        if self.fed > self.cfg.delay {
+            self.regressor_u_min = self.regressor_u_min.min(u);
+            self.regressor_u_max = self.regressor_u_max.max(u);
+        }
+        self.y_min = self.y_min.min(y);
+        self.y_max = self.y_max.max(y);
         if let Some(t) = self.twin.as_mut() {
             let e = t.rls.update(y, u)?.error;
             if t.residuals.len() < self.cfg.at {
@@ -379,13 +421,42 @@ impl OpenLoopStudy {
             self.cfg.at.max(for_orders)
         };
         if self.samples < needed {
-            return Err(Error::invalid("samples", self.samples, format!("too few: the study needs at least {needed} (--at {} and 4 × the largest order + 1)", self.cfg.at)));
+            let why = if self.cfg.at_or_end {
+                format!("4 × the largest order {} + 1", self.cfg.n_max)
+            } else {
+                format!(
+                    "J is reported at sample {}, and 4 × the largest order {} + 1",
+                    self.cfg.at, self.cfg.n_max
+                )
+            };
+            return Err(Error::invalid(
+                "samples",
+                self.samples,
+                format!("too few: the study needs at least {needed} ({why})"),
+            ));
         }
         if !(self.u_max > self.u_min) {
             return Err(Error::invalid(
                 "u",
                 self.u_min,
                 "the input never changes: no excitation, the orders cannot be told apart",
+            ));
+        }
+        if !(self.regressor_u_max > self.regressor_u_min) {
+            return Err(Error::invalid(
+                "delay",
+                self.cfg.delay,
+                format!(
+                    "the delayed input u(t − 1 − {}) that enters the regressor never changes over the {} samples: the delay outlasts the input's motion",
+                    self.cfg.delay, self.samples
+                ),
+            ));
+        }
+        if !(self.y_max > self.y_min) {
+            return Err(Error::invalid(
+                "y",
+                self.y_min,
+                "the output never changes: there is nothing to identify",
             ));
         }
         let now = self.orders_now();
@@ -415,21 +486,19 @@ impl OpenLoopStudy {
         let best = argmin(&j_at);
         let mut sorted = j_at.clone();
         sorted.sort_by(f64::total_cmp);
-        let separation = if sorted.len() > 1 && sorted[1] > 0.0 {
-            sorted[0] / sorted[1]
-        } else {
-            1.0
+        let separation = match sorted.get(1) {
+            Some(&next) if next > 0.0 => Some(sorted[0] / next),
+            // Every order predicts the log exactly: nothing tells them apart.
+            Some(_) => Some(1.0),
+            None => None,
         };
+        let defined = |c: Criterion| best_defined(&criteria, c);
         let picks = Picks {
             j_at: self.cfg.n_min + best,
-            pls: if self.cfg.method == StudyMethod::Bank {
-                best_of(&criteria, Criterion::Pls)
-            } else {
-                self.cfg.n_min + argmin(&j_final)
-            },
-            aic: best_of(&criteria, Criterion::Aic),
-            bic: best_of(&criteria, Criterion::Bic),
-            fpe: best_of(&criteria, Criterion::Fpe),
+            pls: defined(Criterion::Pls),
+            aic: defined(Criterion::Aic),
+            bic: defined(Criterion::Bic),
+            fpe: defined(Criterion::Fpe),
         };
         Ok(StudyResult {
             at: self.cfg.at.min(self.samples),

@@ -646,6 +646,15 @@ fn check(cfg: &StructureConfig, d: Data<'_>, what: &str) -> Result<usize> {
             ));
         }
     }
+    for (name, hi, max) in [
+        ("na", g.na.1, crate::estimate::rls::MAX_ORDER),
+        ("nb", g.nb.1, crate::estimate::rls::MAX_ORDER),
+        ("nk", g.nk.1, crate::study::order_study::MAX_DELAY + 1),
+    ] {
+        if hi > max {
+            return Err(Error::invalid(name, hi, format!("must be ≤ {max}")));
+        }
+    }
     if g.nb.0 == 0 {
         return Err(Error::invalid(
             "nb",
@@ -667,6 +676,15 @@ fn check(cfg: &StructureConfig, d: Data<'_>, what: &str) -> Result<usize> {
                 t0 + 2 * d_max + 2
             ),
         ));
+    }
+    if let Some(&first) = d.y.first() {
+        if d.y.iter().all(|&v| v == first) {
+            return Err(Error::invalid(
+                what,
+                first,
+                "the output never changes: there is nothing to fit or to validate on",
+            ));
+        }
     }
     Ok(t0)
 }

@@ -176,7 +176,7 @@ fn open_vs_closed() -> Result<()> {
             "  {:5} {:>18} {:>12.3} {:>22} {:>12.3}",
             trial.name,
             result.picks.j_at,
-            result.separation,
+            result.separation.unwrap_or(f64::NAN),
             c.pick,
             c.separation
         );

@@ -2,25 +2,67 @@
 //! errors that name the file, line and column.
 
 use crate::cli_error::{CliError, Result};
+use std::cell::RefCell;
+use std::collections::VecDeque;
 use std::fs::File;
+use std::io::Read;
 use std::path::{Path, PathBuf};
+
+/// The file as the CSV parser reads it, noting where each line starts: a
+/// line ends at "\n", "\r\n" or a lone "\r" (the parser takes all three
+/// as row ends, but its own line count sees only "\n").
+struct LineStarts {
+    file: File,
+    /// Bytes handed to the parser so far.
+    offset: u64,
+    /// The last byte handed over was a "\r" (a "\n" next is part of its line end).
+    after_cr: bool,
+    /// Offsets of the line starts handed over and not yet passed by a row.
+    starts: RefCell<VecDeque<u64>>,
+}
+
+impl Read for LineStarts {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.file.read(buf)?;
+        let mut starts = self.starts.borrow_mut();
+        for (i, &b) in buf[..n].iter().enumerate() {
+            // A "\r\n" line end's next line is taken to start at its "\n":
+            // the parser places a row after one there.
+            let at = self.offset + i as u64;
+            if b == b'\r' || (b == b'\n' && !self.after_cr) {
+                starts.push_back(at + 1);
+            }
+            self.after_cr = b == b'\r';
+        }
+        self.offset += n as u64;
+        Ok(n)
+    }
+}
 
 /// A log opened for streaming: the selected columns are returned per row as
 /// numbers, in the order asked.
 pub struct LogReader {
     path: PathBuf,
-    reader: csv::Reader<File>,
+    reader: csv::Reader<LineStarts>,
     indices: Vec<usize>,
     names: Vec<String>,
     width: usize,
     record: csv::StringRecord,
     line: u64,
+    /// Line starts before the current row.
+    lines_passed: u64,
 }
 
 impl LogReader {
     /// Opens `path` and locates `columns` by header name.
     pub fn open(path: &Path, delimiter: u8, columns: &[String]) -> Result<Self> {
         let file = File::open(path).map_err(|e| CliError::io(path, e))?;
+        let file = LineStarts {
+            file,
+            offset: 0,
+            after_cr: false,
+            starts: RefCell::new(VecDeque::new()),
+        };
         let mut reader = csv::ReaderBuilder::new()
             .delimiter(delimiter)
             .flexible(true)
@@ -49,8 +91,9 @@ impl LogReader {
         if header.iter().all(|h| h.is_empty()) {
             return Err(CliError(format!("{}:1: empty header row", path.display())));
         }
+        let mut by_name = std::collections::HashMap::with_capacity(header.len());
         for (i, h) in header.iter().enumerate() {
-            if let Some(j) = header[..i].iter().position(|g| g == h) {
+            if let Some(j) = by_name.insert(h.as_str(), i) {
                 return Err(CliError(format!(
                     "{}:1: duplicate column `{h}` (columns {} and {})",
                     path.display(),
@@ -61,7 +104,7 @@ impl LogReader {
         }
         let mut indices = vec![];
         for c in columns {
-            let i = header.iter().position(|h| h == c).ok_or_else(|| {
+            let i = *by_name.get(c.as_str()).ok_or_else(|| {
                 CliError(format!(
                     "{}:1: no column `{c}`; the header has: {}",
                     path.display(),
@@ -78,20 +121,42 @@ impl LogReader {
             width: header.len(),
             record: csv::StringRecord::new(),
             line: 1,
+            lines_passed: 0,
         })
+    }
+
+    /// The line (from 1) of the byte at `offset`, which must not lie
+    /// before the last one asked for.
+    fn line_at(&mut self, offset: u64) -> u64 {
+        let mut starts = self.reader.get_ref().starts.borrow_mut();
+        while starts.front().is_some_and(|&s| s <= offset) {
+            starts.pop_front();
+            self.lines_passed += 1;
+        }
+        1 + self.lines_passed
     }
 
     /// Reads the next row and checks its shape, leaving its values
     /// unparsed (see [`LogReader::value`]); `None` at the end of the file.
     pub fn next_record(&mut self) -> Result<Option<u64>> {
-        let more = self.reader.read_record(&mut self.record).map_err(|e| {
-            let line = e.position().map_or(self.line + 1, |p| p.line());
-            CliError(format!("{}:{line}: {e}", self.path.display()))
-        })?;
+        let read = self.reader.read_record(&mut self.record);
+        let more = match read {
+            Ok(more) => more,
+            Err(e) => {
+                let line = match e.position() {
+                    Some(p) => self.line_at(p.byte()),
+                    None => self.line + 1,
+                };
+                return Err(CliError(format!("{}:{line}: {e}", self.path.display())));
+            }
+        };
         if !more {
             return Ok(None);
         }
-        self.line = self.record.position().map_or(self.line + 1, |p| p.line());
+        self.line = match self.record.position() {
+            Some(p) => self.line_at(p.byte()),
+            None => self.line + 1,
+        };
         if self.record.len() != self.width {
             return Err(CliError(format!(
                 "{}:{}: ragged row: {} fields, the header has {}",

@@ -9,11 +9,12 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Mark, Panel, Series};
 use clap::{Args, ValueEnum};
+use gpcmod::estimate::rls::MAX_ORDER;
 use gpcmod::study::decimate::decimate;
 use gpcmod::study::detrend::{detrend, Detrend, Removed};
 use gpcmod::study::order_study::{
     closed_loop_contrast, ContrastResult, ContrastTwin, OpenLoopStudy, StudyConfig, StudyMethod,
-    StudyResult,
+    StudyResult, MAX_DELAY,
 };
 use gpcmod::study::structure::{self, Grid, GridAxis, StructureConfig, StructureStudy};
 use serde::Serialize;
@@ -159,8 +160,8 @@ const DEFAULT_AT: usize = 2000;
 /// `--validate` when neither it nor `--validation` is given.
 const DEFAULT_VALIDATION_FRACTION: f64 = 0.3;
 
-/// `FIRST..LAST` with FIRST ≥ `min`, FIRST ≤ LAST.
-fn parse_range(flag: &str, s: &str, min: usize) -> Result<(usize, usize)> {
+/// `FIRST..LAST` with `min` ≤ FIRST ≤ LAST ≤ `max`.
+fn parse_range(flag: &str, s: &str, min: usize, max: usize) -> Result<(usize, usize)> {
     let bad = |why: &str| {
         CliError(format!(
             "invalid {flag} `{s}`: {why} (expected FIRST..LAST, e.g. {min}..{})",
@@ -179,6 +180,9 @@ fn parse_range(flag: &str, s: &str, min: usize) -> Result<(usize, usize)> {
     }
     if a > b {
         return Err(bad("an empty or inverted range"));
+    }
+    if b > max {
+        return Err(bad(&format!("must end at {max} or below")));
     }
     Ok((a, b))
 }
@@ -240,15 +244,18 @@ struct SummaryRow {
     output: String,
     samples: usize,
     ts: f64,
-    pls: usize,
-    aic: usize,
-    bic: usize,
-    fpe: usize,
-    separation: f64,
+    /// The criteria's picks; `None` (empty in summary.csv) where a
+    /// criterion is defined for no order.
+    pls: Option<usize>,
+    aic: Option<usize>,
+    bic: Option<usize>,
+    fpe: Option<usize>,
+    /// `None` with one candidate order.
+    separation: Option<f64>,
     parsimonious: String,
     best_validation: String,
     delay_estimate: usize,
-    one_step_fit: f64,
+    one_step_fit: Option<f64>,
     simulation_fit: Option<f64>,
     closed_loop_pick: Option<usize>,
     verdict: String,
@@ -283,19 +290,38 @@ struct LogData {
 }
 
 fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
-    let orders = parse_range("--orders", &a.orders, 1)?;
+    let orders = parse_range("--orders", &a.orders, 1, MAX_ORDER)?;
     let na = match &a.na {
-        Some(s) => parse_range("--na", s, 0)?,
+        Some(s) => parse_range("--na", s, 0, MAX_ORDER)?,
         None => orders,
     };
     let nb = match &a.nb {
-        Some(s) => parse_range("--nb", s, 1)?,
+        Some(s) => parse_range("--nb", s, 1, MAX_ORDER)?,
         None => orders,
     };
+    if a.delay > MAX_DELAY {
+        return Err(CliError(format!(
+            "invalid --delay {}: must be ≤ {MAX_DELAY} samples",
+            a.delay
+        )));
+    }
     let nk = match &a.delays {
-        Some(s) => parse_range("--delays", s, 0)?,
+        Some(s) => parse_range("--delays", s, 0, MAX_DELAY + 1)?,
         None => (a.delay + 1, a.delay + 1),
     };
+    if let Some(k) = a.twin_order {
+        if !(1..=MAX_ORDER).contains(&k) {
+            return Err(CliError(format!(
+                "invalid --twin-order {k}: must be 1..={MAX_ORDER}"
+            )));
+        }
+    }
+    if !(a.time_tolerance >= 0.0 && a.time_tolerance < 1.0) {
+        return Err(CliError(format!(
+            "invalid --time-tolerance {}: must be in [0, 1) (a fraction of Ts)",
+            a.time_tolerance
+        )));
+    }
     if !(a.forgetting > 0.0 && a.forgetting <= 1.0) {
         return Err(CliError(format!(
             "invalid --forgetting {}: must be in (0, 1]",
@@ -358,6 +384,24 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
             us.len(),
             ys.len()
         )));
+    }
+    for (i, pair) in us.iter().zip(&ys).enumerate() {
+        if pair.0 == pair.1 {
+            return Err(CliError(format!(
+                "--u/--y: pair {} has `{}` as both input and output",
+                i + 1,
+                pair.0
+            )));
+        }
+        if let Some(j) = us[..i].iter().zip(&ys[..i]).position(|q| q == pair) {
+            return Err(CliError(format!(
+                "--u/--y: the pair {} → {} is given twice (pairs {} and {})",
+                pair.0,
+                pair.1,
+                j + 1,
+                i + 1
+            )));
+        }
     }
     let mut columns: Vec<String> = vec![];
     for (u, y) in us.iter().zip(&ys) {
@@ -638,6 +682,39 @@ fn expand_logs(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
     Ok((logs, folder))
 }
 
+/// Each channel's folder name in a log's folder, `U__Y`, made a plain file
+/// name: every character but letters, digits, `-` and `_` (a unit's
+/// brackets and slashes, a path or a dot in a column name) becomes `_`, so
+/// that nothing is written outside the log's folder or hidden in it; a name
+/// that two pairs come to share gets `-2`, `-3`, ….
+fn pair_dir_names(us: &[String], ys: &[String]) -> Vec<String> {
+    let plain = |s: &str| -> String {
+        s.chars()
+            .map(|c| {
+                if c.is_alphanumeric() || matches!(c, '-' | '_') {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect()
+    };
+    let mut seen = std::collections::HashMap::<String, usize>::new();
+    us.iter()
+        .zip(ys)
+        .map(|(u, y)| {
+            let name = format!("{}__{}", plain(u), plain(y));
+            let n = seen.entry(name.clone()).or_insert(0);
+            *n += 1;
+            if *n == 1 {
+                name
+            } else {
+                format!("{name}-{n}")
+            }
+        })
+        .collect()
+}
+
 /// Each log's folder under OUT: its file name without extension, made
 /// unique with `-2`, `-3`, … when two logs share a name.
 fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
@@ -768,6 +845,7 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
             "simulation_fit",
             "closed_loop_pick",
         ])?;
+        let or_empty = |o: Option<usize>| o.map_or(String::new(), |k| k.to_string());
         for r in rows {
             csv.write_record([
                 r.log.clone(),
@@ -775,15 +853,15 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
                 r.output.clone(),
                 r.samples.to_string(),
                 r.ts.to_string(),
-                r.pls.to_string(),
-                r.aic.to_string(),
-                r.bic.to_string(),
-                r.fpe.to_string(),
-                r.separation.to_string(),
+                or_empty(r.pls),
+                or_empty(r.aic),
+                or_empty(r.bic),
+                or_empty(r.fpe),
+                r.separation.map_or(String::new(), |s| s.to_string()),
                 r.parsimonious.clone(),
                 r.best_validation.clone(),
                 r.delay_estimate.to_string(),
-                r.one_step_fit.to_string(),
+                r.one_step_fit.map_or(String::new(), |f| f.to_string()),
                 r.simulation_fit
                     .map_or("diverged".into(), |f| f.to_string()),
                 r.closed_loop_pick.map_or(String::new(), |k| k.to_string()),
@@ -801,14 +879,17 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
     staged.write(&out.join("summary.md"), |w| {
         writeln!(w, "| log | samples | Ts [s] | PLS | AIC | BIC | FPE | parsimonious (na, nb, nk) | delay estimate | one-step fit | simulation fit | separation | closed loop |")?;
         writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+        let or_dash = |o: Option<usize>| o.map_or("—".into(), |k| k.to_string());
         for r in rows {
             writeln!(
                 w,
-                "| {} ({} → {}) | {} | {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} | {:.3} | {} |",
-                r.log, r.input, r.output, r.samples, r.ts, r.pls, r.aic, r.bic, r.fpe,
-                r.parsimonious, r.delay_estimate, r.one_step_fit,
+                "| {} ({} → {}) | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.log, r.input, r.output, r.samples, r.ts,
+                or_dash(r.pls), or_dash(r.aic), or_dash(r.bic), or_dash(r.fpe),
+                r.parsimonious, r.delay_estimate,
+                r.one_step_fit.map_or("—".into(), |f| format!("{f:.1} %")),
                 r.simulation_fit.map_or("diverged".into(), |f| format!("{f:.1} %")),
-                r.separation,
+                r.separation.map_or("—".into(), |s| format!("{s:.3}")),
                 r.closed_loop_pick.map_or("—".into(), |k| format!("order {k}")),
             )?;
         }
@@ -878,6 +959,12 @@ fn run_one(
         None => None,
     };
     let samples = data.columns[0].len();
+    if let Some(at) = a.at.filter(|&at| at > samples) {
+        return Err(CliError(format!(
+            "{}: --at {at} lies beyond the {samples} samples studied",
+            log.display()
+        )));
+    }
     let fraction = a.validate.unwrap_or(DEFAULT_VALIDATION_FRACTION);
     let split = if other.is_some() {
         samples
@@ -919,6 +1006,7 @@ fn run_one(
         closed_loop: a.w.is_some(),
         ..StructureConfig::default()
     };
+    let pair_dirs = pair_dir_names(&p.us, &p.ys);
     let mut staged = Staged::default();
     let (mut rows, mut jsons) = (vec![], vec![]);
     for (i, (uname, yname)) in p.us.iter().zip(&p.ys).enumerate() {
@@ -979,7 +1067,7 @@ fn run_one(
         let out_dir = if p.us.len() == 1 {
             dir.to_path_buf()
         } else {
-            dir.join(format!("{uname}__{yname}"))
+            dir.join(&pair_dirs[i])
         };
         let verdict = verdict(
             &log.display().to_string(),
@@ -1047,7 +1135,7 @@ fn run_one(
             parsimonious: pick.label(),
             best_validation: best.label(),
             delay_estimate: st.delay_estimate,
-            one_step_fit: pick.validation.map_or(f64::NAN, |v| v.one_step_fit),
+            one_step_fit: pick.validation.map(|v| v.one_step_fit),
             simulation_fit: pick.validation.and_then(|v| v.fit),
             closed_loop_pick: contrast.as_ref().map(|c| c.pick),
             verdict,
@@ -1105,22 +1193,26 @@ fn verdict(
             ""
         }
     };
-    let flat = if r.separation > 0.9 {
-        format!(
-            "the open-loop RLS cost does not tell the orders apart (BIC picks {}{}, separation {:.3})",
-            r.picks.bic,
-            edge(r.picks.bic),
-            r.separation
-        )
-    } else {
-        format!(
-            "the open-loop RLS cost picks order {}{} (BIC {}{}, separation {:.3})",
+    let bic = |verb: &str| {
+        r.picks.bic.map_or("BIC undefined".into(), |k| {
+            format!("BIC{verb} {k}{}", edge(k))
+        })
+    };
+    let flat = match r.separation {
+        None => format!(
+            "one candidate order ({}): the open-loop RLS cost has nothing to compare",
+            r.picks.j_at
+        ),
+        Some(sep) if sep > 0.9 => format!(
+            "the open-loop RLS cost does not tell the orders apart ({}, separation {sep:.3})",
+            bic(" picks")
+        ),
+        Some(sep) => format!(
+            "the open-loop RLS cost picks order {}{} ({}, separation {sep:.3})",
             r.picks.j_at,
             edge(r.picks.j_at),
-            r.picks.bic,
-            edge(r.picks.bic),
-            r.separation
-        )
+            bic("")
+        ),
     };
     let on_edge = if st.pick_on_edge.is_empty() {
         String::new()
@@ -1332,37 +1424,29 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
     let r = j.result;
     staged.write(&dir.join("study.csv"), |w| {
         let mut csv = csv::Writer::from_writer(w);
-        csv.write_record([
-            "order",
-            "J_at",
-            "J_final",
-            "loss",
-            "sigma2",
-            "aic",
-            "bic",
-            "fpe",
-            "pls",
-            "J_cl_at",
-            "J_ol_rel",
-            "J_cl_rel",
-            "parameters",
-        ])?;
+        // A criterion undefined at an order (PLS under AUD, FPE with no
+        // more samples than parameters) is an empty field.
+        let num = |v: f64| {
+            if v.is_finite() {
+                v.to_string()
+            } else {
+                String::new()
+            }
+        };
+        let mut header = vec![
+            "order", "J_at", "J_final", "loss", "sigma2", "aic", "bic", "fpe", "pls",
+        ];
+        if j.closed_loop.is_some() {
+            header.extend(["J_cl_at", "J_ol_rel", "J_cl_rel"]);
+        }
+        header.push("parameters");
+        csv.write_record(&header)?;
         let ol_min = r
             .orders
             .iter()
             .map(|o| o.j_at)
             .fold(f64::INFINITY, f64::min);
-        let cl_min = j.closed_loop.map_or(f64::NAN, |c| {
-            c.orders
-                .iter()
-                .map(|o| o.j_at)
-                .fold(f64::INFINITY, f64::min)
-        });
         for o in &r.orders {
-            let cl = j
-                .closed_loop
-                .and_then(|c| c.orders.iter().find(|x| x.order == o.order))
-                .map_or(f64::NAN, |x| x.j_at);
             let c = &o.criteria;
             let params = o
                 .parameters
@@ -1370,21 +1454,32 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
                 .map(|p| p.to_string())
                 .collect::<Vec<_>>()
                 .join(" ");
-            csv.write_record([
+            let mut row = vec![
                 o.order.to_string(),
-                o.j_at.to_string(),
-                o.j_final.to_string(),
-                c.loss.to_string(),
-                c.sigma2.to_string(),
-                c.aic.to_string(),
-                c.bic.to_string(),
-                c.fpe.to_string(),
-                c.pls.to_string(),
-                cl.to_string(),
-                (o.j_at / ol_min).to_string(),
-                (cl / cl_min).to_string(),
-                params,
-            ])?;
+                num(o.j_at),
+                num(o.j_final),
+                num(c.loss),
+                num(c.sigma2),
+                num(c.aic),
+                num(c.bic),
+                num(c.fpe),
+                num(c.pls),
+            ];
+            if let Some(cl) = j.closed_loop {
+                let cl_min = cl
+                    .orders
+                    .iter()
+                    .map(|o| o.j_at)
+                    .fold(f64::INFINITY, f64::min);
+                let at = cl
+                    .orders
+                    .iter()
+                    .find(|x| x.order == o.order)
+                    .map_or(f64::NAN, |x| x.j_at);
+                row.extend([num(at), num(o.j_at / ol_min), num(at / cl_min)]);
+            }
+            row.push(params);
+            csv.write_record(&row)?;
         }
         csv.flush()?;
         Ok(())
@@ -1439,12 +1534,13 @@ fn write_study(staged: &mut Staged, dir: &Path, j: &StudyJson, ts: f64) -> Resul
     };
     let mut picks: Vec<(usize, Vec<&str>)> = vec![];
     for (name, k) in [
-        ("J", r.picks.j_at),
+        ("J", Some(r.picks.j_at)),
         ("PLS", r.picks.pls),
         ("AIC", r.picks.aic),
         ("BIC", r.picks.bic),
         ("FPE", r.picks.fpe),
     ] {
+        let Some(k) = k else { continue };
         match picks.iter_mut().find(|p| p.0 == k) {
             Some(p) => p.1.push(name),
             None => picks.push((k, vec![name])),
