@@ -21,7 +21,7 @@ use crate::estimate::nested_qr::NestedRls;
 use crate::estimate::order_criteria::{best_defined, Criteria, Criterion};
 use serde::Serialize;
 
-/// The longest `delay` a study takes [samples]: its delay line is held in
+/// The longest `delay` a study takes, in samples: its delay line is held in
 /// memory.
 pub const MAX_DELAY: usize = 100_000;
 
