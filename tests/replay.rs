@@ -373,6 +373,28 @@ fn the_public_logs_run_when_present() {
         "--quiet",
     ]);
     assert_eq!(json(&d.join("arm"))["samples"], 1024);
+    // In closed loop against its ARX twin every order of the arm diverges:
+    // no pick, no separation, and the verdict says so.
+    let cl = replay_ok(
+        &arm,
+        &d.join("arm-cl"),
+        &[
+            "--ts",
+            "1",
+            "--at",
+            "1000",
+            "--orders",
+            "1..4",
+            "--closed-loop",
+            "arx-twin",
+        ],
+    );
+    let c = &cl["closed_loop"];
+    assert!(c["pick"].is_null() && c["separation"].is_null(), "{c}");
+    assert!(cl["verdict"]
+        .as_str()
+        .unwrap()
+        .contains("every order diverged"));
 }
 
 #[test]
@@ -952,13 +974,45 @@ fn line_numbers_count_every_line_end_and_lengths_and_ranges_are_bounded() {
         "delay-outlasts",
         &good,
         &["--delay", "400", "--delays", "1..1"],
-        &["`delay` = 400", "never changes"],
+        &["--delay 400", "never changes"],
     );
+    // The input moves from row 200 on (of 300): at a delay of 98 its first
+    // move reaches the last update's regressor, at 99 it reaches none.
+    let late: String = good
+        .lines()
+        .enumerate()
+        .map(|(i, l)| match i {
+            1..=200 => {
+                let f: Vec<&str> = l.split(',').collect();
+                format!("{},0,{}", f[0], f[2])
+            }
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    fails(
+        "delay-just-outlasts",
+        &late,
+        &["--delay", "99", "--delays", "1..1"],
+        &["--delay 99", "never changes"],
+    );
+    let d = tmp("delay-reaches");
+    let log = d.join("late.csv");
+    std::fs::write(&log, &late).unwrap();
+    let args = [
+        "--orders", "1..4", "--at", "100", "--delay", "98", "--delays", "1..1",
+    ];
+    replay_ok(&log, &d.join("out"), &args);
     let flat_y: String = std::iter::once("t,u,y".to_string())
         .chain((0..300).map(|k| format!("{},{},3.5", k as f64 * 0.01, k % 3)))
         .collect::<Vec<_>>()
         .join("\n");
-    fails("flat-output", &flat_y, &[], &["output never changes"]);
+    fails(
+        "flat-output",
+        &flat_y,
+        &[],
+        &["column `y` (--y)", "output never changes"],
+    );
 }
 
 #[test]
@@ -1028,4 +1082,75 @@ fn channels_are_one_folder_each_and_undefined_criteria_pick_nothing() {
         .as_str()
         .unwrap()
         .contains("one candidate order"));
+}
+
+#[test]
+fn a_failed_channel_or_log_leaves_no_folder_and_names_its_own_column_or_file() {
+    let d = tmp("no-folder");
+    // A second pair whose output never changes fails the log: the first
+    // pair's folder goes too.
+    let text = arx_log(600, ",", "\n")
+        .replacen("t,u,y", "t,u,y,pos", 1)
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                l.to_string()
+            } else {
+                format!("{l},1")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let log = d.join("log.csv");
+    std::fs::write(&log, &text).unwrap();
+    let out = d.join("out");
+    let r = replay(
+        &log,
+        &out,
+        &["--u", "u,u", "--y", "y,pos", "--orders", "1..4"],
+    );
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("column `pos` (--y)"));
+    assert!(
+        !out.exists(),
+        "{:?}",
+        std::fs::read_dir(&out).map(|r| r.count())
+    );
+    // A validation log's fault is named as the validation log's.
+    let flat = d.join("flat.csv");
+    std::fs::write(&flat, text.replacen("t,u,y,pos", "t,u,z,y", 1)).unwrap();
+    let v = replay(
+        &log,
+        &d.join("v"),
+        &["--orders", "1..4", "--validation", flat.to_str().unwrap()],
+    );
+    let e = String::from_utf8_lossy(&v.stderr);
+    assert!(e.contains("flat.csv") && e.contains("never changes"), "{e}");
+    // Many logs: one named like a summary file gets a folder of its own
+    // name, and a FIFO among them fails alone instead of blocking the run.
+    let many = d.join("many");
+    std::fs::create_dir_all(&many).unwrap();
+    std::fs::write(many.join("summary.csv.csv"), arx_log(600, ",", "\n")).unwrap();
+    std::fs::write(many.join("b.csv"), arx_log(600, ",", "\n")).unwrap();
+    let fifo = many.join("z.csv");
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let out = d.join("many-out");
+    let r = replay(&many, &out, &["--orders", "1..4"]);
+    assert!(!r.status.success());
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        e.contains("z.csv") && e.contains("not a regular file"),
+        "{e}"
+    );
+    for f in ["summary.csv", "summary.json", "summary.md"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    assert!(out.join("summary.csv-2/study.json").is_file());
+    assert!(out.join("b/study.json").is_file());
+    assert!(!out.join("z").exists());
 }

@@ -159,10 +159,13 @@ pub struct OpenLoopStudy {
     /// The range of the inputs.
     u_min: f64,
     u_max: f64,
-    /// The range of the delayed inputs that entered the regressor (the
-    /// delay line's initial zeros left out).
+    /// The range of the delayed inputs that entered the regressor of an
+    /// update (the delay line's initial zeros left out).
     regressor_u_min: f64,
     regressor_u_max: f64,
+    /// The newest delayed input from the log: it enters the regressor at
+    /// the next update.
+    regressor_u_next: Option<f64>,
     /// Inputs fed to the delay line so far (initial conditions included).
     fed: usize,
     /// The range of the outputs.
@@ -242,6 +245,7 @@ impl OpenLoopStudy {
             u_max: f64::NEG_INFINITY,
             regressor_u_min: f64::INFINITY,
             regressor_u_max: f64::NEG_INFINITY,
+            regressor_u_next: None,
             fed: 0,
             y_min: f64::INFINITY,
             y_max: f64::NEG_INFINITY,
@@ -260,6 +264,7 @@ impl OpenLoopStudy {
     pub fn push_history(&mut self, y: f64, u: f64) -> Result<()> {
         crate::error::finite_sample(y, u)?;
         let u = self.delayed(u);
+        self.note_regressor_input(u);
         match &mut self.engine {
             Engine::Bank(b) => b.push(y, u)?,
             Engine::Aud(a) => a.push(y, u)?,
@@ -268,6 +273,18 @@ impl OpenLoopStudy {
             t.rls.push(y, u);
         }
         Ok(())
+    }
+
+    /// The delayed input `u` just released: the one released before it has
+    /// entered a regressor (the excitation check's range).
+    fn note_regressor_input(&mut self, u: f64) {
+        if let Some(previous) = self.regressor_u_next.take() {
+            self.regressor_u_min = self.regressor_u_min.min(previous);
+            self.regressor_u_max = self.regressor_u_max.max(previous);
+        }
+        if self.fed > self.cfg.delay {
+            self.regressor_u_next = Some(u);
+        }
     }
 
     /// u(t) into the `delay` line, and the input it releases: u(t − delay).
@@ -288,10 +305,7 @@ impl OpenLoopStudy {
         self.u_min = self.u_min.min(u);
         self.u_max = self.u_max.max(u);
         let u = self.delayed(u);
-        if self.fed > self.cfg.delay {
-            self.regressor_u_min = self.regressor_u_min.min(u);
-            self.regressor_u_max = self.regressor_u_max.max(u);
-        }
+        self.note_regressor_input(u);
         self.y_min = self.y_min.min(y);
         self.y_max = self.y_max.max(y);
         if let Some(t) = self.twin.as_mut() {
@@ -552,10 +566,13 @@ pub struct ContrastResult {
     pub twin: &'static str,
     /// Per order.
     pub orders: Vec<ContrastOrder>,
-    /// The order with the lowest closed-loop J.
-    pub pick: usize,
-    /// J(best)/J(next best) in closed loop.
-    pub separation: f64,
+    /// The order with the lowest closed-loop J; `None` if every order
+    /// diverged.
+    pub pick: Option<usize>,
+    /// J(best)/J(next best) in closed loop (0 when only the best order did
+    /// not diverge); `None` with a single candidate order or when every
+    /// order diverged.
+    pub separation: Option<f64>,
 }
 
 /// Runs the adaptive GPC (MOD off, fixed order) for each order `n_min..=n_max`
@@ -656,15 +673,19 @@ pub fn closed_loop_contrast(
     let mut js: Vec<f64> = orders.iter().map(|o| o.j_at).collect();
     let pick = orders
         .iter()
+        .filter(|o| o.j_at.is_finite())
         .min_by(|a, b| a.j_at.total_cmp(&b.j_at))
-        .map_or(n_min, |o| o.order);
+        .map(|o| o.order);
     js.sort_by(f64::total_cmp);
-    let separation = if js.len() > 1 && js[1].is_finite() && js[1] > 0.0 {
-        js[0] / js[1]
-    } else if js.len() > 1 && js[0].is_finite() {
-        0.0
-    } else {
-        1.0
+    let separation = match (js.first(), js.get(1)) {
+        (Some(best), Some(next)) if best.is_finite() => Some(if !next.is_finite() {
+            0.0
+        } else if *next > 0.0 {
+            best / next
+        } else {
+            1.0
+        }),
+        _ => None,
     };
     Ok(ContrastResult {
         twin: match twin {

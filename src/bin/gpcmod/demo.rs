@@ -172,13 +172,14 @@ fn open_vs_closed() -> Result<()> {
             )?);
         }
         let c = closed.as_ref().expect("set above");
+        let or_dash = |v: Option<String>| v.unwrap_or_else(|| "—".into());
         outln!(
-            "  {:5} {:>18} {:>12.3} {:>22} {:>12.3}",
+            "  {:5} {:>18} {:>12} {:>22} {:>12}",
             trial.name,
             result.picks.j_at,
-            result.separation.unwrap_or(f64::NAN),
-            c.pick,
-            c.separation
+            or_dash(result.separation.map(|s| format!("{s:.3}"))),
+            or_dash(c.pick.map(|k| k.to_string())),
+            or_dash(c.separation.map(|s| format!("{s:.3}")))
         );
     }
     outln!("  (separation = J(best)/J(next best): near 1, the orders are not told apart; docs/replay.md)");

@@ -56,6 +56,14 @@ pub struct LogReader {
 impl LogReader {
     /// Opens `path` and locates `columns` by header name.
     pub fn open(path: &Path, delimiter: u8, columns: &[String]) -> Result<Self> {
+        // A FIFO or a device would block or never end.
+        let meta = std::fs::metadata(path).map_err(|e| CliError::io(path, e))?;
+        if !meta.is_file() {
+            return Err(CliError(format!(
+                "{}: not a regular file (a folder, a FIFO or a device)",
+                path.display()
+            )));
+        }
         let file = File::open(path).map_err(|e| CliError::io(path, e))?;
         let file = LineStarts {
             file,
@@ -105,10 +113,15 @@ impl LogReader {
         let mut indices = vec![];
         for c in columns {
             let i = *by_name.get(c.as_str()).ok_or_else(|| {
+                const SHOWN: usize = 20;
+                let more = match header.len().saturating_sub(SHOWN) {
+                    0 => String::new(),
+                    n => format!(" and {n} more"),
+                };
                 CliError(format!(
-                    "{}:1: no column `{c}`; the header has: {}",
+                    "{}:1: no column `{c}`; the header has: {}{more}",
                     path.display(),
-                    header.join(", ")
+                    header[..header.len().min(SHOWN)].join(", ")
                 ))
             })?;
             indices.push(i);

@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 use crate::cli_error::{CliError, Result};
 
 /// Several files written to temporary names and renamed into place only
-/// when all of them are complete: a failure part-way leaves none of them.
+/// when all of them are complete: a failure part-way leaves none of them,
+/// nor the folders made for them.
 #[derive(Default)]
 pub struct Staged {
     files: Vec<(PathBuf, PathBuf)>,
+    /// Folders this staging made, removed again if it is not committed.
+    made: Vec<PathBuf>,
 }
 
 impl Staged {
@@ -24,6 +27,14 @@ impl Staged {
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
+        let mut missing = dir;
+        while !missing.exists() {
+            self.made.push(missing.to_path_buf());
+            match missing.parent() {
+                Some(up) if !up.as_os_str().is_empty() => missing = up,
+                _ => break,
+            }
+        }
         fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
         let name = path
             .file_name()
@@ -51,6 +62,7 @@ impl Staged {
 
     /// Renames every staged file into place.
     pub fn commit(mut self) -> Result<()> {
+        self.made.clear();
         for (tmp, path) in std::mem::take(&mut self.files) {
             fs::rename(&tmp, &path).map_err(|e| CliError::io(&path, e))?;
         }
@@ -62,6 +74,12 @@ impl Drop for Staged {
     fn drop(&mut self) {
         for (tmp, _) in &self.files {
             let _ = fs::remove_file(tmp);
+        }
+        // The deepest first; a folder something else has written into stays.
+        self.made
+            .sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+        for d in &self.made {
+            let _ = fs::remove_dir(d);
         }
     }
 }

@@ -716,9 +716,11 @@ fn pair_dir_names(us: &[String], ys: &[String]) -> Vec<String> {
 }
 
 /// Each log's folder under OUT: its file name without extension, made
-/// unique with `-2`, `-3`, … when two logs share a name.
+/// unique with `-2`, `-3`, … when two logs share a name or a log's name is
+/// one of the summary's files.
 fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
-    let mut seen = std::collections::HashMap::<String, usize>::new();
+    let mut seen: std::collections::HashMap<String, usize> =
+        SUMMARY_FILES.iter().map(|f| (f.to_string(), 1)).collect();
     logs.iter()
         .map(|l| {
             let stem = l
@@ -823,9 +825,13 @@ fn summary_document(rows: &[SummaryRow], failed: &[(String, String)]) -> serde_j
 }
 
 /// The summary of many logs: summary.csv, summary.json, summary.md.
+/// The many-logs summary's files in OUT.
+const SUMMARY_FILES: [&str; 3] = ["summary.csv", "summary.json", "summary.md"];
+
 fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -> Result<()> {
     let mut staged = Staged::default();
-    staged.write(&out.join("summary.csv"), |w| {
+    let [csv_file, json_file, md_file] = SUMMARY_FILES;
+    staged.write(&out.join(csv_file), |w| {
         let mut csv = csv::Writer::from_writer(w);
         csv.write_record([
             "log",
@@ -870,13 +876,13 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
         csv.flush()?;
         Ok(())
     })?;
-    staged.write(&out.join("summary.json"), |w| {
+    staged.write(&out.join(json_file), |w| {
         let doc = summary_document(rows, failed);
         serde_json::to_writer_pretty(&mut *w, &doc)?;
         w.write_all(b"\n")?;
         Ok(())
     })?;
-    staged.write(&out.join("summary.md"), |w| {
+    staged.write(&out.join(md_file), |w| {
         writeln!(w, "| log | samples | Ts [s] | PLS | AIC | BIC | FPE | parsimonious (na, nb, nk) | delay estimate | one-step fit | simulation fit | separation | closed loop |")?;
         writeln!(w, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
         let or_dash = |o: Option<usize>| o.map_or("—".into(), |k| k.to_string());
@@ -1023,7 +1029,25 @@ fn run_one(
             Some(ClosedLoop::ArxTwin) => s.arx_twin(ts),
             None => None,
         };
-        let result = s.finish().map_err(named)?;
+        // The study's u and y are this pair's columns, its delay --delay.
+        let result = s.finish().map_err(|e| match e {
+            gpcmod::Error::InvalidParameter { name, reason, .. } if name == "u" || name == "y" => {
+                let column = if name == "u" { uname } else { yname };
+                CliError(format!(
+                    "{}: column `{column}` (--{name}): {reason}",
+                    log.display()
+                ))
+            }
+            gpcmod::Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            } if name == "delay" => CliError(format!(
+                "{} ({uname} → {yname}): --delay {value}: {reason}",
+                log.display()
+            )),
+            e => named(e),
+        })?;
         let (estimation, validation, source) = match &other {
             Some(o) => (
                 structure::Data { u, y, origin: 0 },
@@ -1051,9 +1075,18 @@ fn run_one(
             ),
         };
         let st = structure::study(estimation, Some(validation), &scfg).map_err(|e| {
+            // A fault of the validation data is the --validation log's.
+            let whose = match (&e, &a.validation) {
+                (gpcmod::Error::InvalidParameter { name, .. }, Some(v))
+                    if name == "validation data" =>
+                {
+                    v
+                }
+                _ => log,
+            };
             CliError(format!(
                 "{} ({uname} → {yname}): structure study: {e}",
-                log.display()
+                whose.display()
             ))
         })?;
         let contrast = match &twin {
@@ -1137,7 +1170,7 @@ fn run_one(
             delay_estimate: st.delay_estimate,
             one_step_fit: pick.validation.map(|v| v.one_step_fit),
             simulation_fit: pick.validation.and_then(|v| v.fit),
-            closed_loop_pick: contrast.as_ref().map(|c| c.pick),
+            closed_loop_pick: contrast.as_ref().and_then(|c| c.pick),
             verdict,
         });
         if keep_json {
@@ -1245,13 +1278,13 @@ fn verdict(
             flags.join("/")
         )
     };
-    let closed = contrast.map_or(String::new(), |c| {
-        format!(
-            "; in closed loop J picks order {}{} (separation {:.3})",
-            c.pick,
-            edge(c.pick),
-            c.separation
-        )
+    let closed = contrast.map_or(String::new(), |c| match (c.pick, c.separation) {
+        (None, _) => "; in closed loop every order diverged".into(),
+        (Some(k), Some(sep)) => format!(
+            "; in closed loop J picks order {k}{} (separation {sep:.3})",
+            edge(k)
+        ),
+        (Some(k), None) => format!("; in closed loop order {k} does not diverge"),
     });
     let left_out = match st.ill_conditioned.len() {
         0 => String::new(),
