@@ -548,3 +548,104 @@ fn compare_settles_on_the_true_output_under_noise() {
         "the noisy y settles later"
     );
 }
+
+#[test]
+fn runs_are_bounded_and_refusals_come_before_any_output() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-bounds-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    // A run holds one sample at least and 10⁷ at most.
+    fails_naming(
+        &["simulate", "fig3.2", "--duration", "0.004", "--out", d],
+        "one sample period",
+    );
+    fails_naming(
+        &[
+            "simulate",
+            "fig6.4-B",
+            "--set",
+            "sim.duration=1e9",
+            "--out",
+            d,
+        ],
+        "sim.duration",
+    );
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "flexible-link",
+            "--h",
+            "1e-9",
+            "--out",
+            d,
+        ],
+        "--h",
+    );
+    fails_naming(
+        &[
+            "plant",
+            "simulate",
+            "flexible-link",
+            "--duration",
+            "1e9",
+            "--out",
+            d,
+        ],
+        "--duration",
+    );
+    // A whole number past 2⁵³ is refused as written, not rounded.
+    fails_naming(
+        &[
+            "simulate",
+            "fig6.4-B",
+            "--set",
+            "noise.seed=9007199254740993",
+            "--out",
+            d,
+        ],
+        "9007199254740993",
+    );
+    // Only the crate's own library is packaged or run.
+    fails_naming(
+        &["fmu", "build", "--out", d, "--library", "/etc/passwd"],
+        "not the FMUs' library",
+    );
+    fails_naming(
+        &["demo", "--out", d, "--library", "/etc/passwd"],
+        "not the FMUs' library",
+    );
+    // A robustness --out that cannot be a folder is refused before the run.
+    let file = std::env::temp_dir().join(format!("gpcmod-bounds-file-{}", std::process::id()));
+    std::fs::write(&file, "").unwrap();
+    let under = file.join("sub");
+    fails_naming(
+        &["robustness", "--out", under.to_str().unwrap()],
+        "is not a folder",
+    );
+    assert!(!dir.exists(), "{d} was written");
+}
+
+#[test]
+fn fmu_run_follows_a_native_run_that_stops() {
+    // fig4.13's GPC fails in its fourth sample, natively and in the FMU;
+    // fig5.7 behind Jacobi diverges, and the plant FMU would refuse the
+    // torque that comes after.
+    for args in [
+        vec!["fmu", "run", "fig4.13"],
+        vec!["fmu", "run", "fig5.7", "--algorithm", "jacobi"],
+    ] {
+        let out = succeeds(&args);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("the native run stops there"), "{text}");
+        assert!(text.contains("0.000e0"), "{text}");
+    }
+    let dir = std::env::temp_dir().join(format!("gpcmod-fig3.7-{}", std::process::id()));
+    succeeds(&["simulate", "fig3.7", "--out", dir.to_str().unwrap()]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let reason = s["stop_reason"].as_str().unwrap();
+    assert!(
+        reason.contains("|y| = 1.1") && !reason.contains("= -"),
+        "{reason}"
+    );
+}

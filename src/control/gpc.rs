@@ -427,9 +427,13 @@ impl Gpc {
 /// Solves M x = r in place (M symmetric positive definite, n × n row-major),
 /// leaving x in `r`; returns x₀. Rejects an ill-conditioned M by its pivots.
 fn cholesky_solve_first(m: &mut [f64], r: &mut [f64], n: usize) -> Result<f64> {
-    crate::linalg::cholesky_solve(m, r, n, 1e-14).map_err(|d| Error::Numerical {
+    const MIN_PIVOT_RATIO: f64 = 1e-14;
+    let largest = (0..n).fold(0.0f64, |acc, i| acc.max(m[i * n + i].abs()));
+    crate::linalg::cholesky_solve(m, r, n, MIN_PIVOT_RATIO).map_err(|d| Error::Numerical {
         context: "gpc",
-        reason: format!("GᵀG + λI is singular or ill-conditioned (pivot {d:e}); the model has no input gain — use λ > 0"),
+        reason: format!(
+            "GᵀG + λI is singular or ill-conditioned: pivot {d:e} against a largest diagonal of {largest:e} (at most {MIN_PIVOT_RATIO:e} of it); the model's step response is degenerate (no input gain, or an estimate that has run away) — a larger λ regularises the law"
+        ),
     })?;
     Ok(r[0])
 }

@@ -108,6 +108,18 @@ pub fn run(
     cfg: &ClosedLoopConfig,
     algorithm: Algorithm,
 ) -> Result<Vec<Vec<Sample>>, String> {
+    run_for(lib, setup, cfg, algorithm, usize::MAX)
+}
+
+/// [`run`] for at most `samples` samples: as far as a native run that
+/// stopped (diverged) went, so that the FMUs are not driven past it.
+pub fn run_for(
+    lib: &Library,
+    setup: &CosimSetup,
+    cfg: &ClosedLoopConfig,
+    algorithm: Algorithm,
+    samples: usize,
+) -> Result<Vec<Vec<Sample>>, String> {
     let mut nodes = instantiate(lib, setup)?;
     let (plant, controllers) = nodes.split_last_mut().expect("a plant");
     let plant_model = plant.model;
@@ -121,7 +133,7 @@ pub fn run(
         .collect();
     let (w_vr, y_vr, u_vr) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
     let h = setup.step;
-    let steps = (setup.duration / h).round() as usize;
+    let steps = ((setup.duration / h).round() as usize).min(samples);
     let mut out = Vec::with_capacity(steps);
     let mut u = [0.0];
     let y_outputs: Vec<u32> = wires.iter().map(|w| w.1).collect();
@@ -159,7 +171,8 @@ pub fn run(
             }
         }
         check(plant.slave.do_step(t, h), "fmi2DoStep", &plant.slave)?;
-        if algorithm == Algorithm::Jacobi {
+        // After the last step no sample reads the exchanged inputs.
+        if algorithm == Algorithm::Jacobi && k + 1 < steps {
             for (i, (input, _)) in wires.iter().enumerate() {
                 check(
                     plant.slave.set_real(&[*input], &[u_now[i]]),

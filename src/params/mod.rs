@@ -345,6 +345,20 @@ impl<T> Param<T> {
         let v = match self.kind {
             // A count is read as a number too, so that `check` tells -1 or
             // 1.5 what is wrong with it (the range, whole numbers).
+            // A whole number beyond 2⁵³ would round on its way into f64.
+            Kind::Count
+                if text
+                    .parse::<i128>()
+                    .is_ok_and(|i| i.unsigned_abs() > MAX_COUNT as u128) =>
+            {
+                return Err(Error::invalid(
+                    name,
+                    text,
+                    format!(
+                        "must be ≤ {MAX_COUNT} (the largest whole number an f64 holds exactly)"
+                    ),
+                ));
+            }
             Kind::Real | Kind::Count => text.parse::<f64>().map_err(|_| {
                 let expected = if self.kind == Kind::Count {
                     "expected a whole number"

@@ -112,7 +112,7 @@ pub static LOOP: &[Param<LoopSpec>] = &[
 /// A run's parameters.
 pub static RUN: &[Param<ClosedLoopConfig>] = &[
     Param::new(Kind::Real, |c: &ClosedLoopConfig| c.duration, |c, v| c.duration = v).key("sim.duration").unit("s").range(Range::POSITIVE)
-        .doc("Simulated time"),
+        .doc("Simulated time: at least one sample period h, and at most 10^7 samples (sim::config::MAX_SAMPLES)"),
     Param::new(Kind::Real, |c: &ClosedLoopConfig| c.divergence_factor, |c, v| c.divergence_factor = v)
         .key("sim.divergence_factor").range(Range::POSITIVE)
         .doc("The run has diverged when |y| exceeds this many times the setpoint peak"),

@@ -383,6 +383,10 @@ pub enum Exchange {
     Delayed,
 }
 
+/// The most samples a closed-loop run holds (`sim.duration` / h): its
+/// records are kept in memory and its trace is written in full.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 /// A closed-loop run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ClosedLoopConfig {
@@ -421,7 +425,25 @@ impl ClosedLoopConfig {
 
     /// Checks the whole configuration.
     pub fn validate(&self) -> Result<()> {
-        positive("duration", self.duration)?;
+        positive("sim.duration", self.duration)?;
+        let h = self.plant.h();
+        let samples = self.duration / h;
+        if !(samples >= 1.0) {
+            return Err(Error::invalid(
+                "sim.duration",
+                self.duration,
+                format!("must hold at least one sample period h = {h} s"),
+            ));
+        }
+        if samples > MAX_SAMPLES as f64 {
+            return Err(Error::invalid(
+                "sim.duration",
+                self.duration,
+                format!(
+                    "is {samples:.3e} samples of h = {h} s; a run holds at most {MAX_SAMPLES:e} (its trace alone would be gigabytes)"
+                ),
+            ));
+        }
         positive("divergence_factor", self.divergence_factor)?;
         if self.loops.len() != self.plant.loops() {
             return Err(Error::invalid(

@@ -128,10 +128,11 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
                 stop = Some(Stop {
                     at: t,
                     reason: format!(
-                        "loop {}: |y| = {ym:e} beyond {} × setpoint peak {}",
+                        "loop {}: |y| = {:e} beyond {} × setpoint peak {}",
                         i + 1,
-                        cfg.divergence_factor,
-                        peak[i]
+                        ym.abs(),
+                        crate::error::compact(cfg.divergence_factor.to_string()),
+                        crate::error::compact(peak[i].to_string())
                     ),
                 });
                 break 'run;

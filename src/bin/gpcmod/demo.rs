@@ -19,23 +19,29 @@ pub struct DemoArgs {
     /// Where the demo writes its traces.
     #[arg(long, default_value = "out/demo")]
     out: PathBuf,
+    /// The FMUs' shared library [default: libgpcmod.so beside this executable].
+    #[arg(long)]
+    library: Option<PathBuf>,
 }
 
 pub fn run(args: &DemoArgs) -> Result<()> {
+    // The FMU section needs the library: found (or refused) before
+    // anything is written.
+    let library = crate::fmu_cmd::library_path(args.library.as_deref())?;
     plants(args)?;
     closed_loop(args)?;
     mod_headline(args)?;
     cold_start(args)?;
-    fmus(args)?;
+    fmus(args, &library)?;
     open_vs_closed()
 }
 
 /// The three FMUs, and the headline MOD loop run through them by the Rust
 /// master over the C ABI.
-fn fmus(args: &DemoArgs) -> Result<()> {
+fn fmus(args: &DemoArgs, library: &std::path::Path) -> Result<()> {
     outln!("\n== FMI 2.0 Co-Simulation FMUs ==");
     let dir = args.out.join("fmu");
-    for p in crate::fmu_cmd::build(&dir, None, crate::fmu_cmd::FmiVersions::Two)? {
+    for p in crate::fmu_cmd::build(&dir, Some(library), crate::fmu_cmd::FmiVersions::Two)? {
         outln!("  wrote {}", p.display());
     }
     // Load the binary the FMU ships, as a master would after unzipping it.

@@ -146,10 +146,13 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
             };
             let d = compare_native(&a.name, &a.sets, algorithm, a.library.as_deref())?;
             outln!(
-                "{}: {} samples through the FMUs ({algorithm:?} master) — max |difference| of w, y, u from `gpcmod simulate --exchange {}`: {d:.3e}",
+                "{}: {} samples through the FMUs ({algorithm:?} master) — max |difference| of w, y, u from `gpcmod simulate --exchange {}`: {d:.3e}{}",
                 a.name,
                 d.samples,
                 if algorithm == Algorithm::Jacobi { "delayed" } else { "immediate" },
+                d.native_stop.as_ref().map_or(String::new(), |r| format!(
+                    " (the native run stops there: {r})"
+                )),
             );
             if d.max > 1e-9 {
                 return Err(CliError(format!(
@@ -162,13 +165,18 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
     }
 }
 
-fn library_path(library: Option<&Path>) -> Result<PathBuf> {
-    match library {
-        Some(p) => Ok(p.to_path_buf()),
+/// The FMUs' shared library: `--library`, or the one beside this
+/// executable; loaded once to check that it is one (every FMI function
+/// resolves), so that nothing else is packaged as an FMU's binary.
+pub fn library_path(library: Option<&Path>) -> Result<PathBuf> {
+    let path = match library {
+        Some(p) => p.to_path_buf(),
         None => master::find_library().ok_or_else(|| {
             CliError("libgpcmod.so not found next to this executable: build it with `cargo build --release` or pass --library".into())
-        }),
-    }
+        })?,
+    };
+    Library::load(&path).map_err(|e| CliError(format!("not the FMUs' library ({e})")))?;
+    Ok(path)
 }
 
 /// Writes the three FMUs of each FMI version `versions` asks for (FMI 2
@@ -239,6 +247,8 @@ fn fmu_bytes(
 pub struct Deviation {
     pub max: f64,
     pub samples: usize,
+    /// Why the native run stopped early (it diverged), if it did.
+    pub native_stop: Option<String>,
 }
 
 impl std::fmt::LowerExp for Deviation {
@@ -261,11 +271,24 @@ pub fn compare_native(
     let native = simulate(&s.config)?;
     let lib_path = library_path(library)?;
     let lib = Library::load(&lib_path).map_err(CliError)?;
-    let fmu = master::run(&lib, &setup, &s.config, algorithm).map_err(CliError)?;
+    // A native run that stopped is followed as far as it went.
+    let native_stop = native.summary.diverged.then(|| {
+        native
+            .summary
+            .stop_reason
+            .clone()
+            .unwrap_or_else(|| "diverged".into())
+    });
+    let samples = match native_stop {
+        Some(_) => native.records.len(),
+        None => usize::MAX,
+    };
+    let fmu = master::run_for(&lib, &setup, &s.config, algorithm, samples).map_err(CliError)?;
     let n = native.records.len().min(fmu.len());
     Ok(Deviation {
         max: master::max_deviation(&fmu[..n], &native.records[..n]),
         samples: n,
+        native_stop,
     })
 }
 

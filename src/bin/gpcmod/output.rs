@@ -84,6 +84,30 @@ impl Drop for Staged {
     }
 }
 
+/// Refuses an output folder that cannot become one (it, or the nearest of
+/// its ancestors that exists, is not a folder), before a long run rather
+/// than after it.
+pub fn check_out_dir(dir: &Path) -> Result<()> {
+    let mut d = dir;
+    loop {
+        if d.exists() {
+            return if d.is_dir() {
+                Ok(())
+            } else {
+                Err(CliError(format!(
+                    "--out {}: {} is not a folder",
+                    dir.display(),
+                    d.display()
+                )))
+            };
+        }
+        match d.parent() {
+            Some(up) if !up.as_os_str().is_empty() => d = up,
+            _ => return Ok(()),
+        }
+    }
+}
+
 /// Writes `path` through a temporary sibling and renames it into place, so
 /// that an error part-way leaves no file at `path`.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {

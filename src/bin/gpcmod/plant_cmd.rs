@@ -450,7 +450,19 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
         }
     };
     let h = plant.sample_period();
-    let steps = (a.duration / h).round() as usize;
+    // The registry's sample-period range, as for `--set plant.h`.
+    gpcmod::params::find(gpcmod::params::plant::FLEXIBLE_LINK, "plant.h")
+        .expect("plant.h is registered")
+        .check("--h", h)?;
+    let max = gpcmod::sim::config::MAX_SAMPLES;
+    let samples = a.duration / h;
+    if !(1.0..=max as f64).contains(&samples) {
+        return Err(CliError(format!(
+            "invalid --duration {}: {samples:e} samples of h = {h} s; a run holds 1 to {max:e}",
+            a.duration
+        )));
+    }
+    let steps = samples.round() as usize;
     let mut samples = sig.sampler(h)?;
     let mut header = vec!["t".to_string()];
     header.extend(plant.input_names());

@@ -158,6 +158,9 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
             )));
         }
     }
+    if let Some(dir) = &a.out {
+        crate::output::check_out_dir(dir)?;
+    }
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
