@@ -824,10 +824,10 @@ fn summary_document(rows: &[SummaryRow], failed: &[(String, String)]) -> serde_j
     serde_json::json!({ "logs": rows, "failed": failed })
 }
 
-/// The summary of many logs: summary.csv, summary.json, summary.md.
 /// The many-logs summary's files in OUT.
 const SUMMARY_FILES: [&str; 3] = ["summary.csv", "summary.json", "summary.md"];
 
+/// The summary of many logs: summary.csv, summary.json, summary.md.
 fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -> Result<()> {
     let mut staged = Staged::default();
     let [csv_file, json_file, md_file] = SUMMARY_FILES;
