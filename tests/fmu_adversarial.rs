@@ -18,6 +18,13 @@ fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
     out
 }
 
+/// Held by every test of this file: the tests run one at a time, so that
+/// finding 5's timing is not taken while another loads the cores.
+fn exclusive() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn real(s: &mut Slave<'_>, model: &str, name: &str) -> f64 {
     let mut v = [0.0];
     assert_eq!(s.get_real(&[vr(model, name)], &mut v), OK);
@@ -26,6 +33,7 @@ fn real(s: &mut Slave<'_>, model: &str, name: &str) -> f64 {
 
 #[test]
 fn finding_1_a_huge_torque_gives_an_error_not_nan_behind_ok() {
+    let _alone = exclusive();
     let mut p = initialised("FlexibleLink", "p", &[], &[]);
     // Beyond the declared input range: refused at once.
     assert_eq!(p.set_real(&[vr("FlexibleLink", "tau")], &[1e308]), ERROR);
@@ -54,6 +62,7 @@ fn finding_1_a_huge_torque_gives_an_error_not_nan_behind_ok() {
 
 #[test]
 fn finding_2_an_infinite_cost_is_refused_not_returned() {
+    let _alone = exclusive();
     let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
     let (w, y) = (vr("GpcMod", "w"), vr("GpcMod", "y"));
     assert_eq!(c.set_real(&[w, y], &[1e154, 1e154]), ERROR);
@@ -70,6 +79,7 @@ fn finding_2_an_infinite_cost_is_refused_not_returned() {
 
 #[test]
 fn finding_3_what_a_setter_accepts_round_trips() {
+    let _alone = exclusive();
     let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
     assert_eq!(c.set_real(&[vr("GpcMod", "noiseStd")], &[1e160]), ERROR);
     // The largest accepted value, stepped, serialized and restored.
@@ -93,6 +103,7 @@ fn finding_3_what_a_setter_accepts_round_trips() {
 
 #[test]
 fn finding_4_a_step_past_stop_time_is_refused_and_nothing_hangs() {
+    let _alone = exclusive();
     let mut c = initialised_at("GpcMod", "c", (-1e308, Some(-1e15)), &[], &[]);
     assert_eq!(
         timed("GpcMod step past stopTime", || c.do_step(-1e308, 1e308)),
@@ -134,6 +145,7 @@ fn finding_4_a_step_past_stop_time_is_refused_and_nothing_hangs() {
 
 #[test]
 fn finding_6_the_horizons_bound_a_steps_work() {
+    let _alone = exclusive();
     let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
     let (n2, nu) = (vr("GpcMod", "N2"), vr("GpcMod", "Nu"));
     assert_eq!(c.set_integer(&[n2, nu], &[10_000, 1000]), ERROR);
@@ -186,6 +198,7 @@ fn gpcmod_blob() -> (Slave<'static>, Vec<u8>) {
 
 #[test]
 fn findings_7_to_10_an_altered_blob_is_refused_and_the_instance_stays_usable() {
+    let _alone = exclusive();
     let (mut c, bytes) = gpcmod_blob();
     let mut fresh = lib()
         .instantiate("fresh", &guid("GpcMod"), None, false)
@@ -258,6 +271,7 @@ fn value_offset(bytes: &[u8], vr: u32) -> usize {
 
 #[test]
 fn findings_8_and_9_restored_values_obey_the_setters_rules() {
+    let _alone = exclusive();
     let (_c, bytes) = gpcmod_blob();
     let mut fresh = lib()
         .instantiate("fresh", &guid("GpcMod"), None, false)
@@ -315,6 +329,7 @@ fn fastest(mut f: impl FnMut()) -> Duration {
 
 #[test]
 fn finding_5_a_gpcmod_step_does_not_slow_the_next_fmus_step() {
+    let _alone = exclusive();
     // Before the fix, the arm's step right after GpcMod's took 14 × as long
     // as alone (the upper YMM state left dirty); the bound here is loose
     // enough for a busy machine, the benchmark gives the figure
@@ -388,6 +403,7 @@ fn link_loop(start: f64, h: f64, ints: &[(&str, i32)], steps: usize) -> Vec<f64>
 
 #[test]
 fn finding_11_every_step_of_h_runs_one_sample_at_any_start_time() {
+    let _alone = exclusive();
     // Where one ulp of t is a sizeable part of h, the master's rounded
     // t0 + k·h used to end some steps just short of their sample (two
     // samples on one y, then none).
@@ -405,6 +421,7 @@ fn finding_11_every_step_of_h_runs_one_sample_at_any_start_time() {
 
 #[test]
 fn finding_12_a_long_dead_time_keeps_mods_windows_whole() {
+    let _alone = exclusive();
     // MOD's noise estimate and look-ahead fit the recent data behind the
     // dead time; at 16 samples and more their rows ran short mid-run.
     for delay in [16, 32] {
@@ -415,6 +432,7 @@ fn finding_12_a_long_dead_time_keeps_mods_windows_whole() {
 
 #[test]
 fn finding_13_a_refused_retune_names_the_fmu_variables() {
+    let _alone = exclusive();
     let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
     assert_eq!(c.do_step(0.0, 0.01), OK);
     let (u_min, u_max) = (vr("GpcMod", "uMin"), vr("GpcMod", "uMax"));
@@ -427,4 +445,85 @@ fn finding_13_a_refused_retune_names_the_fmu_variables() {
     let e = last_error(&c);
     assert!(e.contains("tCmax") && e.contains("tCmin"), "{e}");
     assert_eq!(c.do_step(0.01, 0.01), OK);
+}
+
+/// `(name, value reference, min, max)` of every Real parameter that
+/// `model`'s description declares a bound for.
+fn declared_real_bounds(model: &str) -> Vec<(String, u32, Option<f64>, Option<f64>)> {
+    let spec = (gpcmod::fmi::models::by_identifier(model).unwrap().spec)();
+    let xml = gpcmod::fmi::description::model_description(spec);
+    let attr = |s: &str, a: &str| {
+        let key = format!(" {a}=\"");
+        s.find(&key).map(|i| {
+            let rest = &s[i + key.len()..];
+            rest[..rest.find('"').unwrap()].to_string()
+        })
+    };
+    xml.split("<ScalarVariable ")
+        .skip(1)
+        .filter_map(|block| {
+            let head = &format!(" {}", &block[..block.find('>').unwrap()]);
+            let real = block.split("<Real").nth(1)?;
+            let real = &real[..real.find('>').unwrap()];
+            if attr(head, "causality").as_deref() != Some("parameter") {
+                return None;
+            }
+            let bound = |a| attr(real, a).map(|v| v.parse::<f64>().unwrap());
+            let (min, max) = (bound("min"), bound("max"));
+            (min.is_some() || max.is_some()).then(|| {
+                let vr = attr(head, "valueReference").unwrap().parse().unwrap();
+                (attr(head, "name").unwrap(), vr, min, max)
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn finding_14_every_declared_bound_is_a_value_the_fmu_takes() {
+    let _alone = exclusive();
+    // FMI's min and max are inclusive: a master may set each one.
+    for model in ["GpcMod", "FlexibleLink", "HydraulicArm"] {
+        let bounds = declared_real_bounds(model);
+        assert!(!bounds.is_empty(), "{model}: bounds parsed");
+        for (name, vr, min, max) in bounds {
+            for v in [min, max].into_iter().flatten() {
+                let mut s = lib()
+                    .instantiate("b", &guid(model), Some("file:///tmp/"), false)
+                    .unwrap();
+                assert_eq!(s.setup_experiment(0.0, None), OK);
+                assert_eq!(s.enter_initialization_mode(), OK);
+                assert_eq!(
+                    s.set_real(&[vr], &[v]),
+                    OK,
+                    "{model}.{name} = {v:e}: {}",
+                    last_error(&s)
+                );
+            }
+        }
+    }
+    // A finite input limit past ±1e15 is refused (its automatic probing
+    // amplitude would overflow the estimator); ±INF is no limit.
+    let mut c = initialised("GpcMod", "c", &[("h", 0.01)], &[]);
+    let (u_min, u_max) = (vr("GpcMod", "uMin"), vr("GpcMod", "uMax"));
+    assert_eq!(c.set_real(&[u_min], &[-1e160]), ERROR);
+    assert!(last_error(&c).contains("uMin"), "{}", last_error(&c));
+    assert_eq!(c.set_real(&[u_min, u_max], &[-1e15, 1e15]), OK);
+    assert_eq!(
+        c.set_real(&[u_min, u_max], &[f64::NEG_INFINITY, f64::INFINITY]),
+        OK
+    );
+    // At the smallest horizons a sample's estimator work counts: the
+    // largest step GpcMod takes at N2 = Nu = 1 is below 2·10⁶ samples.
+    let mut c = initialised(
+        "GpcMod",
+        "c",
+        &[("h", 1e-3)],
+        &[("N2", 1), ("Nu", 1), ("N2_final", 1)],
+    );
+    assert_eq!(c.do_step(0.0, 2e6 * 1e-3), ERROR);
+    assert!(
+        last_error(&c).contains("GPC row operations each"),
+        "{}",
+        last_error(&c)
+    );
 }

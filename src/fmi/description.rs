@@ -139,16 +139,28 @@ pub(super) fn start_text(v: &Variable) -> String {
 }
 
 /// Appends the ` unit`, ` min` and ` max` attributes a variable has
-/// (Booleans have no range).
+/// (Booleans and limits that may be ±INF have none). FMI's min and max are inclusive, so an open
+/// bound (P0 > 0, informativeRatio < 1) is declared as a value just inside
+/// it, which a master sweeping to the declared bounds may set.
 pub(super) fn unit_and_range(attrs: &mut String, v: &Variable) {
     if let Some(u) = v.unit {
         let _ = write!(attrs, r#" unit="{u}""#);
     }
-    if v.ty != VarType::Boolean {
+    // A limit that may be ±INF (off) has no inclusive FMI range that holds
+    // both that and its finite bounds: the variable table's doc gives them.
+    if v.ty != VarType::Boolean && !v.allow_infinite {
         if let Some(m) = v.min {
+            // Above an open 0 the smallest normal f64, which tools parse
+            // without subnormal trouble.
+            let m = match (v.min_open, m == 0.0) {
+                (true, true) => f64::MIN_POSITIVE,
+                (true, false) => m.next_up(),
+                (false, _) => m,
+            };
             let _ = write!(attrs, r#" min="{}""#, xml_number(m));
         }
         if let Some(m) = v.max {
+            let m = if v.max_open { m.next_down() } else { m };
             let _ = write!(attrs, r#" max="{}""#, xml_number(m));
         }
     }

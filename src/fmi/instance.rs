@@ -95,9 +95,10 @@ fn checksum(bytes: &[u8]) -> u64 {
 /// step) on the project's machine. A longer communication step is refused
 /// up front.
 pub const MAX_PLANT_WORK_PER_STEP: f64 = 1e7;
-/// The same bound for `GpcMod`, in GPC row operations: samples × N2 ×
-/// (Nu + 1); the largest allowed step at the largest horizons (N2 = 1000,
-/// Nu = 50: 1960 samples) takes 2.5 s; at the defaults 1.6·10⁶ samples.
+/// The same bound for `GpcMod`, in GPC row operations: samples × (N2 ×
+/// (Nu + 1) + 16 + (2·n_max + b_extra)²/16), the last two terms a sample's
+/// estimator and bookkeeping; the largest allowed step at the largest
+/// horizons (N2 = 1000, Nu = 50: 1950 samples) takes 2.5 s.
 pub const MAX_CONTROLLER_WORK_PER_STEP: f64 = 1e8;
 
 /// An instance.

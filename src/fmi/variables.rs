@@ -239,6 +239,10 @@ impl Variable {
         if self.ty != VarType::Real && value.fract() != 0.0 {
             return fail("must be an integer".into());
         }
+        if value.is_infinite() {
+            // Allowed above: an inactive limit, beside the finite range.
+            return Ok(());
+        }
         if let Some(min) = self.min {
             if self.min_open && !(value > min) {
                 return fail(format!("must be > {min}"));

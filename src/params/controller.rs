@@ -122,12 +122,12 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     Param::<Target>::new(Kind::Real, |t| n2_switch_value(&t.controller), |t, v| set_n2_switch_time(&mut t.controller, v))
         .key("gpc.n2_switch_time").unit("s").range(Range::NON_NEGATIVE)
         .doc("Switch N2 to N2_final this many seconds after each setpoint change (starts a schedule at the current N2 if there is none)"),
-    real!(controller.u_min).key("gpc.u_min").fmu_tunable("uMin").range(Range::ANY.or_infinite())
-        .doc("Lower input limit (-INF: none)"),
-    real!(controller.u_max).key("gpc.u_max").fmu_tunable("uMax").range(Range::ANY.or_infinite())
-        .doc("Upper input limit (INF: none)"),
-    real!(controller.du_max).key("gpc.du_max").fmu_tunable("duMax").range(Range::ANY.or_infinite())
-        .doc("Rate limit |du| per sample (INF: none)"),
+    real!(controller.u_min).key("gpc.u_min").fmu_tunable("uMin").range(Range::new(-MAX_SIGNAL, MAX_SIGNAL).or_infinite())
+        .doc("Lower input limit (-INF: none; finite within ±1e15)"),
+    real!(controller.u_max).key("gpc.u_max").fmu_tunable("uMax").range(Range::new(-MAX_SIGNAL, MAX_SIGNAL).or_infinite())
+        .doc("Upper input limit (INF: none; finite within ±1e15)"),
+    real!(controller.du_max).key("gpc.du_max").fmu_tunable("duMax").range(Range::new(-MAX_SIGNAL, MAX_SIGNAL).or_infinite())
+        .doc("Rate limit |du| per sample (INF: none; finite within 1e15)"),
     count!(controller.estimator.order).key("estimator.order").fmu_fixed("order0").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER0 as f64))
         .doc("Initial model order N0 (na; nb = na + bExtra)"),
     count!(mod_config.n_min).key("mod.n_min").fmu_fixed("orderMin").range(ORDERS).fmu_range(Range::new(1.0, FMU_MAX_ORDER as f64))

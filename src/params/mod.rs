@@ -94,7 +94,7 @@ pub enum Kind {
 
 /// The values a parameter accepts: `min ≤ v ≤ max` (`min < v` if
 /// `min_open`, `v < max` if `max_open`); ±∞ only where `infinite` allows it
-/// (an inactive limit).
+/// (an inactive limit), and then beside the finite values of the bounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Range {
     /// Lower bound, −∞ for none.
@@ -158,6 +158,10 @@ impl Range {
     pub fn check(&self, v: f64) -> std::result::Result<(), String> {
         if v.is_nan() || (v.is_infinite() && !self.infinite) {
             return Err("must be finite".into());
+        }
+        if v.is_infinite() {
+            // An inactive limit: the bounds are for finite values.
+            return Ok(());
         }
         if self.min_open && !(v > self.min) {
             return Err(format!("must be > {}", self.min));

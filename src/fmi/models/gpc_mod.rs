@@ -301,13 +301,22 @@ impl GpcModRuntime {
         let due = (k_end - self.next_sample as f64).max(0.0);
         let cfg = self.controller.controller().config();
         let (n2, nu) = (cfg.max_n2(), cfg.gpc.nu);
+        // The estimator's update at the largest order MOD may reach, in GPC
+        // rows: (2·n + b_extra)²/16, and a fixed 16 for the rest of a sample.
+        let order = self
+            .controller
+            .mod_order()
+            .map_or(0, |m| m.config().n_max)
+            .max(cfg.estimator.order);
+        let parameters = (2 * order + cfg.estimator.b_extra) as f64;
+        let per_sample = n2 as f64 * (nu as f64 + 1.0) + 16.0 + parameters * parameters / 16.0;
         let max = crate::fmi::instance::MAX_CONTROLLER_WORK_PER_STEP;
-        if !(due * n2 as f64 * (nu as f64 + 1.0) <= max) {
+        if !(due * per_sample <= max) {
             return Err(Error::invalid(
                 "communicationStepSize",
                 dt,
                 format!(
-                    "{due:e} samples of h = {} at N2 = {n2}, Nu = {nu} in one step; at most {max:e} GPC row operations (samples × N2 × (Nu + 1)): use a shorter step",
+                    "{due:e} samples of h = {} in one step, {per_sample} GPC row operations each (N2 = {n2}, Nu = {nu}, {parameters} estimated parameters); at most {max:e} per step: use a shorter step",
                     self.h,
                 ),
             ));
