@@ -539,6 +539,14 @@ impl AdaptiveGpc {
                 value: *v,
             });
         }
+        // Refused before it enters the observer's history, which it would
+        // spoil for every later sample.
+        if !y.is_finite() {
+            return Err(Error::NonFiniteInput {
+                name: "y",
+                value: y,
+            });
+        }
         let observer: Observer = *self.gpc.observer();
         let filtered = !observer.is_identity();
         let prefiltered = filtered && self.cfg.prefilter;

@@ -27,7 +27,7 @@ impl EstimatorCost {
         let before = self.j;
         self.j += err * err;
         self.j_dot = (self.j - before) / dt;
-        self.samples += 1;
+        self.samples = self.samples.saturating_add(1);
     }
 
     /// Restarts the accumulation (MOD restarts t_order at each order change).

@@ -129,7 +129,7 @@ impl PriorDelayCheck {
             let e = y + ar - bu;
             *sum += e * e;
         }
-        self.samples += 1;
+        self.samples = self.samples.saturating_add(1);
         if self.samples >= WINDOW_PER_PARAMETER * 2 * n {
             self.active = false;
         }

@@ -34,6 +34,12 @@ pub struct Rst {
 /// The RST form of GPC for the model a = [a₁…], b = [b₁…].
 pub fn gpc_rst(a: &[f64], b: &[f64], cfg: &GpcConfig) -> Result<Rst> {
     cfg.validate()?;
+    if let Some(v) = a.iter().chain(b).find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteInput {
+            name: "model coefficient",
+            value: *v,
+        });
+    }
     if b.is_empty() {
         return Err(Error::invalid(
             "b",
@@ -129,6 +135,15 @@ pub fn closed_loop_polynomial(a_plant: &[f64], b_plant: &[f64], rst: &Rst) -> Ve
 /// p₀zⁿ + … + p_n, from the eigenvalues of the companion matrix. Trailing
 /// zero coefficients (roots at the origin) are dropped first.
 pub fn roots(p: &[f64]) -> Result<Vec<c64>> {
+    if p.is_empty() {
+        return Err(Error::invalid("polynomial", "[]", "has no coefficients"));
+    }
+    if let Some(v) = p.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteInput {
+            name: "polynomial coefficient",
+            value: *v,
+        });
+    }
     let scale = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let last = p.iter().rposition(|v| v.abs() > 1e-14 * scale).unwrap_or(0);
     let p = &p[..=last];

@@ -286,14 +286,14 @@ impl Probing {
             return self.phase;
         }
         let gain: f64 = rls.b().iter().sum();
-        self.t += 1;
+        self.t = self.t.saturating_add(1);
         let dy = self.y_prev.map_or(0.0, |p| y - p);
         self.y_prev = Some(y);
         let window = 2 * rls.parameters().max(1);
         let keep = 1.0 - 1.0 / window as f64;
         self.sum_e2 = keep * self.sum_e2 + error * error;
         self.sum_dy2 = keep * self.sum_dy2 + dy * dy;
-        self.samples += 1;
+        self.samples = self.samples.saturating_add(1);
         match self.phase {
             Phase::Probing => {
                 let full = self.samples >= window;

@@ -19,7 +19,8 @@ pub struct Arx {
 impl Arx {
     /// Model order n = deg A.
     pub fn order(&self) -> usize {
-        self.a.len() - 1
+        // An empty A (no leading 1) is order 0, which the twin refuses.
+        self.a.len().saturating_sub(1)
     }
 
     /// Steady-state gain B(1)/A(1); infinite for an integrating model.

@@ -69,8 +69,22 @@ impl OutputErrorWindow {
     /// needs two rows per parameter; otherwise only the ARX starts run). A
     /// non-finite sample is an error.
     pub fn new(y: &[f64], u: &[f64], window: usize, high_order: usize) -> Result<Self> {
+        if high_order > crate::estimate::rls::MAX_ORDER {
+            return Err(Error::invalid(
+                "output_error.order",
+                high_order,
+                format!("must be ≤ {}", crate::estimate::rls::MAX_ORDER),
+            ));
+        }
         let available = y.len().min(u.len());
         let rows = window.min(available.saturating_sub(high_order.max(1)));
+        if rows == 0 {
+            return Err(Error::invalid(
+                "output_error.window",
+                rows,
+                format!("{available} samples leave no row behind an order-{high_order} regressor"),
+            ));
+        }
         let len = rows + high_order.max(1);
         let yo: Vec<f64> = (0..len).map(|i| y[len - 1 - i]).collect();
         let uo: Vec<f64> = (0..len).map(|i| u[len - 1 - i]).collect();
@@ -127,6 +141,12 @@ impl OutputErrorWindow {
         if let Some(a) = self.modal_start(n) {
             start[..n].copy_from_slice(&a);
             best = best.min(fit.minimise(yo, uo, start));
+        }
+        if !best.is_finite() {
+            return Err(Error::Numerical {
+                context: "output_error loss",
+                reason: format!("the order-{n} loss is {best} (samples near the f64 limit?)"),
+            });
         }
         Ok(best)
     }

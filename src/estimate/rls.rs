@@ -602,10 +602,13 @@ impl Rls {
         p0: f64,
     ) -> Result<()> {
         crate::error::positive("estimator.p0", p0)?;
+        let available = y.len().min(u.len());
+        for (yk, uk) in y[..available].iter().zip(&u[..available]) {
+            crate::error::finite_sample(*yk, *uk)?;
+        }
         let mut next = self.clone();
         next.resize(order)?;
         next.set_covariance(p0);
-        let available = y.len().min(u.len());
         let w = window.min(available.saturating_sub(next.nb()));
         next.set_history(&y[w..], &u[w..]);
         for i in (0..w).rev() {
@@ -637,6 +640,15 @@ impl crate::snapshot::Restore for Rls {
         r.f64s_into("estimator.theta", &mut self.theta)?;
         r.f64s_into("estimator.covariance", &mut self.p)?;
         r.f64s_into("estimator.regressor", &mut self.phi)?;
+        for (name, values) in [
+            ("snapshot.estimator.theta", &self.theta),
+            ("snapshot.estimator.covariance", &self.p),
+            ("snapshot.estimator.regressor", &self.phi),
+        ] {
+            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+                return Err(Error::invalid(name, v, "must be finite"));
+            }
+        }
         Ok(())
     }
 }

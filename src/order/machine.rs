@@ -68,6 +68,10 @@ use serde::Serialize;
 /// Largest [`ModConfig::refit_window`] accepted.
 pub const MAX_REFIT_WINDOW: usize = 100_000;
 
+/// The largest sample counter a snapshot may restore (2⁵³): a run at 1 µs
+/// reaches it after 285 years, and increments from it cannot overflow.
+pub const MAX_RESTORED_COUNT: usize = 1 << 53;
+
 /// MOD parameters (thesis 6.1, step 1). `Default` is the `flexible-link`
 /// preset.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -582,11 +586,11 @@ impl ModConfig {
                 "must be ≥ mod.jdot_zm",
             ));
         }
-        if self.dum == 0 {
-            return Err(Error::invalid("mod.dum", self.dum, "must be ≥ 1"));
-        }
-        if self.dom == 0 {
-            return Err(Error::invalid("mod.dom", self.dom, "must be ≥ 1"));
+        let most = crate::estimate::rls::MAX_ORDER;
+        for (name, step) in [("mod.dum", self.dum), ("mod.dom", self.dom)] {
+            if !(1..=most).contains(&step) {
+                return Err(Error::invalid(name, step, format!("must be 1..={most}")));
+            }
         }
         if !(0.0..=1.0).contains(&self.lookahead_ratio) {
             return Err(Error::invalid(
@@ -833,7 +837,9 @@ impl ModOrder {
         error: f64,
         input: LoopSample,
     ) -> Option<OrderChange> {
-        if !self.cfg.enabled {
+        // A non-finite error would hold J at NaN for the rest of the epoch;
+        // the sample is left out (the estimator refuses it too).
+        if !(self.cfg.enabled && error.is_finite() && t.is_finite()) {
             return None;
         }
         if let Some(wait) = self.handover_lookahead.as_mut() {
@@ -851,8 +857,10 @@ impl ModOrder {
             return None;
         }
         self.cost.push(error, self.h);
-        self.steps += 1;
-        self.saturated_steps += input.input_saturated as usize;
+        self.steps = self.steps.saturating_add(1);
+        self.saturated_steps = self
+            .saturated_steps
+            .saturating_add(input.input_saturated as usize);
         self.since_noise_estimate = self.since_noise_estimate.saturating_add(1);
         let sigma = self.noise_std();
         self.noise_floor = sigma * sigma * self.noise_gain;
@@ -1563,12 +1571,12 @@ impl ModOrder {
             (Modelling::Under | Modelling::Over, ModState::Pending { kind, count })
                 if kind == indication =>
             {
-                if count + 1 >= c.k_wait.max(1) {
+                if count.saturating_add(1) >= c.k_wait.max(1) {
                     return self.change(t, indication, guard, j, j_dot, c.step(indication));
                 }
                 self.state = ModState::Pending {
                     kind,
-                    count: count + 1,
+                    count: count.saturating_add(1),
                 };
             }
             (Modelling::Under | Modelling::Over, _) => {
@@ -1863,6 +1871,28 @@ impl crate::snapshot::Restore for ModOrder {
                     "must be at most the epoch's {} samples, {} of them saturated",
                     self.steps, self.saturated_steps
                 ),
+            ));
+        }
+        if !(self.cfg.n_min..=self.cfg.n_max).contains(&self.order) {
+            return Err(Error::invalid(
+                "snapshot.mod.order",
+                self.order,
+                format!(
+                    "must lie in [mod.n_min, mod.n_max] = [{}, {}]",
+                    self.cfg.n_min, self.cfg.n_max
+                ),
+            ));
+        }
+        // Counters a step increments: a restored one stays far below overflow.
+        let counters = [
+            ("snapshot.mod.steps", self.steps),
+            ("snapshot.mod.saturated_steps", self.saturated_steps),
+        ];
+        if let Some((name, v)) = counters.into_iter().find(|(_, v)| *v > MAX_RESTORED_COUNT) {
+            return Err(Error::invalid(
+                name,
+                v,
+                format!("must be ≤ {MAX_RESTORED_COUNT}"),
             ));
         }
         if self.runaway_order > self.cfg.n_max {

@@ -198,9 +198,9 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .doc("NUDT: samples to wait after an increase"),
     count!(mod_config.nodt).key("mod.nodt").fmu_tunable("NODT").range(Range::new(0.0, COUNT_MAX))
         .doc("NODT: samples to wait after a decrease"),
-    count!(mod_config.dum).key("mod.dum").fmu_tunable("DUM").range(Range::new(1.0, COUNT_MAX))
+    count!(mod_config.dum).key("mod.dum").fmu_tunable("DUM").range(Range::new(1.0, crate::estimate::rls::MAX_ORDER as f64))
         .doc("DUM: order added at an under-modelling change"),
-    count!(mod_config.dom).key("mod.dom").fmu_tunable("DOM").range(Range::new(1.0, COUNT_MAX))
+    count!(mod_config.dom).key("mod.dom").fmu_tunable("DOM").range(Range::new(1.0, crate::estimate::rls::MAX_ORDER as f64))
         .doc("DOM: order removed at an over-modelling change"),
     count!(mod_config.refit_window).key("mod.refit_window").fmu_tunable("refitWindow").range(Range::new(0.0, MAX_REFIT_WINDOW as f64))
         .doc("Samples of recent data the new model is re-estimated over at an order change (0: keep the shared coefficients)"),

@@ -106,12 +106,24 @@ pub fn frequency_root(k: usize) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// The highest mode number [`CantileverMode::new`] computes: β_k·L =
+/// (k − ½)π stays below 709.78, where sinh overflows f64.
+pub const MAX_MODE_NUMBER: usize = 225;
+
 impl CantileverMode {
     /// Mode `k` (1-based) of `beam`.
     pub fn new(beam: &Beam, k: usize) -> Result<Self> {
         beam.validate()?;
         if k == 0 {
             return Err(Error::invalid("mode", k, "mode numbers start at 1"));
+        }
+        // β_k L ≈ (k − ½)π: past mode 225 sinh(β_k L) overflows f64.
+        if k > MAX_MODE_NUMBER {
+            return Err(Error::invalid(
+                "mode",
+                k,
+                format!("must be ≤ {MAX_MODE_NUMBER} (sinh β_k L overflows beyond)"),
+            ));
         }
         let l = beam.length;
         let bl = frequency_root(k);
@@ -245,3 +257,29 @@ pub const THESIS_TABLE_B1: [PrintedModeRow; 5] = [
 
 /// The thesis's printed total inertia I_T \[kg·m²\] (= m L³/3 to the digits).
 pub const THESIS_TOTAL_INERTIA: f64 = 0.2817;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_mode_up_to_the_bound_is_finite_and_the_next_is_refused() {
+        let beam = Beam::default();
+        for k in 1..=MAX_MODE_NUMBER {
+            let m = CantileverMode::new(&beam, k).unwrap();
+            let fields = [
+                m.bl,
+                m.omega,
+                m.delta,
+                m.d,
+                m.i1,
+                m.i2,
+                m.i3,
+                m.b,
+                m.one_plus_delta,
+            ];
+            assert!(fields.iter().all(|v| v.is_finite()), "mode {k}: {fields:?}");
+        }
+        assert!(CantileverMode::new(&beam, MAX_MODE_NUMBER + 1).is_err());
+    }
+}

@@ -106,6 +106,19 @@ pub fn decimate(x: &[f64], factor: usize, phase: usize) -> Result<Vec<f64>> {
     if factor == 0 {
         return Err(Error::invalid("decimate", factor, "must be ≥ 1"));
     }
+    if factor > x.len().max(1) {
+        return Err(Error::invalid(
+            "decimate",
+            factor,
+            format!("must not exceed the {} samples", x.len()),
+        ));
+    }
+    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteInput {
+            name: "decimate sample",
+            value: *v,
+        });
+    }
     if phase >= factor {
         return Err(Error::invalid(
             "decimate phase",
@@ -113,11 +126,14 @@ pub fn decimate(x: &[f64], factor: usize, phase: usize) -> Result<Vec<f64>> {
             format!("must be below the factor {factor}"),
         ));
     }
-    Ok(zero_phase_lowpass(x, factor)
-        .into_iter()
-        .skip(phase)
-        .step_by(factor)
-        .collect())
+    let filtered = zero_phase_lowpass(x, factor);
+    if filtered.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical {
+            context: "decimate",
+            reason: "the low-pass overflowed (samples near the f64 limit)".into(),
+        });
+    }
+    Ok(filtered.into_iter().skip(phase).step_by(factor).collect())
 }
 
 #[cfg(test)]

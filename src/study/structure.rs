@@ -665,6 +665,13 @@ fn check(cfg: &StructureConfig, d: Data<'_>, what: &str) -> Result<usize> {
     if d.u.len() != d.y.len() {
         return Err(Error::invalid(what, d.u.len(), "u and y differ in length"));
     }
+    if let Some(k) = (0..d.y.len()).find(|&k| !(d.y[k].is_finite() && d.u[k].is_finite())) {
+        return Err(Error::invalid(
+            what,
+            format!("sample {}", d.origin.saturating_add(k)),
+            "holds a non-finite value",
+        ));
+    }
     let (.., t0) = first_sample(cfg);
     let d_max = g.na.1 + g.nb.1;
     if d.y.len() < t0 + 2 * d_max + 2 {
