@@ -120,3 +120,42 @@ fn degenerate_and_non_finite_data_give_errors_not_panics_or_nan() {
         "{e}"
     );
 }
+
+#[test]
+fn sizes_a_caller_sets_are_bounded_before_anything_is_allocated() {
+    use gpcmod::control::gpc::{Gpc, GpcConfig};
+    use gpcmod::estimate::least_squares::arx_loss;
+    use gpcmod::study::order_study::{OpenLoopStudy, StudyConfig};
+    assert!(Gpc::new(GpcConfig::default(), usize::MAX, 1).is_err());
+    assert!(Gpc::new(GpcConfig::default(), 2, usize::MAX).is_err());
+    let y = vec![0.0; 100];
+    assert!(arx_loss(&y, &y, usize::MAX, 10).is_err());
+    let at = StudyConfig {
+        at: usize::MAX,
+        twin_order: Some(2),
+        ..Default::default()
+    };
+    assert!(OpenLoopStudy::new(at, None).is_err());
+    let points = StudyConfig {
+        history_points: usize::MAX,
+        ..Default::default()
+    };
+    assert!(OpenLoopStudy::new(points, None).is_err());
+    let u: Vec<f64> = (0..300).map(|k| ((k * 7919) % 13) as f64).collect();
+    let d = Data {
+        u: &u,
+        y: &u,
+        origin: usize::MAX,
+    };
+    assert!(study(d, None, &StructureConfig::default()).is_err());
+    let cfg = StructureConfig {
+        delay_model: (usize::MAX, 2),
+        ..Default::default()
+    };
+    let d = Data {
+        u: &u,
+        y: &u,
+        origin: 0,
+    };
+    assert!(study(d, None, &cfg).is_err());
+}

@@ -67,6 +67,17 @@ pub fn arx_loss_extended(
     b_extra: usize,
     window: usize,
 ) -> Result<ArxFit> {
+    if order > crate::estimate::rls::MAX_ORDER || b_extra > crate::estimate::rls::MAX_B_EXTRA {
+        return Err(Error::invalid(
+            "least_squares.order",
+            format!("{order} + {b_extra}"),
+            format!(
+                "the order must be ≤ {} and the extra B terms ≤ {}",
+                crate::estimate::rls::MAX_ORDER,
+                crate::estimate::rls::MAX_B_EXTRA
+            ),
+        ));
+    }
     let available = y.len().min(u.len());
     let rows = window.min(available.saturating_sub(order + b_extra));
     let cols = 2 * order + b_extra;

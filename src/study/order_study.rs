@@ -25,6 +25,9 @@ use serde::Serialize;
 /// memory.
 pub const MAX_DELAY: usize = 100_000;
 
+/// The largest `at` and `history_points` of a study: each sizes a buffer.
+pub const MAX_SAMPLES_HELD: usize = 100_000_000;
+
 /// Which estimator runs the study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -200,6 +203,16 @@ impl OpenLoopStudy {
         }
         if cfg.at == 0 {
             return Err(Error::invalid("at", cfg.at, "must be ≥ 1"));
+        }
+        // Both size buffers: the twin's residuals (`at`) and the history.
+        for (name, v) in [("at", cfg.at), ("history_points", cfg.history_points)] {
+            if v > MAX_SAMPLES_HELD {
+                return Err(Error::invalid(
+                    name,
+                    v,
+                    format!("must be ≤ {MAX_SAMPLES_HELD}"),
+                ));
+            }
         }
         if cfg.delay > MAX_DELAY {
             return Err(Error::invalid(

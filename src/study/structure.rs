@@ -646,7 +646,20 @@ fn check(cfg: &StructureConfig, d: Data<'_>, what: &str) -> Result<usize> {
             ));
         }
     }
+    if cfg.max_simulation == 0 {
+        return Err(Error::invalid("max_simulation", 0, "must be ≥ 1"));
+    }
     for (name, hi, max) in [
+        (
+            "delay_model.na",
+            cfg.delay_model.0,
+            crate::estimate::rls::MAX_ORDER,
+        ),
+        (
+            "delay_model.nb",
+            cfg.delay_model.1,
+            crate::estimate::rls::MAX_ORDER,
+        ),
         ("na", g.na.1, crate::estimate::rls::MAX_ORDER),
         ("nb", g.nb.1, crate::estimate::rls::MAX_ORDER),
         ("nk", g.nk.1, crate::study::order_study::MAX_DELAY + 1),
@@ -664,6 +677,16 @@ fn check(cfg: &StructureConfig, d: Data<'_>, what: &str) -> Result<usize> {
     }
     if d.u.len() != d.y.len() {
         return Err(Error::invalid(what, d.u.len(), "u and y differ in length"));
+    }
+    if d.origin
+        .checked_add(d.y.len())
+        .is_none_or(|end| end > 1 << 53)
+    {
+        return Err(Error::invalid(
+            what,
+            d.origin,
+            "its origin and length must count samples below 2⁵³",
+        ));
     }
     if let Some(k) = (0..d.y.len()).find(|&k| !(d.y[k].is_finite() && d.u[k].is_finite())) {
         return Err(Error::invalid(
@@ -775,7 +798,7 @@ pub fn study(
                     (Some(vd), Some(vp)) => {
                         let ssr = vp.residual_sum(&cols, &theta);
                         let one_step = (ssr / vp.samples as f64).sqrt();
-                        let end = vd.y.len().min(t0 + cfg.max_simulation);
+                        let end = vd.y.len().min(t0.saturating_add(cfg.max_simulation));
                         let sim = simulate(vd, (na, nb, nk), &theta, t0, end);
                         Some(Validation {
                             one_step_rms: one_step,
@@ -874,7 +897,8 @@ pub fn study(
         grid: g,
         estimation_samples: est.samples,
         validation_samples: val.as_ref().map(|v| v.samples),
-        simulation_samples: validation.map(|v| v.y.len().min(t0 + cfg.max_simulation) - t0),
+        simulation_samples: validation
+            .map(|v| v.y.len().min(t0.saturating_add(cfg.max_simulation)) - t0),
         structures,
         ill_conditioned,
         solved_by_qr,
