@@ -221,7 +221,10 @@ impl Gpc {
     /// A controller for models of order up to (na, nb) and horizons up to `cfg.n2`.
     pub fn new(cfg: GpcConfig, na: usize, nb: usize) -> Result<Self> {
         cfg.validate()?;
-        let most = crate::estimate::rls::MAX_ORDER + crate::estimate::rls::MAX_B_EXTRA;
+        // The largest model an adaptive loop hands over: B extended and delayed.
+        let most = crate::estimate::rls::MAX_ORDER
+            + crate::estimate::rls::MAX_B_EXTRA
+            + crate::control::adaptive::MAX_DELAY;
         for (name, degree) in [("gpc.na", na), ("gpc.nb", nb)] {
             if degree > most {
                 return Err(Error::invalid(name, degree, format!("must be ≤ {most}")));
