@@ -699,11 +699,21 @@ fn pair_dir_names(us: &[String], ys: &[String]) -> Vec<String> {
             })
             .collect()
     };
-    let mut seen = std::collections::HashMap::<String, usize>::new();
-    us.iter()
-        .zip(ys)
-        .map(|(u, y)| {
-            let name = format!("{}__{}", plain(u), plain(y));
+    distinct(
+        us.iter()
+            .zip(ys)
+            .map(|(u, y)| format!("{}__{}", plain(u), plain(y))),
+        &[],
+    )
+}
+
+/// `names` made distinct: the second and later of a name, or one in
+/// `taken`, get `-2`, `-3`, ….
+fn distinct(names: impl Iterator<Item = String>, taken: &[&str]) -> Vec<String> {
+    let mut seen: std::collections::HashMap<String, usize> =
+        taken.iter().map(|f| (f.to_string(), 1)).collect();
+    names
+        .map(|name| {
             let n = seen.entry(name.clone()).or_insert(0);
             *n += 1;
             if *n == 1 {
@@ -719,21 +729,13 @@ fn pair_dir_names(us: &[String], ys: &[String]) -> Vec<String> {
 /// unique with `-2`, `-3`, … when two logs share a name or a log's name is
 /// one of the summary's files.
 fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
-    let mut seen: std::collections::HashMap<String, usize> =
-        SUMMARY_FILES.iter().map(|f| (f.to_string(), 1)).collect();
-    logs.iter()
-        .map(|l| {
-            let stem = l
-                .file_stem()
-                .map_or("log".into(), |s| s.to_string_lossy().into_owned());
-            let n = seen.entry(stem.clone()).or_insert(0);
-            *n += 1;
-            if *n == 1 {
-                out.join(&stem)
-            } else {
-                out.join(format!("{stem}-{n}"))
-            }
-        })
+    let stems = logs.iter().map(|l| {
+        l.file_stem()
+            .map_or("log".into(), |s| s.to_string_lossy().into_owned())
+    });
+    distinct(stems, &SUMMARY_FILES)
+        .into_iter()
+        .map(|name| out.join(name))
         .collect()
 }
 
