@@ -405,8 +405,8 @@ fn link_loop(start: f64, h: f64, ints: &[(&str, i32)], steps: usize) -> Vec<f64>
 fn finding_11_every_step_of_h_runs_one_sample_at_any_start_time() {
     let _alone = exclusive();
     // Where one ulp of t is a sizeable part of h, the master's rounded
-    // t0 + k·h used to end some steps just short of their sample (two
-    // samples on one y, then none).
+    // t0 + k·h ends a step within rounding of its sample time: one sample
+    // per step all the same, never two on one y and then none.
     for (start, h) in [(3e5, 0.01), (200.0, 1e-5), (20.0, 1e-6)] {
         let from_zero = link_loop(0.0, h, &[], 300);
         let late = link_loop(start, h, &[], 300);
