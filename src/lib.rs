@@ -35,8 +35,8 @@
 //! - [`params`]: the registry of every tunable parameter — `--set` key, FMU
 //!   name, unit, range, default, description — that the command line, the
 //!   FMU variable table and `docs/parameters.md` read;
-//! - [`snapshot`], [`units`], [`error`]: saved state, unit conversion, the
-//!   crate's typed error.
+//! - [`snapshot`], [`stats`], [`units`], [`error`]: saved state,
+//!   distribution quantiles, unit conversion, the crate's typed error.
 //!
 //! Shells around the core:
 //!
@@ -65,6 +65,7 @@ pub mod params;
 pub mod plant;
 pub mod sim;
 pub mod snapshot;
+pub mod stats;
 pub mod study;
 pub mod units;
 

@@ -2,7 +2,9 @@
 //! prior generates with a known dead time, and in the closed loop behind a
 //! step-all-then-exchange master.
 
-use gpcmod::control::delay_check::{PriorDelayCheck, SPAN};
+use gpcmod::control::delay_check::{
+    DelayMove, DelayTest, PriorDelayCheck, LEVEL, SPAN, WINDOW_PER_PARAMETER,
+};
 use gpcmod::control::poles::closed_loop_poles;
 use gpcmod::params::set;
 use gpcmod::sim::scenario::find;
@@ -17,8 +19,21 @@ fn verdicts(
     configured: usize,
     noise: impl Fn(usize) -> f64,
 ) -> Vec<Option<usize>> {
+    moves(true_delay, configured, LEVEL, noise)
+        .into_iter()
+        .map(|m| m.map(|m| m.to))
+        .collect()
+}
+
+/// As [`verdicts`], with the evidence, the variance-ratio test at `level`.
+fn moves(
+    true_delay: usize,
+    configured: usize,
+    level: f64,
+    noise: impl Fn(usize) -> f64,
+) -> Vec<Option<DelayMove>> {
     let prior = [-1.5, 0.7, 0.2, 0.1];
-    let mut check = PriorDelayCheck::new(&prior, configured, configured + SPAN);
+    let mut check = PriorDelayCheck::new(&prior, configured, configured + SPAN).with_level(level);
     let (mut y_hist, mut u_hist) = (vec![0.0; 12], vec![0.0; 12]);
     let mut current = configured;
     let mut out = vec![];
@@ -28,7 +43,7 @@ fn verdicts(
             + 0.1 * u_hist[true_delay + 1]
             + noise(t);
         let verdict = check.observe(y, &y_hist, &u_hist, current);
-        current = verdict.unwrap_or(current);
+        current = verdict.map_or(current, |m| m.to);
         out.push(verdict);
         y_hist.rotate_right(1);
         y_hist[0] = y;
@@ -75,6 +90,56 @@ fn a_prior_that_fits_at_its_delay_keeps_it_under_noise() {
     }
 }
 
+/// Zero-mean pseudo-random noise of standard deviation about `std`.
+fn noise_of(std: f64) -> impl Fn(usize) -> f64 {
+    move |t: usize| {
+        let x = (t as u64 + 1).wrapping_mul(6364136223846793005) >> 33;
+        std * 3.46 * ((x % 1000) as f64 / 1000.0 - 0.5)
+    }
+}
+
+#[test]
+fn under_noise_a_late_prior_is_found_by_the_variance_ratio_at_the_end() {
+    // The first response, 0.2, is a few noise standard deviations: no
+    // candidate predicts a thousand times better, but over the window the
+    // late prior's errors are far above the right one's.
+    let window = WINDOW_PER_PARAMETER * 2 * 2;
+    let m = moves(1, 0, LEVEL, noise_of(0.02));
+    let found: Vec<(usize, DelayMove)> = m
+        .iter()
+        .enumerate()
+        .filter_map(|(t, m)| m.map(|m| (t, m)))
+        .collect();
+    assert_eq!(found.len(), 1, "{m:?}");
+    let (t, found) = found[0];
+    assert_eq!((found.from, found.to), (0, 1));
+    assert_eq!(t + 1, window, "decided at the check's last sample");
+    let DelayTest::VarianceRatio {
+        ratio,
+        level,
+        bound,
+        samples,
+    } = found.test
+    else {
+        panic!("not the variance-ratio test: {found:?}");
+    };
+    assert_eq!((samples, level), (window, LEVEL));
+    assert!(ratio >= bound && bound > 1.0, "{ratio} against {bound}");
+    assert!(found.to_string().contains("times better than d = 0"));
+    // At level 0 the thousandfold test decides alone, and does not.
+    assert!(moves(1, 0, 0.0, noise_of(0.02)).iter().all(|m| m.is_none()));
+}
+
+#[test]
+fn under_noise_a_prior_at_its_delay_keeps_it_to_the_end() {
+    for std in [0.02, 0.1, 1.0] {
+        for configured in [0, 1] {
+            let m = moves(configured, configured, LEVEL, noise_of(std));
+            assert!(m.iter().all(|d| d.is_none()), "σ {std}: {m:?}");
+        }
+    }
+}
+
 #[test]
 fn the_arm_finds_two_samples_of_transport_delay_and_tracks() {
     // Candidates stopping at `delay` + 1 would take one of the two samples,
@@ -103,6 +168,8 @@ fn the_two_mode_link_survives_the_masters_extra_sample_untold() {
     let mut c = find("fig6.4-B").unwrap().config;
     set(&mut c, "sim.exchange", "delayed").unwrap();
     let checked = simulate(&c).unwrap();
+    let reason = &checked.summary.loops[0].delay_changes[0].reason;
+    assert!(reason.contains("1000 times worse"), "{reason}");
     assert!(!checked.summary.diverged);
     let rms = checked.summary.loops[0].rms_error_last_2s;
     assert!(rms < 1e-3, "RMS error over the last 2 s {rms:e}");
@@ -118,6 +185,31 @@ fn the_two_mode_link_survives_the_masters_extra_sample_untold() {
 }
 
 #[test]
+fn the_two_mode_link_behind_the_master_under_noise_finds_its_sample_at_the_checks_end() {
+    // Noise of 1e-3 hides the first response from the thousandfold test;
+    // without the variance-ratio test at the check's end this run keeps
+    // d = 0 and diverges at 0.12 s.
+    let mut c = find("fig6.2-B").unwrap().config;
+    for (k, v) in [
+        ("sim.exchange", "delayed"),
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", "1"),
+    ] {
+        set(&mut c, k, v).unwrap();
+    }
+    let run = simulate(&c).unwrap();
+    assert!(!run.summary.diverged, "{:?}", run.summary.stop_reason);
+    let l = &run.summary.loops[0];
+    assert_eq!(l.final_delay, 1);
+    assert_eq!(l.delay_changes.len(), 1, "{:?}", l.delay_changes);
+    let change = &l.delay_changes[0];
+    assert_eq!((change.from, change.to), (0, 1));
+    assert!(change.reason.contains("F_0.99(8, 8)"), "{}", change.reason);
+    assert!(l.rms_error_last_2s < 0.05, "{}", l.rms_error_last_2s);
+}
+
+#[test]
 fn a_dead_time_outside_the_candidates_is_left_alone() {
     // Candidates 0 and 1; another rule has set the dead time to 3.
     let prior = [-0.9, 0.5];
@@ -127,12 +219,12 @@ fn a_dead_time_outside_the_candidates_is_left_alone() {
     let (y_past, mut u_past) = ([0.0; 8], [0.0; 8]);
     u_past[0] = 1.0;
     for _ in 0..4 {
-        assert_eq!(check.observe(0.0, &y_past, &u_past, 3), None);
+        assert!(check.observe(0.0, &y_past, &u_past, 3).is_none());
     }
     // The same data with the dead time at candidate 0 do move it.
     let mut check = PriorDelayCheck::new(&prior, 0, 1);
     let found: Vec<_> = (0..4)
-        .map(|_| check.observe(0.0, &y_past, &u_past, 0))
+        .map(|_| check.observe(0.0, &y_past, &u_past, 0).map(|m| m.to))
         .collect();
     assert!(found.contains(&Some(1)), "{found:?}");
 }
@@ -188,13 +280,14 @@ fn configured(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::config::ClosedL
 
 #[test]
 fn an_extended_b_carries_the_two_mode_link_through_the_masters_sample_under_noise() {
-    // Under white noise of 1e-3 × the setpoint the check cannot see the
-    // master's sample, and with nb = na fig6.2-B (seed 2) diverges at 0.15 s.
+    // Under white noise of 1e-3 × the setpoint, without the prior's check,
+    // fig6.2-B (seed 2) with nb = na diverges at 0.15 s.
     let noisy = [
         ("sim.exchange", "delayed"),
         ("noise.std", "1e-3"),
         ("noise.relative", "true"),
         ("noise.seed", "2"),
+        ("estimator.delay_check", "false"),
     ];
     let plain = simulate(&configured("fig6.2-B", &noisy)).unwrap();
     assert!(plain.summary.diverged);

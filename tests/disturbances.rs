@@ -131,6 +131,9 @@ fn bad_noise_and_disturbance_settings_are_refused_by_name() {
         ("mod.false_alarm", "0"),
         ("mod.false_alarm", "0.5"),
         ("mod.false_alarm", "nan"),
+        ("estimator.delay_check_level", "0.5"),
+        ("estimator.delay_check_level", "-0.01"),
+        ("estimator.delay_check_level", "nan"),
         ("mod.noise_std", "-1e-3"),
         ("mod.noise_std", "inf"),
     ] {

@@ -203,6 +203,24 @@ fn parameters_are_checked_against_each_other_at_initialisation() {
     assert_eq!(s.set_integer(&[vr("GpcMod", "bExtra")], &[5]), ERROR);
     assert!(last_error(&s).contains("bExtra"), "{}", last_error(&s));
     assert_eq!(s.set_integer(&[vr("GpcMod", "bExtra")], &[1]), OK);
+    // The dead-time check's level lies in [0, 0.5).
+    let level = vr("GpcMod", "delayCheckLevel");
+    for bad in [-0.01, 0.5, f64::NAN] {
+        assert_eq!(
+            s.set_real(&[level], &[bad]),
+            ERROR,
+            "delayCheckLevel = {bad}"
+        );
+        let message = last_error(&s);
+        assert!(message.contains("delayCheckLevel"), "{message}");
+    }
+    let mut got = [0.0];
+    assert_eq!(s.get_real(&[level], &mut got), OK);
+    assert_eq!(
+        got[0], 0.01,
+        "the refused values left delayCheckLevel alone"
+    );
+    assert_eq!(s.set_real(&[level], &[0.0]), OK);
     assert_eq!(s.exit_initialization_mode(), OK);
 
     let mut p = lib()

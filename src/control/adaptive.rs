@@ -14,7 +14,7 @@
 //! change, or the tracking error falling below a fraction of the step.
 
 use crate::control::cost::EstimatorCost;
-use crate::control::delay_check::{PriorDelayCheck, SPAN};
+use crate::control::delay_check::{DelayMove, PriorDelayCheck, SPAN};
 use crate::control::gpc::{Gpc, GpcConfig, Observer};
 use crate::control::probing::{Phase, Probing, ProbingConfig};
 use crate::error::{positive, Error, Result};
@@ -83,6 +83,10 @@ pub struct AdaptiveGpcConfig {
     /// data with, and takes it ([`crate::control::delay_check`]). Default
     /// true.
     pub delay_check: bool,
+    /// Level α of that check's variance-ratio test at its end, in [0, 0.5)
+    /// (0: its thousandfold test alone). Default
+    /// [`LEVEL`](crate::control::delay_check::LEVEL), 1 %.
+    pub delay_check_level: f64,
 }
 
 /// Largest dead time accepted \[samples\].
@@ -102,6 +106,7 @@ impl Default for AdaptiveGpcConfig {
             delay: 0,
             prefilter: true,
             delay_check: true,
+            delay_check_level: crate::control::delay_check::LEVEL,
         }
     }
 }
@@ -123,6 +128,13 @@ impl AdaptiveGpcConfig {
             return Err(Error::invalid("gpc.du_max", self.du_max, "must be > 0"));
         }
         self.probing.validate(self.u_min, self.u_max)?;
+        if !(self.delay_check_level >= 0.0 && self.delay_check_level < 0.5) {
+            return Err(Error::invalid(
+                "estimator.delay_check_level",
+                self.delay_check_level,
+                "must be in [0, 0.5)",
+            ));
+        }
         if self.delay > MAX_DELAY {
             return Err(Error::invalid(
                 "estimator.delay",
@@ -193,6 +205,9 @@ pub struct ControlStep {
     pub order: usize,
     /// N2 in use.
     pub n2: usize,
+    /// The dead time the prior's check moved to at this sample, if it did.
+    #[serde(skip)]
+    pub delay_move: Option<DelayMove>,
 }
 
 /// Past samples kept for resizing: enough for the largest order and delay.
@@ -265,7 +280,10 @@ impl AdaptiveGpc {
         let prior_gain = prior.map_or(0.0, |t| t[n..].iter().sum());
         let delay_check = prior
             .filter(|_| cfg.delay_check && cfg.delay < MAX_DELAY)
-            .map(|t| PriorDelayCheck::new(t, cfg.delay, (cfg.delay + SPAN).min(MAX_DELAY)));
+            .map(|t| {
+                PriorDelayCheck::new(t, cfg.delay, (cfg.delay + SPAN).min(MAX_DELAY))
+                    .with_level(cfg.delay_check_level)
+            });
         Ok(AdaptiveGpc {
             delay_check,
             noise_std: 0.0,
@@ -556,12 +574,14 @@ impl AdaptiveGpc {
             self.yf_hist[0] = yf;
         }
         let y_est = if prefiltered { self.yf_hist[0] } else { y };
+        let mut delay_move = None;
         if let Some(check) = self.delay_check.as_mut() {
             if self.rls.order() != check.order() {
                 check.stop();
             }
-            if let Some(d) = check.observe(y, &self.y_hist, &self.u_hist, self.delay) {
-                self.restart_from_prior(d)?;
+            delay_move = check.observe(y, &self.y_hist, &self.u_hist, self.delay);
+            if let Some(m) = delay_move {
+                self.restart_from_prior(m.to)?;
             }
         }
         let est = self.rls.observe(y_est)?;
@@ -650,6 +670,7 @@ impl AdaptiveGpc {
             order: n,
             n2: self.n2_now,
             phase,
+            delay_move,
         })
     }
 

@@ -26,6 +26,23 @@
 //! are untouched). The check ends after [`WINDOW_PER_PARAMETER`] samples per
 //! parameter or at an order change.
 //!
+//! **Under noise, a variance-ratio test at the end.** Measurement noise
+//! keeps every S_d at the noise's level, so the thousandfold test above
+//! decides only on noise-free data. At the sample the check ends, m
+//! samples in, the longer candidate with the smallest sum is taken if
+//!
+//! ```text
+//! S_current / S_d ≥ F₁₋ₐ(m, m),   α = 1 % by default (LEVEL),
+//! ```
+//!
+//! the one-sided test of two residual variances over the same m samples
+//! ([`crate::stats::f_upper_quantile`]). The two sums share the noise, so
+//! their ratio varies less than F's and the level is an upper bound on the
+//! test's false-alarm rate. It is made once, at the end, because an
+//! under-modelled prior can look a hundred times better one sample later
+//! in its first samples and no better over the window (servo-from-3's
+//! servovalve lag; docs/robustness.md, "Dead time").
+//!
 //! **Why the shortest, and why only upward.** Before the input has reached
 //! the output, every delay at least as long as the true one predicts the
 //! same zeros: the data cannot yet tell them apart, and the shortest of them
@@ -42,9 +59,13 @@
 
 use crate::error::Result;
 use crate::snapshot::{SnapshotReader, SnapshotWriter};
+use crate::stats::f_upper_quantile;
+use std::fmt;
 
 /// S_d ≤ RATIO·S_current moves the dead time to d.
 pub const RATIO: f64 = 1e-3;
+/// Level α of the variance-ratio test at the check's end.
+pub const LEVEL: f64 = 0.01;
 /// Samples the check needs before it may decide.
 pub const MIN_SAMPLES: usize = 2;
 /// The check runs for this many samples per parameter of the prior's model.
@@ -55,6 +76,62 @@ pub const MAX_CANDIDATES: usize = 8;
 /// samples more: the hydraulic arm's three samples of transport delay and a
 /// co-simulation master's extra one.
 pub const SPAN: usize = 4;
+
+/// A dead time the check moves the controller to, and the evidence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DelayMove {
+    /// The dead time in use before \[samples\].
+    pub from: usize,
+    /// The dead time the data show \[samples\].
+    pub to: usize,
+    /// Which test found it.
+    pub test: DelayTest,
+}
+
+/// The test behind a [`DelayMove`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum DelayTest {
+    /// Every shorter candidate predicts at least 1/[`RATIO`] times worse.
+    Exact,
+    /// At the check's end: S_from / S_to = `ratio` ≥ `bound` = F₁₋ₐ(m, m)
+    /// over m = `samples`.
+    VarianceRatio {
+        /// S_from / S_to.
+        ratio: f64,
+        /// The test's level α.
+        level: f64,
+        /// F₁₋ₐ(m, m).
+        bound: f64,
+        /// m.
+        samples: usize,
+    },
+}
+
+impl fmt::Display for DelayMove {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.test {
+            DelayTest::Exact => write!(
+                f,
+                "every shorter dead time predicts the first samples at least {} times worse than d = {}",
+                1.0 / RATIO,
+                self.to
+            ),
+            DelayTest::VarianceRatio {
+                ratio,
+                level,
+                bound,
+                samples,
+            } => write!(
+                f,
+                "over the first {samples} samples d = {} predicts {ratio:.3} times better than d = {} (≥ F_{:.2}({samples}, {samples}) = {bound:.3})",
+                self.to,
+                self.from,
+                1.0 - level
+            ),
+        }
+    }
+}
 
 /// The check's state.
 #[derive(Debug, Clone)]
@@ -68,6 +145,8 @@ pub struct PriorDelayCheck {
     sums: [f64; MAX_CANDIDATES],
     samples: usize,
     active: bool,
+    /// α of the variance-ratio test; 0 turns it off.
+    level: f64,
 }
 
 impl PriorDelayCheck {
@@ -83,7 +162,16 @@ impl PriorDelayCheck {
             sums: [0.0; MAX_CANDIDATES],
             samples: 0,
             active: true,
+            level: LEVEL,
         }
+    }
+
+    /// The same check with the variance-ratio test at level `level`
+    /// (default [`LEVEL`]; 0: the thousandfold test alone; the caller keeps
+    /// it in [0, 0.5)).
+    pub fn with_level(mut self, level: f64) -> Self {
+        self.level = level;
+        self
     }
 
     /// The prior θ₀ it checks.
@@ -116,7 +204,7 @@ impl PriorDelayCheck {
         y_past: &[f64],
         u_past: &[f64],
         current: usize,
-    ) -> Option<usize> {
+    ) -> Option<DelayMove> {
         if !self.active {
             return None;
         }
@@ -130,12 +218,14 @@ impl PriorDelayCheck {
             *sum += e * e;
         }
         self.samples = self.samples.saturating_add(1);
-        if self.samples >= WINDOW_PER_PARAMETER * 2 * n {
+        let ending = self.samples >= WINDOW_PER_PARAMETER * 2 * n;
+        if ending {
             self.active = false;
         }
         // A dead time outside the candidates (set by another rule) has no sum
         // to compare with: the check has nothing to decide.
-        let s_current = *self.sums[..self.candidates].get(current.checked_sub(self.lowest)?)?;
+        let at = current.checked_sub(self.lowest)?;
+        let s_current = *self.sums[..self.candidates].get(at)?;
         if self.samples < MIN_SAMPLES || !(s_current > 0.0 && s_current.is_finite()) {
             return None;
         }
@@ -144,12 +234,39 @@ impl PriorDelayCheck {
         // times worse: before the input has reached the output the longer
         // delays all predict the same zeros, so a longer one is taken only
         // once the data separate it.
-        let target = (0..self.candidates).find(|&k| {
+        let exact = (0..self.candidates).find(|&k| {
             sums[..k].iter().all(|s| sums[k] < RATIO * s)
                 && sums[k + 1..].iter().all(|s| sums[k] <= *s)
-        })?;
-        let best = self.lowest + target;
-        (best > current).then_some(best)
+        });
+        if let Some(k) = exact {
+            let to = self.lowest + k;
+            return (to > current).then_some(DelayMove {
+                from: current,
+                to,
+                test: DelayTest::Exact,
+            });
+        }
+        if !ending || !(self.level > 0.0) {
+            return None;
+        }
+        let s_best = sums[at + 1..].iter().copied().fold(f64::INFINITY, f64::min);
+        let bound = f_upper_quantile(self.samples, self.samples, self.level);
+        // As above, the shortest of the candidates the data cannot tell from
+        // the best: within the bound of it, and the current dead time the
+        // bound worse.
+        let k = (at + 1..self.candidates)
+            .find(|&k| sums[k] < bound * s_best && s_current >= bound * sums[k])?;
+        let ratio = s_current / sums[k];
+        Some(DelayMove {
+            from: current,
+            to: self.lowest + k,
+            test: DelayTest::VarianceRatio {
+                ratio,
+                level: self.level,
+                bound,
+                samples: self.samples,
+            },
+        })
     }
 
     /// Saves the running state (the prior comes from the configuration).

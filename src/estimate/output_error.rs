@@ -415,7 +415,7 @@ fn damped_step(jtj: &[f64], jtr: &[f64], mu: f64) -> Option<Vec<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::order::machine::chi2_upper_quantile;
+    use crate::stats::chi2_upper_quantile;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 

@@ -242,7 +242,6 @@ impl ModGpc {
     /// setpoint `w_now` and future setpoints `w_future` (see
     /// [`AdaptiveGpc::step`]).
     pub fn step(&mut self, t: f64, y: f64, w_now: f64, w_future: &[f64]) -> Result<ModGpcStep> {
-        let delay_before = self.controller.delay();
         let probing = self.controller.probing().phase() == Phase::Probing;
         if let Some(m) = &self.mod_order {
             // Probing's hand-over under noise stands on MOD's noise level;
@@ -259,15 +258,11 @@ impl ModGpc {
             }
         }
         let mut change = None;
-        let mut delay_change = (self.controller.delay() != delay_before).then(|| OrderChange {
+        let mut delay_change = control.delay_move.map(|m| OrderChange {
             t,
-            from: delay_before,
-            to: self.controller.delay(),
-            reason: format!(
-                "dead time (the prior's check): every shorter dead time predicts the first samples at least {} times worse than d = {}",
-                1.0 / crate::control::delay_check::RATIO,
-                self.controller.delay()
-            ),
+            from: m.from,
+            to: m.to,
+            reason: format!("dead time (the prior's check): {m}"),
         });
         let mut modelling = Modelling::Undecided;
         if let Some(m) = self.mod_order.as_mut() {

@@ -287,4 +287,9 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("mod.defer_refit")
         .fmu_tunable("deferRefit")
         .doc("Before MOD's first noise estimate (noiseEstimate on, no noiseStd told), an order increase decided on fewer recent samples than two per parameter of the new order, or a decrease on fewer than one, leaves the estimator at its order until the window holds two per parameter (or refitWindow samples, if fewer), then refits it at the new order (refitWindow 0: the thesis's change at once); false: refitted at once from the samples there are"),
+    real!(controller.delay_check_level)
+        .key("estimator.delay_check_level")
+        .fmu_fixed("delayCheckLevel")
+        .range(Range::new(0.0, 0.5).open_above())
+        .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the longer dead time with the smallest sum of squared prediction errors S_d is taken if S_current / S_d >= F_(1-alpha)(m, m) over those m samples; 0: the 1000-fold test alone"),
 ];
