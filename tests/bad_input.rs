@@ -159,3 +159,32 @@ fn sizes_a_caller_sets_are_bounded_before_anything_is_allocated() {
     };
     assert!(study(d, None, &cfg).is_err());
 }
+
+#[test]
+fn a_model_asked_for_an_input_output_or_order_it_lacks_gives_an_error() {
+    use gpcmod::control::delay_check::PriorDelayCheck;
+    use gpcmod::plant::flexible_link::FlexibleLinkConfig;
+    use gpcmod::sim::config::{initial_theta, EstimatorInit, PlantSpec};
+    let sampled = FlexibleLinkConfig::default()
+        .model()
+        .unwrap()
+        .discretize(0.01)
+        .unwrap();
+    let e = sampled.to_arx(1, 0).unwrap_err().to_string();
+    assert!(e.contains("input") && e.contains("1 inputs"), "{e}");
+    let e = sampled.to_arx(0, 99).unwrap_err().to_string();
+    assert!(e.contains("output"), "{e}");
+    assert!(sampled.to_arx(0, 0).is_ok());
+    let plant = gpcmod::sim::scenario::find("fig6.4-B")
+        .unwrap()
+        .config
+        .plant;
+    let e = initial_theta(&plant, 0, usize::MAX, EstimatorInit::PlantFamily, 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("estimator.order"), "{e}");
+    assert!(matches!(plant, PlantSpec::FlexibleLink { .. }));
+    // The dead-time check's candidates at the end of the range.
+    let check = PriorDelayCheck::new(&[0.5, 1.0], usize::MAX, 0);
+    assert_eq!(check.highest(), usize::MAX);
+}

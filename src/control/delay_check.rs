@@ -153,7 +153,7 @@ impl PriorDelayCheck {
     /// A check of the prior `theta0` (order n = len/2) over dead times
     /// `lowest`..=max(`lowest` + 1, `highest`) (at most [`MAX_CANDIDATES`]).
     pub fn new(theta0: &[f64], lowest: usize, highest: usize) -> Self {
-        let highest = highest.max(lowest + 1);
+        let highest = highest.max(lowest.saturating_add(1));
         PriorDelayCheck {
             theta0: theta0.to_vec(),
             order: theta0.len() / 2,

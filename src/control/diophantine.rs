@@ -16,6 +16,10 @@
 
 /// Ã = A·Δ as `[1, ã₁, …, ã_{na+1}]` from A's `[a₁, …, a_na]`, written into `out`
 /// (length na + 2).
+///
+/// # Panics
+///
+/// If `out` is shorter than na + 2 (debug builds: of another length).
 pub fn a_tilde(a: &[f64], out: &mut [f64]) {
     let na = a.len();
     debug_assert_eq!(out.len(), na + 2);
@@ -40,6 +44,11 @@ pub fn a_tilde(a: &[f64], out: &mut [f64]) {
 /// b₁…b_n acting on u(t−1)…), `f` (length na + 1) and `h` (length
 /// max(nb − 1, 0)) are scratch. For each j = 1..=`n2` the visitor gets
 /// (j, g_{j−1}, F_j, H_j).
+///
+/// # Panics
+///
+/// If `at` is empty or a buffer has another length than stated (the
+/// allocation-free hot path of [`crate::control::gpc`], which sizes them).
 ///
 /// ```
 /// use gpcmod::control::diophantine::{a_tilde, recurse};

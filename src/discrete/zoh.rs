@@ -35,6 +35,10 @@ impl ContinuousStateSpace {
     }
 
     /// ẋ = A x + B u, written into `dx`.
+    ///
+    /// # Panics
+    ///
+    /// If `dx` or `x` is longer than the state, or `u` than B's columns.
     pub fn derivative(&self, x: &[f64], u: &[f64], dx: &mut [f64]) {
         for (i, d) in dx.iter_mut().enumerate() {
             let mut s = 0.0;
@@ -97,6 +101,11 @@ impl DiscreteStateSpace {
 
     /// The first `count` Markov parameters h_j = C Φ^{j−1} Γ, j = 1..count,
     /// from input `input` to output `output` (the pulse response).
+    ///
+    /// # Panics
+    ///
+    /// If `input` or `output` is not an input or output of the model
+    /// ([`to_arx`](Self::to_arx) refuses them with an error).
     pub fn markov(&self, input: usize, output: usize, count: usize) -> Vec<f64> {
         let n = self.order();
         let mut v: Vec<f64> = (0..n).map(|i| self.gamma[(i, input)]).collect();
@@ -117,6 +126,20 @@ impl DiscreteStateSpace {
     /// B = A·H truncated, with H the pulse response, so
     /// b_j = Σ_{i<j} a_i h_{j−i}.
     pub fn to_arx(&self, input: usize, output: usize) -> Result<Arx> {
+        if input >= self.gamma.ncols() {
+            return Err(Error::invalid(
+                "input",
+                input,
+                format!("the model has {} inputs", self.gamma.ncols()),
+            ));
+        }
+        if output >= self.c.nrows() {
+            return Err(Error::invalid(
+                "output",
+                output,
+                format!("the model has {} outputs", self.c.nrows()),
+            ));
+        }
         let n = self.order();
         let eig = self.phi.eigenvalues().map_err(|e| Error::Numerical {
             context: "to_arx",

@@ -78,6 +78,10 @@ pub struct CantileverMode {
 
 /// Root k (1-based) of cos x · cosh x = −1, to full double precision.
 ///
+/// # Panics
+///
+/// If `k` = 0 ([`CantileverMode::new`] refuses it with an error).
+///
 /// ```
 /// let r = gpcmod::plant::cantilever::frequency_root(1);
 /// assert!((r - 1.875_104_068_711_961).abs() < 1e-14);

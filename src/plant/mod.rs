@@ -70,6 +70,10 @@ pub trait Plant {
     /// rejected and leave the state unchanged.
     fn step(&mut self, u: &[f64]) -> Result<()>;
     /// Writes the current outputs (at the current sample instant) into `y`.
+    ///
+    /// # Panics
+    ///
+    /// If `y` is shorter than [`output_names`](Self::output_names).
     fn outputs(&self, y: &mut [f64]);
     /// Returns to the initial state.
     fn reset(&mut self);

@@ -307,6 +307,13 @@ pub fn initial_theta(
     if init == EstimatorInit::Zero {
         return Ok(None);
     }
+    if order > crate::estimate::rls::MAX_ORDER {
+        return Err(Error::invalid(
+            "estimator.order",
+            order,
+            format!("must be ≤ {}", crate::estimate::rls::MAX_ORDER),
+        ));
+    }
     let arx = match plant {
         PlantSpec::FlexibleLink { link, h, .. } => {
             let modes = (order / 2)
