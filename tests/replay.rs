@@ -1154,3 +1154,22 @@ fn a_failed_channel_or_log_leaves_no_folder_and_names_its_own_column_or_file() {
     assert!(out.join("b/study.json").is_file());
     assert!(!out.join("z").exists());
 }
+
+#[test]
+fn a_trend_beyond_f64s_range_is_refused_by_column() {
+    // A step between ±1.7e308: its least-squares line starts at 2.5e308.
+    let good = arx_log(300, ",", "\n");
+    let mut text = String::from("t,u,y\n");
+    for (k, line) in good.lines().skip(1).enumerate() {
+        let mut f = line.split(',');
+        let (t, u) = (f.next().unwrap(), f.next().unwrap());
+        let y = if k < 150 { 1.7e308 } else { -1.7e308 };
+        text += &format!("{t},{u},{y:e}\n");
+    }
+    fails(
+        "huge-trend",
+        &text,
+        &["--detrend", "linear"],
+        &["bad.csv", "column `y`", "beyond f64's range"],
+    );
+}

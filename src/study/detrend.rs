@@ -37,6 +37,9 @@ impl Removed {
 }
 
 /// Removes the trend `how` from `x` in place and says what it removed.
+/// Values anywhere in f64's range are fitted without overflow; a trend
+/// that itself lies beyond the range (a line through ±1.7e308 at both
+/// ends) leaves infinite values, which the caller checks for.
 ///
 /// ```
 /// use gpcmod::study::detrend::{detrend, Detrend};
@@ -44,9 +47,15 @@ impl Removed {
 /// let r = detrend(&mut x, Detrend::Linear);
 /// assert!((r.offset - 1.0).abs() < 1e-12 && (r.slope - 2.0).abs() < 1e-12);
 /// assert!(x.iter().all(|v| v.abs() < 1e-12));
+/// let mut big = vec![1e308, 1e308, 1e308];
+/// assert_eq!(detrend(&mut big, Detrend::Mean).offset, 1e308);
 /// ```
 pub fn detrend(x: &mut [f64], how: Detrend) -> Removed {
     let n = x.len() as f64;
+    // Sums of values near f64's range overflow: the fit runs on x/s, with
+    // s the largest magnitude, and is scaled back.
+    let s = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let s = if s > 0.0 && s.is_finite() { s } else { 1.0 };
     let removed = match how {
         Detrend::None => Removed {
             offset: 0.0,
@@ -57,23 +66,23 @@ pub fn detrend(x: &mut [f64], how: Detrend) -> Removed {
             slope: 0.0,
         },
         Detrend::Mean => Removed {
-            offset: x.iter().sum::<f64>() / n,
+            offset: x.iter().map(|v| v / s).sum::<f64>() / n * s,
             slope: 0.0,
         },
         Detrend::Linear => {
             // Centred time: the slope's normal equation decouples.
             let k_mean = (n - 1.0) / 2.0;
-            let x_mean = x.iter().sum::<f64>() / n;
+            let x_mean = x.iter().map(|v| v / s).sum::<f64>() / n;
             let (mut sxy, mut sxx) = (0.0, 0.0);
             for (k, v) in x.iter().enumerate() {
                 let dk = k as f64 - k_mean;
-                sxy += dk * (v - x_mean);
+                sxy += dk * (v / s - x_mean);
                 sxx += dk * dk;
             }
             let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
             Removed {
-                offset: x_mean - slope * k_mean,
-                slope,
+                offset: (x_mean - slope * k_mean) * s,
+                slope: slope * s,
             }
         }
     };

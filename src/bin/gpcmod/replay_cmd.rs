@@ -945,6 +945,12 @@ fn run_one(
         for (k, v) in h.iter_mut().enumerate() {
             *v -= r.at(k as f64 - n);
         }
+        if c.iter().chain(h.iter()).any(|v| !v.is_finite()) {
+            return Err(CliError(format!(
+                "{}: column `{name}`: its trend lies beyond f64's range and cannot be removed (--detrend)",
+                log.display()
+            )));
+        }
         removed.push((name.clone(), r));
     }
     let other = match &a.validation {
@@ -959,8 +965,14 @@ fn run_one(
                     log.display()
                 )));
             }
-            for c in d.columns.iter_mut() {
+            for (name, c) in p.columns.iter().zip(d.columns.iter_mut()) {
                 detrend(c, method);
+                if c.iter().any(|v| !v.is_finite()) {
+                    return Err(CliError(format!(
+                        "{}: column `{name}`: its trend lies beyond f64's range and cannot be removed (--detrend)",
+                        v.display()
+                    )));
+                }
             }
             Some(d)
         }
