@@ -29,16 +29,19 @@
 //! **Under noise, a variance-ratio test at the end.** Measurement noise
 //! keeps every S_d at the noise's level, so the thousandfold test above
 //! decides only on noise-free data. At the sample the check ends, m
-//! samples in, the longer candidate with the smallest sum is taken if
+//! samples in, the current dead time gives way if
 //!
 //! ```text
-//! S_current / S_d ≥ F₁₋ₐ(m, m),   α = 1 % by default (LEVEL),
+//! S_current ≥ F₁₋ₐ(m, m) · min_{d > current} S_d,   α = 1 % by default (LEVEL),
 //! ```
 //!
 //! the one-sided test of two residual variances over the same m samples
-//! ([`crate::stats::f_upper_quantile`]). The two sums share the noise, so
-//! their ratio varies less than F's and the level is an upper bound on the
-//! test's false-alarm rate. It is made once, at the end, because an
+//! ([`crate::stats::f_upper_quantile`]), and the dead time taken is, as
+//! above, the shortest the data cannot tell from the best: the first d
+//! with S_d within F₁₋ₐ(m, m) of that minimum and S_current at least that
+//! factor above S_d. The two sums share the noise, which makes a false
+//! alarm rarer than for two independent variances; the level is the
+//! test's nominal rate. It is made once, at the end, because an
 //! under-modelled prior can look a hundred times better one sample later
 //! in its first samples and no better over the window (servo-from-3's
 //! servovalve lag; docs/robustness.md, "Dead time").

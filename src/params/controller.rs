@@ -291,5 +291,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("estimator.delay_check_level")
         .fmu_fixed("delayCheckLevel")
         .range(Range::new(0.0, 0.5).open_above())
-        .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the longer dead time with the smallest sum of squared prediction errors S_d is taken if S_current / S_d >= F_(1-alpha)(m, m) over those m samples; 0: the 1000-fold test alone"),
+        .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the dead time gives way if its sum of squared prediction errors over those m samples is at least F_(1-alpha)(m, m) times the smallest sum S_d of a longer candidate, to the shortest longer candidate within that factor of the smallest; 0: the 1000-fold test alone"),
 ];
