@@ -74,28 +74,161 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// The (1 − α) quantile of Fisher's F(d₁, d₂), by Paulson's cube-root
-/// normal approximation (within 3 % for d₁, d₂ ≥ 4 and α ≥ 1e-3): with
-/// x = F^{1/3}, (1 − 2/(9d₂))x − (1 − 2/(9d₁)) over
-/// √(2/(9d₁) + 2x²/(9d₂)) is taken as standard normal and solved for x.
+/// The (1 − α) quantile of Fisher's F(d₁, d₂): the f with
+/// P(F > f) = α, found by bisection on the regularized incomplete beta
+/// function, P(F > f) = I₁₋ₓ(d₂/2, d₁/2) with x = d₁f/(d₁f + d₂)
+/// (Abramowitz & Stegun 26.6.2), to a relative 1e-12. α in (0, 1).
 ///
 /// ```
 /// use gpcmod::stats::f_upper_quantile;
-/// // Tables: F₀.₉₉(8, 8) = 6.03, F₀.₉₉(12, 12) = 4.16, F₀.₉₅(10, 20) = 2.35.
-/// assert!((f_upper_quantile(8, 8, 0.01) / 6.03 - 1.0).abs() < 0.03);
-/// assert!((f_upper_quantile(12, 12, 0.01) / 4.16 - 1.0).abs() < 0.03);
-/// assert!((f_upper_quantile(10, 20, 0.05) / 2.35 - 1.0).abs() < 0.03);
+/// // Tables: F₀.₉₉(4, 4) = 15.977, F₀.₉₉(8, 8) = 6.0289, F₀.₉₉₉(4, 4) = 53.436,
+/// // F₀.₉₅(10, 20) = 2.3479.
+/// let close = |x: f64, table: f64| (x / table - 1.0).abs() < 1e-4;
+/// assert!(close(f_upper_quantile(4, 4, 0.01), 15.977));
+/// assert!(close(f_upper_quantile(8, 8, 0.01), 6.0289));
+/// assert!(close(f_upper_quantile(4, 4, 0.001), 53.436));
+/// assert!(close(f_upper_quantile(10, 20, 0.05), 2.3479));
+/// // F(d, d) is symmetric about 1 on a log scale: its median is 1.
+/// assert!((f_upper_quantile(6, 6, 0.5) - 1.0).abs() < 1e-9);
 /// ```
 pub fn f_upper_quantile(d1: usize, d2: usize, alpha: f64) -> f64 {
-    let z = normal_quantile(1.0 - alpha);
-    let c1 = 2.0 / (9.0 * d1.max(1) as f64);
-    let c2 = 2.0 / (9.0 * d2.max(1) as f64);
-    let (a, b) = (1.0 - c2, 1.0 - c1);
-    let quadratic = a * a - z * z * c2;
-    let discriminant = (a * b).powi(2) - quadratic * (b * b - z * z * c1);
-    if !(quadratic > 0.0) || !(discriminant >= 0.0) {
-        // Too few degrees of freedom for the approximation: no finite bound.
-        return f64::INFINITY;
+    let (a, b) = (d1.max(1) as f64 / 2.0, d2.max(1) as f64 / 2.0);
+    // The upper tail is I_{1−x}(b, a), decreasing in x: bisect on x.
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if regularized_beta(1.0 - mid, b, a) > alpha {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-12 * lo.min(1.0 - hi).max(f64::MIN_POSITIVE) {
+            break;
+        }
     }
-    ((a * b + discriminant.sqrt()) / quadratic).powi(3)
+    let x = 0.5 * (lo + hi);
+    (b * x) / (a * (1.0 - x))
+}
+
+/// The regularized incomplete beta function I_x(a, b), by its continued
+/// fraction (modified Lentz; Numerical Recipes 6.4) on the side where it
+/// converges fast.
+fn regularized_beta(x: f64, a: f64, b: f64) -> f64 {
+    if !(x > 0.0) {
+        return 0.0;
+    }
+    if !(x < 1.0) {
+        return 1.0;
+    }
+    let front =
+        (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
+    if x < (a + 1.0) / (a + b + 2.0) {
+        front * beta_fraction(x, a, b) / a
+    } else {
+        1.0 - front * beta_fraction(1.0 - x, b, a) / b
+    }
+}
+
+/// The continued fraction of I_x(a, b) (without its prefactor).
+fn beta_fraction(x: f64, a: f64, b: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    let mut c = 1.0;
+    let mut d = 1.0 - (a + b) * x / (a + 1.0);
+    d = 1.0 / if d.abs() < TINY { TINY } else { d };
+    let mut h = d;
+    for m in 1..=300 {
+        let m = m as f64;
+        let m2 = 2.0 * m;
+        for numerator in [
+            m * (b - m) * x / ((a + m2 - 1.0) * (a + m2)),
+            -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1.0)),
+        ] {
+            d = 1.0 + numerator * d;
+            d = 1.0 / if d.abs() < TINY { TINY } else { d };
+            c = 1.0 + numerator / c;
+            if c.abs() < TINY {
+                c = TINY;
+            }
+            h *= d * c;
+            if (d * c - 1.0).abs() < 1e-15 {
+                return h;
+            }
+        }
+    }
+    h
+}
+
+/// ln Γ(x), x > 0, by Lanczos's approximation (g = 7, 9 terms; relative
+/// error below 1e-15).
+fn ln_gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        // Reflection: Γ(x)Γ(1 − x) = π / sin(πx).
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let t = x + 7.5;
+    let series = G[1..]
+        .iter()
+        .enumerate()
+        .fold(G[0], |s, (i, g)| s + g / (x + i as f64 + 1.0));
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + series.ln()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ln_gamma_at_integers_and_halves() {
+        // ln Γ(n) = ln (n − 1)!, Γ(½) = √π.
+        let mut fact = 0.0_f64;
+        for n in 1..40 {
+            assert!(
+                (ln_gamma(n as f64) - fact).abs() < 1e-12 * fact.max(1.0),
+                "n = {n}"
+            );
+            fact += (n as f64).ln();
+        }
+        assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-14);
+    }
+
+    #[test]
+    fn the_f_quantile_of_even_degrees_matches_the_binomial_sum() {
+        // For F(m, m), m = 2n: P(F > f) = Σ_{j<n} C(2n−1, j) p^j q^(2n−1−j),
+        // p = f/(1 + f), q = 1/(1 + f).
+        for n in [2usize, 4, 8, 32, 128] {
+            for alpha in [0.4, 0.05, 0.01, 1e-4, 1e-8] {
+                let f = f_upper_quantile(2 * n, 2 * n, alpha);
+                let (p, q) = (f / (1.0 + f), 1.0 / (1.0 + f));
+                let mut ln_c = 0.0_f64;
+                let mut tail = 0.0;
+                for j in 0..n {
+                    if j > 0 {
+                        ln_c += ((2 * n - j) as f64).ln() - (j as f64).ln();
+                    }
+                    tail += (ln_c + j as f64 * p.ln() + (2 * n - 1 - j) as f64 * q.ln()).exp();
+                }
+                assert!(
+                    (tail / alpha - 1.0).abs() < 1e-8,
+                    "m = {}, α = {alpha}: tail {tail}",
+                    2 * n
+                );
+            }
+        }
+    }
 }

@@ -126,8 +126,11 @@ fn under_noise_a_late_prior_is_found_by_the_variance_ratio_at_the_end() {
     assert_eq!((samples, level), (window, LEVEL));
     assert!(ratio >= bound && bound > 1.0, "{ratio} against {bound}");
     assert!(found.to_string().contains("times better than d = 0"));
-    // At level 0 the thousandfold test decides alone, and does not.
+    // At level 0 the thousandfold test decides alone, and does not; at the
+    // largest level accepted the test still decides (its bound is 1).
     assert!(moves(1, 0, 0.0, noise_of(0.02)).iter().all(|m| m.is_none()));
+    let loosest = moves(1, 0, 0.5f64.next_down(), noise_of(0.02));
+    assert!(loosest.iter().flatten().any(|m| m.to == 1), "{loosest:?}");
 }
 
 #[test]
@@ -205,7 +208,11 @@ fn the_two_mode_link_behind_the_master_under_noise_finds_its_sample_at_the_check
     assert_eq!(l.delay_changes.len(), 1, "{:?}", l.delay_changes);
     let change = &l.delay_changes[0];
     assert_eq!((change.from, change.to), (0, 1));
-    assert!(change.reason.contains("F_0.99(8, 8)"), "{}", change.reason);
+    assert!(
+        change.reason.contains("the F(8, 8) quantile at level 0.01"),
+        "{}",
+        change.reason
+    );
     assert!(l.rms_error_last_2s < 0.05, "{}", l.rms_error_last_2s);
 }
 

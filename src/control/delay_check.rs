@@ -127,10 +127,9 @@ impl fmt::Display for DelayMove {
                 samples,
             } => write!(
                 f,
-                "over the first {samples} samples d = {} predicts {ratio:.3} times better than d = {} (≥ F_{:.2}({samples}, {samples}) = {bound:.3})",
+                "over the first {samples} samples d = {} predicts {ratio:.3} times better than d = {} (≥ {bound:.3}, the F({samples}, {samples}) quantile at level {level})",
                 self.to,
-                self.from,
-                1.0 - level
+                self.from
             ),
         }
     }
@@ -253,12 +252,14 @@ impl PriorDelayCheck {
             return None;
         }
         let s_best = sums[at + 1..].iter().copied().fold(f64::INFINITY, f64::min);
-        let bound = f_upper_quantile(self.samples, self.samples, self.level);
+        // At least 1 whatever the level's rounding: the best candidate is
+        // always within the bound of itself.
+        let bound = f_upper_quantile(self.samples, self.samples, self.level).max(1.0);
         // As above, the shortest of the candidates the data cannot tell from
         // the best: within the bound of it, and the current dead time the
         // bound worse.
         let k = (at + 1..self.candidates)
-            .find(|&k| sums[k] < bound * s_best && s_current >= bound * sums[k])?;
+            .find(|&k| sums[k] <= bound * s_best && s_current >= bound * sums[k])?;
         let ratio = s_current / sums[k];
         Some(DelayMove {
             from: current,
