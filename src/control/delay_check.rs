@@ -193,7 +193,7 @@ impl PriorDelayCheck {
 
     /// Largest dead time a candidate may have.
     pub fn highest(&self) -> usize {
-        self.lowest + self.candidates - 1
+        self.lowest + (self.candidates - 1)
     }
 
     /// One sample: the new measurement `y` = y(t), the past outputs
