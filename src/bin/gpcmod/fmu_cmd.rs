@@ -169,14 +169,19 @@ pub fn run(cmd: FmuCommand) -> Result<()> {
 /// executable; loaded once to check that it is one (every FMI function
 /// resolves), so that nothing else is packaged as an FMU's binary.
 pub fn library_path(library: Option<&Path>) -> Result<PathBuf> {
+    loaded_library(library).map(|(path, _)| path)
+}
+
+/// [`library_path`] and the library it loaded, for a command that runs it.
+fn loaded_library(library: Option<&Path>) -> Result<(PathBuf, Library)> {
     let path = match library {
         Some(p) => p.to_path_buf(),
         None => master::find_library().ok_or_else(|| {
             CliError("libgpcmod.so not found next to this executable: build it with `cargo build --release` or pass --library".into())
         })?,
     };
-    Library::load(&path).map_err(|e| CliError(format!("not the FMUs' library ({e})")))?;
-    Ok(path)
+    let lib = Library::load(&path).map_err(|e| CliError(format!("not the FMUs' library ({e})")))?;
+    Ok((path, lib))
 }
 
 /// Writes the three FMUs of each FMI version `versions` asks for (FMI 2
@@ -269,8 +274,7 @@ pub fn compare_native(
     s.config.exchange = algorithm.exchange();
     let setup = cosim_setup(&s.config).map_err(|e| CliError(format!("{name}: {e}")))?;
     let native = simulate(&s.config)?;
-    let lib_path = library_path(library)?;
-    let lib = Library::load(&lib_path).map_err(CliError)?;
+    let (_, lib) = loaded_library(library)?;
     // A native run that stopped is followed as far as it went.
     let native_stop = native.summary.diverged.then(|| {
         native
