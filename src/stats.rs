@@ -75,9 +75,11 @@ pub fn normal_quantile(p: f64) -> f64 {
 }
 
 /// The (1 − α) quantile of Fisher's F(d₁, d₂): the f with
-/// P(F > f) = α, found by bisection on the regularized incomplete beta
-/// function, P(F > f) = I₁₋ₓ(d₂/2, d₁/2) with x = d₁f/(d₁f + d₂)
-/// (Abramowitz & Stegun 26.6.2), to a relative 1e-12. α in (0, 1).
+/// P(F > f) = α. With y = d₂/(d₁f + d₂), P(F > f) = I_y(d₂/2, d₁/2), the
+/// regularized incomplete beta function (Abramowitz & Stegun 26.6.2),
+/// which rises with y; the bisection runs on ln y, so that f keeps a
+/// relative precision of about 1e-13 far into the tail. α ≤ 0 gives ∞,
+/// α ≥ 1 gives 0, NaN gives NaN.
 ///
 /// ```
 /// use gpcmod::stats::f_upper_quantile;
@@ -92,25 +94,35 @@ pub fn normal_quantile(p: f64) -> f64 {
 /// assert!((f_upper_quantile(6, 6, 0.5) - 1.0).abs() < 1e-9);
 /// ```
 pub fn f_upper_quantile(d1: usize, d2: usize, alpha: f64) -> f64 {
-    let (a, b) = (d1.max(1) as f64 / 2.0, d2.max(1) as f64 / 2.0);
-    // The upper tail is I_{1−x}(b, a), decreasing in x: bisect on x.
-    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    if alpha.is_nan() {
+        return f64::NAN;
+    }
+    if !(alpha > 0.0) {
+        return f64::INFINITY;
+    }
+    if alpha >= 1.0 {
+        return 0.0;
+    }
+    let (n1, n2) = (d1.max(1) as f64, d2.max(1) as f64);
+    let tail = |ln_y: f64| regularized_beta(ln_y.exp(), n2 / 2.0, n1 / 2.0);
+    let (mut lo, mut hi) = (f64::MIN_POSITIVE.ln(), 0.0_f64);
+    if tail(lo) >= alpha {
+        // y below the smallest normal number: f beyond f64's range.
+        return f64::INFINITY;
+    }
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
+        if mid <= lo || mid >= hi || hi - lo <= 1e-14 {
             break;
         }
-        if regularized_beta(1.0 - mid, b, a) > alpha {
+        if tail(mid) < alpha {
             lo = mid;
         } else {
             hi = mid;
         }
-        if hi - lo <= 1e-12 * lo.min(1.0 - hi).max(f64::MIN_POSITIVE) {
-            break;
-        }
     }
-    let x = 0.5 * (lo + hi);
-    (b * x) / (a * (1.0 - x))
+    let y = (0.5 * (lo + hi)).exp();
+    n2 * (1.0 - y) / (n1 * y)
 }
 
 /// The regularized incomplete beta function I_x(a, b), by its continued
@@ -205,6 +217,32 @@ mod tests {
             fact += (n as f64).ln();
         }
         assert!((ln_gamma(0.5) - std::f64::consts::PI.sqrt().ln()).abs() < 1e-14);
+    }
+
+    #[test]
+    fn the_f_quantile_keeps_its_precision_in_the_tail() {
+        // Closed forms: F(2, 2) has P(F > f) = 1/(1 + f); F(2, d) has
+        // P(F > f) = (1 + 2f/d)^(−d/2).
+        for alpha in [0.3, 1e-3, 1e-6, 1e-10, 1e-14, 1e-30] {
+            let f = f_upper_quantile(2, 2, alpha);
+            let exact = 1.0 / alpha - 1.0;
+            assert!(
+                (f / exact - 1.0).abs() < 1e-11,
+                "α = {alpha}: {f} against {exact}"
+            );
+            for d in [4usize, 10, 50] {
+                let f = f_upper_quantile(2, d, alpha);
+                let dd = d as f64;
+                let exact = dd / 2.0 * (alpha.powf(-2.0 / dd) - 1.0);
+                assert!(
+                    (f / exact - 1.0).abs() < 1e-10,
+                    "F(2, {d}), α = {alpha}: {f} against {exact}"
+                );
+            }
+        }
+        assert_eq!(f_upper_quantile(4, 4, 0.0), f64::INFINITY);
+        assert_eq!(f_upper_quantile(4, 4, 1.0), 0.0);
+        assert!(f_upper_quantile(4, 4, f64::NAN).is_nan());
     }
 
     #[test]

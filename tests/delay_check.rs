@@ -11,9 +11,10 @@ use gpcmod::sim::scenario::find;
 use gpcmod::sim::simulate;
 use gpcmod::sim::{initial_theta, EstimatorInit};
 
-/// y(t) = 1.5 y(t−1) − 0.7 y(t−2) + 0.2 u(t−1−d) + 0.1 u(t−2−d) (+ noise):
-/// the check's verdict at every sample (the dead time in use follows each
-/// one), newest-first histories as the controller keeps them.
+/// x(t) = 1.5 x(t−1) − 0.7 x(t−2) + 0.2 u(t−1−d) + 0.1 u(t−2−d), measured
+/// as y = x + noise: the check's verdict at every sample (the dead time in
+/// use follows each one), newest-first histories of the measurements as the
+/// controller keeps them.
 fn verdicts(
     true_delay: usize,
     configured: usize,
@@ -34,14 +35,15 @@ fn moves(
 ) -> Vec<Option<DelayMove>> {
     let prior = [-1.5, 0.7, 0.2, 0.1];
     let mut check = PriorDelayCheck::new(&prior, configured, configured + SPAN).with_level(level);
-    let (mut y_hist, mut u_hist) = (vec![0.0; 12], vec![0.0; 12]);
+    let (mut x_hist, mut y_hist, mut u_hist) = ([0.0; 2], vec![0.0; 12], vec![0.0; 12]);
     let mut current = configured;
     let mut out = vec![];
     for t in 0..12 {
-        let y = 1.5 * y_hist[0] - 0.7 * y_hist[1]
+        let x = 1.5 * x_hist[0] - 0.7 * x_hist[1]
             + 0.2 * u_hist[true_delay]
-            + 0.1 * u_hist[true_delay + 1]
-            + noise(t);
+            + 0.1 * u_hist[true_delay + 1];
+        x_hist = [x, x_hist[0]];
+        let y = x + noise(t);
         let verdict = check.observe(y, &y_hist, &u_hist, current);
         current = verdict.map_or(current, |m| m.to);
         out.push(verdict);
@@ -90,11 +92,17 @@ fn a_prior_that_fits_at_its_delay_keeps_it_under_noise() {
     }
 }
 
-/// Zero-mean pseudo-random noise of standard deviation about `std`.
-fn noise_of(std: f64) -> impl Fn(usize) -> f64 {
+/// Zero-mean pseudo-random noise of standard deviation `std` (uniform),
+/// draw `seed`.
+fn noise_of(std: f64, seed: u64) -> impl Fn(usize) -> f64 {
     move |t: usize| {
-        let x = (t as u64 + 1).wrapping_mul(6364136223846793005) >> 33;
-        std * 3.46 * ((x % 1000) as f64 / 1000.0 - 0.5)
+        let mut x = (t as u64 + 1)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(seed.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        x ^= x >> 31;
+        x = x.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x ^= x >> 29;
+        std * 12f64.sqrt() * ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
     }
 }
 
@@ -104,7 +112,7 @@ fn under_noise_a_late_prior_is_found_by_the_variance_ratio_at_the_end() {
     // candidate predicts a thousand times better, but over the window the
     // late prior's errors are far above the right one's.
     let window = WINDOW_PER_PARAMETER * 2 * 2;
-    let m = moves(1, 0, LEVEL, noise_of(0.02));
+    let m = moves(1, 0, LEVEL, noise_of(0.02, 1));
     let found: Vec<(usize, DelayMove)> = m
         .iter()
         .enumerate()
@@ -127,20 +135,50 @@ fn under_noise_a_late_prior_is_found_by_the_variance_ratio_at_the_end() {
     assert!(ratio >= bound && bound > 1.0, "{ratio} against {bound}");
     assert!(found.to_string().contains("times better than d = 0"));
     // At level 0 the thousandfold test decides alone, and does not; at the
-    // largest level accepted the test still decides (its bound is 1).
-    assert!(moves(1, 0, 0.0, noise_of(0.02)).iter().all(|m| m.is_none()));
-    let loosest = moves(1, 0, 0.5f64.next_down(), noise_of(0.02));
+    // largest level accepted the test still decides (its bound, F's median
+    // at level ½, is about 1).
+    assert!(moves(1, 0, 0.0, noise_of(0.02, 1))
+        .iter()
+        .all(|m| m.is_none()));
+    let loosest = moves(1, 0, 0.5f64.next_down(), noise_of(0.02, 1));
     assert!(loosest.iter().flatten().any(|m| m.to == 1), "{loosest:?}");
 }
 
 #[test]
-fn under_noise_a_prior_at_its_delay_keeps_it_to_the_end() {
+fn under_noise_a_prior_at_its_delay_keeps_it_at_about_the_tests_level() {
+    // A right prior moves only on a false alarm of the test at its end.
+    // The minimum over four longer candidates and the coloured equation
+    // error A(q⁻¹)v move the rate from the nominal 1 %; it must stay of
+    // that order (0 to 3 of 400 draws here), and far below what a late
+    // prior gives (399 of 400 found).
+    let draws: u64 = 400;
     for std in [0.02, 0.1, 1.0] {
         for configured in [0, 1] {
-            let m = moves(configured, configured, LEVEL, noise_of(std));
-            assert!(m.iter().all(|d| d.is_none()), "σ {std}: {m:?}");
+            let alarms = (0..draws)
+                .filter(|&seed| {
+                    moves(configured, configured, LEVEL, noise_of(std, seed))
+                        .iter()
+                        .any(|d| d.is_some())
+                })
+                .count();
+            assert!(
+                alarms as u64 <= draws / 50,
+                "σ {std}, d = {configured}: {alarms} of {draws} moved"
+            );
         }
     }
+    let found = (0..draws)
+        .filter(|&seed| {
+            moves(1, 0, LEVEL, noise_of(0.02, seed))
+                .iter()
+                .flatten()
+                .any(|m| m.to == 1)
+        })
+        .count();
+    assert!(
+        found as u64 >= draws * 9 / 10,
+        "a late prior found in {found} of {draws}"
+    );
 }
 
 #[test]
@@ -190,30 +228,46 @@ fn the_two_mode_link_survives_the_masters_extra_sample_untold() {
 #[test]
 fn the_two_mode_link_behind_the_master_under_noise_finds_its_sample_at_the_checks_end() {
     // Noise of 1e-3 hides the first response from the thousandfold test;
-    // without the variance-ratio test at the check's end this run keeps
-    // d = 0 and diverges at 0.12 s.
-    let mut c = find("fig6.2-B").unwrap().config;
-    for (k, v) in [
-        ("sim.exchange", "delayed"),
-        ("noise.std", "1e-3"),
-        ("noise.relative", "true"),
-        ("noise.seed", "1"),
-    ] {
-        set(&mut c, k, v).unwrap();
+    // at level 0 (that test alone) these runs keep d = 0 and diverge.
+    for seed in ["1", "2", "5"] {
+        let noisy = [
+            ("sim.exchange", "delayed"),
+            ("noise.std", "1e-3"),
+            ("noise.relative", "true"),
+            ("noise.seed", seed),
+        ];
+        let run = simulate(&configured("fig6.2-B", &noisy)).unwrap();
+        assert!(
+            !run.summary.diverged,
+            "seed {seed}: {:?}",
+            run.summary.stop_reason
+        );
+        let l = &run.summary.loops[0];
+        assert_eq!(l.final_delay, 1, "seed {seed}");
+        assert_eq!(
+            l.delay_changes.len(),
+            1,
+            "seed {seed}: {:?}",
+            l.delay_changes
+        );
+        let change = &l.delay_changes[0];
+        assert_eq!((change.from, change.to), (0, 1));
+        assert!(
+            change.reason.contains("the F(8, 8) quantile at level 0.01"),
+            "{}",
+            change.reason
+        );
+        let rms = l.rms_error_last_2s;
+        assert!(
+            rms < 2e-3,
+            "seed {seed}: RMS error over the last 2 s {rms:e}"
+        );
+        let mut off = configured("fig6.2-B", &noisy);
+        set(&mut off, "estimator.delay_check_level", "0").unwrap();
+        let off = simulate(&off).unwrap();
+        assert!(off.summary.diverged, "seed {seed} at level 0");
+        assert!(off.summary.loops[0].delay_changes.is_empty());
     }
-    let run = simulate(&c).unwrap();
-    assert!(!run.summary.diverged, "{:?}", run.summary.stop_reason);
-    let l = &run.summary.loops[0];
-    assert_eq!(l.final_delay, 1);
-    assert_eq!(l.delay_changes.len(), 1, "{:?}", l.delay_changes);
-    let change = &l.delay_changes[0];
-    assert_eq!((change.from, change.to), (0, 1));
-    assert!(
-        change.reason.contains("the F(8, 8) quantile at level 0.01"),
-        "{}",
-        change.reason
-    );
-    assert!(l.rms_error_last_2s < 0.05, "{}", l.rms_error_last_2s);
 }
 
 #[test]

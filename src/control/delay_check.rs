@@ -39,10 +39,12 @@
 //! ([`crate::stats::f_upper_quantile`]), and the dead time taken is, as
 //! above, the shortest the data cannot tell from the best: the first d
 //! with S_d within F₁₋ₐ(m, m) of that minimum and S_current at least that
-//! factor above S_d. The two sums share the noise, which makes a false
-//! alarm rarer than for two independent variances; the level is the
-//! test's nominal rate. It is made once, at the end, because an
-//! under-modelled prior can look a hundred times better one sample later
+//! factor above S_d. α is the test's nominal level: the sums share the
+//! noise, the minimum is over up to [`SPAN`] longer candidates, and
+//! measurement noise leaves the equation error coloured (A(q⁻¹)v), so the
+//! actual rate differs; tests/delay_check.rs measures it on synthetic
+//! data, docs/robustness.md on the matrix. It is made once, at the end, because an
+//! under-modelled prior can look hundreds of times better one sample later
 //! in its first samples and no better over the window (servo-from-3's
 //! servovalve lag; docs/robustness.md, "Dead time").
 //!
@@ -96,7 +98,7 @@ pub struct DelayMove {
 #[non_exhaustive]
 pub enum DelayTest {
     /// Every shorter candidate predicts at least 1/[`RATIO`] times worse.
-    Exact,
+    Thousandfold,
     /// At the check's end: S_from / S_to = `ratio` ≥ `bound` = F₁₋ₐ(m, m)
     /// over m = `samples`.
     VarianceRatio {
@@ -114,7 +116,7 @@ pub enum DelayTest {
 impl fmt::Display for DelayMove {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self.test {
-            DelayTest::Exact => write!(
+            DelayTest::Thousandfold => write!(
                 f,
                 "every shorter dead time predicts the first samples at least {} times worse than d = {}",
                 1.0 / RATIO,
@@ -149,6 +151,9 @@ pub struct PriorDelayCheck {
     active: bool,
     /// α of the variance-ratio test; 0 turns it off.
     level: f64,
+    /// F₁₋ₐ(m, m) at the check's end, m its window (∞ with the test off):
+    /// computed once, off the step path.
+    bound: f64,
 }
 
 impl PriorDelayCheck {
@@ -160,19 +165,35 @@ impl PriorDelayCheck {
             theta0: theta0.to_vec(),
             order: theta0.len() / 2,
             lowest,
-            candidates: (highest - lowest + 1).min(MAX_CANDIDATES),
+            candidates: (highest - lowest).min(MAX_CANDIDATES - 1) + 1,
             sums: [0.0; MAX_CANDIDATES],
             samples: 0,
             active: true,
-            level: LEVEL,
+            level: 0.0,
+            bound: f64::INFINITY,
         }
+        .with_level(LEVEL)
+    }
+
+    /// Samples the check runs for: [`WINDOW_PER_PARAMETER`] per parameter.
+    fn window(&self) -> usize {
+        WINDOW_PER_PARAMETER * 2 * self.order
     }
 
     /// The same check with the variance-ratio test at level `level`
     /// (default [`LEVEL`]; 0: the thousandfold test alone; the caller keeps
     /// it in [0, 0.5)).
     pub fn with_level(mut self, level: f64) -> Self {
+        debug_assert!((0.0..0.5).contains(&level), "level {level}");
         self.level = level;
+        let m = self.window();
+        // At least 1 whatever the level's rounding: the best candidate is
+        // always within the bound of itself.
+        self.bound = if level > 0.0 {
+            f_upper_quantile(m, m, level).max(1.0)
+        } else {
+            f64::INFINITY
+        };
         self
     }
 
@@ -220,7 +241,7 @@ impl PriorDelayCheck {
             *sum += e * e;
         }
         self.samples = self.samples.saturating_add(1);
-        let ending = self.samples >= WINDOW_PER_PARAMETER * 2 * n;
+        let ending = self.samples >= self.window();
         if ending {
             self.active = false;
         }
@@ -245,16 +266,14 @@ impl PriorDelayCheck {
             return (to > current).then_some(DelayMove {
                 from: current,
                 to,
-                test: DelayTest::Exact,
+                test: DelayTest::Thousandfold,
             });
         }
         if !ending || !(self.level > 0.0) {
             return None;
         }
         let s_best = sums[at + 1..].iter().copied().fold(f64::INFINITY, f64::min);
-        // At least 1 whatever the level's rounding: the best candidate is
-        // always within the bound of itself.
-        let bound = f_upper_quantile(self.samples, self.samples, self.level).max(1.0);
+        let bound = self.bound;
         // As above, the shortest of the candidates the data cannot tell from
         // the best: within the bound of it, and the current dead time the
         // bound worse.
@@ -282,19 +301,28 @@ impl PriorDelayCheck {
 
     /// Restores what [`save`](Self::save) wrote.
     pub fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
-        self.active = r.bool()?;
-        self.samples = r.usize()?;
-        r.f64s_into(
-            "controller.delay_check_sums",
-            &mut self.sums[..self.candidates],
-        )?;
-        if let Some(v) = self.sums.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
+        let active = r.bool()?;
+        let samples = r.usize()?;
+        let mut sums = [0.0; MAX_CANDIDATES];
+        r.f64s_into("controller.delay_check_sums", &mut sums[..self.candidates])?;
+        if let Some(v) = sums.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
             return Err(crate::error::Error::invalid(
                 "snapshot.controller.delay_check_sums",
                 *v,
                 "must be finite and ≥ 0",
             ));
         }
+        // A running check has not reached its end: its test is made there.
+        if active && samples >= self.window() {
+            return Err(crate::error::Error::invalid(
+                "snapshot.controller.delay_check_samples",
+                samples,
+                format!("a running check ends at {}", self.window()),
+            ));
+        }
+        self.active = active;
+        self.samples = samples;
+        self.sums = sums;
         Ok(())
     }
 }

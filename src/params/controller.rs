@@ -264,7 +264,7 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(controller.delay_check)
         .key("estimator.delay_check")
         .fmu_fixed("delayCheck")
-        .doc("A loop started from a prior (theta0 given) checks in its first samples which dead time from delay to delay + 4 the prior predicts them with, and takes the shortest that every shorter one predicts at least 1000 times worse (a step-all-then-exchange master's extra sample, a plant's transport delay)"),
+        .doc("A loop started from a prior (theta0 given) checks in its first samples which dead time from delay to delay + 4 the prior predicts them with, and takes the shortest that every shorter one predicts at least 1000 times worse, or, under noise, the one delayCheckLevel's test finds at the check's last sample (a step-all-then-exchange master's extra sample, a plant's transport delay)"),
     flag!(mod_config.saturated_epoch)
         .key("mod.saturated_epoch")
         .fmu_tunable("saturatedEpoch")
@@ -291,5 +291,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .key("estimator.delay_check_level")
         .fmu_fixed("delayCheckLevel")
         .range(Range::new(0.0, 0.5).open_above())
-        .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the dead time gives way if its sum of squared prediction errors over those m samples is at least F_(1-alpha)(m, m) times the smallest sum S_d of a longer candidate, to the shortest longer candidate within that factor of the smallest; 0: the 1000-fold test alone"),
+        .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the dead time gives way if its sum of squared prediction errors over those m samples is at least F_(1-alpha)(m, m) times the smallest sum of a longer candidate, to the shortest longer candidate whose sum is within that factor of the smallest and that factor below the current one; 0: the 1000-fold test alone"),
 ];
