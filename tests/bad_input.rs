@@ -171,7 +171,7 @@ fn a_model_asked_for_an_input_output_or_order_it_lacks_gives_an_error() {
         .discretize(0.01)
         .unwrap();
     let e = sampled.to_arx(1, 0).unwrap_err().to_string();
-    assert!(e.contains("input") && e.contains("1 inputs"), "{e}");
+    assert!(e.contains("input") && e.contains("input count, 1"), "{e}");
     let e = sampled.to_arx(0, 99).unwrap_err().to_string();
     assert!(e.contains("output"), "{e}");
     assert!(sampled.to_arx(0, 0).is_ok());

@@ -1170,6 +1170,21 @@ fn a_trend_beyond_f64s_range_is_refused_by_column() {
         "huge-trend",
         &text,
         &["--detrend", "linear"],
-        &["bad.csv", "column `y`", "beyond f64's range"],
+        &["bad.csv", "column `y`", "exceed f64's range"],
+    );
+    // The same log as the validation data of a good one.
+    let d = tmp("huge-trend-validation");
+    let huge = d.join("huge.csv");
+    std::fs::write(&huge, &text).unwrap();
+    fails(
+        "huge-trend-as-validation",
+        &good,
+        &[
+            "--detrend",
+            "linear",
+            "--validation",
+            huge.to_str().unwrap(),
+        ],
+        &["huge.csv", "column `y`", "exceed f64's range"],
     );
 }

@@ -126,21 +126,39 @@ impl DiscreteStateSpace {
     /// B = A·H truncated, with H the pulse response, so
     /// b_j = Σ_{i<j} a_i h_{j−i}.
     pub fn to_arx(&self, input: usize, output: usize) -> Result<Arx> {
+        let n = self.order();
+        if self.phi.ncols() != n || self.gamma.nrows() != n || self.c.ncols() != n {
+            return Err(Error::invalid(
+                "model",
+                format!(
+                    "Φ {}×{}, Γ {}×{}, C {}×{}",
+                    self.phi.nrows(),
+                    self.phi.ncols(),
+                    self.gamma.nrows(),
+                    self.gamma.ncols(),
+                    self.c.nrows(),
+                    self.c.ncols()
+                ),
+                "Φ must be n×n, Γ n×inputs and C outputs×n",
+            ));
+        }
         if input >= self.gamma.ncols() {
             return Err(Error::invalid(
                 "input",
                 input,
-                format!("the model has {} inputs", self.gamma.ncols()),
+                format!(
+                    "must be below the model's input count, {}",
+                    self.gamma.ncols()
+                ),
             ));
         }
         if output >= self.c.nrows() {
             return Err(Error::invalid(
                 "output",
                 output,
-                format!("the model has {} outputs", self.c.nrows()),
+                format!("must be below the model's output count, {}", self.c.nrows()),
             ));
         }
-        let n = self.order();
         let eig = self.phi.eigenvalues().map_err(|e| Error::Numerical {
             context: "to_arx",
             reason: format!("eigenvalues of Φ did not converge: {e:?}"),

@@ -37,9 +37,10 @@ impl Removed {
 }
 
 /// Removes the trend `how` from `x` in place and says what it removed.
-/// Values anywhere in f64's range are fitted without overflow; a trend
-/// that itself lies beyond the range (a line through ±1.7e308 at both
-/// ends) leaves infinite values, which the caller checks for.
+/// Values anywhere in f64's range are fitted without overflow; where the
+/// trend or a value less its trend lies beyond the range (a step between
+/// ±1.7e308 under a linear trend) the result holds infinite values, which
+/// the caller checks for.
 ///
 /// ```
 /// use gpcmod::study::detrend::{detrend, Detrend};

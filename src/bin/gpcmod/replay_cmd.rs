@@ -947,7 +947,7 @@ fn run_one(
         }
         if c.iter().chain(h.iter()).any(|v| !v.is_finite()) {
             return Err(CliError(format!(
-                "{}: column `{name}`: its trend lies beyond f64's range and cannot be removed (--detrend)",
+                "{}: column `{name}`: its detrended values exceed f64's range (--detrend)",
                 log.display()
             )));
         }
@@ -969,7 +969,7 @@ fn run_one(
                 detrend(c, method);
                 if c.iter().any(|v| !v.is_finite()) {
                     return Err(CliError(format!(
-                        "{}: column `{name}`: its trend lies beyond f64's range and cannot be removed (--detrend)",
+                        "{}: column `{name}`: its detrended values exceed f64's range (--detrend)",
                         v.display()
                     )));
                 }
