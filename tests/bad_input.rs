@@ -162,7 +162,7 @@ fn sizes_a_caller_sets_are_bounded_before_anything_is_allocated() {
 
 #[test]
 fn a_model_asked_for_an_input_output_or_order_it_lacks_gives_an_error() {
-    use gpcmod::control::delay_check::PriorDelayCheck;
+    use gpcmod::control::delay_check::{PriorDelayCheck, MAX_CANDIDATES};
     use gpcmod::plant::flexible_link::FlexibleLinkConfig;
     use gpcmod::sim::config::{initial_theta, EstimatorInit, PlantSpec};
     let sampled = FlexibleLinkConfig::default()
@@ -187,4 +187,6 @@ fn a_model_asked_for_an_input_output_or_order_it_lacks_gives_an_error() {
     // The dead-time check's candidates at the end of the range.
     let check = PriorDelayCheck::new(&[0.5, 1.0], usize::MAX, 0);
     assert_eq!(check.highest(), usize::MAX);
+    let check = PriorDelayCheck::new(&[0.5, 1.0], 0, usize::MAX);
+    assert_eq!(check.highest(), MAX_CANDIDATES - 1);
 }
