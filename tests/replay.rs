@@ -38,6 +38,18 @@ fn arx_log(rows: usize, sep: &str, eol: &str) -> String {
     s
 }
 
+/// `log` (a header and comma-separated rows) with the header `header` and
+/// data row k (from 0) written as `row(k, its fields)`.
+fn rewrite_rows(log: &str, header: &str, row: impl Fn(usize, &[&str]) -> String) -> String {
+    let mut out = format!("{header}\n");
+    for (k, line) in log.lines().skip(1).enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        out += &row(k, &fields);
+        out.push('\n');
+    }
+    out
+}
+
 /// (na, nb, nk) of the structure study's parsimonious pick in `study`.
 fn parsimonious(study: &serde_json::Value) -> (u64, u64, u64) {
     let s = &study["structure"];
@@ -212,12 +224,9 @@ fn crlf_bom_quotes_and_semicolons_are_read() {
 #[test]
 fn several_channels_give_one_study_each() {
     let d = tmp("channels");
-    let base = arx_log(2100, ",", "\n");
-    let mut text = String::from("t,u1,y1,u2,y2\n");
-    for line in base.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        text += &format!("{},{},{},{},{}\n", f[0], f[1], f[2], f[1], f[2]);
-    }
+    let text = rewrite_rows(&arx_log(2100, ",", "\n"), "t,u1,y1,u2,y2", |_, f| {
+        format!("{},{},{},{},{}", f[0], f[1], f[2], f[1], f[2])
+    });
     let log = d.join("log.csv");
     std::fs::write(&log, text).unwrap();
     let out = d.join("out");
@@ -753,13 +762,10 @@ fn bad_windows_are_refused_by_name() {
 
 /// `arx_log` with an operating point: u + 5, y + 100.
 fn offset_log(rows: usize) -> String {
-    let base = arx_log(rows, ",", "\n");
-    let mut out = String::from("t,u,y\n");
-    for line in base.lines().skip(1) {
-        let f: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        out += &format!("{},{},{}\n", f[0], f[1] + 5.0, f[2] + 100.0);
-    }
-    out
+    rewrite_rows(&arx_log(rows, ",", "\n"), "t,u,y", |_, f| {
+        let v: Vec<f64> = f.iter().map(|x| x.parse().unwrap()).collect();
+        format!("{},{},{}", v[0], v[1] + 5.0, v[2] + 100.0)
+    })
 }
 
 #[test]
@@ -906,19 +912,9 @@ fn bad_structure_and_validation_arguments_are_refused_by_name() {
         &["--validation", other.to_str().unwrap()],
         &["other.csv:1", "no column `y`"],
     );
-    let slow: String = good
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i == 0 {
-                return l.to_string();
-            }
-            let mut f: Vec<String> = l.split(',').map(String::from).collect();
-            f[0] = format!("{}", (i - 1) as f64 * 0.02);
-            f.join(",")
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let slow = rewrite_rows(&good, "t,u,y", |k, f| {
+        format!("{},{},{}", k as f64 * 0.02, f[1], f[2])
+    });
     let other_ts = d.join("slow.csv");
     std::fs::write(&other_ts, slow).unwrap();
     fails(
@@ -978,18 +974,10 @@ fn line_numbers_count_every_line_end_and_lengths_and_ranges_are_bounded() {
     );
     // The input moves from row 200 on (of 300): at a delay of 98 its first
     // move reaches the last update's regressor, at 99 it reaches none.
-    let late: String = good
-        .lines()
-        .enumerate()
-        .map(|(i, l)| match i {
-            1..=200 => {
-                let f: Vec<&str> = l.split(',').collect();
-                format!("{},0,{}", f[0], f[2])
-            }
-            _ => l.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let late = rewrite_rows(&good, "t,u,y", |k, f| match k {
+        0..=199 => format!("{},0,{}", f[0], f[2]),
+        _ => f.join(","),
+    });
     fails(
         "delay-just-outlasts",
         &late,
@@ -1018,19 +1006,11 @@ fn line_numbers_count_every_line_end_and_lengths_and_ranges_are_bounded() {
 #[test]
 fn channels_are_one_folder_each_and_undefined_criteria_pick_nothing() {
     let d = tmp("channels");
-    let text = arx_log(600, ",", "\n")
-        .replacen("t,u,y", "t,../../up,y [m/s²],u,y", 1)
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i == 0 {
-                return l.to_string();
-            }
-            let f: Vec<&str> = l.split(',').collect();
-            format!("{l},{},{}", f[1], f[2])
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let text = rewrite_rows(
+        &arx_log(600, ",", "\n"),
+        "t,../../up,y [m/s²],u,y",
+        |_, f| format!("{},{},{}", f.join(","), f[1], f[2]),
+    );
     let log = d.join("log.csv");
     std::fs::write(&log, text).unwrap();
     let out = d.join("a").join("out");
@@ -1089,19 +1069,9 @@ fn a_failed_channel_or_log_leaves_no_folder_and_names_its_own_column_or_file() {
     let d = tmp("no-folder");
     // A second pair whose output never changes fails the log: the first
     // pair's folder goes too.
-    let text = arx_log(600, ",", "\n")
-        .replacen("t,u,y", "t,u,y,pos", 1)
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i == 0 {
-                l.to_string()
-            } else {
-                format!("{l},1")
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let text = rewrite_rows(&arx_log(600, ",", "\n"), "t,u,y,pos", |_, f| {
+        format!("{},1", f.join(","))
+    });
     let log = d.join("log.csv");
     std::fs::write(&log, &text).unwrap();
     let out = d.join("out");
@@ -1159,13 +1129,10 @@ fn a_failed_channel_or_log_leaves_no_folder_and_names_its_own_column_or_file() {
 fn a_trend_beyond_f64s_range_is_refused_by_column() {
     // A step between ±1.7e308: its least-squares line starts at 2.5e308.
     let good = arx_log(300, ",", "\n");
-    let mut text = String::from("t,u,y\n");
-    for (k, line) in good.lines().skip(1).enumerate() {
-        let mut f = line.split(',');
-        let (t, u) = (f.next().unwrap(), f.next().unwrap());
-        let y = if k < 150 { 1.7e308 } else { -1.7e308 };
-        text += &format!("{t},{u},{y:e}\n");
-    }
+    let text = rewrite_rows(&good, "t,u,y", |k, f| {
+        let y: f64 = if k < 150 { 1.7e308 } else { -1.7e308 };
+        format!("{},{},{y:e}", f[0], f[1])
+    });
     fails(
         "huge-trend",
         &text,
