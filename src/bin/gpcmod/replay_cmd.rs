@@ -913,6 +913,21 @@ fn write_summary(out: &Path, rows: &[SummaryRow], failed: &[(String, String)]) -
     staged.commit()
 }
 
+/// Refuses a column of `log` whose detrended values left f64's range.
+fn detrended_in_range<'a>(
+    log: &Path,
+    name: &str,
+    mut values: impl Iterator<Item = &'a f64>,
+) -> Result<()> {
+    if values.any(|v| !v.is_finite()) {
+        return Err(CliError(format!(
+            "{}: column `{name}`: its detrended values exceed f64's range (--detrend)",
+            log.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Studies one log into `dir`: per channel the RLS order study and the
 /// structure study; returns the summary rows and, with `keep_json`, the
 /// study JSON documents.
@@ -945,12 +960,7 @@ fn run_one(
         for (k, v) in h.iter_mut().enumerate() {
             *v -= r.at(k as f64 - n);
         }
-        if c.iter().chain(h.iter()).any(|v| !v.is_finite()) {
-            return Err(CliError(format!(
-                "{}: column `{name}`: its detrended values exceed f64's range (--detrend)",
-                log.display()
-            )));
-        }
+        detrended_in_range(log, name, c.iter().chain(h.iter()))?;
         removed.push((name.clone(), r));
     }
     let other = match &a.validation {
@@ -967,12 +977,7 @@ fn run_one(
             }
             for (name, c) in p.columns.iter().zip(d.columns.iter_mut()) {
                 detrend(c, method);
-                if c.iter().any(|v| !v.is_finite()) {
-                    return Err(CliError(format!(
-                        "{}: column `{name}`: its detrended values exceed f64's range (--detrend)",
-                        v.display()
-                    )));
-                }
+                detrended_in_range(v, name, c.iter())?;
             }
             Some(d)
         }
