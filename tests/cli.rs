@@ -649,3 +649,66 @@ fn fmu_run_follows_a_native_run_that_stops() {
         "{reason}"
     );
 }
+
+/// An interrupt mid-run (Ctrl-C, or a master's SIGTERM) removes the partial
+/// trace and the folders the run made, and exits with 128 + the signal.
+#[cfg(unix)]
+#[test]
+fn an_interrupt_leaves_no_partial_output() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    for (signal, name) in [(2, "INT"), (15, "TERM")] {
+        let root = std::env::temp_dir().join(format!(
+            "gpcmod-cli-interrupt-{name}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&root);
+        let out = root.join("a").join("b");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+            .args(["simulate", "fig6.4-B", "--duration", "100000", "--out"])
+            .arg(&out)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run gpcmod");
+        // The trace streams into a temporary file while the run goes on.
+        let started = Instant::now();
+        let partial = loop {
+            let found = std::fs::read_dir(&out).ok().and_then(|entries| {
+                entries
+                    .filter_map(|e| e.ok())
+                    .find(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            });
+            if let Some(entry) = found {
+                break entry.path();
+            }
+            assert!(
+                child.try_wait().expect("poll gpcmod").is_none(),
+                "the run ended before its trace was started"
+            );
+            assert!(
+                started.elapsed() < Duration::from_secs(60),
+                "no trace started"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        };
+        let killed = Command::new("kill")
+            .args([format!("-{name}"), child.id().to_string()])
+            .status()
+            .expect("run kill");
+        assert!(killed.success());
+        let status = child.wait_with_output().expect("wait for gpcmod");
+        assert_eq!(status.status.code(), Some(128 + signal), "SIG{name}");
+        assert!(
+            String::from_utf8_lossy(&status.stderr).contains("partial output removed"),
+            "SIG{name}: {}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        assert!(
+            !partial.exists(),
+            "SIG{name}: {} left behind",
+            partial.display()
+        );
+        assert!(!root.exists(), "SIG{name}: the folders the run made stay");
+    }
+}

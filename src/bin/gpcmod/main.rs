@@ -55,6 +55,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    output::remove_partial_output_on_interrupt();
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Plant(cmd) => plant_cmd::run(cmd),

@@ -3,8 +3,77 @@
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
 
 use crate::cli_error::{CliError, Result};
+
+/// The temporary files and the folders of every [`Staged`] that is neither
+/// committed nor dropped: what an interrupt removes before the program ends.
+static PENDING: Mutex<Pending> = Mutex::new(Pending {
+    files: Vec::new(),
+    folders: Vec::new(),
+});
+
+struct Pending {
+    files: Vec<PathBuf>,
+    folders: Vec<PathBuf>,
+}
+
+impl Pending {
+    fn lock() -> MutexGuard<'static, Pending> {
+        // A panic elsewhere while the lock was held leaves the lists whole:
+        // each change to them is a single push or retain.
+        PENDING
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    fn forget(&mut self, files: &[PathBuf], folders: &[PathBuf]) {
+        self.files.retain(|f| !files.contains(f));
+        self.folders.retain(|d| !folders.contains(d));
+    }
+}
+
+/// Removes `files`, then the `folders` that are empty, the deepest first.
+fn remove(files: &[PathBuf], folders: &[PathBuf]) {
+    for f in files {
+        let _ = fs::remove_file(f);
+    }
+    let mut folders: Vec<&PathBuf> = folders.iter().collect();
+    folders.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+    for d in folders {
+        // A folder something else has written into stays.
+        let _ = fs::remove_dir(d);
+    }
+}
+
+/// On SIGINT or SIGTERM, removes every partial output file and the
+/// folders made for it, then ends the program with status 128 + the
+/// signal's number. A commit in progress completes first, so an interrupt
+/// leaves either all of a result's files or none.
+pub fn remove_partial_output_on_interrupt() {
+    #[cfg(unix)]
+    {
+        // Not SIGHUP: `nohup` ignores it for a run that should outlive its
+        // terminal, and a handler would undo that.
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+            // Without the handler an interrupt ends the program as it would
+            // have anyway; only the clean-up is lost.
+            return;
+        };
+        std::thread::spawn(move || {
+            if let Some(signal) = signals.forever().next() {
+                let pending = Pending::lock();
+                remove(&pending.files, &pending.folders);
+                if !pending.files.is_empty() {
+                    eprintln!("interrupted: partial output removed");
+                }
+                std::process::exit(128 + signal);
+            }
+        });
+    }
+}
 
 /// Several files written to temporary names and renamed into place only
 /// when all of them are complete: a failure part-way leaves none of them,
@@ -27,20 +96,25 @@ impl Staged {
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
-        let mut missing = dir;
-        while !missing.exists() {
-            self.made.push(missing.to_path_buf());
-            match missing.parent() {
-                Some(up) if !up.as_os_str().is_empty() => missing = up,
-                _ => break,
-            }
-        }
-        fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        {
+            let mut pending = Pending::lock();
+            let mut missing = dir;
+            while !missing.exists() {
+                self.made.push(missing.to_path_buf());
+                pending.folders.push(missing.to_path_buf());
+                match missing.parent() {
+                    Some(up) if !up.as_os_str().is_empty() => missing = up,
+                    _ => break,
+                }
+            }
+            pending.files.push(tmp.clone());
+        }
+        fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
         let result = (|| {
             let file = fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
             let mut w = BufWriter::new(file);
@@ -55,16 +129,26 @@ impl Staged {
             }
             Err(e) => {
                 let _ = fs::remove_file(&tmp);
+                Pending::lock().forget(std::slice::from_ref(&tmp), &[]);
                 Err(e)
             }
         }
     }
 
-    /// Renames every staged file into place.
+    /// Renames every staged file into place. An interrupt waits until all
+    /// of them are.
     pub fn commit(mut self) -> Result<()> {
-        self.made.clear();
-        for (tmp, path) in std::mem::take(&mut self.files) {
-            fs::rename(&tmp, &path).map_err(|e| CliError::io(&path, e))?;
+        let mut pending = Pending::lock();
+        let files = std::mem::take(&mut self.files);
+        let tmps: Vec<PathBuf> = files.iter().map(|(tmp, _)| tmp.clone()).collect();
+        pending.forget(&tmps, &std::mem::take(&mut self.made));
+        for (i, (tmp, path)) in files.iter().enumerate() {
+            if let Err(e) = fs::rename(tmp, path) {
+                // The files not yet in place are this commit's to remove.
+                let rest: Vec<PathBuf> = tmps[i..].to_vec();
+                remove(&rest, &[]);
+                return Err(CliError::io(path, e));
+            }
         }
         Ok(())
     }
@@ -72,15 +156,10 @@ impl Staged {
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        for (tmp, _) in &self.files {
-            let _ = fs::remove_file(tmp);
-        }
-        // The deepest first; a folder something else has written into stays.
-        self.made
-            .sort_by_key(|d| std::cmp::Reverse(d.components().count()));
-        for d in &self.made {
-            let _ = fs::remove_dir(d);
-        }
+        let mut pending = Pending::lock();
+        let tmps: Vec<PathBuf> = self.files.iter().map(|(tmp, _)| tmp.clone()).collect();
+        remove(&tmps, &self.made);
+        pending.forget(&tmps, &self.made);
     }
 }
 
