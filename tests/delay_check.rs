@@ -408,3 +408,77 @@ fn an_extended_b_beyond_its_range_or_mods_window_is_refused_by_name() {
     let err = simulate(&c).unwrap_err().to_string();
     assert!(err.contains("estimator.b_extra"), "{err}");
 }
+
+#[test]
+fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
+    // fig6.4-B behind the master under noise: MOD's 4 → 2 in the third
+    // sample, executed once the samples determine order 2, ends the check
+    // before its test, with d = 1 predicting better so far. Seeds 4 and 5
+    // diverge at order 2 without the check.
+    for seed in ["4", "5"] {
+        let noisy = [
+            ("sim.exchange", "delayed"),
+            ("noise.std", "1e-3"),
+            ("noise.relative", "true"),
+            ("noise.seed", seed),
+        ];
+        let run = simulate(&configured("fig6.4-B", &noisy)).unwrap();
+        assert!(
+            !run.summary.diverged,
+            "seed {seed}: {:?}",
+            run.summary.stop_reason
+        );
+        let l = &run.summary.loops[0];
+        assert!(
+            l.rms_error_last_2s < 0.05,
+            "seed {seed}: RMS error over the last 2 s {:e}",
+            l.rms_error_last_2s
+        );
+        let steps: Vec<_> = l.b_extra_changes.iter().map(|c| (c.from, c.to)).collect();
+        assert_eq!(
+            steps,
+            [(0, 1), (1, 0)],
+            "seed {seed}: {:?}",
+            l.b_extra_changes
+        );
+        let (taken, ended) = (&l.b_extra_changes[0], &l.b_extra_changes[1]);
+        let first_change = l.order_changes[0].t;
+        assert!(
+            taken.t >= first_change && taken.t <= first_change + 0.1,
+            "seed {seed}: taken at {} s, MOD's change at {first_change} s",
+            taken.t
+        );
+        assert!(taken.reason.contains("dead-time check"), "{}", taken.reason);
+        assert!(ended.reason.contains("look-ahead"), "{}", ended.reason);
+        assert!(ended.t > 0.5, "seed {seed}: ended at {} s", ended.t);
+        assert_eq!(l.final_b.len(), l.final_order);
+        let mut off = configured("fig6.4-B", &noisy);
+        set(&mut off, "estimator.delay_check", "false").unwrap();
+        let off = simulate(&off).unwrap();
+        assert!(off.summary.diverged, "seed {seed} without the check");
+        assert!(off.summary.loops[0].b_extra_changes.is_empty());
+    }
+}
+
+#[test]
+fn a_check_whose_data_favour_the_dead_time_in_use_takes_no_extension() {
+    // fig6.12-A noise-free: MOD's 10 → 6 at 0.03 s ends the check with the
+    // prior's own dead time predicting best.
+    let run = simulate(&configured("fig6.12-A", &[])).unwrap();
+    let l = &run.summary.loops[0];
+    assert_eq!((l.order_changes[0].from, l.order_changes[0].to), (10, 6));
+    assert!(l.b_extra_changes.is_empty(), "{:?}", l.b_extra_changes);
+    // Nor does a loop without MOD, whatever its check sees.
+    let run = simulate(&configured(
+        "fig6.4-B",
+        &[
+            ("sim.exchange", "delayed"),
+            ("noise.std", "1e-3"),
+            ("noise.relative", "true"),
+            ("noise.seed", "5"),
+            ("mod.enabled", "false"),
+        ],
+    ))
+    .unwrap();
+    assert!(run.summary.loops[0].b_extra_changes.is_empty());
+}

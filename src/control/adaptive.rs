@@ -416,6 +416,21 @@ impl AdaptiveGpc {
         Ok(())
     }
 
+    /// Ends the prior's dead-time check once the estimator's order is no
+    /// longer the prior's (the check compares the prior's predictions).
+    /// Returns whether it ended here with a longer dead time predicting
+    /// better so far ([`PriorDelayCheck::favours_longer`]): the question it
+    /// leaves open.
+    pub fn end_delay_check_at_order_change(&mut self) -> bool {
+        match self.delay_check.as_mut() {
+            Some(check) if check.is_active() && self.rls.order() != check.order() => {
+                check.stop();
+                check.favours_longer(self.delay)
+            }
+            _ => false,
+        }
+    }
+
     /// Changes the dead time on line: the regressor is rebuilt from the
     /// controller's own history with the new delay; θ and P are kept (see
     /// [`set_order_refit`](Self::set_order_refit) to re-estimate). u and Δu
@@ -575,10 +590,8 @@ impl AdaptiveGpc {
         }
         let y_est = if prefiltered { self.yf_hist[0] } else { y };
         let mut delay_move = None;
+        self.end_delay_check_at_order_change();
         if let Some(check) = self.delay_check.as_mut() {
-            if self.rls.order() != check.order() {
-                check.stop();
-            }
             delay_move = check.observe(y, &self.y_hist, &self.u_hist, self.delay);
             if let Some(m) = delay_move {
                 self.restart_from_prior(m.to)?;

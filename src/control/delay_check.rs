@@ -57,6 +57,13 @@
 //! sample the check moves to 1 in the second sample, on the arm with three
 //! samples of transport delay it moves 0 → 1 → 2 → 3 in the first three.
 //!
+//! **Interrupted.** An order change ends the check before its end (the
+//! prior is of the first order). If by then a longer candidate has
+//! predicted better than the dead time in use
+//! ([`favours_longer`](PriorDelayCheck::favours_longer)), the question is
+//! open, and MOD hands it to the estimator: Clarke's extended B, one extra
+//! coefficient, until MOD's first look-ahead ([`crate::order::ModGpc`]).
+//!
 //! With the right dead time the prior predicts the noise-free output
 //! exactly, so the test is immediate and safe: a loop whose prior fits at
 //! its configured delay never changes it (S_current stays at the noise's
@@ -210,6 +217,25 @@ impl PriorDelayCheck {
     /// Ends the check (e.g. at an order change: the prior is of the first order).
     pub fn stop(&mut self) {
         self.active = false;
+    }
+
+    /// Whether the check still runs.
+    pub fn is_active(&self) -> bool {
+        self.active
+    }
+
+    /// Whether the check's question is still open with the data leaning to
+    /// a longer dead time: the dead time in use, `current`, is still the
+    /// configured one (no test has moved it), and over the samples so far
+    /// (at least [`MIN_SAMPLES`]) a longer candidate has predicted better,
+    /// min_{d > current} S_d < S_current. Asked when an order change ends
+    /// the check before its test.
+    pub fn favours_longer(&self, current: usize) -> bool {
+        let sums = &self.sums[..self.candidates];
+        current == self.lowest
+            && self.samples >= MIN_SAMPLES
+            && sums[0].is_finite()
+            && sums[1..].iter().any(|s| *s < sums[0])
     }
 
     /// Largest dead time a candidate may have.

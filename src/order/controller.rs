@@ -41,6 +41,12 @@ pub struct ModGpcStep {
     /// The dead-time change the on-line delay estimate made after this
     /// sample, if any (`from`, `to` are delays in samples).
     pub delay_change: Option<OrderChange>,
+    /// The change of B's extra coefficients (Clarke's extended B,
+    /// [`RlsConfig::b_extra`]) after this sample, if any (`from`, `to` are
+    /// counts of coefficients).
+    ///
+    /// [`RlsConfig::b_extra`]: crate::estimate::rls::RlsConfig::b_extra
+    pub b_extra_change: Option<OrderChange>,
 }
 
 /// Adaptive GPC with optional MOD.
@@ -264,7 +270,9 @@ impl ModGpc {
             to: m.to,
             reason: format!("dead time (the prior's check): {m}"),
         });
+        let mut b_extra_change = None;
         let mut modelling = Modelling::Undecided;
+        let extra_rows = self.extra_rows();
         if let Some(m) = self.mod_order.as_mut() {
             let (y_est, u_est) = self.controller.estimator_sample();
             self.recent.push(y_est, u_est);
@@ -281,7 +289,7 @@ impl ModGpc {
             let buffered = self
                 .recent
                 .len
-                .saturating_sub(self.b_extra_rows + self.controller.delay());
+                .saturating_sub(extra_rows + self.controller.delay());
             if let Some(rows) = m.noise_estimate_due(buffered) {
                 let b_extra = self.controller.config().estimator.b_extra;
                 let (ys, us) = self.recent.newest_first();
@@ -312,11 +320,20 @@ impl ModGpc {
                 // The epoch's cost holds the wrong dead time's errors.
                 m.restart_epoch();
             } else if change.is_none() {
-                let spare = m.config().delay_max.max(self.controller.delay()) + self.b_extra_rows;
+                let spare = m.config().delay_max.max(self.controller.delay()) + extra_rows;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
                     let (ys, us) = self.recent.newest_first();
                     // The window fits from here on are nb = na's.
-                    end_extended_b(&mut self.controller, m, ys, us)?;
+                    if let Some(from) = end_extended_b(&mut self.controller, m, ys, us)? {
+                        b_extra_change = Some(OrderChange {
+                            t,
+                            from,
+                            to: 0,
+                            reason: "MOD's first look-ahead: its fits and decisions are those \
+                                     of nb = na"
+                                .into(),
+                        });
+                    }
                     delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
                     let d = self.controller.delay();
                     let n_max = m.config().n_max;
@@ -377,12 +394,37 @@ impl ModGpc {
                 }
             }
         }
+        if self.mod_order.is_some()
+            && self.controller.end_delay_check_at_order_change()
+            && self.controller.config().estimator.b_extra == 0
+        {
+            // The dead time the check could not settle before MOD's order
+            // change is left to the estimator until the first look-ahead.
+            self.controller.set_b_extra(1)?;
+            b_extra_change = Some(OrderChange {
+                t,
+                from: 0,
+                to: 1,
+                reason: "the prior's dead-time check ended at MOD's order change with a \
+                         longer dead time predicting better: B̂ carries one coefficient \
+                         more until MOD's first look-ahead"
+                    .into(),
+            });
+        }
         Ok(ModGpcStep {
             control,
             change,
             modelling,
             delay_change,
+            b_extra_change,
         })
+    }
+
+    /// Rows of the recent window kept for B's extra coefficients: the
+    /// configured ones, or those the estimator carries now.
+    fn extra_rows(&self) -> usize {
+        self.b_extra_rows
+            .max(self.controller.config().estimator.b_extra)
     }
 }
 
@@ -436,7 +478,8 @@ fn check_combinations(cfg: &AdaptiveGpcConfig, m: Option<&ModConfig>) -> Result<
     }
 }
 
-/// The start-up extended B ([`RlsConfig::b_extra`]) ends at MOD's first
+/// The start-up extended B ([`RlsConfig::b_extra`], configured or taken
+/// when the prior's dead-time check is left open) ends at MOD's first
 /// look-ahead, before its fits: nb returns to na, and the model is
 /// re-estimated over the window at the current order and dead time (which
 /// MOD's delay search, [`ModConfig::delay_max`], judges from then on).
@@ -447,9 +490,10 @@ fn end_extended_b(
     mod_order: &ModOrder,
     ys: &[f64],
     us: &[f64],
-) -> Result<()> {
-    if controller.config().estimator.b_extra == 0 {
-        return Ok(());
+) -> Result<Option<usize>> {
+    let from = controller.config().estimator.b_extra;
+    if from == 0 {
+        return Ok(None);
     }
     controller.set_b_extra(0)?;
     let m = mod_order.config();
@@ -457,7 +501,7 @@ fn end_extended_b(
         let (n, d) = (controller.order(), controller.delay());
         controller.set_order_refit(n, ys, &us[d..], m.refit_window, mod_order.refit_p0_factor())?;
     }
-    Ok(())
+    Ok(Some(from))
 }
 
 /// The on-line delay estimate ([`ModConfig::delay_max`]): the current

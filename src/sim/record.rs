@@ -67,6 +67,11 @@ pub struct LoopSummary {
     pub order_changes: Vec<OrderChange>,
     /// Dead-time changes of the on-line delay estimate (`from`, `to` in samples).
     pub delay_changes: Vec<OrderChange>,
+    /// Changes of B̂'s extra coefficients (Clarke's extended B; `from`, `to`
+    /// in coefficients): the extension MOD takes when the prior's dead-time
+    /// check is left open at its order change, and its end at MOD's first
+    /// look-ahead.
+    pub b_extra_changes: Vec<OrderChange>,
     /// The dead time in use at the end \[samples\].
     pub final_delay: usize,
     /// Final estimate â₁ … â_n of Â(q⁻¹) = 1 + â₁q⁻¹ + … .
@@ -180,6 +185,7 @@ pub(crate) struct Recorder<'s> {
     steps: usize,
     changes: Vec<Vec<OrderChange>>,
     delay_changes: Vec<Vec<OrderChange>>,
+    b_extra_changes: Vec<Vec<OrderChange>>,
     selector_time: Vec<std::time::Duration>,
 }
 
@@ -204,6 +210,7 @@ impl<'s> Recorder<'s> {
             steps: 0,
             changes: vec![vec![]; loops],
             delay_changes: vec![vec![]; loops],
+            b_extra_changes: vec![vec![]; loops],
             selector_time: vec![std::time::Duration::ZERO; loops],
         }
     }
@@ -231,6 +238,11 @@ impl<'s> Recorder<'s> {
     /// A dead-time change of loop `index`.
     pub fn delay_change(&mut self, index: usize, change: OrderChange) {
         self.delay_changes[index].push(change);
+    }
+
+    /// A change of loop `index`'s extra B coefficients.
+    pub fn b_extra_change(&mut self, index: usize, change: OrderChange) {
+        self.b_extra_changes[index].push(change);
     }
 
     /// Wall time loop `index`'s selector took at one sample.
@@ -263,8 +275,14 @@ impl<'s> Recorder<'s> {
                 st.as_secs_f64() * 1e6 / steps as f64
             };
         }
-        for (l, d) in summary.loops.iter_mut().zip(self.delay_changes) {
+        for ((l, d), b) in summary
+            .loops
+            .iter_mut()
+            .zip(self.delay_changes)
+            .zip(self.b_extra_changes)
+        {
             l.delay_changes = d;
+            l.b_extra_changes = b;
         }
         summary.stop_reason = stop_reason;
         Outcome {
@@ -308,6 +326,7 @@ fn summarise(
                 poles,
                 order_changes: vec![],
                 delay_changes: vec![],
+                b_extra_changes: vec![],
                 final_delay: c.delay(),
                 final_a: est.a().to_vec(),
                 final_b: est.b().to_vec(),

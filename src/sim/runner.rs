@@ -155,6 +155,9 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
             if let Some(change) = sample.delay_change {
                 recorder.delay_change(i, change);
             }
+            if let Some(change) = sample.b_extra_change {
+                recorder.b_extra_change(i, change);
+            }
             u_next[i] = step.u * l.input_scale;
             if let Some(selector) = selectors[i].as_mut() {
                 let t0 = std::time::Instant::now();

@@ -365,6 +365,12 @@ impl Runtime for GpcModRuntime {
                     c.t, c.from, c.to, c.reason
                 ));
             }
+            if let Some(c) = &s.b_extra_change {
+                events.push(format!(
+                    "t = {:.6} s: B's extra coefficients {} → {} ({})",
+                    c.t, c.from, c.to, c.reason
+                ));
+            }
             let c = s.control;
             if let Some((name, v)) = [("u", c.u), ("yhat", c.yhat), ("J", c.j), ("dJ", c.j_dot)]
                 .into_iter()
