@@ -230,18 +230,8 @@ fn the_two_mode_link_behind_the_master_under_noise_finds_its_sample_at_the_check
     // Noise of 1e-3 hides the first response from the thousandfold test;
     // at level 0 (that test alone) these runs keep d = 0 and diverge.
     for seed in ["1", "2", "5"] {
-        let noisy = [
-            ("sim.exchange", "delayed"),
-            ("noise.std", "1e-3"),
-            ("noise.relative", "true"),
-            ("noise.seed", seed),
-        ];
-        let run = simulate(&configured("fig6.2-B", &noisy)).unwrap();
-        assert!(
-            !run.summary.diverged,
-            "seed {seed}: {:?}",
-            run.summary.stop_reason
-        );
+        let noisy = behind_the_master_under_noise(seed);
+        let run = survives("fig6.2-B", &noisy, seed);
         let l = &run.summary.loops[0];
         assert_eq!(l.final_delay, 1, "seed {seed}");
         assert_eq!(
@@ -262,11 +252,8 @@ fn the_two_mode_link_behind_the_master_under_noise_finds_its_sample_at_the_check
             rms < 2e-3,
             "seed {seed}: RMS error over the last 2 s {rms:e}"
         );
-        let mut off = configured("fig6.2-B", &noisy);
-        set(&mut off, "estimator.delay_check_level", "0").unwrap();
-        let off = simulate(&off).unwrap();
-        assert!(off.summary.diverged, "seed {seed} at level 0");
-        assert!(off.summary.loops[0].delay_changes.is_empty());
+        let off = diverges_with("fig6.2-B", &noisy, ("estimator.delay_check_level", "0"));
+        assert!(off.loops[0].delay_changes.is_empty());
     }
 }
 
@@ -331,6 +318,37 @@ fn the_summarys_poles_are_those_of_the_loop_with_its_dead_time() {
 }
 
 /// `set` every key of `sets` on a copy of scenario `name`'s configuration.
+/// A step-all-then-exchange master's extra sample under white noise of
+/// 1e-3 × the setpoint, noise seed `seed`.
+fn behind_the_master_under_noise(seed: &str) -> Vec<(&'static str, &str)> {
+    vec![
+        ("sim.exchange", "delayed"),
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", seed),
+    ]
+}
+
+/// Runs `name` with `sets`, asserting that it does not diverge.
+fn survives(name: &str, sets: &[(&str, &str)], seed: &str) -> gpcmod::sim::Outcome {
+    let run = simulate(&configured(name, sets)).unwrap();
+    assert!(
+        !run.summary.diverged,
+        "{name}, seed {seed}: {:?}",
+        run.summary.stop_reason
+    );
+    run
+}
+
+/// Runs `name` with `sets` and then `change`, asserting that it diverges.
+fn diverges_with(name: &str, sets: &[(&str, &str)], change: (&str, &str)) -> gpcmod::sim::Summary {
+    let mut c = configured(name, sets);
+    set(&mut c, change.0, change.1).unwrap();
+    let run = simulate(&c).unwrap();
+    assert!(run.summary.diverged, "{name} {sets:?} with {change:?}");
+    run.summary
+}
+
 fn configured(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::config::ClosedLoopConfig {
     let mut c = find(name).unwrap().config;
     for (key, value) in sets {
@@ -416,18 +434,8 @@ fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
     // before its test, with d = 1 predicting better so far. Seeds 4 and 5
     // diverge at order 2 without the check.
     for seed in ["4", "5"] {
-        let noisy = [
-            ("sim.exchange", "delayed"),
-            ("noise.std", "1e-3"),
-            ("noise.relative", "true"),
-            ("noise.seed", seed),
-        ];
-        let run = simulate(&configured("fig6.4-B", &noisy)).unwrap();
-        assert!(
-            !run.summary.diverged,
-            "seed {seed}: {:?}",
-            run.summary.stop_reason
-        );
+        let noisy = behind_the_master_under_noise(seed);
+        let run = survives("fig6.4-B", &noisy, seed);
         let l = &run.summary.loops[0];
         assert!(
             l.rms_error_last_2s < 0.05,
@@ -452,11 +460,8 @@ fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
         assert!(ended.reason.contains("look-ahead"), "{}", ended.reason);
         assert!(ended.t > 0.5, "seed {seed}: ended at {} s", ended.t);
         assert_eq!(l.final_b.len(), l.final_order);
-        let mut off = configured("fig6.4-B", &noisy);
-        set(&mut off, "estimator.delay_check", "false").unwrap();
-        let off = simulate(&off).unwrap();
-        assert!(off.summary.diverged, "seed {seed} without the check");
-        assert!(off.summary.loops[0].b_extra_changes.is_empty());
+        let off = diverges_with("fig6.4-B", &noisy, ("estimator.delay_check", "false"));
+        assert!(off.loops[0].b_extra_changes.is_empty());
     }
 }
 
@@ -469,16 +474,8 @@ fn a_check_whose_data_favour_the_dead_time_in_use_takes_no_extension() {
     assert_eq!((l.order_changes[0].from, l.order_changes[0].to), (10, 6));
     assert!(l.b_extra_changes.is_empty(), "{:?}", l.b_extra_changes);
     // Nor does a loop without MOD, whatever its check sees.
-    let run = simulate(&configured(
-        "fig6.4-B",
-        &[
-            ("sim.exchange", "delayed"),
-            ("noise.std", "1e-3"),
-            ("noise.relative", "true"),
-            ("noise.seed", "5"),
-            ("mod.enabled", "false"),
-        ],
-    ))
-    .unwrap();
+    let mut sets = behind_the_master_under_noise("5");
+    sets.push(("mod.enabled", "false"));
+    let run = simulate(&configured("fig6.4-B", &sets)).unwrap();
     assert!(run.summary.loops[0].b_extra_changes.is_empty());
 }
