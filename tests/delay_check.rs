@@ -432,7 +432,7 @@ fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
     // fig6.4-B behind the master under noise: MOD's 4 → 2 in the third
     // sample, executed once the samples determine order 2, ends the check
     // before its test, with d = 1 predicting better so far. Seeds 4 and 5
-    // diverge at order 2 without the check.
+    // diverge at order 2 without the extension.
     for seed in ["4", "5"] {
         let noisy = behind_the_master_under_noise(seed);
         let run = survives("fig6.4-B", &noisy, seed);
@@ -460,7 +460,7 @@ fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
         assert!(ended.reason.contains("look-ahead"), "{}", ended.reason);
         assert!(ended.t > 0.5, "seed {seed}: ended at {} s", ended.t);
         assert_eq!(l.final_b.len(), l.final_order);
-        let off = diverges_with("fig6.4-B", &noisy, ("estimator.delay_check", "false"));
+        let off = diverges_with("fig6.4-B", &noisy, ("mod.open_delay_extension", "false"));
         assert!(off.loops[0].b_extra_changes.is_empty());
     }
 }

@@ -394,7 +394,10 @@ impl ModGpc {
                 }
             }
         }
-        if self.mod_order.is_some()
+        if self
+            .mod_order
+            .as_ref()
+            .is_some_and(|m| m.config().open_delay_extension)
             && self.controller.end_delay_check_at_order_change()
             && self.controller.config().estimator.b_extra == 0
         {

@@ -237,6 +237,14 @@ pub struct ModConfig {
     /// false: refitted at once from the samples there are. Default true
     /// in both presets.
     pub defer_refit: bool,
+    /// An extended B for a dead time the prior's check leaves open (ours,
+    /// `docs/robustness.md`, "Dead time"): when the estimator's order
+    /// change ends the prior's dead-time check before its test, with the
+    /// configured dead time unmoved and a longer one predicting better so
+    /// far, B̂ carries one extra coefficient (Clarke's extended B) until
+    /// MOD's first look-ahead. false: the order change ends the check
+    /// alone. Default true in both presets.
+    pub open_delay_extension: bool,
 }
 
 /// Rows per parameter the output-error window test asks of its reference
@@ -369,6 +377,7 @@ impl ModConfig {
             saturated_epoch: true,
             output_error: true,
             defer_refit: true,
+            open_delay_extension: true,
         }
     }
 

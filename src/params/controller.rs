@@ -292,4 +292,8 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
         .fmu_fixed("delayCheckLevel")
         .range(Range::new(0.0, 0.5).open_above())
         .doc("Level alpha of the prior's dead-time check under measurement noise, which keeps the 1000-fold test from deciding: at the check's last sample (2 per parameter of the prior) the dead time gives way if its sum of squared prediction errors over those m samples is at least F_(1-alpha)(m, m) times the smallest sum of a longer candidate, to the shortest longer candidate whose sum is within that factor of the smallest and that factor below the current one; 0: the 1000-fold test alone"),
+    flag!(mod_config.open_delay_extension)
+        .key("mod.open_delay_extension")
+        .fmu_tunable("openDelayExtension")
+        .doc("When the estimator's order change ends the prior's dead-time check before its test, with the configured dead time unmoved and a longer one predicting better so far, the estimator's B carries one extra coefficient (Clarke's extended B) until MOD's first look-ahead; false: the order change ends the check alone"),
 ];
