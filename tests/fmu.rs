@@ -487,6 +487,17 @@ fn order_changes_are_logged_as_events_only_when_asked() {
         .map(|m| m.2)
         .collect();
     assert!(events.iter().any(|e| e.contains("order 4 →")), "{events:?}");
+    // fig6.4-B's prior check, interrupted by MOD's 4 → 2 with a longer dead
+    // time favoured, hands over to an extended B until the first look-ahead.
+    for change in [
+        "B's extra coefficients 0 → 1",
+        "B's extra coefficients 1 → 0",
+    ] {
+        assert!(
+            events.iter().any(|e| e.contains(change)),
+            "{change}: {events:?}"
+        );
+    }
 }
 
 #[test]
