@@ -317,7 +317,6 @@ fn the_summarys_poles_are_those_of_the_loop_with_its_dead_time() {
     assert!(moved > 1e-3, "largest move of a slow pole {moved:e}");
 }
 
-/// `set` every key of `sets` on a copy of scenario `name`'s configuration.
 /// A step-all-then-exchange master's extra sample under white noise of
 /// 1e-3 × the setpoint, noise seed `seed`.
 fn behind_the_master_under_noise(seed: &str) -> Vec<(&'static str, &str)> {
@@ -349,6 +348,7 @@ fn diverges_with(name: &str, sets: &[(&str, &str)], change: (&str, &str)) -> gpc
     run.summary
 }
 
+/// `set` every key of `sets` on a copy of scenario `name`'s configuration.
 fn configured(name: &str, sets: &[(&str, &str)]) -> gpcmod::sim::config::ClosedLoopConfig {
     let mut c = find(name).unwrap().config;
     for (key, value) in sets {
@@ -473,9 +473,19 @@ fn a_check_whose_data_favour_the_dead_time_in_use_takes_no_extension() {
     let l = &run.summary.loops[0];
     assert_eq!((l.order_changes[0].from, l.order_changes[0].to), (10, 6));
     assert!(l.b_extra_changes.is_empty(), "{:?}", l.b_extra_changes);
-    // Nor does a loop without MOD, whatever its check sees.
-    let mut sets = behind_the_master_under_noise("5");
-    sets.push(("mod.enabled", "false"));
+}
+
+#[test]
+fn the_extension_ends_at_the_first_look_ahead_whatever_mods_windows() {
+    // fig6.4-B noise-free takes the extension at MOD's 4 → 2 (0.04 s). A
+    // refit window of 48 with a delay search up to 5 samples leaves the
+    // look-ahead no row to spare: the recent data keep one for the
+    // extension's coefficient, or the look-ahead never comes.
+    let sets = [("mod.refit_window", "48"), ("mod.delay_max", "5")];
     let run = simulate(&configured("fig6.4-B", &sets)).unwrap();
-    assert!(run.summary.loops[0].b_extra_changes.is_empty());
+    let l = &run.summary.loops[0];
+    let steps: Vec<_> = l.b_extra_changes.iter().map(|c| (c.from, c.to)).collect();
+    assert_eq!(steps, [(0, 1), (1, 0)], "{:?}", l.b_extra_changes);
+    assert_eq!(l.final_b.len(), l.final_order);
+    assert!(l.rms_error_last_2s < 0.05, "{:e}", l.rms_error_last_2s);
 }

@@ -416,16 +416,26 @@ impl AdaptiveGpc {
         Ok(())
     }
 
+    /// Whether the prior's dead-time check is still running with its data
+    /// leaning to a longer dead time than the one in use
+    /// ([`PriorDelayCheck::favours_longer`]): the question an order change
+    /// would leave open.
+    pub fn delay_check_leans_longer(&self) -> bool {
+        self.delay_check
+            .as_ref()
+            .is_some_and(|check| check.is_active() && check.favours_longer(self.delay))
+    }
+
     /// Ends the prior's dead-time check once the estimator's order is no
     /// longer the prior's (the check compares the prior's predictions).
-    /// Returns whether it ended here with a longer dead time predicting
-    /// better so far ([`PriorDelayCheck::favours_longer`]): the question it
-    /// leaves open.
-    pub fn end_delay_check_at_order_change(&mut self) -> bool {
+    /// Returns whether it ended here leaving a longer dead time open
+    /// ([`delay_check_leans_longer`](Self::delay_check_leans_longer)).
+    pub fn end_delay_check_if_order_changed(&mut self) -> bool {
+        let leans_longer = self.delay_check_leans_longer();
         match self.delay_check.as_mut() {
             Some(check) if check.is_active() && self.rls.order() != check.order() => {
                 check.stop();
-                check.favours_longer(self.delay)
+                leans_longer
             }
             _ => false,
         }
@@ -590,7 +600,7 @@ impl AdaptiveGpc {
         }
         let y_est = if prefiltered { self.yf_hist[0] } else { y };
         let mut delay_move = None;
-        self.end_delay_check_at_order_change();
+        self.end_delay_check_if_order_changed();
         if let Some(check) = self.delay_check.as_mut() {
             delay_move = check.observe(y, &self.y_hist, &self.u_hist, self.delay);
             if let Some(m) = delay_move {

@@ -225,14 +225,14 @@ impl PriorDelayCheck {
     }
 
     /// Whether the check's question is still open with the data leaning to
-    /// a longer dead time: the dead time in use, `current`, is still the
-    /// configured one (no test has moved it), and over the samples so far
-    /// (at least [`MIN_SAMPLES`]) a longer candidate has predicted better,
-    /// min_{d > current} S_d < S_current. Asked when an order change ends
-    /// the check before its test.
-    pub fn favours_longer(&self, current: usize) -> bool {
+    /// a longer dead time: the dead time in use, `delay_in_use`, is still
+    /// the configured one (no test has moved it), and over the samples so
+    /// far (at least [`MIN_SAMPLES`]) a longer candidate has predicted
+    /// better, min_{d > lowest} S_d < S_lowest. Asked when an order change
+    /// is about to end the check before its test.
+    pub fn favours_longer(&self, delay_in_use: usize) -> bool {
         let sums = &self.sums[..self.candidates];
-        current == self.lowest
+        delay_in_use == self.lowest
             && self.samples >= MIN_SAMPLES
             && sums[0].is_finite()
             && sums[1..].iter().any(|s| *s < sums[0])

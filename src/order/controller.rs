@@ -59,10 +59,9 @@ pub struct ModGpc {
     /// The previous sample's |w − y| and whether its input sat at a limit,
     /// for MOD's runaway guard.
     previous_tracking: (f64, bool),
-    /// Samples the recent data hold beyond MOD's windows for an extended
-    /// B's extra coefficients (the configured `b_extra`, kept after MOD
-    /// ends the extension).
-    b_extra_rows: usize,
+    /// The configured extra B coefficients (kept after MOD ends the
+    /// extension): the windows' fits leave rows for them.
+    configured_b_extra: usize,
     /// An order MOD changed to before it knew the noise level, on too few
     /// recent samples to refit it ([`defers_the_refit`],
     /// [`ModConfig::defer_refit`]): the estimator
@@ -132,12 +131,15 @@ impl RecentData {
     }
 
     /// The capacity MOD's configuration asks for, with `b_extra` more
-    /// B coefficients than the order and a dead time of up to `delay`: its
-    /// windows then hold their full rows behind the delay.
+    /// B coefficients than the order (or the one an open dead-time check's
+    /// extension adds, [`ModConfig::open_delay_extension`]) and a dead time
+    /// of up to `delay`: its windows then hold their full rows behind the
+    /// delay.
     fn capacity_for(m: &ModConfig, b_extra: usize, delay: usize) -> usize {
         if m.refit_window == 0 {
             0
         } else {
+            let b_extra = b_extra.max(usize::from(m.open_delay_extension));
             m.refit_window + m.n_max + m.delay_max.max(delay) + b_extra
         }
     }
@@ -187,11 +189,11 @@ impl ModGpc {
             .filter(|m| m.enabled)
             .map(|m| ModOrder::new(m, cfg.h, cfg.estimator.order))
             .transpose()?;
-        let b_extra_rows = cfg.estimator.b_extra;
+        let configured_b_extra = cfg.estimator.b_extra;
         let recent = match &mod_order {
             Some(m) => RecentData::with_capacity(RecentData::capacity_for(
                 m.config(),
-                b_extra_rows,
+                configured_b_extra,
                 largest_delay(&cfg),
             )),
             None => RecentData::default(),
@@ -201,7 +203,7 @@ impl ModGpc {
             mod_order,
             recent,
             previous_tracking: (f64::INFINITY, false),
-            b_extra_rows,
+            configured_b_extra,
             deferred_order: None,
         })
     }
@@ -237,7 +239,7 @@ impl ModGpc {
             m.set_config(cfg)?;
             self.recent.resize(RecentData::capacity_for(
                 &cfg,
-                self.b_extra_rows,
+                self.configured_b_extra,
                 largest_delay(self.controller.config()),
             ));
         }
@@ -394,25 +396,10 @@ impl ModGpc {
                 }
             }
         }
-        if self
-            .mod_order
-            .as_ref()
-            .is_some_and(|m| m.config().open_delay_extension)
-            && self.controller.end_delay_check_at_order_change()
-            && self.controller.config().estimator.b_extra == 0
-        {
-            // The dead time the check could not settle before MOD's order
-            // change is left to the estimator until the first look-ahead.
-            self.controller.set_b_extra(1)?;
-            b_extra_change = Some(OrderChange {
-                t,
-                from: 0,
-                to: 1,
-                reason: "the prior's dead-time check ended at MOD's order change with a \
-                         longer dead time predicting better: B̂ carries one coefficient \
-                         more until MOD's first look-ahead"
-                    .into(),
-            });
+        let open = self.controller.end_delay_check_if_order_changed();
+        if let Some(m) = self.mod_order.as_ref().filter(|_| open) {
+            b_extra_change =
+                b_extra_change.or(extend_b_for_open_delay(&mut self.controller, m, t)?);
         }
         Ok(ModGpcStep {
             control,
@@ -423,12 +410,38 @@ impl ModGpc {
         })
     }
 
-    /// Rows of the recent window kept for B's extra coefficients: the
-    /// configured ones, or those the estimator carries now.
+    /// Rows of the recent window the windows' fits leave for B's extra
+    /// coefficients: the configured ones, or those the estimator carries now.
     fn extra_rows(&self) -> usize {
-        self.b_extra_rows
+        self.configured_b_extra
             .max(self.controller.config().estimator.b_extra)
     }
+}
+
+/// Clarke's extended B for a dead time the prior's check left open at an
+/// order change ([`AdaptiveGpc::end_delay_check_if_order_changed`],
+/// [`ModConfig::open_delay_extension`]): after the change's refit, B̂
+/// takes one coefficient more, b̂ = 0 with P₀, and keeps it until MOD's
+/// first look-ahead ([`end_extended_b`]). Returns the change to log.
+#[cold]
+fn extend_b_for_open_delay(
+    controller: &mut AdaptiveGpc,
+    mod_order: &ModOrder,
+    t: f64,
+) -> Result<Option<OrderChange>> {
+    if !mod_order.config().open_delay_extension || controller.config().estimator.b_extra > 0 {
+        return Ok(None);
+    }
+    controller.set_b_extra(1)?;
+    Ok(Some(OrderChange {
+        t,
+        from: 0,
+        to: 1,
+        reason: "the prior's dead-time check ended at MOD's order change with a longer \
+                 dead time predicting better: B̂ carries one coefficient more until MOD's \
+                 first look-ahead"
+            .into(),
+    }))
 }
 
 /// The executed order change: `order` re-estimated over MOD's refit
