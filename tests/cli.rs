@@ -651,10 +651,12 @@ fn fmu_run_follows_a_native_run_that_stops() {
 }
 
 /// An interrupt mid-run (Ctrl-C, or a master's SIGTERM) removes the partial
-/// trace and the folders the run made, and exits with 128 + the signal.
+/// trace and the folders the run made, and the program ends by the signal
+/// (a shell's status 128 + its number).
 #[cfg(unix)]
 #[test]
 fn an_interrupt_leaves_no_partial_output() {
+    use std::os::unix::process::ExitStatusExt;
     use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
     for (signal, name) in [(2, "INT"), (15, "TERM")] {
@@ -698,7 +700,12 @@ fn an_interrupt_leaves_no_partial_output() {
             .expect("run kill");
         assert!(killed.success());
         let status = child.wait_with_output().expect("wait for gpcmod");
-        assert_eq!(status.status.code(), Some(128 + signal), "SIG{name}");
+        assert_eq!(
+            status.status.signal(),
+            Some(signal),
+            "SIG{name}: {}",
+            status.status
+        );
         assert!(
             String::from_utf8_lossy(&status.stderr).contains("partial output removed"),
             "SIG{name}: {}",

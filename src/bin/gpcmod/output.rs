@@ -48,8 +48,9 @@ fn remove(files: &[PathBuf], folders: &[PathBuf]) {
 }
 
 /// On SIGINT or SIGTERM, removes every partial output file and the
-/// folders made for it, then ends the program with status 128 + the
-/// signal's number. A commit in progress completes first, so an interrupt
+/// folders made for it, then ends the program by the signal itself, as it
+/// would have ended without the handler (a shell sees status 128 + the
+/// signal's number). A commit in progress completes first, so an interrupt
 /// leaves either all of a result's files or none.
 pub fn remove_partial_output_on_interrupt() {
     #[cfg(unix)]
@@ -69,6 +70,10 @@ pub fn remove_partial_output_on_interrupt() {
                 if !pending.files.is_empty() {
                     eprintln!("interrupted: partial output removed");
                 }
+                // The lock stays held: no staging starts after the clean-up.
+                // Dying by the signal tells a parent shell or scheduler that
+                // the run was stopped, not that it failed.
+                let _ = signal_hook::low_level::emulate_default_handler(signal);
                 std::process::exit(128 + signal);
             }
         });
@@ -101,22 +106,32 @@ impl Staged {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-        {
+        // The folders and the empty file are made under the lock, so that an
+        // interrupt removes all of them or finds none yet; the content is
+        // written outside it.
+        let file = {
             let mut pending = Pending::lock();
             let mut missing = dir;
+            let mut made = Vec::new();
             while !missing.exists() {
-                self.made.push(missing.to_path_buf());
-                pending.folders.push(missing.to_path_buf());
+                made.push(missing.to_path_buf());
                 match missing.parent() {
                     Some(up) if !up.as_os_str().is_empty() => missing = up,
                     _ => break,
                 }
             }
+            pending.folders.extend(made.iter().cloned());
+            self.made.extend(made);
             pending.files.push(tmp.clone());
-        }
-        fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
+            let created = fs::create_dir_all(dir)
+                .map_err(|e| CliError::io(dir, e))
+                .and_then(|()| fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e)));
+            if created.is_err() {
+                pending.forget(std::slice::from_ref(&tmp), &[]);
+            }
+            created?
+        };
         let result = (|| {
-            let file = fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
             let mut w = BufWriter::new(file);
             fill(&mut w)?;
             w.flush().map_err(|e| CliError::io(&tmp, e))?;
@@ -136,8 +151,16 @@ impl Staged {
     }
 
     /// Renames every staged file into place. An interrupt waits until all
-    /// of them are.
+    /// of them are. A target that is a folder is refused before any rename
+    /// (the one failure a rename within a folder meets in practice), so a
+    /// refused commit leaves the previous result as it was.
     pub fn commit(mut self) -> Result<()> {
+        if let Some((_, path)) = self.files.iter().find(|(_, path)| path.is_dir()) {
+            return Err(CliError(format!(
+                "{}: is a folder; the output file cannot replace it",
+                path.display()
+            )));
+        }
         let mut pending = Pending::lock();
         let files = std::mem::take(&mut self.files);
         let tmps: Vec<PathBuf> = files.iter().map(|(tmp, _)| tmp.clone()).collect();
