@@ -236,6 +236,26 @@ fn a_failed_simulation_writes_nothing() {
 }
 
 #[test]
+fn an_output_file_whose_name_is_a_folder_is_refused_before_anything_is_renamed() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-cli-onto-folder-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    // summary.json is staged after trace.csv: a commit that renamed as it
+    // went would leave a new trace beside no summary.
+    std::fs::create_dir_all(dir.join("summary.json")).unwrap();
+    fails_naming(
+        &["simulate", "fig6.12-A", "--out", dir.to_str().unwrap()],
+        "summary.json",
+    );
+    let mut left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["summary.json"], "only the folder that was there");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn scenarios_lists_the_figures() {
     let out = succeeds(&["scenarios"]);
     let text = String::from_utf8_lossy(&out.stdout);
