@@ -18,8 +18,7 @@ fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
     out
 }
 
-/// Held by every test of this file: the tests run one at a time, so that
-/// finding 5's timing is not taken while another loads the cores.
+/// Held by every test of this file: the tests run one at a time.
 fn exclusive() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
@@ -315,60 +314,49 @@ fn findings_8_and_9_restored_values_obey_the_setters_rules() {
     assert_eq!(fresh.deserialize(&b).err(), Some(ERROR));
 }
 
-/// The fastest of five timings of `f` (the least disturbed by the machine).
-fn fastest(mut f: impl FnMut()) -> Duration {
-    (0..5)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed()
-        })
-        .min()
-        .unwrap()
-}
-
 #[test]
-fn finding_5_a_gpcmod_step_does_not_slow_the_next_fmus_step() {
-    let _alone = exclusive();
+fn finding_5_every_exported_call_returns_the_vector_registers_clean() {
     // Before the fix, the arm's step right after GpcMod's took 14 × as long
-    // as alone (the upper YMM state left dirty); the bound here is loose
-    // enough for a busy machine, the benchmark gives the figure
-    // (docs/performance.md).
-    let mut arm = initialised("HydraulicArm", "arm", &[], &[]);
+    // as alone: GpcMod's linear algebra left the upper YMM state in use,
+    // and every SSE instruction of the next FMU's code depended on it. The
+    // benchmark `fmi2DoStep_gpcmod_then_hydraulic_arm` gives the time
+    // (docs/performance.md); this reads the state itself.
+    use gpcmod::fmi::ffi::import::upper_vector_state_in_use;
+    let _alone = exclusive();
+    if upper_vector_state_in_use().is_none() {
+        eprintln!("skipped: this CPU does not report the vector state (XGETBV(1))");
+        return;
+    }
     let mut ctrl = initialised(
         "GpcMod",
         "ctrl",
         &[("h", 0.005), ("uMin", -0.5), ("uMax", 0.5)],
         &[],
     );
-    let (mut ta, mut tc) = (0.0, 0.0);
-    let n = 2000;
-    let arm_steps = |arm: &mut Slave<'_>, ta: &mut f64, k: usize| {
-        for _ in 0..k {
-            assert_eq!(arm.do_step(*ta, 0.005), OK);
-            *ta += 0.005;
-        }
-    };
-    let alone = fastest(|| arm_steps(&mut arm, &mut ta, n));
-    let ctrl_alone = fastest(|| {
-        for _ in 0..n {
-            assert_eq!(ctrl.do_step(tc, 0.005), OK);
-            tc += 0.005;
-        }
-    });
-    let both = fastest(|| {
-        for _ in 0..n {
-            assert_eq!(ctrl.do_step(tc, 0.005), OK);
-            tc += 0.005;
-            arm_steps(&mut arm, &mut ta, 1);
-        }
-    });
-    let arm_interleaved = both.saturating_sub(ctrl_alone);
-    let ratio = arm_interleaved.as_secs_f64() / alone.as_secs_f64();
-    assert!(
-        ratio < 3.0,
-        "the arm's step after GpcMod's: {ratio:.1} × alone ({arm_interleaved:?} / {alone:?})"
-    );
+    let (w, y, u) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
+    let mut t = 0.0;
+    for k in 0..400 {
+        assert_eq!(ctrl.set_real(&[w, y], &[0.5, 0.001 * k as f64]), OK);
+        assert_eq!(
+            upper_vector_state_in_use(),
+            Some(false),
+            "after fmi2SetReal, step {k}"
+        );
+        assert_eq!(ctrl.do_step(t, 0.005), OK);
+        assert_eq!(
+            upper_vector_state_in_use(),
+            Some(false),
+            "after fmi2DoStep, step {k}"
+        );
+        let mut v = [0.0];
+        assert_eq!(ctrl.get_real(&[u], &mut v), OK);
+        assert_eq!(
+            upper_vector_state_in_use(),
+            Some(false),
+            "after fmi2GetReal, step {k}"
+        );
+        t += 0.005;
+    }
 }
 
 /// The closed loop of a default `GpcMod` around a 1-mode `FlexibleLink`

@@ -38,6 +38,39 @@ macro_rules! functions {
 
 pub(super) use functions;
 
+/// Whether the upper halves of the vector registers SSE code writes
+/// (YMM0–15 and the ZMM bits above them) are in use after the last call
+/// into an FMU, as XGETBV(1) reports them (XINUSE bits 2 and 6): state an
+/// exported function leaves in use makes the SSE code of the next FMU the
+/// master steps several times slower (`clear_upper_vector_state` in
+/// [`super::export`]). `None` where the CPU cannot tell: no AVX, or no
+/// XGETBV with ECX = 1.
+pub fn upper_vector_state_in_use() -> Option<bool> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::__cpuid_count;
+        // AVX detected means the OS enabled XSAVE (OSXSAVE), which XGETBV
+        // needs; CPUID.(EAX = 0Dh, ECX = 1):EAX bit 2 says XGETBV takes
+        // ECX = 1.
+        if !std::arch::is_x86_feature_detected!("avx") || __cpuid_count(0xD, 1).eax & (1 << 2) == 0
+        {
+            return None;
+        }
+        // SAFETY: XSAVE is enabled by the OS and XGETBV with ECX = 1 is
+        // supported (both checked just above); it only reads a register.
+        let in_use = unsafe { xinuse() };
+        Some(in_use & ((1 << 2) | (1 << 6)) != 0)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    None
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "xsave")]
+unsafe fn xinuse() -> u64 {
+    std::arch::x86_64::_xgetbv(1)
+}
+
 functions! {
     get_types_platform: "fmi2GetTypesPlatform": fn() -> *const c_char;
     get_version: "fmi2GetVersion": fn() -> *const c_char;
