@@ -344,6 +344,36 @@ fn every_bad_log_fails_naming_where() {
         .join("\n");
     fails("flat", &constant, &[], &["no excitation"]);
     fails("orders", &good, &["--orders", "5..2"], &["--orders"]);
+    fails(
+        "header only",
+        "t,u,y\n",
+        &[],
+        &["bad.csv", "no data rows after the header"],
+    );
+    // A European spreadsheet's export: `;` between fields, `,` in numbers.
+    let european = good
+        .lines()
+        .map(|l| l.replace(',', ";").replace('.', ","))
+        .collect::<Vec<_>>()
+        .join("\n");
+    fails(
+        "other delimiter",
+        &european,
+        &[],
+        &["bad.csv:1", "no column `t`", "pass --delimiter ';'"],
+    );
+    fails(
+        "decimal comma",
+        &european,
+        &["--delimiter", ";"],
+        &["bad.csv:2:", "is not a number (a decimal comma"],
+    );
+    fails(
+        "tabs",
+        &good.replace(',', "\t"),
+        &[],
+        &["bad.csv:1", "delimited by tabs"],
+    );
 }
 
 #[test]

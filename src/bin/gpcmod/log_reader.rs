@@ -119,9 +119,10 @@ impl LogReader {
                     n => format!(" and {n} more"),
                 };
                 CliError(format!(
-                    "{}:1: no column `{c}`; the header has: {}{more}",
+                    "{}:1: no column `{c}`; the header has: {}{more}{}",
                     path.display(),
-                    header[..header.len().min(SHOWN)].join(", ")
+                    header[..header.len().min(SHOWN)].join(", "),
+                    other_delimiter_hint(&header, delimiter)
                 ))
             })?;
             indices.push(i);
@@ -196,8 +197,13 @@ impl LogReader {
             )));
         }
         let v: f64 = field.parse().map_err(|_| {
+            let hint = if field.replacen(',', ".", 1).parse::<f64>().is_ok() {
+                " (a decimal comma: the log's numbers must use a decimal point)"
+            } else {
+                ""
+            };
             CliError(format!(
-                "{}:{}:{col}: column `{name}`: `{field}` is not a number",
+                "{}:{}:{col}: column `{name}`: `{field}` is not a number{hint}",
                 self.path.display(),
                 self.line
             ))
@@ -216,4 +222,26 @@ impl LogReader {
     pub fn bytes_read(&self) -> u64 {
         self.reader.position().byte()
     }
+}
+
+/// A hint for a header read as one column that another common delimiter
+/// would split: " (it looks delimited by `;`: pass --delimiter ';')".
+fn other_delimiter_hint(header: &[String], delimiter: u8) -> String {
+    let [only] = header else {
+        return String::new();
+    };
+    [b';', b'\t', b'|', b',']
+        .into_iter()
+        .filter(|&d| d != delimiter)
+        .find(|&d| only.as_bytes().contains(&d))
+        .map(|d| match d {
+            b'\t' => " (it looks delimited by tabs: pass a tab as --delimiter, in bash \
+                       --delimiter $'\\t')"
+                .to_string(),
+            d => {
+                let d = char::from(d);
+                format!(" (it looks delimited by `{d}`: pass --delimiter '{d}')")
+            }
+        })
+        .unwrap_or_default()
 }

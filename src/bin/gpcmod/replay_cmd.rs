@@ -598,6 +598,12 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
         }
     }
     progress.finish_and_clear();
+    if t_log_first.is_none() {
+        return Err(CliError(format!(
+            "{}: no data rows after the header",
+            path.display()
+        )));
+    }
     if window.is_none() && (from.is_some() || to.is_some()) {
         let edge = |x: Option<f64>| x.map_or("…".to_string(), |x| x.to_string());
         let span = match (t_log_first, t_prev, stopped_past_to) {
