@@ -416,24 +416,14 @@ impl AdaptiveGpc {
         Ok(())
     }
 
-    /// Whether the prior's dead-time check is still running with its data
-    /// leaning to a longer dead time than the one in use
-    /// ([`PriorDelayCheck::favours_longer`]): the question an order change
-    /// would leave open.
-    pub fn delay_check_leans_longer(&self) -> bool {
-        self.delay_check
-            .as_ref()
-            .is_some_and(|check| check.is_active() && check.favours_longer(self.delay))
-    }
-
     /// Ends the prior's dead-time check once the estimator's order is no
     /// longer the prior's (the check compares the prior's predictions).
-    /// Returns whether it ended here leaving a longer dead time open
-    /// ([`delay_check_leans_longer`](Self::delay_check_leans_longer)).
+    /// Returns whether it ended here leaving a longer dead time open: one
+    /// predicted better so far ([`PriorDelayCheck::favours_longer`]).
     pub fn end_delay_check_if_order_changed(&mut self) -> bool {
-        let leans_longer = self.delay_check_leans_longer();
         match self.delay_check.as_mut() {
             Some(check) if check.is_active() && self.rls.order() != check.order() => {
+                let leans_longer = check.favours_longer(self.delay);
                 check.stop();
                 leans_longer
             }
