@@ -686,7 +686,7 @@ impl NoisyLink {
         let step = self.controller.step(t, y[0] + v, 1.0, &self.w).unwrap();
         self.plant.step(&[step.control.u]).unwrap();
         self.k += 1;
-        (step.control.u.to_bits(), step.change)
+        (step.control.u.to_bits(), step.change.map(|c| *c))
     }
 
     /// Steps until MOD makes a change the estimator waits for; its order.

@@ -34,19 +34,21 @@ use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 pub struct ModGpcStep {
     /// The adaptive controller's step (u, ŷ, J, J̇, order in use …).
     pub control: ControlStep,
-    /// The order change MOD executed after this sample, if any.
-    pub change: Option<OrderChange>,
+    /// The order change MOD executed after this sample, if any (boxed,
+    /// as the other changes: they are rare, and the step's result stays
+    /// small to return).
+    pub change: Option<Box<OrderChange>>,
     /// What MOD's guards indicated at this sample (`Undecided` without MOD).
     pub modelling: Modelling,
     /// The dead-time change the on-line delay estimate made after this
     /// sample, if any (`from`, `to` are delays in samples).
-    pub delay_change: Option<OrderChange>,
+    pub delay_change: Option<Box<OrderChange>>,
     /// The change of B's extra coefficients (Clarke's extended B,
     /// [`RlsConfig::b_extra`]) after this sample, if any (`from`, `to` are
     /// counts of coefficients).
     ///
     /// [`RlsConfig::b_extra`]: crate::estimate::rls::RlsConfig::b_extra
-    pub b_extra_change: Option<OrderChange>,
+    pub b_extra_change: Option<Box<OrderChange>>,
 }
 
 /// Adaptive GPC with optional MOD.
@@ -293,12 +295,7 @@ impl ModGpc {
                 .len
                 .saturating_sub(extra_rows + self.controller.delay());
             if let Some(rows) = m.noise_estimate_due(buffered) {
-                let b_extra = self.controller.config().estimator.b_extra;
-                let (ys, us) = self.recent.newest_first();
-                let d = self.controller.delay();
-                let n_max = m.config().n_max;
-                let v = arx_loss_extended(ys, &us[d..], n_max, b_extra, rows)?.loss;
-                m.set_noise_estimate(v, rows);
+                estimate_noise(&self.controller, &mut self.recent, m, rows)?;
             }
             if m.noise_std() > 0.0 {
                 m.set_estimated_a(self.controller.estimator().a());
@@ -306,17 +303,7 @@ impl ModGpc {
             m.observe_setpoint(w_now);
             change = m.step_with_input(t, control.error, input);
             if change.is_none() && m.structure_check_due() {
-                let est = self.controller.estimator();
-                let mut a = Vec::with_capacity(est.order() + 1);
-                a.push(1.0);
-                a.extend_from_slice(est.a());
-                let pairs = crate::control::poles::near_cancellations(
-                    &a,
-                    est.b(),
-                    m.config().cancellation_tolerance,
-                )?;
-                let closest = pairs.first().map_or(f64::INFINITY, |p| p.distance);
-                change = m.structure(t, pairs.len(), closest);
+                change = check_structure(&self.controller, m, t)?;
             }
             if delay_change.is_some() {
                 // The epoch's cost holds the wrong dead time's errors.
@@ -324,67 +311,20 @@ impl ModGpc {
             } else if change.is_none() {
                 let spare = m.config().delay_max.max(self.controller.delay()) + extra_rows;
                 if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
-                    let (ys, us) = self.recent.newest_first();
-                    // The window fits from here on are nb = na's.
-                    if let Some(from) = end_extended_b(&mut self.controller, m, ys, us)? {
-                        b_extra_change = Some(OrderChange {
-                            t,
-                            from,
-                            to: 0,
-                            reason: "MOD's first look-ahead: its fits and decisions are those \
-                                     of nb = na"
-                                .into(),
-                        });
-                    }
-                    delay_change = search_delay(&mut self.controller, m, t, ys, us, rows)?;
-                    let d = self.controller.delay();
-                    let n_max = m.config().n_max;
-                    // Built at the first output-error fit the test asks for.
-                    let mut window: Option<OutputErrorWindow> = None;
-                    change = m.lookahead(
-                        t,
-                        rows,
-                        &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss),
-                        &mut |k| {
-                            if window.is_none() {
-                                window = Some(OutputErrorWindow::new(ys, &us[d..], rows, n_max)?);
-                            }
-                            window.as_ref().map_or(Ok(f64::INFINITY), |w| w.loss(k))
-                        },
-                    )?;
+                    let found = look_ahead(&mut self.controller, &mut self.recent, m, t, rows)?;
+                    (change, b_extra_change, delay_change) = found;
                 }
             }
             modelling = m.modelling();
             let window = m.config().refit_window;
             if let Some(c) = change.as_mut() {
-                let rows = self.recent.len.min(window);
-                let current = self.controller.order();
-                self.deferred_order = None;
-                let defer =
-                    m.config().defer_refit && m.config().noise_estimate && m.noise_std() == 0.0;
-                if c.to == current {
-                    // MOD returns to the order a deferral kept: nothing to change.
-                } else if window > 0 && defer && defers_the_refit(current, c.to, rows, window) {
-                    self.deferred_order = Some(c.to);
-                    c.reason.push_str(&format!(
-                        "; the estimator keeps order {current} until the last {} samples determine order {}",
-                        refit_rows(c.to, window),
-                        c.to
-                    ));
-                } else {
-                    // With a noise level known, a fit from P₀ over fewer
-                    // samples than twice the new parameter count amplifies
-                    // the noise: then keep what the estimator has learnt
-                    // instead (the thesis's change).
-                    let enough = m.noise_std() == 0.0 || rows >= 4 * c.to;
-                    if window > 0 && enough {
-                        refit_over_recent(&mut self.controller, &mut self.recent, m, c.to)?;
-                    } else {
-                        self.controller.set_order(c.to)?;
-                    }
-                }
-                // The trace's J restarts at each change; MOD keeps its own epoch cost.
-                self.controller.reset_cost();
+                execute_change(
+                    &mut self.controller,
+                    &mut self.recent,
+                    &mut self.deferred_order,
+                    m,
+                    c,
+                )?;
             } else if let Some(to) = self.deferred_order {
                 if window == 0 {
                     // A retune turned the refit off: the thesis's change.
@@ -403,10 +343,10 @@ impl ModGpc {
         }
         Ok(ModGpcStep {
             control,
-            change,
+            change: change.map(Box::new),
             modelling,
-            delay_change,
-            b_extra_change,
+            delay_change: delay_change.map(Box::new),
+            b_extra_change: b_extra_change.map(Box::new),
         })
     }
 
@@ -416,6 +356,140 @@ impl ModGpc {
         self.configured_b_extra
             .max(self.controller.config().estimator.b_extra)
     }
+}
+
+/// MOD's on-line noise estimate ([`ModOrder::noise_estimate_due`]): the
+/// order-n_max fit's loss over the newest `rows` recent samples at the
+/// dead time and extra B coefficients in use. Cold: every
+/// [`NOISE_ESTIMATE_WINDOWS`](crate::order::machine::NOISE_ESTIMATE_WINDOWS)
+/// refit windows.
+#[cold]
+#[inline(never)]
+fn estimate_noise(
+    controller: &AdaptiveGpc,
+    recent: &mut RecentData,
+    mod_order: &mut ModOrder,
+    rows: usize,
+) -> Result<()> {
+    let b_extra = controller.config().estimator.b_extra;
+    let (ys, us) = recent.newest_first();
+    let d = controller.delay();
+    let n_max = mod_order.config().n_max;
+    let v = arx_loss_extended(ys, &us[d..], n_max, b_extra, rows)?.loss;
+    mod_order.set_noise_estimate(v, rows);
+    Ok(())
+}
+
+/// MOD's over-parametrisation check on the estimate's near pole–zero
+/// cancellations ([`ModOrder::structure_check_due`]). Cold: once per epoch.
+#[cold]
+#[inline(never)]
+fn check_structure(
+    controller: &AdaptiveGpc,
+    mod_order: &mut ModOrder,
+    t: f64,
+) -> Result<Option<OrderChange>> {
+    let est = controller.estimator();
+    let mut a = Vec::with_capacity(est.order() + 1);
+    a.push(1.0);
+    a.extend_from_slice(est.a());
+    let pairs = crate::control::poles::near_cancellations(
+        &a,
+        est.b(),
+        mod_order.config().cancellation_tolerance,
+    )?;
+    let closest = pairs.first().map_or(f64::INFINITY, |p| p.distance);
+    Ok(mod_order.structure(t, pairs.len(), closest))
+}
+
+/// The epoch's look-ahead over the newest `rows` recent samples
+/// ([`ModOrder::lookahead_due`]): the start-up extended B ends, the dead
+/// time is searched, and MOD's window tests run. Returns the order change,
+/// the change of B's extra coefficients and the dead-time change, each if
+/// any. Cold: once per epoch.
+#[cold]
+#[inline(never)]
+fn look_ahead(
+    controller: &mut AdaptiveGpc,
+    recent: &mut RecentData,
+    mod_order: &mut ModOrder,
+    t: f64,
+    rows: usize,
+) -> Result<(
+    Option<OrderChange>,
+    Option<OrderChange>,
+    Option<OrderChange>,
+)> {
+    let (ys, us) = recent.newest_first();
+    // The window fits from here on are nb = na's.
+    let b_extra_change = end_extended_b(controller, mod_order, ys, us)?.map(|from| OrderChange {
+        t,
+        from,
+        to: 0,
+        reason: "MOD's first look-ahead: its fits and decisions are those of nb = na".into(),
+    });
+    let delay_change = search_delay(controller, mod_order, t, ys, us, rows)?;
+    let d = controller.delay();
+    let n_max = mod_order.config().n_max;
+    // Built at the first output-error fit the test asks for.
+    let mut window: Option<OutputErrorWindow> = None;
+    let change = mod_order.lookahead(
+        t,
+        rows,
+        &mut |k| Ok(arx_loss(ys, &us[d..], k, rows)?.loss),
+        &mut |k| {
+            if window.is_none() {
+                window = Some(OutputErrorWindow::new(ys, &us[d..], rows, n_max)?);
+            }
+            window.as_ref().map_or(Ok(f64::INFINITY), |w| w.loss(k))
+        },
+    )?;
+    Ok((change, b_extra_change, delay_change))
+}
+
+/// Executes MOD's order change `c`: nothing if it returns to the order a
+/// deferral kept; deferred ([`defers_the_refit`]) before MOD's first noise
+/// estimate on too few rows (its reason says so); else refitted over the
+/// window, or, with a noise level known and under 4 rows per parameter of
+/// the new order, the thesis's change. Cold: once per change.
+#[cold]
+#[inline(never)]
+fn execute_change(
+    controller: &mut AdaptiveGpc,
+    recent: &mut RecentData,
+    deferred_order: &mut Option<usize>,
+    mod_order: &ModOrder,
+    c: &mut OrderChange,
+) -> Result<()> {
+    let m = mod_order;
+    let window = m.config().refit_window;
+    let rows = recent.len.min(window);
+    let current = controller.order();
+    *deferred_order = None;
+    let defer = m.config().defer_refit && m.config().noise_estimate && m.noise_std() == 0.0;
+    if c.to == current {
+        // MOD returns to the order a deferral kept: nothing to change.
+    } else if window > 0 && defer && defers_the_refit(current, c.to, rows, window) {
+        *deferred_order = Some(c.to);
+        c.reason.push_str(&format!(
+            "; the estimator keeps order {current} until the last {} samples determine order {}",
+            refit_rows(c.to, window),
+            c.to
+        ));
+    } else {
+        // With a noise level known, a fit from P₀ over fewer samples than
+        // twice the new parameter count amplifies the noise: then keep what
+        // the estimator has learnt instead (the thesis's change).
+        let enough = m.noise_std() == 0.0 || rows >= 4 * c.to;
+        if window > 0 && enough {
+            refit_over_recent(controller, recent, m, c.to)?;
+        } else {
+            controller.set_order(c.to)?;
+        }
+    }
+    // The trace's J restarts at each change; MOD keeps its own epoch cost.
+    controller.reset_cost();
+    Ok(())
 }
 
 /// Clarke's extended B for a dead time the prior's check left open at an

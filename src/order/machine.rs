@@ -660,6 +660,9 @@ pub struct ModOrder {
     /// The on-line estimate σ̂ of the measurement noise (0 until the first;
     /// [`ModOrder::set_noise_estimate`]).
     noise_estimate: f64,
+    /// [`ModOrder::noise_std`], kept with the told level and the estimate
+    /// it is chosen from (read several times a sample).
+    noise_level: f64,
     /// Samples since the last noise estimate.
     since_noise_estimate: usize,
     /// The highest order a runaway-guard or saturated-epoch increase went to
@@ -714,6 +717,7 @@ impl ModOrder {
             setpoint_peak: 0.0,
             scale: 1.0,
             noise_estimate: 0.0,
+            noise_level: cfg.noise_std,
             since_noise_estimate: usize::MAX / 2,
             runaway_order: 0,
             saturation_raised: false,
@@ -751,6 +755,7 @@ impl ModOrder {
         cfg.validate()?;
         self.cfg = cfg;
         self.scale = self.compute_scale();
+        self.noise_level = self.chosen_noise_level();
         Ok(())
     }
 
@@ -849,6 +854,10 @@ impl ModOrder {
     /// The measurement-noise level MOD's thresholds stand on: the told
     /// [`ModConfig::noise_std`] if it is > 0, else the on-line estimate σ̂.
     pub fn noise_std(&self) -> f64 {
+        self.noise_level
+    }
+
+    fn chosen_noise_level(&self) -> f64 {
         if self.cfg.noise_std > 0.0 {
             self.cfg.noise_std
         } else {
@@ -865,11 +874,13 @@ impl ModOrder {
     /// reports with [`set_noise_estimate`](Self::set_noise_estimate).
     pub fn noise_estimate_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
+        if self.since_noise_estimate < NOISE_ESTIMATE_WINDOWS * c.refit_window {
+            return None;
+        }
         let rows = self.newest_rows(buffered);
         (c.enabled
             && c.noise_estimate
             && c.noise_std == 0.0
-            && self.since_noise_estimate >= NOISE_ESTIMATE_WINDOWS * c.refit_window
             && rows >= 2 * c.n_max + NOISE_ESTIMATE_DOF)
             .then_some(rows)
     }
@@ -903,6 +914,7 @@ impl ModOrder {
         let s2 = v_max / dof;
         if s2.is_finite() && s2 >= 0.0 {
             self.noise_estimate = s2.sqrt();
+            self.noise_level = self.chosen_noise_level();
         }
     }
 
@@ -1087,13 +1099,14 @@ impl ModOrder {
     /// The caller then runs [`lookahead`](Self::lookahead) with them.
     pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
+        // Once per epoch: the cheap tests first, every sample pays for them.
         let epoch_due = !self.lookahead_checked
             && self.steps >= self.lookahead_after
             && !matches!(self.state, ModState::Settling { .. });
-        (c.enabled
+        ((epoch_due || self.handover_lookahead == Some(0))
+            && c.enabled
             && c.lookahead_ratio > 0.0
-            && (self.order < c.n_max || self.window_over_applies())
-            && (epoch_due || self.handover_lookahead == Some(0)))
+            && (self.order < c.n_max || self.window_over_applies()))
         .then(|| self.window_rows(buffered))
         .flatten()
     }
@@ -1422,11 +1435,11 @@ impl ModOrder {
     /// epoch, when correct modelling has been verified (Converged) and
     /// [`ModConfig::cancellation_tolerance`] > 0.
     pub fn structure_check_due(&self) -> bool {
-        self.cfg.enabled
+        !self.structure_checked
+            && self.cfg.enabled
             && self.cfg.cancellation_tolerance > 0.0
             && matches!(self.state, ModState::Converged | ModState::Watching)
             && self.t_c.is_some_and(|t_c| self.t_order() >= t_c)
-            && !self.structure_checked
     }
 
     /// The result of the check [`structure_check_due`](Self::structure_check_due)
@@ -1796,6 +1809,7 @@ impl crate::snapshot::Restore for ModOrder {
         self.proven_order = r.usize()?;
         self.setpoint_peak = r.f64()?;
         self.noise_estimate = r.f64()?;
+        self.noise_level = self.chosen_noise_level();
         self.since_noise_estimate = r.usize()?;
         self.runaway_order = r.usize()?;
         self.saturation_raised = r.bool()?;

@@ -150,13 +150,13 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
             };
             let step = sample.control;
             if let Some(change) = sample.change {
-                recorder.order_change(i, change);
+                recorder.order_change(i, *change);
             }
             if let Some(change) = sample.delay_change {
-                recorder.delay_change(i, change);
+                recorder.delay_change(i, *change);
             }
             if let Some(change) = sample.b_extra_change {
-                recorder.b_extra_change(i, change);
+                recorder.b_extra_change(i, *change);
             }
             u_next[i] = step.u * l.input_scale;
             if let Some(selector) = selectors[i].as_mut() {
