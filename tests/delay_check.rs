@@ -469,9 +469,18 @@ fn a_check_mod_interrupts_leaves_an_open_dead_time_to_an_extended_b() {
 fn a_check_whose_data_favour_the_dead_time_in_use_takes_no_extension() {
     // fig6.12-A noise-free: MOD's 10 → 6 at 0.03 s ends the check with the
     // prior's own dead time predicting best.
-    let run = simulate(&configured("fig6.12-A", &[])).unwrap();
+    let config = configured("fig6.12-A", &[]);
+    let run = simulate(&config).unwrap();
     let l = &run.summary.loops[0];
     assert_eq!((l.order_changes[0].from, l.order_changes[0].to), (10, 6));
+    // The check on the order-10 prior runs 2 samples per parameter: the
+    // change ends it, not its own end.
+    let check_ends = (WINDOW_PER_PARAMETER * 20) as f64;
+    assert!(
+        l.order_changes[0].t < check_ends * config.plant.h(),
+        "{} s",
+        l.order_changes[0].t
+    );
     assert!(l.b_extra_changes.is_empty(), "{:?}", l.b_extra_changes);
 }
 
@@ -488,4 +497,68 @@ fn the_extension_ends_at_the_first_look_ahead_whatever_mods_windows() {
     assert_eq!(steps, [(0, 1), (1, 0)], "{:?}", l.b_extra_changes);
     assert_eq!(l.final_b.len(), l.final_order);
     assert!(l.rms_error_last_2s < 0.05, "{:e}", l.rms_error_last_2s);
+}
+
+#[test]
+fn the_extension_ends_at_the_look_ahead_time_when_the_look_ahead_is_off() {
+    // fig6.4-B takes the extension at MOD's 4 → 2 (0.04 s). With the
+    // look-ahead's ratio at 0 no look-ahead runs, and the extension ends at
+    // the epoch's look-ahead time all the same.
+    let run = simulate(&configured("fig6.4-B", &[("mod.lookahead_ratio", "0")])).unwrap();
+    let l = &run.summary.loops[0];
+    let steps: Vec<_> = l.b_extra_changes.iter().map(|c| (c.from, c.to)).collect();
+    assert_eq!(steps, [(0, 1), (1, 0)], "{:?}", l.b_extra_changes);
+    assert_eq!(l.final_b.len(), l.final_order);
+}
+
+#[test]
+fn without_a_refit_window_no_extension_is_taken() {
+    // No window, no look-ahead time to end it: the order change ends the
+    // check alone.
+    let run = simulate(&configured("fig6.4-B", &[("mod.refit_window", "0")])).unwrap();
+    let l = &run.summary.loops[0];
+    assert!(l.b_extra_changes.is_empty(), "{:?}", l.b_extra_changes);
+    assert_eq!(l.final_b.len(), l.final_order);
+}
+
+#[test]
+fn a_retune_that_ends_the_refit_window_ends_the_extension() {
+    // fig6.4-B's loop stepped by hand, noise-free, until the extension
+    // starts; a window of 0 leaves no look-ahead time to end it at.
+    use gpcmod::plant::Plant;
+    let s = find("fig6.4-B").unwrap().config;
+    let gpcmod::sim::config::PlantSpec::FlexibleLink { link, h, .. } = &s.plant else {
+        panic!("fig6.4-B is a link scenario");
+    };
+    let l = &s.loops[0];
+    let mut cfg = l.controller.clone();
+    cfg.estimator.theta0 =
+        initial_theta(&s.plant, 0, cfg.estimator.order, l.init, l.input_scale).unwrap();
+    let mut controller = gpcmod::order::controller::ModGpc::new(cfg, l.mod_config).unwrap();
+    let mut plant = gpcmod::plant::flexible_link::FlexibleLink::new(link, *h).unwrap();
+    let w = vec![1.0; l.controller.max_n2()];
+    let mut started = false;
+    for k in 0..100 {
+        let mut y = [0.0; 2];
+        plant.outputs(&mut y);
+        let step = controller.step(k as f64 * h, y[0], 1.0, &w).unwrap();
+        plant.step(&[step.control.u]).unwrap();
+        if step.b_extra_change.is_some_and(|c| c.to == 1) {
+            started = true;
+            break;
+        }
+    }
+    assert!(started, "no extension in the first 100 samples");
+    assert_eq!(controller.controller().config().estimator.b_extra, 1);
+    let m = gpcmod::order::machine::ModConfig {
+        refit_window: 0,
+        ..*controller.mod_order().unwrap().config()
+    };
+    let cfg = controller.controller().config().clone();
+    controller.retune(cfg, Some(m)).unwrap();
+    assert_eq!(controller.controller().config().estimator.b_extra, 0);
+    assert_eq!(
+        controller.controller().estimator().b().len(),
+        controller.controller().order()
+    );
 }

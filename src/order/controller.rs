@@ -239,9 +239,17 @@ impl ModGpc {
         self.controller = probe;
         if let (Some(m), Some(cfg)) = (self.mod_order.as_mut(), mod_config) {
             m.set_config(cfg)?;
+            if cfg.refit_window == 0
+                && self.controller.config().estimator.b_extra > self.configured_b_extra
+            {
+                // No look-ahead time comes without a window: the extension
+                // taken for an open dead time ends here.
+                self.controller.set_b_extra(self.configured_b_extra)?;
+            }
+            // An extended B in use keeps its row until it ends.
             self.recent.resize(RecentData::capacity_for(
                 &cfg,
-                self.configured_b_extra,
+                self.extra_rows(),
                 largest_delay(self.controller.config()),
             ));
         }
@@ -310,9 +318,19 @@ impl ModGpc {
                 m.restart_epoch();
             } else if change.is_none() {
                 let spare = m.config().delay_max.max(self.controller.delay()) + extra_rows;
-                if let Some(rows) = m.lookahead_due(self.recent.len.saturating_sub(spare)) {
+                let buffered = self.recent.len.saturating_sub(spare);
+                if let Some(rows) = m.lookahead_due(buffered) {
                     let found = look_ahead(&mut self.controller, &mut self.recent, m, t, rows)?;
                     (change, b_extra_change, delay_change) = found;
+                } else if self.controller.config().estimator.b_extra > 0
+                    && m.extended_b_end_due(buffered)
+                {
+                    b_extra_change = end_extended_b_without_look_ahead(
+                        &mut self.controller,
+                        &mut self.recent,
+                        m,
+                        t,
+                    )?;
                 }
             }
             modelling = m.modelling();
@@ -337,9 +355,12 @@ impl ModGpc {
             }
         }
         let open = self.controller.end_delay_check_if_order_changed();
-        if let Some(m) = self.mod_order.as_ref().filter(|_| open) {
-            b_extra_change =
-                b_extra_change.or(extend_b_for_open_delay(&mut self.controller, m, t)?);
+        if let Some(m) = self
+            .mod_order
+            .as_ref()
+            .filter(|_| open && b_extra_change.is_none())
+        {
+            b_extra_change = extend_b_for_open_delay(&mut self.controller, m, t)?;
         }
         Ok(ModGpcStep {
             control,
@@ -447,6 +468,29 @@ fn look_ahead(
     Ok((change, b_extra_change, delay_change))
 }
 
+/// The extended B's end at the epoch's look-ahead time when the look-ahead
+/// itself does not run ([`ModOrder::extended_b_end_due`]). Cold: once.
+#[cold]
+#[inline(never)]
+fn end_extended_b_without_look_ahead(
+    controller: &mut AdaptiveGpc,
+    recent: &mut RecentData,
+    mod_order: &ModOrder,
+    t: f64,
+) -> Result<Option<OrderChange>> {
+    let (ys, us) = recent.newest_first();
+    Ok(
+        end_extended_b(controller, mod_order, ys, us)?.map(|from| OrderChange {
+            t,
+            from,
+            to: 0,
+            reason: "the epoch's look-ahead time (the look-ahead itself idle at this order or \
+                 ratio): the model is nb = na's from here on"
+                .into(),
+        }),
+    )
+}
+
 /// Executes MOD's order change `c`: nothing if it returns to the order a
 /// deferral kept; deferred ([`defers_the_refit`]) before MOD's first noise
 /// estimate on too few rows (its reason says so); else refitted over the
@@ -503,7 +547,9 @@ fn extend_b_for_open_delay(
     mod_order: &ModOrder,
     t: f64,
 ) -> Result<Option<OrderChange>> {
-    if !mod_order.config().open_delay_extension || controller.config().estimator.b_extra > 0 {
+    // Without a refit window no look-ahead time comes to end it.
+    let m = mod_order.config();
+    if !m.open_delay_extension || m.refit_window == 0 || controller.config().estimator.b_extra > 0 {
         return Ok(None);
     }
     controller.set_b_extra(1)?;
@@ -668,6 +714,20 @@ impl Save for ModGpc {
 impl Restore for ModGpc {
     fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
         self.controller.restore(r)?;
+        let b_extra = self.controller.config().estimator.b_extra;
+        let configured = self.configured_b_extra;
+        // B's extra coefficients are the configured ones until MOD ends
+        // them, or the one an open dead-time check takes (whether that is
+        // still switched on is a tuning, which may have changed since).
+        let reachable = b_extra == configured
+            || (self.mod_order.is_some() && (b_extra == 0 || (b_extra == 1 && configured == 0)));
+        if !reachable {
+            return Err(crate::error::Error::invalid(
+                "snapshot.estimator.b_extra",
+                b_extra,
+                format!("is not one this controller can reach (configured: {configured})"),
+            ));
+        }
         let has_mod = r.bool()?;
         match (&mut self.mod_order, has_mod) {
             (Some(m), true) => {

@@ -1100,15 +1100,31 @@ impl ModOrder {
     pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
         let c = &self.cfg;
         // Once per epoch: the cheap tests first, every sample pays for them.
-        let epoch_due = !self.lookahead_checked
-            && self.steps >= self.lookahead_after
-            && !matches!(self.state, ModState::Settling { .. });
-        ((epoch_due || self.handover_lookahead == Some(0))
+        (self.lookahead_time()
             && c.enabled
             && c.lookahead_ratio > 0.0
             && (self.order < c.n_max || self.window_over_applies()))
         .then(|| self.window_rows(buffered))
         .flatten()
+    }
+
+    /// Whether an extended B ends now: the epoch's look-ahead
+    /// falls due but does not run ([`lookahead_due`](Self::lookahead_due)
+    /// without its own tests: a look-ahead ratio of 0, or the order at
+    /// n_max with the window over-modelling test idle), so that B's extra
+    /// coefficients end at the epoch's look-ahead time whatever the
+    /// look-ahead then asks.
+    pub fn extended_b_end_due(&self, buffered: usize) -> bool {
+        self.lookahead_time() && self.cfg.enabled && self.window_rows(buffered).is_some()
+    }
+
+    /// The epoch's look-ahead time: once per epoch outside Settling, or
+    /// NODT samples after a hand-over from probing.
+    fn lookahead_time(&self) -> bool {
+        let epoch_due = !self.lookahead_checked
+            && self.steps >= self.lookahead_after
+            && !matches!(self.state, ModState::Settling { .. });
+        epoch_due || self.handover_lookahead == Some(0)
     }
 
     /// The least-squares look-ahead [`lookahead_due`](Self::lookahead_due)

@@ -295,5 +295,5 @@ pub static CONTROLLER: &[Param<Tuning>] = &[
     flag!(mod_config.open_delay_extension)
         .key("mod.open_delay_extension")
         .fmu_tunable("openDelayExtension")
-        .doc("When the estimator's order change ends the prior's dead-time check before its test, with the configured dead time unmoved and a longer one predicting better so far, the estimator's B carries one extra coefficient (Clarke's extended B) until MOD's first look-ahead; false: the order change ends the check alone"),
+        .doc("When the estimator's order change ends the prior's dead-time check before its test, with the configured dead time unmoved and a longer one predicting better so far, the estimator's B carries one extra coefficient (Clarke's extended B) until MOD's first look-ahead time (whether or not the look-ahead has a test to run there); not taken with mod.refit_window = 0, or ended by a retune to it; false: the order change ends the check alone"),
 ];
