@@ -320,43 +320,63 @@ fn finding_5_every_exported_call_returns_the_vector_registers_clean() {
     // as alone: GpcMod's linear algebra left the upper YMM state in use,
     // and every SSE instruction of the next FMU's code depended on it. The
     // benchmark `fmi2DoStep_gpcmod_then_hydraulic_arm` gives the time
-    // (docs/performance.md); this reads the state itself.
+    // (docs/performance.md); this reads the state itself after each call of
+    // an instance's life.
     use gpcmod::fmi::ffi::import::upper_vector_state_in_use;
     let _alone = exclusive();
     if upper_vector_state_in_use().is_none() {
         eprintln!("skipped: this CPU does not report the vector state (XGETBV(1))");
         return;
     }
-    let mut ctrl = initialised(
-        "GpcMod",
-        "ctrl",
-        &[("h", 0.005), ("uMin", -0.5), ("uMax", 0.5)],
-        &[],
-    );
+    let clean = |call: &str| {
+        assert_eq!(upper_vector_state_in_use(), Some(false), "after {call}");
+    };
+    let mut ctrl = lib()
+        .instantiate("ctrl", &guid("GpcMod"), None, false)
+        .unwrap();
+    clean("fmi2Instantiate");
+    assert_eq!(ctrl.setup_experiment(0.0, None), OK);
+    clean("fmi2SetupExperiment");
+    assert_eq!(ctrl.enter_initialization_mode(), OK);
+    clean("fmi2EnterInitializationMode");
+    let limits = [
+        vr("GpcMod", "h"),
+        vr("GpcMod", "uMin"),
+        vr("GpcMod", "uMax"),
+    ];
+    assert_eq!(ctrl.set_real(&limits, &[0.005, -0.5, 0.5]), OK);
+    clean("fmi2SetReal (parameters)");
+    assert_eq!(ctrl.exit_initialization_mode(), OK);
+    clean("fmi2ExitInitializationMode");
     let (w, y, u) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
     let mut t = 0.0;
     for k in 0..400 {
         assert_eq!(ctrl.set_real(&[w, y], &[0.5, 0.001 * k as f64]), OK);
-        assert_eq!(
-            upper_vector_state_in_use(),
-            Some(false),
-            "after fmi2SetReal, step {k}"
-        );
+        clean(&format!("fmi2SetReal, step {k}"));
         assert_eq!(ctrl.do_step(t, 0.005), OK);
-        assert_eq!(
-            upper_vector_state_in_use(),
-            Some(false),
-            "after fmi2DoStep, step {k}"
-        );
+        clean(&format!("fmi2DoStep, step {k}"));
         let mut v = [0.0];
         assert_eq!(ctrl.get_real(&[u], &mut v), OK);
-        assert_eq!(
-            upper_vector_state_in_use(),
-            Some(false),
-            "after fmi2GetReal, step {k}"
-        );
+        clean(&format!("fmi2GetReal, step {k}"));
         t += 0.005;
     }
+    let state = ctrl.get_state().unwrap();
+    clean("fmi2GetFMUstate");
+    let bytes = ctrl.serialize(&state).unwrap();
+    clean("fmi2SerializeFMUstate");
+    let copy = ctrl.deserialize(&bytes).unwrap();
+    clean("fmi2DeSerializeFMUstate");
+    assert_eq!(ctrl.set_state(&copy), OK);
+    clean("fmi2SetFMUstate");
+    assert_eq!(ctrl.do_step(t, 0.005), OK);
+    clean("fmi2DoStep after fmi2SetFMUstate");
+    assert_eq!(ctrl.free_state(copy), OK);
+    assert_eq!(ctrl.free_state(state), OK);
+    clean("fmi2FreeFMUstate");
+    assert_eq!(ctrl.terminate(), OK);
+    clean("fmi2Terminate");
+    drop(ctrl);
+    clean("fmi2FreeInstance");
 }
 
 /// The closed loop of a default `GpcMod` around a 1-mode `FlexibleLink`

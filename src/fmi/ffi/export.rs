@@ -251,6 +251,7 @@ pub extern "C" fn fmi2Instantiate(
             None => std::ptr::null_mut(),
         }
     });
+    clear_upper_vector_state();
     result.unwrap_or(std::ptr::null_mut())
 }
 
@@ -263,6 +264,7 @@ pub extern "C" fn fmi2FreeInstance(c: Component) {
     // SAFETY: `c` came from fmi2Instantiate and is freed exactly once (FMI 2.0).
     let b = unsafe { Box::from_raw(c as *mut ComponentBox) };
     let _ = catch_unwind(AssertUnwindSafe(move || drop(b)));
+    clear_upper_vector_state();
 }
 
 /// `fmi2SetDebugLogging`/`fmi3SetDebugLogging`.

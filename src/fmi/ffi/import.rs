@@ -52,8 +52,15 @@ pub fn upper_vector_state_in_use() -> Option<bool> {
         // AVX detected means the OS enabled XSAVE (OSXSAVE), which XGETBV
         // needs; CPUID.(EAX = 0Dh, ECX = 1):EAX bit 2 says XGETBV takes
         // ECX = 1.
-        if !std::arch::is_x86_feature_detected!("avx") || __cpuid_count(0xD, 1).eax & (1 << 2) == 0
-        {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return None;
+        }
+        // SAFETY: CPUID exists on every x86_64 CPU and only reads
+        // registers; the block is for toolchains before 1.87, where
+        // `__cpuid_count` is an unsafe fn (the crate's rust-version is 1.86).
+        #[allow(unused_unsafe)]
+        let leaf = unsafe { __cpuid_count(0xD, 1) };
+        if leaf.eax & (1 << 2) == 0 {
             return None;
         }
         // SAFETY: XSAVE is enabled by the OS and XGETBV with ECX = 1 is
