@@ -1,7 +1,7 @@
 //! `gpcmod demo`: the plants on their default settings.
 
 use crate::cli_error::Result;
-use crate::output::write_atomic;
+use crate::output::{write_atomic, Scratch};
 use crate::plant_cmd::{arx_model, physics_mode_rows, print_arx, print_modes, ArxPlant};
 use crate::sim_cmd;
 use clap::Args;
@@ -45,10 +45,15 @@ fn fmus(args: &DemoArgs, library: &std::path::Path) -> Result<()> {
         outln!("  wrote {}", p.display());
     }
     // Load the binary the FMU ships, as a master would after unzipping it.
-    let binary = crate::fmu_cmd::extract_binary(
-        &dir.join("GpcMod.fmu"),
-        &std::env::temp_dir().join(format!("gpcmod-demo-{}", std::process::id())),
-    )?;
+    // Removed when this function returns, whether the comparison passes or not.
+    let mut scratch = Scratch::new(std::env::temp_dir().join(format!(
+        "gpcmod-demo-{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos())
+    )))?;
+    let binary = crate::fmu_cmd::extract_binary(&dir.join("GpcMod.fmu"), &mut scratch)?;
     for algorithm in [Algorithm::GaussSeidel, Algorithm::Jacobi] {
         let name = match algorithm {
             Algorithm::GaussSeidel => "fig6.4-B",
@@ -68,7 +73,6 @@ fn fmus(args: &DemoArgs, library: &std::path::Path) -> Result<()> {
             )));
         }
     }
-    let _ = std::fs::remove_dir_all(binary.parent().unwrap_or(&dir));
     outln!("  (the binary was loaded from GpcMod.fmu; fmpy and libcosim masters: tools/fmu_check.py; docs/fmu.md)");
     Ok(())
 }

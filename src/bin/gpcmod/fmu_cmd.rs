@@ -296,9 +296,10 @@ pub fn compare_native(
     })
 }
 
-/// Extracts the binary of `fmu` (`binaries/linux64/<id>.so`) into `dir` and
-/// returns its path, so that a run loads exactly what the FMU ships.
-pub fn extract_binary(fmu: &Path, dir: &Path) -> Result<PathBuf> {
+/// Extracts the binary of `fmu` (`binaries/linux64/<id>.so`) into
+/// `scratch` and returns its path, so that a run loads exactly what the FMU
+/// ships.
+pub fn extract_binary(fmu: &Path, scratch: &mut crate::output::Scratch) -> Result<PathBuf> {
     let file = std::fs::File::open(fmu).map_err(|e| CliError::io(fmu, e))?;
     let z = |e: zip::result::ZipError| CliError(format!("{}: {e}", fmu.display()));
     let mut archive = zip::ZipArchive::new(file).map_err(z)?;
@@ -309,8 +310,7 @@ pub fn extract_binary(fmu: &Path, dir: &Path) -> Result<PathBuf> {
     let mut entry = archive
         .by_name(&format!("binaries/linux64/{id}.so"))
         .map_err(z)?;
-    std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
-    let out = dir.join(format!("{id}.so"));
+    let out = scratch.file(&format!("{id}.so"));
     let mut f = std::fs::File::create(&out).map_err(|e| CliError::io(&out, e))?;
     std::io::copy(&mut entry, &mut f).map_err(|e| CliError::io(&out, e))?;
     Ok(out)

@@ -153,7 +153,8 @@ impl Staged {
     /// Renames every staged file into place. An interrupt waits until all
     /// of them are. A target that is a folder is refused before any rename
     /// (the one failure a rename within a folder meets in practice), so a
-    /// refused commit leaves the previous result as it was.
+    /// refused commit leaves the previous result as it was; a rename that
+    /// fails after others (a disk error) leaves the files renamed so far.
     pub fn commit(mut self) -> Result<()> {
         if let Some((_, path)) = self.files.iter().find(|(_, path)| path.is_dir()) {
             return Err(CliError(format!(
@@ -163,13 +164,18 @@ impl Staged {
         }
         let mut pending = Pending::lock();
         let files = std::mem::take(&mut self.files);
+        let made = std::mem::take(&mut self.made);
         let tmps: Vec<PathBuf> = files.iter().map(|(tmp, _)| tmp.clone()).collect();
-        pending.forget(&tmps, &std::mem::take(&mut self.made));
+        pending.forget(&tmps, &made);
         for (i, (tmp, path)) in files.iter().enumerate() {
             if let Err(e) = fs::rename(tmp, path) {
-                // The files not yet in place are this commit's to remove.
+                // The files not yet in place are this commit's to remove,
+                // and the folders made for them that are left empty. Those
+                // renamed before stay: the previous files they replaced are
+                // gone (a disk error part-way, which the folder check above
+                // leaves as the only cause).
                 let rest: Vec<PathBuf> = tmps[i..].to_vec();
-                remove(&rest, &[]);
+                remove(&rest, &made);
                 return Err(CliError::io(path, e));
             }
         }
@@ -183,6 +189,46 @@ impl Drop for Staged {
         let tmps: Vec<PathBuf> = self.files.iter().map(|(tmp, _)| tmp.clone()).collect();
         remove(&tmps, &self.made);
         pending.forget(&tmps, &self.made);
+    }
+}
+
+/// A private folder for files the program needs only while it runs (the
+/// demo's unpacked FMU binary): removed with its files when dropped, on an
+/// error part-way included, and by an interrupt.
+pub struct Scratch {
+    dir: PathBuf,
+    files: Vec<PathBuf>,
+}
+
+impl Scratch {
+    /// Makes `dir`, which must not exist yet (a folder already there may
+    /// hold someone else's files).
+    pub fn new(dir: PathBuf) -> Result<Self> {
+        let mut pending = Pending::lock();
+        fs::create_dir(&dir).map_err(|e| CliError::io(&dir, e))?;
+        pending.folders.push(dir.clone());
+        Ok(Self {
+            dir,
+            files: Vec::new(),
+        })
+    }
+
+    /// The path of `name` in the folder, which the folder's removal takes
+    /// with it.
+    pub fn file(&mut self, name: &str) -> PathBuf {
+        let path = self.dir.join(name);
+        Pending::lock().files.push(path.clone());
+        self.files.push(path.clone());
+        path
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let mut pending = Pending::lock();
+        let folders = [self.dir.clone()];
+        remove(&self.files, &folders);
+        pending.forget(&self.files, &folders);
     }
 }
 
@@ -247,4 +293,46 @@ macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::output::stdout(format_args!("{}\n", format_args!($($arg)*)))
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn private_folder(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("gpcmod-output-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_scratch_folder_goes_with_its_files_when_the_work_fails_part_way() {
+        let base = private_folder("scratch");
+        let dir = base.join("work");
+        let failing = || -> Result<()> {
+            let mut scratch = Scratch::new(dir.clone())?;
+            fs::write(scratch.file("a.so"), b"binary").map_err(|e| CliError::io(&dir, e))?;
+            assert!(dir.join("a.so").is_file());
+            Err(CliError("the comparison failed".into()))
+        };
+        assert!(failing().is_err());
+        assert!(!dir.exists(), "{} was left behind", dir.display());
+        let pending = Pending::lock();
+        assert!(!pending.folders.contains(&dir) && !pending.files.contains(&dir.join("a.so")));
+        drop(pending);
+        fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_scratch_folder_that_exists_is_refused_and_kept() {
+        let base = private_folder("existing");
+        fs::write(base.join("theirs"), b"x").unwrap();
+        let e = Scratch::new(base.clone())
+            .err()
+            .expect("an existing folder is refused");
+        assert!(e.to_string().contains(&base.display().to_string()), "{e}");
+        assert!(base.join("theirs").is_file());
+        fs::remove_dir_all(&base).unwrap();
+    }
 }
