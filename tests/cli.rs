@@ -444,9 +444,28 @@ fn fmu_setup_names_instances_and_refuses_what_the_fmus_cannot_do() {
         .collect();
     assert_eq!(names, ["controller1", "controller2", "plant"]);
     assert_eq!(v["connections"].as_array().unwrap().len(), 4);
+    // The run's measurement noise goes to the plant FMU's sensor.
+    let v = json(&["fmu", "setup", "fig6.4-B", "--set", "noise.std=0.01"]);
+    let plant = &v["instances"].as_array().unwrap().last().unwrap()["parameters"];
+    assert!(
+        plant
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p[0] == "noiseStd" && p[1] == 0.01),
+        "{plant}"
+    );
     fails_naming(
-        &["fmu", "setup", "fig6.4-B", "--set", "noise.std=0.01"],
-        "noise",
+        &[
+            "fmu",
+            "setup",
+            "fig6.4-B",
+            "--set",
+            "noise.std=0.01",
+            "--set",
+            "noise.seed=2147483648",
+        ],
+        "noise.seed",
     );
     fails_naming(
         &["fmu", "setup", "fig6.4-B", "--set", "gpc.preview=true"],

@@ -534,3 +534,94 @@ fn calls_are_traced_in_log_calls_only_when_that_category_is_on() {
     run_loop(&mut c, &mut p, 7, 2);
     assert!(c.messages().is_empty());
 }
+
+#[test]
+fn the_runs_measurement_noise_goes_through_the_plant_fmus_sample_for_sample() {
+    let noisy = [
+        ("noise.std", "1e-3"),
+        ("noise.relative", "true"),
+        ("noise.seed", "4"),
+        ("noise.pole", "0.9"),
+    ];
+    for (name, algorithm) in [
+        ("fig6.4-B", Algorithm::GaussSeidel),
+        ("fig6.12-A", Algorithm::Jacobi),
+        ("fig6.18-A", Algorithm::GaussSeidel),
+        ("fig6.18-A", Algorithm::Jacobi),
+    ] {
+        let mut s = scenario::find(name).unwrap();
+        s.config.exchange = algorithm.exchange();
+        let quiet = simulate(&s.config).unwrap();
+        for (key, value) in noisy {
+            gpcmod::params::set(&mut s.config, key, value).unwrap();
+        }
+        let setup = cosim_setup(&s.config).unwrap();
+        let native = simulate(&s.config).unwrap();
+        let fmu = master::run(lib(), &setup, &s.config, algorithm).unwrap();
+        assert_eq!(fmu.len(), native.records.len(), "{name}");
+        assert_eq!(
+            master::max_deviation(&fmu, &native.records),
+            0.0,
+            "{name} {algorithm:?}"
+        );
+        // The loop the FMUs ran is the noisy one, not the quiet one.
+        assert!(
+            master::max_deviation(&fmu, &quiet.records) > 1e-5,
+            "{name} {algorithm:?}: no noise reached the controller"
+        );
+    }
+}
+
+#[test]
+fn a_noisy_plants_state_round_trips_with_its_noise_stream() {
+    let noise = [("noiseStd", 1e-3), ("noisePole", 0.5)];
+    let (mut c, _) = link_pair();
+    let mut p = initialised("FlexibleLink", "plant", &noise, &[("noiseSeed", 5)]);
+    run_loop(&mut c, &mut p, 0, 50);
+    let (sc, sp) = (c.get_state().unwrap(), p.get_state().unwrap());
+    let bp = p.serialize(&sp).unwrap();
+    let first = run_loop(&mut c, &mut p, 50, 300);
+    assert_eq!(c.set_state(&sc), OK);
+    assert_eq!(p.set_state(&sp), OK);
+    assert_eq!(run_loop(&mut c, &mut p, 50, 300), first);
+    // From bytes (which carry the parameters, the seed among them).
+    assert_eq!(c.set_state(&sc), OK);
+    let mut p2 = initialised("FlexibleLink", "p2", &noise, &[("noiseSeed", 5)]);
+    let dp = p2.deserialize(&bp).unwrap();
+    assert_eq!(p2.set_state(&dp), OK);
+    assert_eq!(run_loop(&mut c, &mut p2, 50, 300), first);
+    for (s, st) in [(&mut c, sc), (&mut p, sp), (&mut p2, dp)] {
+        assert_eq!(s.free_state(st), OK);
+    }
+}
+
+#[test]
+fn bad_sensor_noise_is_refused_by_name() {
+    let mut p = lib()
+        .instantiate("p", &guid("HydraulicArm"), None, false)
+        .unwrap();
+    assert_eq!(p.setup_experiment(0.0, None), OK);
+    assert_eq!(p.enter_initialization_mode(), OK);
+    for (name, v) in [
+        ("noisePole", 1.0),
+        ("noiseStd1", -1e-3),
+        ("noiseStd2", f64::NAN),
+    ] {
+        assert_eq!(
+            p.set_real(&[vr("HydraulicArm", name)], &[v]),
+            ERROR,
+            "{name}"
+        );
+        assert!(last_error(&p).contains(name), "{name}: {}", last_error(&p));
+    }
+    assert_eq!(
+        p.set_integer(&[vr("HydraulicArm", "noiseSeed")], &[-1]),
+        ERROR
+    );
+    assert!(last_error(&p).contains("noiseSeed"), "{}", last_error(&p));
+    assert_eq!(
+        p.exit_initialization_mode(),
+        OK,
+        "the refused values changed nothing"
+    );
+}

@@ -95,8 +95,8 @@ fn keys_and_fmu_names_are_unique() {
         names.len()
     }
     assert!(fmu_names(CONTROLLER) > 40);
-    assert_eq!(fmu_names(FLEXIBLE_LINK), 5);
-    assert_eq!(fmu_names(HYDRAULIC_ARM), 10);
+    assert_eq!(fmu_names(FLEXIBLE_LINK), 8);
+    assert_eq!(fmu_names(HYDRAULIC_ARM), 14);
     for p in CONTROLLER {
         assert!(p.key.is_some() || p.fmu.is_some(), "{p:?} is unreachable");
         assert!(!p.doc.is_empty(), "{} has no description", p.name());
@@ -175,13 +175,14 @@ fn every_key_sets_what_it_reads() {
         PlantSpec::FlexibleLink { link, h, .. } => params::plant::SampledLink {
             link: link.clone(),
             h: *h,
+            ..Default::default()
         },
         _ => unreachable!(),
     });
     settable(HYDRAULIC_ARM, "fig4.4", |c| match &c.plant {
         PlantSpec::HydraulicArm { arm } => params::plant::ArmSettings {
             arm: arm.clone(),
-            input_scale: 1.0,
+            ..Default::default()
         },
         _ => unreachable!(),
     });

@@ -14,6 +14,9 @@
    libcosim loops of 4. built from `gpcmod fmu setup NAME --ssp` packages
    (their SSD valid against the SSP 1.0 schema), then the shipped example
    fmu/examples/run_ssp.py.
+   Then the loops of 3. and 4. under measurement noise (AR(1), 1e-3 of
+   the setpoint, `noise.*` of the run as the plant FMUs' noiseStd,
+   noisePole, noiseSeed): still bit-identical.
 6. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
    hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
    masters; two GpcMod with nothing but h and the spool's +-0.5 cm limits
@@ -248,10 +251,11 @@ def load_slaves(fmus, setup, work, fmi=2):
     return slaves
 
 
-def fmpy_master(gpcmod, fmus, work, name, fmi=2):
-    print(f"fmpy-API master (Gauss-Seidel, FMI {fmi}), {name}")
-    dev = fmpy_loop(gpcmod, fmus, work, name, fmi)[0]
-    check(f"{name}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
+def fmpy_master(gpcmod, fmus, work, name, fmi=2, sets=()):
+    label = f"{name} {' '.join(sets)}".strip()
+    print(f"fmpy-API master (Gauss-Seidel, FMI {fmi}), {label}")
+    dev = fmpy_loop(gpcmod, fmus, work, name, fmi, sets)[0]
+    check(f"{label}: fmpy FMI {fmi} master vs gpcmod simulate (immediate)", dev)
 
 
 def fmpy_loop(gpcmod, fmus, work, name, fmi=2, sets=()):
@@ -385,11 +389,12 @@ def write_ssp(gpcmod, name, work):
     return ssp
 
 
-def libcosim_master(gpcmod, fmus, work, name, ssp=False):
+def libcosim_master(gpcmod, fmus, work, name, ssp=False, sets=()):
     how = "from the SSP package" if ssp else "wired by hand"
-    print(f"libcosimpy master (step all, then exchange), {name}, {how}")
-    setup = setup_of(gpcmod, name)
-    rows = native_trace(gpcmod, name, "delayed", work)
+    label = f"{name} {' '.join(sets)}".strip()
+    print(f"libcosimpy master (step all, then exchange), {label}, {how}")
+    setup = setup_of(gpcmod, name, sets)
+    rows = native_trace(gpcmod, name, "delayed", work, sets)
     if ssp:
         ex, index, vrs, manip, obs = libcosim_from_ssp(fmus, setup, write_ssp(gpcmod, name, work))
     else:
@@ -410,7 +415,7 @@ def libcosim_master(gpcmod, fmus, work, name, ssp=False):
             # output u(t_k), which the plant applies over the next step.
             y, u = obs.last_real_values(index[cname], [vrs[cname]["y"], vrs[cname]["u"]])
             dev = max(dev, abs(u - u_native[i][k]), abs(y - y_native[i][k]))
-    check(f"{name}: libcosim ({how}) vs gpcmod simulate (delayed)", dev)
+    check(f"{label}: libcosim ({how}) vs gpcmod simulate (delayed)", dev)
     if ssp and name == "fig6.12-A":
         # The shipped example's README line, second half.
         example = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "fmu", "examples", "run_ssp.py")
@@ -538,6 +543,7 @@ def arm_loop_from_nothing():
     }
 
 
+SENSOR_NOISE = ["noise.std=1e-3", "noise.relative=true", "noise.seed=3", "noise.pole=0.9"]
 ARM_SECONDS = 10.0
 ARM_STEPS = {"controller1": 0.5, "controller2": -0.5}
 
@@ -618,6 +624,11 @@ def main():
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", fmi=3)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", ssp=True)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
+    # The run's measurement noise as the plant FMUs' sensor noise: the same
+    # noise sample for sample, so the traces stay equal.
+    for name in ["fig6.12-A", "fig6.18-A"]:
+        fmpy_master(a.gpcmod, a.fmus, a.work, name, sets=SENSOR_NOISE)
+        libcosim_master(a.gpcmod, a.fmus, a.work, name, sets=SENSOR_NOISE)
     cold_start(a.fmus, a.work)
     arm_cold_start(a.fmus, a.work)
     arm_trusted_prior(a.gpcmod, a.fmus, a.work)

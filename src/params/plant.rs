@@ -5,16 +5,40 @@
 use super::{Kind, Param, Range};
 use crate::plant::flexible_link::{FlexibleLinkConfig, MAX_MODES};
 use crate::plant::hydraulic_arm::{HydraulicArmConfig, ServoValve, ValveModel};
+use crate::plant::sensor::MAX_POLE;
 use crate::plant::ParameterSource;
 
+/// The measurement noise a plant FMU adds to its controlled outputs
+/// ([`crate::plant::sensor::SensorNoise`]). `Default`: none.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OutputNoise {
+    /// σ on the first controlled output (`y_tip`, `theta1`).
+    pub std1: f64,
+    /// σ on the second (`theta2`; the link has one).
+    pub std2: f64,
+    /// AR(1) pole; 0: white.
+    pub pole: f64,
+    /// Generator seed.
+    pub seed: usize,
+}
+
+/// The largest noise level a plant FMU takes (in its output's unit): the
+/// noisy output stays far inside f64's range.
+pub const MAX_NOISE_STD: f64 = 1e12;
+
+/// The largest `noiseSeed` (an FMI Integer).
+pub const MAX_NOISE_SEED: usize = i32::MAX as usize;
+
 /// The flexible link and the period it is sampled at. `Default`: the
-/// default link at h = 0.01 s.
+/// default link at h = 0.01 s, noise-free.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledLink {
     /// The link.
     pub link: FlexibleLinkConfig,
     /// Sample period \[s\].
     pub h: f64,
+    /// The FMU's measurement noise on `y_tip` (the simulator's is the run's).
+    pub noise: OutputNoise,
 }
 
 impl Default for SampledLink {
@@ -22,6 +46,7 @@ impl Default for SampledLink {
         SampledLink {
             link: FlexibleLinkConfig::default(),
             h: 0.01,
+            noise: OutputNoise::default(),
         }
     }
 }
@@ -34,6 +59,9 @@ pub struct ArmSettings {
     pub arm: HydraulicArmConfig,
     /// Spool position \[m\] per unit of input.
     pub input_scale: f64,
+    /// The FMU's measurement noise on `theta1`, `theta2` (the simulator's
+    /// is the run's).
+    pub noise: OutputNoise,
 }
 
 impl Default for ArmSettings {
@@ -41,6 +69,7 @@ impl Default for ArmSettings {
         ArmSettings {
             arm: HydraulicArmConfig::default(),
             input_scale: 1.0,
+            noise: OutputNoise::default(),
         }
     }
 }
@@ -64,6 +93,12 @@ pub static FLEXIBLE_LINK: &[Param<SampledLink>] = &[
         .doc("Viscous damping on the hub and on each mode"),
     real!(link.hub_inertia).key("plant.hub_inertia").fmu_fixed("hubInertia").unit("kg.m2").range(Range::NON_NEGATIVE)
         .doc("Hub and motor inertia added to the beam's (physics source)"),
+    real!(noise.std1).fmu_fixed("noiseStd").range(Range::new(0.0, MAX_NOISE_STD))
+        .doc("Standard deviation of the measurement noise added to y_tip (a sensor's; 0: none). The simulator's noise.std, noise.pole, noise.seed give the same noise sample for sample"),
+    real!(noise.pole).fmu_fixed("noisePole").range(Range::new(0.0, MAX_POLE))
+        .doc("AR(1) pole p of the noise n(k) = p*n(k-1) + e(k), scaled so that n keeps noiseStd; 0: white"),
+    count!(noise.seed).fmu_fixed("noiseSeed").range(Range::new(0.0, MAX_NOISE_SEED as f64))
+        .doc("Seed of the noise generator (ChaCha8)"),
 ];
 
 /// The hydraulic arm's parameters.
@@ -132,4 +167,22 @@ pub static HYDRAULIC_ARM: &[Param<ArmSettings>] = &[
         .unit("N.m.s/rad")
         .range(Range::NON_NEGATIVE)
         .doc("Viscous damping b_m of each hydraulic motor (eq. 4.15; the thesis gives no value): with b_m = 0 a joint at rest, its spool closed, is an undamped oil column"),
+    real!(ArmSettings; noise.std1)
+        .fmu_fixed("noiseStd1")
+        .unit("rad")
+        .range(Range::new(0.0, MAX_NOISE_STD))
+        .doc("Standard deviation of the measurement noise added to theta1 (a sensor's; 0: none). The simulator's noise.std, noise.pole, noise.seed give the same noise sample for sample"),
+    real!(ArmSettings; noise.std2)
+        .fmu_fixed("noiseStd2")
+        .unit("rad")
+        .range(Range::new(0.0, MAX_NOISE_STD))
+        .doc("Standard deviation of the measurement noise added to theta2 (0: none)"),
+    real!(ArmSettings; noise.pole)
+        .fmu_fixed("noisePole")
+        .range(Range::new(0.0, MAX_POLE))
+        .doc("AR(1) pole p of the noise on both angles, n(k) = p*n(k-1) + e(k), scaled so that n keeps its standard deviation; 0: white"),
+    count!(ArmSettings; noise.seed)
+        .fmu_fixed("noiseSeed")
+        .range(Range::new(0.0, MAX_NOISE_SEED as f64))
+        .doc("Seed of the noise generator (ChaCha8), drawn theta1 then theta2 at each sample"),
 ];

@@ -127,7 +127,7 @@ pub static RUN: &[Param<ClosedLoopConfig>] = &[
         .key("noise.std").range(Range::NON_NEGATIVE)
         .doc("Standard deviation σ of the measurement noise on every controlled output (output units; a fraction of each loop's setpoint amplitude with noise.relative)"),
     Param::new(Kind::Real, |c: &ClosedLoopConfig| c.noise.map_or(0.0, |n| n.pole), |c, v| noise(c).pole = v)
-        .key("noise.pole").range(Range::new(0.0, 0.999))
+        .key("noise.pole").range(Range::new(0.0, crate::plant::sensor::MAX_POLE))
         .doc("AR(1) pole p of coloured noise n(t) = p·n(t−1) + e(t), scaled so that n keeps σ; 0: white"),
     Param::new(Kind::Flag, |c: &ClosedLoopConfig| c.noise.map_or(0.0, |n| n.relative as u8 as f64), |c, v| noise(c).relative = v != 0.0)
         .key("noise.relative")
@@ -248,6 +248,7 @@ fn set_plant(plant: &mut PlantSpec, canonical: &str, key: &str, value: &str) -> 
             let mut t = SampledLink {
                 link: link.clone(),
                 h: *h,
+                ..SampledLink::default()
             };
             set_plant_key(
                 FLEXIBLE_LINK,
@@ -262,7 +263,7 @@ fn set_plant(plant: &mut PlantSpec, canonical: &str, key: &str, value: &str) -> 
         PlantSpec::HydraulicArm { arm } => {
             let mut t = ArmSettings {
                 arm: arm.clone(),
-                input_scale: 1.0,
+                ..ArmSettings::default()
             };
             set_plant_key(
                 HYDRAULIC_ARM,

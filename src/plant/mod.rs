@@ -7,6 +7,7 @@
 //! - [`arx_twin`]: an ARX model with a replayed disturbance, a logged machine's twin.
 //! - [`cantilever`]: the beam's mode shapes and modal integrals (App. B).
 //! - [`ode`]: the fixed-step Runge–Kutta integrator the hydraulic arm runs on.
+//! - [`sensor`]: measurement noise on the controlled outputs.
 //!
 //! Every plant implements [`Plant`]: inputs held over one sample, outputs at
 //! the sample instants.
@@ -17,6 +18,7 @@ pub mod flexible_link;
 pub mod hydraulic_arm;
 pub mod hydraulic_linear;
 pub mod ode;
+pub mod sensor;
 
 use crate::error::{Error, Result};
 use serde::Serialize;

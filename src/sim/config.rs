@@ -415,6 +415,25 @@ pub struct ClosedLoopConfig {
 }
 
 impl ClosedLoopConfig {
+    /// The measurement noise's standard deviation on each loop's output:
+    /// σ, times the loop's setpoint amplitude with [`Noise::relative`];
+    /// zeros without noise.
+    pub fn noise_std_per_loop(&self) -> Vec<f64> {
+        self.loops
+            .iter()
+            .map(|l| {
+                self.noise.map_or(0.0, |n| {
+                    n.std
+                        * if n.relative {
+                            l.setpoint.amplitude().abs()
+                        } else {
+                            1.0
+                        }
+                })
+            })
+            .collect()
+    }
+
     /// The loops whose order MOD decides (MOD configured and enabled).
     pub fn mod_loops(&self) -> Vec<usize> {
         (0..self.loops.len())

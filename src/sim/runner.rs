@@ -8,11 +8,10 @@
 
 use crate::error::{Error, Result};
 use crate::order::controller::ModGpc;
+use crate::plant::sensor::SensorNoise;
 use crate::sim::config::{initial_theta, ClosedLoopConfig, Exchange};
 use crate::sim::record::{LoopRecord, Outcome, RecordSink, Recorder};
 use crate::sim::selector::InLoopSelector;
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
 
 /// Why a run ended before its last sample.
 struct Stop {
@@ -46,26 +45,10 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
     let mut u = vec![0.0; n_in];
     let mut u_next = vec![0.0; n_in];
     let steps = (cfg.duration / h).round() as usize;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.noise.map_or(0, |n| n.seed));
-    // Per loop: the innovation's standard deviation σ√(1 − p²) (σ scaled
-    // by the setpoint amplitude if relative) and the AR(1) state.
-    let innovation: Vec<f64> = cfg
-        .loops
-        .iter()
-        .map(|l| {
-            cfg.noise.map_or(0.0, |n| {
-                let scale = if n.relative {
-                    l.setpoint.amplitude().abs()
-                } else {
-                    1.0
-                };
-                n.std * scale * (1.0 - n.pole * n.pole).sqrt()
-            })
-        })
-        .collect();
-    let pole = cfg.noise.map_or(0.0, |n| n.pole);
-    let mut noise_state = vec![0.0; cfg.loops.len()];
-    let standard = Normal::new(0.0, 1.0).map_err(|e| Error::invalid("noise.std", e, "invalid"))?;
+    let mut noise = cfg
+        .noise
+        .map(|n| SensorNoise::new(n.seed, n.pole, &cfg.noise_std_per_loop()))
+        .transpose()?;
     let load: Vec<f64> = cfg
         .loops
         .iter()
@@ -116,14 +99,7 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
                 } else {
                     0.0
                 };
-            let ym = y_plant
-                + if cfg.noise.is_some() {
-                    let e: f64 = standard.sample(&mut rng);
-                    noise_state[i] = pole * noise_state[i] + innovation[i] * e;
-                    noise_state[i]
-                } else {
-                    0.0
-                };
+            let ym = y_plant + noise.as_mut().map_or(0.0, |n| n.sample(i));
             if !ym.is_finite() || ym.abs() > cfg.divergence_factor * peak[i] {
                 stop = Some(Stop {
                     at: t,

@@ -1,12 +1,12 @@
 //! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
 //! sampled exactly (ZOH) at its period `h`.
 
-use super::{PlantIo, PlantRuntime, Runtime};
+use super::{sensor_noise, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
-use crate::params::plant::{SampledLink, FLEXIBLE_LINK};
+use crate::params::plant::{OutputNoise, SampledLink, FLEXIBLE_LINK};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use std::sync::OnceLock;
 
@@ -39,40 +39,45 @@ pub fn spec() -> &'static ModelSpec {
     })
 }
 
-fn config(values: &Values) -> Result<(FlexibleLinkConfig, f64)> {
+fn config(values: &Values) -> Result<SampledLink> {
     let mut t = SampledLink::default();
     apply_params(FLEXIBLE_LINK, spec(), values, &mut t);
     t.link.validate()?;
-    Ok((t.link, t.h))
+    Ok(t)
 }
 
-/// The FMU parameters that reproduce `cfg` sampled at `h`, or `None` if
-/// `cfg` uses something the FMU does not expose (a custom beam).
-pub fn parameters_for(cfg: &FlexibleLinkConfig, h: f64) -> Option<Vec<(&'static str, f64)>> {
-    let p = params_of(
-        FLEXIBLE_LINK,
-        &SampledLink {
-            link: cfg.clone(),
-            h,
-        },
-    );
+/// The FMU parameters that reproduce `cfg` sampled at `h` with measurement
+/// noise `noise` on `y_tip`, or `None` if `cfg` uses something the FMU does
+/// not expose (a custom beam).
+pub fn parameters_for(
+    cfg: &FlexibleLinkConfig,
+    h: f64,
+    noise: OutputNoise,
+) -> Option<Vec<(&'static str, f64)>> {
+    let wanted = SampledLink {
+        link: cfg.clone(),
+        h,
+        noise,
+    };
+    let p = params_of(FLEXIBLE_LINK, &wanted);
     let mut v = spec().start_values();
     for (n, x) in &p {
         v.set(spec().vr(n), *x);
     }
-    (config(&v).ok()? == (cfg.clone(), h)).then_some(p)
+    (config(&v).ok()? == wanted).then_some(p)
 }
 
 /// Builds the plant at rest.
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
-    let (cfg, h) = config(values)?;
-    let plant = FlexibleLink::new(&cfg, h)?;
+    let t = config(values)?;
+    let plant = FlexibleLink::new(&t.link, t.h)?;
     let io = PlantIo {
         model: "FlexibleLink",
         inputs: &["tau"],
         outputs: &["y_tip", "theta"],
         input_scale: 1.0,
         work_per_sample: 1.0,
+        noise: sensor_noise(&t.noise, 1)?,
     };
     Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

@@ -1,12 +1,12 @@
 //! `HydraulicArm.fmu`: the rigid two-link arm on nonlinear hydraulic motors
 //! (thesis ch. 4), integrated by RK4 with sub-steps.
 
-use super::{PlantIo, PlantRuntime, Runtime};
+use super::{sensor_noise, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
-use crate::params::plant::{ArmSettings, HYDRAULIC_ARM};
+use crate::params::plant::{ArmSettings, OutputNoise, HYDRAULIC_ARM};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use std::sync::OnceLock;
 
@@ -52,44 +52,46 @@ pub fn spec() -> &'static ModelSpec {
     })
 }
 
-fn config(values: &Values) -> Result<(HydraulicArmConfig, f64)> {
+fn config(values: &Values) -> Result<ArmSettings> {
     let mut t = ArmSettings::default();
     apply_params(HYDRAULIC_ARM, spec(), values, &mut t);
     t.arm.validate()?;
-    Ok((t.arm, t.input_scale))
+    Ok(t)
 }
 
 /// The FMU parameters that reproduce `cfg` with spool = `input_scale` ×
-/// input, or `None` if `cfg` uses something the FMU does not expose.
+/// input and measurement noise `noise` on the angles, or `None` if `cfg`
+/// uses something the FMU does not expose.
 pub fn parameters_for(
     cfg: &HydraulicArmConfig,
     input_scale: f64,
+    noise: OutputNoise,
 ) -> Option<Vec<(&'static str, f64)>> {
-    let p = params_of(
-        HYDRAULIC_ARM,
-        &ArmSettings {
-            arm: cfg.clone(),
-            input_scale,
-        },
-    );
+    let wanted = ArmSettings {
+        arm: cfg.clone(),
+        input_scale,
+        noise,
+    };
+    let p = params_of(HYDRAULIC_ARM, &wanted);
     let mut v = spec().start_values();
     for (n, x) in &p {
         v.set(spec().vr(n), *x);
     }
-    (config(&v).ok()? == (cfg.clone(), input_scale)).then_some(p)
+    (config(&v).ok()? == wanted).then_some(p)
 }
 
 /// Builds the arm at rest in gravity equilibrium.
 pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
-    let (cfg, scale) = config(values)?;
-    let work = cfg.substeps as f64;
-    let plant = HydraulicArm::new(cfg)?;
+    let t = config(values)?;
+    let work = t.arm.substeps as f64;
+    let plant = HydraulicArm::new(t.arm)?;
     let io = PlantIo {
         model: "HydraulicArm",
         inputs: &["xv1", "xv2"],
         outputs: &OUTPUTS,
-        input_scale: scale,
+        input_scale: t.input_scale,
         work_per_sample: work,
+        noise: sensor_noise(&t.noise, 2)?,
     };
     Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

@@ -7,6 +7,7 @@ pub mod hydraulic_arm;
 
 use super::variables::{ModelSpec, Values};
 use crate::error::Result;
+use crate::plant::sensor::SensorNoise;
 use crate::plant::Plant;
 use crate::snapshot::{Restore, Save, SnapshotReader, SnapshotWriter};
 
@@ -104,9 +105,23 @@ pub(crate) fn whole_samples(model: &str, h: f64, dt: f64, work: f64) -> Result<u
     Ok(n as usize)
 }
 
+/// The sensor noise of a plant FMU's first `channels` outputs, or `None`
+/// when every σ is 0.
+pub(crate) fn sensor_noise(
+    noise: &crate::params::plant::OutputNoise,
+    channels: usize,
+) -> Result<Option<SensorNoise>> {
+    let std = &[noise.std1, noise.std2][..channels];
+    if std.iter().all(|s| *s == 0.0) {
+        return Ok(None);
+    }
+    SensorNoise::new(noise.seed as u64, noise.pole, std).map(Some)
+}
+
 /// A sampled plant as an FMU runtime: each communication step holds the
 /// inputs (times `input_scale`) over whole samples, then writes the first
-/// outputs of [`Plant::outputs`] to the variables in `outputs`.
+/// outputs of [`Plant::outputs`] to the variables in `outputs`, the first
+/// of them with the sensor's noise of the last sample added.
 #[derive(Debug, Clone)]
 pub(crate) struct PlantRuntime<P> {
     pub plant: P,
@@ -119,6 +134,10 @@ pub(crate) struct PlantRuntime<P> {
     /// Scratch for the inputs and outputs of one sample.
     pub u: Vec<f64>,
     pub y: Vec<f64>,
+    /// The noise on the first outputs, one channel each, and its value at
+    /// the current sample.
+    pub noise: Option<SensorNoise>,
+    pub noise_now: Vec<f64>,
 }
 
 /// How a plant FMU connects to its variables.
@@ -133,11 +152,14 @@ pub(crate) struct PlantIo<'a> {
     pub input_scale: f64,
     /// Sub-steps per sample (the bound on a step's work).
     pub work_per_sample: f64,
+    /// Noise on the first outputs ([`sensor_noise`]).
+    pub noise: Option<SensorNoise>,
 }
 
 impl<P: Plant> PlantRuntime<P> {
     /// The runtime, with the plant's initial outputs written to `values`.
     pub fn new(plant: P, spec: &ModelSpec, io: PlantIo<'_>, values: &mut Values) -> Self {
+        let channels = io.noise.as_ref().map_or(0, SensorNoise::channels);
         let mut rt = PlantRuntime {
             u: vec![0.0; io.inputs.len()],
             y: vec![0.0; plant.output_names().len().max(io.outputs.len())],
@@ -147,13 +169,29 @@ impl<P: Plant> PlantRuntime<P> {
             outputs: io.outputs.iter().map(|n| spec.vr(n)).collect(),
             input_scale: io.input_scale,
             work_per_sample: io.work_per_sample,
+            noise: io.noise,
+            noise_now: vec![0.0; channels],
         };
+        // Sample 0's noise, as the simulator draws it before the first control step.
+        rt.draw_noise();
         rt.write_outputs(values);
         rt
     }
 
+    /// The noise of the next sample, channel by channel.
+    fn draw_noise(&mut self) {
+        if let Some(n) = self.noise.as_mut() {
+            for (c, v) in self.noise_now.iter_mut().enumerate() {
+                *v = n.sample(c);
+            }
+        }
+    }
+
     fn write_outputs(&mut self, values: &mut Values) {
         self.plant.outputs(&mut self.y);
+        for (y, n) in self.y.iter_mut().zip(&self.noise_now) {
+            *y += n;
+        }
         for (vr, v) in self.outputs.iter().zip(&self.y) {
             values.set(*vr, *v);
         }
@@ -197,8 +235,12 @@ where
         }
         for _ in 0..n {
             self.plant.step(&self.u)?;
+            self.draw_noise();
         }
         self.plant.outputs(&mut self.y);
+        for (y, n) in self.y.iter_mut().zip(&self.noise_now) {
+            *y += n;
+        }
         if let Some(v) = self.y.iter().find(|v| !v.is_finite()) {
             return Err(crate::error::Error::Numerical {
                 context: "plant step",
@@ -208,16 +250,39 @@ where
                 ),
             });
         }
-        self.write_outputs(values);
+        for (vr, v) in self.outputs.iter().zip(&self.y) {
+            values.set(*vr, *v);
+        }
         Ok(())
     }
 
     fn save(&self, w: &mut SnapshotWriter) {
         self.plant.save(w);
+        if let Some(n) = &self.noise {
+            n.save(w);
+            w.f64s(&self.noise_now);
+        }
     }
 
     fn restore(&mut self, r: &mut SnapshotReader<'_>) -> Result<()> {
-        self.plant.restore(r)
+        // Into copies: a snapshot refused part-way changes nothing.
+        let mut plant = self.plant.clone();
+        plant.restore(r)?;
+        let mut noise = self.noise.clone();
+        let mut noise_now = self.noise_now.clone();
+        if let Some(n) = noise.as_mut() {
+            n.restore(r)?;
+            r.f64s_into("snapshot.noise.current", &mut noise_now)?;
+            if let Some(v) = noise_now.iter().find(|v| !v.is_finite()) {
+                return Err(crate::error::Error::invalid(
+                    "snapshot.noise.current",
+                    v,
+                    "must be finite",
+                ));
+            }
+        }
+        (self.plant, self.noise, self.noise_now) = (plant, noise, noise_now);
+        Ok(())
     }
 
     fn clone_box(&self) -> Box<dyn Runtime> {
