@@ -171,6 +171,65 @@ fn bad_input_is_named_and_fails() {
     fails_naming(&["robustness", "--scenarios", "links"], "`scenarios`");
     fails_naming(&["robustness", "--seeds", "0"], "--seeds");
     fails_naming(&["robustness", "--seeds", "1001"], "--seeds");
+    // A negative number reaches the option, not the parser's flag lookup.
+    fails_naming(&["robustness", "--seeds", "-1"], "--seeds");
+    fails_naming(
+        &[
+            "robustness",
+            "--scenarios",
+            "fig6.2-B",
+            "--conditions",
+            "arm-dead-time-1",
+        ],
+        "`arm-dead-time-1` applies to none of the chosen scenarios",
+    );
+}
+
+#[test]
+fn a_scenario_named_twice_runs_once() {
+    let v = json(&[
+        "robustness",
+        "--scenarios",
+        "fig6.20,arm,fig6.20",
+        "--conditions",
+        "baseline,baseline",
+        "--json",
+    ]);
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    let names: Vec<&str> = rows[0]["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["scenario"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names.iter().filter(|n| **n == "fig6.20").count(),
+        1,
+        "{names:?}"
+    );
+    assert_eq!(rows[0]["scenarios"], 6, "the arm's six");
+}
+
+#[test]
+fn a_library_named_without_a_folder_is_the_file_in_the_working_folder() {
+    let lib = gpcmod::fmi::master::find_fresh_library().unwrap();
+    let dir = std::env::temp_dir().join(format!("gpcmod-bare-lib-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(&lib, dir.join("mylib.so")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .current_dir(&dir)
+        .args(["fmu", "build", "--out", "fmus", "--library", "mylib.so"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("fmus/GpcMod.fmu").is_file());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -903,6 +903,20 @@ fn many_logs_run_in_parallel_and_one_bad_log_fails_alone() {
         md.contains("| log | samples |") && md.contains("c.csv failed"),
         "{md}"
     );
+    // A log that fails where an earlier run studied it keeps that folder,
+    // and the report says whose it is.
+    std::fs::write(logs.join("b.csv"), "t,u,y\n0,1,nan\n").unwrap();
+    let r = run("1", &o1);
+    assert!(!r.status.success());
+    assert!(
+        o1.join("b/study.json").exists(),
+        "the earlier study is left as it was"
+    );
+    let md = std::fs::read_to_string(o1.join("summary.md")).unwrap();
+    assert!(
+        md.contains("b.csv failed") && md.contains("earlier run's study"),
+        "{md}"
+    );
 }
 
 #[test]
@@ -953,6 +967,20 @@ fn bad_structure_and_validation_arguments_are_refused_by_name() {
         &["--validation", other_ts.to_str().unwrap()],
         &["slow.csv", "Ts = 0.02"],
     );
+    let one_row = d.join("one.csv");
+    std::fs::write(
+        &one_row,
+        good.lines().take(2).collect::<Vec<_>>().join("\n"),
+    )
+    .unwrap();
+    fails(
+        "one-row-validation",
+        &good,
+        &["--validation", one_row.to_str().unwrap()],
+        &["one.csv", "1 data row", "sampling time"],
+    );
+    // A negative number reaches the option's own check.
+    fails("negative-p0", &good, &["--p0", "-1"], &["p0", "> 0"]);
 }
 
 #[test]
@@ -1184,4 +1212,55 @@ fn a_trend_beyond_f64s_range_is_refused_by_column() {
         ],
         &["huge.csv", "column `y`", "exceed f64's range"],
     );
+}
+
+#[test]
+fn the_arx_twins_default_order_stays_within_the_estimators_limit() {
+    // Orders up to 60: the twin's default, 8 above, would be 68 > 64.
+    let d = tmp("twin-cap");
+    let log = d.join("long.csv");
+    std::fs::write(&log, arx_log(4000, ",", "\n")).unwrap();
+    let v = replay_ok(
+        &log,
+        &d.join("out"),
+        &[
+            "--orders",
+            "57..60",
+            "--closed-loop",
+            "arx-twin",
+            "--at",
+            "3000",
+        ],
+    );
+    assert_eq!(
+        v["closed_loop"]["twin_order"], 64,
+        "{}",
+        v["closed_loop"]["twin_order"]
+    );
+}
+
+#[test]
+fn a_write_that_fails_part_way_names_its_file_and_leaves_nothing() {
+    // A file size limit of 8 KiB: the first large output file fails.
+    let d = tmp("write-limit");
+    let log = d.join("log.csv");
+    std::fs::write(&log, arx_log(600, ",", "\n")).unwrap();
+    let out = d.join("out");
+    let r = std::process::Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -f 16; trap '' XFSZ; exec '{}' replay '{}' --orders 1..4 --out '{}' --quiet",
+            env!("CARGO_BIN_EXE_gpcmod"),
+            log.display(),
+            out.display()
+        ))
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains(&out.display().to_string()) && err.contains("File too large"),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing is left of the partial output");
 }

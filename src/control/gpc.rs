@@ -380,9 +380,14 @@ impl Gpc {
         }
         cost += cfg.lambda * self.r.iter().map(|x| x * x).sum::<f64>();
         if !x0.is_finite() || !cost.is_finite() {
+            let reason = if x0.is_finite() {
+                format!("the predicted cost overflows at the control increment {x0:e}")
+            } else {
+                format!("non-finite control increment {x0}")
+            };
             return Err(Error::Numerical {
                 context: "gpc",
-                reason: format!("non-finite control increment {x0}"),
+                reason,
             });
         }
         Ok(GpcStep { du: x0, cost })

@@ -92,6 +92,26 @@ pub struct Condition {
 }
 
 impl Condition {
+    /// Whether the condition runs `scenario`: on its plant, and, from the
+    /// plant's order, not on a plant that changes order mid-run.
+    pub fn applies_to(&self, scenario: &Scenario) -> bool {
+        let plant = match self.applies {
+            Applies::All => true,
+            Applies::HydraulicArm => {
+                matches!(scenario.config.plant, PlantSpec::HydraulicArm { .. })
+            }
+        };
+        plant
+            && !(self.from_plant_order
+                && matches!(
+                    scenario.config.plant,
+                    PlantSpec::FlexibleLink {
+                        mode_change: Some(_),
+                        ..
+                    }
+                ))
+    }
+
     fn new(name: &'static str, description: &'static str, sets: &[(&'static str, &str)]) -> Self {
         Condition {
             name,
@@ -449,6 +469,9 @@ pub fn mod_scenarios(names: &[String]) -> Result<Vec<Scenario>> {
         }
         chosen.push(s);
     }
+    // A scenario named twice (or by name and by its plant group) runs once.
+    let mut seen = std::collections::HashSet::new();
+    chosen.retain(|s| seen.insert(s.name));
     Ok(chosen)
 }
 
@@ -610,20 +633,7 @@ pub fn run_condition(
 ) -> Result<ConditionResult> {
     let applicable: Vec<&Scenario> = scenarios
         .iter()
-        .filter(|s| match condition.applies {
-            Applies::All => true,
-            Applies::HydraulicArm => matches!(s.config.plant, PlantSpec::HydraulicArm { .. }),
-        })
-        .filter(|s| {
-            !(condition.from_plant_order
-                && matches!(
-                    s.config.plant,
-                    PlantSpec::FlexibleLink {
-                        mode_change: Some(_),
-                        ..
-                    }
-                ))
-        })
+        .filter(|s| condition.applies_to(s))
         .collect();
     let seeds: Vec<Option<u64>> = if condition.seeds.is_empty() {
         vec![None]

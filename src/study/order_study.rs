@@ -577,6 +577,8 @@ pub struct ContrastOrder {
 pub struct ContrastResult {
     /// Which twin.
     pub twin: &'static str,
+    /// The ARX twin's order (`None` for the hydraulic boom).
+    pub twin_order: Option<usize>,
     /// Per order.
     pub orders: Vec<ContrastOrder>,
     /// The order with the lowest closed-loop J; `None` if every order
@@ -704,6 +706,10 @@ pub fn closed_loop_contrast(
         twin: match twin {
             ContrastTwin::HydraulicBoom => "hydraulic-boom",
             ContrastTwin::Arx { .. } => "arx-twin",
+        },
+        twin_order: match twin {
+            ContrastTwin::HydraulicBoom => None,
+            ContrastTwin::Arx { model, .. } => Some(model.a.len().saturating_sub(1)),
         },
         orders,
         pick,

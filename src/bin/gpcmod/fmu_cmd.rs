@@ -175,6 +175,9 @@ pub fn library_path(library: Option<&Path>) -> Result<PathBuf> {
 /// [`library_path`] and the library it loaded, for a command that runs it.
 fn loaded_library(library: Option<&Path>) -> Result<(PathBuf, Library)> {
     let path = match library {
+        // A bare file name is a file here, not a name for the system's
+        // library search (which dlopen would make of it).
+        Some(p) if p.parent() == Some(Path::new("")) => Path::new(".").join(p),
         Some(p) => p.to_path_buf(),
         None => master::find_library().ok_or_else(|| {
             CliError("libgpcmod.so not found next to this executable: build it with `cargo build --release` or pass --library".into())

@@ -15,7 +15,7 @@ mod replay_cmd;
 mod robustness_cmd;
 mod sim_cmd;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 /// Adaptive GPC with on-line model order determination: plants, models, simulations.
@@ -53,8 +53,20 @@ enum Command {
     Replay(Box<replay_cmd::ReplayArgs>),
 }
 
+/// The command line, with a negative number taken as the value it is
+/// (`--p0 -1` reaches the option's own range check and its message) in
+/// every subcommand.
+fn parse_args() -> Cli {
+    fn negative_numbers(cmd: clap::Command) -> clap::Command {
+        cmd.allow_negative_numbers(true)
+            .mut_subcommands(negative_numbers)
+    }
+    let matches = negative_numbers(Cli::command()).get_matches();
+    Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse_args();
     output::remove_partial_output_on_interrupt();
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),

@@ -123,9 +123,10 @@ impl Staged {
             pending.folders.extend(made.iter().cloned());
             self.made.extend(made);
             pending.files.push(tmp.clone());
+            // The user's path in the message, not the temporary one's.
             let created = fs::create_dir_all(dir)
                 .map_err(|e| CliError::io(dir, e))
-                .and_then(|()| fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e)));
+                .and_then(|()| fs::File::create(&tmp).map_err(|e| CliError::io(path, e)));
             if created.is_err() {
                 pending.forget(std::slice::from_ref(&tmp), &[]);
             }
@@ -134,9 +135,19 @@ impl Staged {
         let result = (|| {
             let mut w = BufWriter::new(file);
             fill(&mut w)?;
-            w.flush().map_err(|e| CliError::io(&tmp, e))?;
+            w.flush().map_err(|e| CliError::io(path, e))?;
             Ok(())
-        })();
+        })()
+        .map_err(|e: CliError| {
+            // A write error from inside `fill` (a full disk, a file size
+            // limit) names the file it was writing.
+            let shown = path.display().to_string();
+            if e.0.contains(&shown) {
+                e
+            } else {
+                CliError(format!("{shown}: {}", e.0))
+            }
+        });
         match result {
             Ok(()) => {
                 self.files.push((tmp, path.to_path_buf()));

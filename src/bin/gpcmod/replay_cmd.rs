@@ -48,7 +48,7 @@ pub enum DetrendArg {
 
 #[derive(Args)]
 #[command(
-    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written for that log):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  with --from/--to, the value, gap and Ts checks apply to the window and to the rows just before it that the RLS study takes as initial conditions (its largest lag); a window with no row is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a log too short for the structure grid (its largest lag and parameter count) is an error\n  a --w column marks the data as closed-loop: the study runs and says so\n\nMany logs (several LOG arguments, or a folder: every *.csv in it, in name order): each log is studied on its own (in parallel; the results do not depend on --threads) into OUT/<log name>/, and OUT/summary.csv, summary.json and summary.md tabulate them. A log that fails is reported with its name and line on stderr and gets no folder; the others' results are written, and the exit status is non-zero.\n\nStructures: A(q) y(t) = B(q) u(t − nk) + e(t) with na poles, nb input terms and nk the lag of the first input term (nk = 1: u(t − 1) is the first; nk = 0: direct feedthrough). Every structure is estimated by least squares on the same samples. The parsimonious pick is the smallest na + nb whose one-step validation RMS is within --tolerance % of the best."
+    after_help = "Log policy (every violation is an error naming file, line and column; nothing is written for that log):\n  header row required; columns chosen by name; a duplicate or missing column is an error\n  CRLF line ends, a UTF-8 byte-order mark and quoted fields are accepted\n  a row with a different number of fields than the header (ragged) is an error\n  an empty, non-numeric, NaN or infinite value in a selected column is an error\n  time (--t) must increase, uniformly within --time-tolerance × Ts (Ts from the first step, or --ts): a gap or a step back is an error\n  with --from/--to, the value, gap and Ts checks apply to the window and to the rows just before it that the RLS study takes as initial conditions (its largest lag); a window with no row is an error\n  fewer samples than --at or than 4 × the largest order + 1 is an error; an input that never changes is an error\n  a log too short for the structure grid (its largest lag and parameter count) is an error\n  a --w column marks the data as closed-loop: the study runs and says so\n\nMany logs (several LOG arguments, or a folder: every *.csv in it, in name order): each log is studied on its own (in parallel; the results do not depend on --threads) into OUT/<log name>/, and OUT/summary.csv, summary.json and summary.md tabulate them. A log that fails is reported with its name and line on stderr and gets no folder (one an earlier run left is kept and the report says so); the others' results are written, and the exit status is non-zero. Each log's folder is written when its study completes: an interrupt keeps the finished ones and writes no summary.\n\nStructures: A(q) y(t) = B(q) u(t − nk) + e(t) with na poles, nb input terms and nk the lag of the first input term (nk = 1: u(t − 1) is the first; nk = 0: direct feedthrough). Every structure is estimated by least squares on the same samples. The parsimonious pick is the smallest na + nb whose one-step validation RMS is within --tolerance % of the best."
 )]
 pub struct ReplayArgs {
     /// The logs: CSV files with a header row, or folders of them.
@@ -138,7 +138,7 @@ pub struct ReplayArgs {
     /// Also run each order in the adaptive GPC loop (MOD off) against this plant and contrast J.
     #[arg(long, value_enum)]
     closed_loop: Option<ClosedLoop>,
-    /// Order of the ARX twin [default: largest candidate order + 8].
+    /// Order of the ARX twin [default: largest candidate order + 8, at most 64].
     #[arg(long)]
     twin_order: Option<usize>,
     /// Logs studied at once [default: the machine's cores].
@@ -426,10 +426,16 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
         ys,
         columns,
         history: match a.closed_loop {
-            Some(ClosedLoop::ArxTwin) => orders.1.max(a.twin_order.unwrap_or(orders.1 + 8)),
+            Some(ClosedLoop::ArxTwin) => orders.1.max(twin_order(a, orders.1)),
             _ => orders.1,
         } + a.delay,
     })
+}
+
+/// The ARX twin's order: `--twin-order`, or eight above the largest
+/// candidate `n_max` within the estimator's limit.
+fn twin_order(a: &ReplayArgs, n_max: usize) -> usize {
+    a.twin_order.unwrap_or((n_max + 8).min(MAX_ORDER))
 }
 
 /// The rows of a log that were studied: the `--from`/`--to` window as
@@ -791,12 +797,23 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     });
     let mut rows = vec![];
     let mut failed = vec![];
-    for (log, r) in logs.iter().zip(results) {
-        match r.into_inner().ok().flatten() {
-            Some(Ok(r)) => rows.extend(r),
-            Some(Err(e)) => failed.push((log.display().to_string(), e.0)),
-            None => failed.push((log.display().to_string(), "not studied".into())),
+    for ((log, r), dir) in logs.iter().zip(results).zip(&dirs) {
+        let mut error = match r.into_inner().ok().flatten() {
+            Some(Ok(r)) => {
+                rows.extend(r);
+                continue;
+            }
+            Some(Err(e)) => e.0,
+            None => "not studied".into(),
+        };
+        if dir.exists() {
+            // Left as it was (a failure writes nothing), but it is not this run's.
+            error.push_str(&format!(
+                " ({} holds an earlier run's study of this log, not this run's)",
+                dir.display()
+            ));
         }
+        failed.push((log.display().to_string(), error));
     }
     if !a.quiet {
         for r in &rows {
@@ -973,6 +990,14 @@ fn run_one(
         Some(v) => {
             let mut d = read_log(p, v, false)?;
             decimate_log(&mut d, a.decimate, 0);
+            // Its sampling time needs two rows.
+            let rows = d.columns[0].len();
+            if rows < 2 {
+                return Err(CliError(format!(
+                    "{}: the validation log has {rows} data row: its sampling time needs at least 2",
+                    v.display()
+                )));
+            }
             if (d.ts - ts).abs() > a.time_tolerance * ts {
                 return Err(CliError(format!(
                     "{}: validation log has Ts = {} but {} has Ts = {ts}",
@@ -1016,8 +1041,7 @@ fn run_one(
         } else {
             StudyMethod::Bank
         },
-        twin_order: (a.closed_loop == Some(ClosedLoop::ArxTwin))
-            .then(|| a.twin_order.unwrap_or(n_max + 8)),
+        twin_order: (a.closed_loop == Some(ClosedLoop::ArxTwin)).then(|| twin_order(a, n_max)),
         ..StudyConfig::default()
     };
     let data_kind = if a.w.is_some() {

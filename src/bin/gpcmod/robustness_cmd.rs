@@ -164,7 +164,8 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mut results = vec![];
+    // Every condition is prepared and checked before the first one runs.
+    let mut prepared = vec![];
     for c in all
         .iter()
         .filter(|c| a.conditions.is_empty() || a.conditions.iter().any(|n| n == c.name))
@@ -178,15 +179,24 @@ pub fn run(a: &RobustnessArgs) -> Result<()> {
             c = c.on_fmu_defaults();
         }
         if let Some(n) = a.seeds {
-            // Checked before the first condition runs.
             c = c
                 .with_seed_count(n)
                 .map_err(|e| CliError(format!("--seeds: {e}")))?;
         }
+        if !a.conditions.is_empty() && !scenarios.iter().any(|s| c.applies_to(s)) {
+            return Err(CliError(format!(
+                "--conditions: `{}` applies to none of the chosen scenarios ({})",
+                c.name, c.description
+            )));
+        }
+        prepared.push(c);
+    }
+    let mut results = vec![];
+    for c in &prepared {
         if !a.json {
             eprintln!("running {} ({} scenarios)…", c.name, scenarios.len());
         }
-        results.push(run_condition(&scenarios, &c, threads)?);
+        results.push(run_condition(&scenarios, c, threads)?);
     }
     let md = table(&results);
     if let Some(dir) = &a.out {
