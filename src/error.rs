@@ -60,7 +60,7 @@ impl Error {
 
 /// A number that `Display` writes out in more than 21 digits (1e300 as 301
 /// of them) in scientific notation instead; anything else as it is.
-pub(crate) fn compact(text: String) -> String {
+pub fn compact(text: String) -> String {
     match text.parse::<f64>() {
         Ok(v) if text.len() > 21 && v.is_finite() => format!("{v:e}"),
         _ => text,

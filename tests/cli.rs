@@ -186,6 +186,24 @@ fn bad_input_is_named_and_fails() {
 }
 
 #[test]
+fn an_output_folder_that_is_a_file_is_named_as_such() {
+    let dir = std::env::temp_dir().join(format!("gpcmod-out-file-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("afile");
+    std::fs::write(&file, "mine").unwrap();
+    let f = file.to_str().unwrap();
+    for args in [
+        &["simulate", "fig3.2", "--duration", "0.1", "--out", f][..],
+        &["datasets", "generate", "--out", f],
+    ] {
+        fails_naming(args, "is not a folder");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_scenario_named_twice_runs_once() {
     let v = json(&[
         "robustness",

@@ -18,6 +18,27 @@ fn all_34_functions_are_exported() {
     assert_eq!(lib().version(), "2.0");
 }
 
+/// `config` through the FMUs under `algorithm` (its exchange set to
+/// match), asserted equal to the native run sample for sample; the FMUs'
+/// samples.
+fn equals_native(
+    name: &str,
+    config: &mut gpcmod::sim::ClosedLoopConfig,
+    algorithm: Algorithm,
+) -> Vec<Vec<master::Sample>> {
+    config.exchange = algorithm.exchange();
+    let setup = cosim_setup(config).unwrap();
+    let native = simulate(config).unwrap();
+    let fmu = master::run(lib(), &setup, config, algorithm).unwrap();
+    assert_eq!(fmu.len(), native.records.len(), "{name}");
+    assert_eq!(
+        master::max_deviation(&fmu, &native.records),
+        0.0,
+        "{name} {algorithm:?}"
+    );
+    fmu
+}
+
 #[test]
 fn closed_loops_through_the_c_abi_equal_the_native_simulation() {
     for (name, algorithm) in [
@@ -25,17 +46,7 @@ fn closed_loops_through_the_c_abi_equal_the_native_simulation() {
         ("fig6.12-A", Algorithm::Jacobi),
         ("fig6.18-A", Algorithm::GaussSeidel),
     ] {
-        let mut s = scenario::find(name).unwrap();
-        s.config.exchange = algorithm.exchange();
-        let setup = cosim_setup(&s.config).unwrap();
-        let native = simulate(&s.config).unwrap();
-        let fmu = master::run(lib(), &setup, &s.config, algorithm).unwrap();
-        assert_eq!(fmu.len(), native.records.len(), "{name}");
-        assert_eq!(
-            master::max_deviation(&fmu, &native.records),
-            0.0,
-            "{name} {algorithm:?}"
-        );
+        equals_native(name, &mut scenario::find(name).unwrap().config, algorithm);
     }
 }
 
@@ -555,15 +566,7 @@ fn the_runs_measurement_noise_goes_through_the_plant_fmus_sample_for_sample() {
         for (key, value) in noisy {
             gpcmod::params::set(&mut s.config, key, value).unwrap();
         }
-        let setup = cosim_setup(&s.config).unwrap();
-        let native = simulate(&s.config).unwrap();
-        let fmu = master::run(lib(), &setup, &s.config, algorithm).unwrap();
-        assert_eq!(fmu.len(), native.records.len(), "{name}");
-        assert_eq!(
-            master::max_deviation(&fmu, &native.records),
-            0.0,
-            "{name} {algorithm:?}"
-        );
+        let fmu = equals_native(name, &mut s.config, algorithm);
         // The loop the FMUs ran is the noisy one, not the quiet one.
         assert!(
             master::max_deviation(&fmu, &quiet.records) > 1e-5,

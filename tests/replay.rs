@@ -780,6 +780,13 @@ fn bad_windows_are_refused_by_name() {
         &["no row inside --from -5 --to -1", "starts at 0"],
     );
     fails("nan", &good, &["--to", "nan"], &["invalid --to NaN"]);
+    // Far edges are written as numbers, not as 309 digits.
+    fails(
+        "far",
+        &good,
+        &["--from", "1e308"],
+        &["no row inside --from 1e308 --to …"],
+    );
     let lines: Vec<String> = good.lines().map(String::from).collect();
     let gap: Vec<String> = lines[..150].iter().chain(&lines[160..]).cloned().collect();
     fails(

@@ -625,10 +625,14 @@ def main():
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", ssp=True)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
     # The run's measurement noise as the plant FMUs' sensor noise: the same
-    # noise sample for sample, so the traces stay equal.
+    # noise sample for sample, so the traces stay equal. A folder of their
+    # own: fmpy keeps the binaries it unzipped for the loops above loaded,
+    # and unzipping over a loaded binary crashes the process.
+    noisy = os.path.join(a.work, "sensor-noise")
+    os.makedirs(noisy, exist_ok=True)
     for name in ["fig6.12-A", "fig6.18-A"]:
-        fmpy_master(a.gpcmod, a.fmus, a.work, name, sets=SENSOR_NOISE)
-        libcosim_master(a.gpcmod, a.fmus, a.work, name, sets=SENSOR_NOISE)
+        fmpy_master(a.gpcmod, a.fmus, noisy, name, sets=SENSOR_NOISE)
+        libcosim_master(a.gpcmod, a.fmus, noisy, name, sets=SENSOR_NOISE)
     cold_start(a.fmus, a.work)
     arm_cold_start(a.fmus, a.work)
     arm_trusted_prior(a.gpcmod, a.fmus, a.work)

@@ -105,6 +105,13 @@ impl Staged {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        if let Some(d) = not_a_folder(dir) {
+            return Err(CliError(format!(
+                "{}: {} is not a folder",
+                path.display(),
+                d.display()
+            )));
+        }
         let tmp: PathBuf = dir.join(format!(".{name}.{}.tmp", std::process::id()));
         // The folders and the empty file are made under the lock, so that an
         // interrupt removes all of them or finds none yet; the content is
@@ -247,22 +254,26 @@ impl Drop for Scratch {
 /// its ancestors that exists, is not a folder), before a long run rather
 /// than after it.
 pub fn check_out_dir(dir: &Path) -> Result<()> {
+    not_a_folder(dir).map_or(Ok(()), |d| {
+        Err(CliError(format!(
+            "--out {}: {} is not a folder",
+            dir.display(),
+            d.display()
+        )))
+    })
+}
+
+/// The nearest of `dir` and its ancestors that exists, if it is not a
+/// folder (so `dir` cannot be made).
+fn not_a_folder(dir: &Path) -> Option<&Path> {
     let mut d = dir;
     loop {
         if d.exists() {
-            return if d.is_dir() {
-                Ok(())
-            } else {
-                Err(CliError(format!(
-                    "--out {}: {} is not a folder",
-                    dir.display(),
-                    d.display()
-                )))
-            };
+            return (!d.is_dir()).then_some(d);
         }
         match d.parent() {
             Some(up) if !up.as_os_str().is_empty() => d = up,
-            _ => return Ok(()),
+            _ => return None,
         }
     }
 }

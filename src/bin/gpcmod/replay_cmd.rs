@@ -9,6 +9,7 @@ use crate::log_reader::LogReader;
 use crate::output::Staged;
 use crate::plot::{render_panels, Mark, Panel, Series};
 use clap::{Args, ValueEnum};
+use gpcmod::error::compact;
 use gpcmod::estimate::rls::MAX_ORDER;
 use gpcmod::study::decimate::decimate;
 use gpcmod::study::detrend::{detrend, Detrend, Removed};
@@ -351,7 +352,9 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
     if let (Some(f), Some(t)) = (a.from, a.to) {
         if f >= t {
             return Err(CliError(format!(
-                "invalid --from {f} --to {t}: the window must end after it starts"
+                "invalid --from {} --to {}: the window must end after it starts",
+                compact(f.to_string()),
+                compact(t.to_string())
             )));
         }
     }
@@ -611,12 +614,18 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
         )));
     }
     if window.is_none() && (from.is_some() || to.is_some()) {
-        let edge = |x: Option<f64>| x.map_or("…".to_string(), |x| x.to_string());
+        let edge = |x: Option<f64>| x.map_or("…".to_string(), |x| compact(x.to_string()));
         let span = match (t_log_first, t_prev, stopped_past_to) {
             (None, _, _) => "the log has no data rows".to_string(),
-            (Some(f), _, true) => format!("the log starts at {f}"),
-            (Some(f), Some(l), false) => format!("the log's time runs from {f} to {l}"),
-            (Some(f), None, false) => format!("the log's time runs from {f}"),
+            (Some(f), _, true) => format!("the log starts at {}", compact(f.to_string())),
+            (Some(f), Some(l), false) => format!(
+                "the log's time runs from {} to {}",
+                compact(f.to_string()),
+                compact(l.to_string())
+            ),
+            (Some(f), None, false) => {
+                format!("the log's time runs from {}", compact(f.to_string()))
+            }
         };
         return Err(CliError(format!(
             "{}: no row inside --from {} --to {} ({span}; {})",

@@ -1,10 +1,10 @@
 //! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
 //! sampled exactly (ZOH) at its period `h`.
 
-use super::{sensor_noise, PlantIo, PlantRuntime, Runtime};
+use super::{parameters_reproducing, sensor_noise, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
-    apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
+    apply_params, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
 use crate::params::plant::{OutputNoise, SampledLink, FLEXIBLE_LINK};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
@@ -59,12 +59,7 @@ pub fn parameters_for(
         h,
         noise,
     };
-    let p = params_of(FLEXIBLE_LINK, &wanted);
-    let mut v = spec().start_values();
-    for (n, x) in &p {
-        v.set(spec().vr(n), *x);
-    }
-    (config(&v).ok()? == wanted).then_some(p)
+    parameters_reproducing(FLEXIBLE_LINK, spec(), &wanted, config)
 }
 
 /// Builds the plant at rest.

@@ -1,10 +1,10 @@
 //! `HydraulicArm.fmu`: the rigid two-link arm on nonlinear hydraulic motors
 //! (thesis ch. 4), integrated by RK4 with sub-steps.
 
-use super::{sensor_noise, PlantIo, PlantRuntime, Runtime};
+use super::{parameters_reproducing, sensor_noise, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
-    apply_params, params_of, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
+    apply_params, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
 use crate::params::plant::{ArmSettings, OutputNoise, HYDRAULIC_ARM};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
@@ -72,12 +72,7 @@ pub fn parameters_for(
         input_scale,
         noise,
     };
-    let p = params_of(HYDRAULIC_ARM, &wanted);
-    let mut v = spec().start_values();
-    for (n, x) in &p {
-        v.set(spec().vr(n), *x);
-    }
-    (config(&v).ok()? == wanted).then_some(p)
+    parameters_reproducing(HYDRAULIC_ARM, spec(), &wanted, config)
 }
 
 /// Builds the arm at rest in gravity equilibrium.

@@ -80,6 +80,23 @@ pub fn by_identifier(identifier: &str) -> Option<&'static ModelKind> {
     KINDS.iter().find(|k| (k.spec)().identifier == identifier)
 }
 
+/// The FMU parameters of `table` that give `wanted`, or `None` if the
+/// model built from them (`config`) would not be `wanted`: a setting the
+/// FMU does not expose.
+pub(crate) fn parameters_reproducing<T: PartialEq>(
+    table: &[crate::params::Param<T>],
+    spec: &ModelSpec,
+    wanted: &T,
+    config: impl Fn(&Values) -> Result<T>,
+) -> Option<Vec<(&'static str, f64)>> {
+    let p = super::variables::params_of(table, wanted);
+    let mut v = spec.start_values();
+    for (n, x) in &p {
+        v.set(spec.vr(n), *x);
+    }
+    (config(&v).ok()? == *wanted).then_some(p)
+}
+
 /// `n` whole samples of period `h` in a communication step `dt`, each
 /// costing `work` plant sub-steps, or an error naming the model (plants
 /// advance in whole samples; a step's work is bounded).
