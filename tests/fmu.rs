@@ -19,8 +19,8 @@ fn all_34_functions_are_exported() {
 }
 
 /// `config` through the FMUs under `algorithm` (its exchange set to
-/// match), asserted equal to the native run sample for sample; the FMUs'
-/// samples.
+/// match), asserted equal to the native run sample for sample, as far as
+/// that went; the FMUs' samples.
 fn equals_native(
     name: &str,
     config: &mut gpcmod::sim::ClosedLoopConfig,
@@ -29,8 +29,10 @@ fn equals_native(
     config.exchange = algorithm.exchange();
     let setup = cosim_setup(config).unwrap();
     let native = simulate(config).unwrap();
-    let fmu = master::run(lib(), &setup, config, algorithm).unwrap();
-    assert_eq!(fmu.len(), native.records.len(), "{name}");
+    // As far as the native run went: a run that diverges stops there.
+    let samples = native.records.len();
+    let fmu = master::run_for(lib(), &setup, config, algorithm, samples).unwrap();
+    assert_eq!(fmu.len(), samples, "{name}");
     assert_eq!(
         master::max_deviation(&fmu, &native.records),
         0.0,
@@ -627,4 +629,38 @@ fn bad_sensor_noise_is_refused_by_name() {
         OK,
         "the refused values changed nothing"
     );
+}
+
+#[test]
+fn every_robustness_condition_runs_through_the_fmus_as_natively() {
+    // The matrix's conditions (cold start, the master's extra sample, plant
+    // dead time, amplitudes, white and coloured noise, the load step) on
+    // one link and one arm scenario, each through the FMUs under the master
+    // whose exchange the condition asks for.
+    use gpcmod::sim::robustness::conditions;
+    use gpcmod::sim::Exchange;
+    let mut ran = Vec::new();
+    for condition in conditions() {
+        for name in ["fig6.12-A", "fig6.18-A"] {
+            let scenario = scenario::find(name).unwrap();
+            if !condition.applies_to(&scenario) {
+                continue;
+            }
+            let seed = condition.seeds.first().copied();
+            let mut config = condition.configure(&scenario, seed).unwrap();
+            let algorithm = match config.exchange {
+                Exchange::Immediate => Algorithm::GaussSeidel,
+                Exchange::Delayed => Algorithm::Jacobi,
+            };
+            equals_native(
+                &format!("{name} under {}", condition.name),
+                &mut config,
+                algorithm,
+            );
+            ran.push((condition.name, name));
+        }
+    }
+    // Every condition ran on the arm, all but the arm's own on the link.
+    assert!(ran.len() >= 2 * conditions().len() - 2, "{ran:?}");
+    assert!(ran.contains(&("load-step", "fig6.18-A")), "{ran:?}");
 }

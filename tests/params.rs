@@ -95,8 +95,8 @@ fn keys_and_fmu_names_are_unique() {
         names.len()
     }
     assert!(fmu_names(CONTROLLER) > 40);
-    assert_eq!(fmu_names(FLEXIBLE_LINK), 8);
-    assert_eq!(fmu_names(HYDRAULIC_ARM), 14);
+    assert_eq!(fmu_names(FLEXIBLE_LINK), 10);
+    assert_eq!(fmu_names(HYDRAULIC_ARM), 17);
     for p in CONTROLLER {
         assert!(p.key.is_some() || p.fmu.is_some(), "{p:?} is unreachable");
         assert!(!p.doc.is_empty(), "{} has no description", p.name());

@@ -15,8 +15,9 @@
    (their SSD valid against the SSP 1.0 schema), then the shipped example
    fmu/examples/run_ssp.py.
    Then the loops of 3. and 4. under measurement noise (AR(1), 1e-3 of
-   the setpoint, `noise.*` of the run as the plant FMUs' noiseStd,
-   noisePole, noiseSeed): still bit-identical.
+   the setpoint) and a load step of 10 % at mid-run (the run's `noise.*`
+   and `disturbance.*` as the plant FMUs' noiseStd, noisePole, noiseSeed,
+   loadStep, loadTime): still bit-identical.
 6. Cold start: GpcMod with nothing but h set (theta0 = 0: it probes, then
    hands over to GPC) tracks FlexibleLink with 1 and 2 modes under both
    masters; two GpcMod with nothing but h and the spool's +-0.5 cm limits
@@ -543,7 +544,8 @@ def arm_loop_from_nothing():
     }
 
 
-SENSOR_NOISE = ["noise.std=1e-3", "noise.relative=true", "noise.seed=3", "noise.pole=0.9"]
+SENSOR_NOISE = ["noise.std=1e-3", "noise.relative=true", "noise.seed=3", "noise.pole=0.9",
+                "disturbance.step=0.1"]
 ARM_SECONDS = 10.0
 ARM_STEPS = {"controller1": 0.5, "controller2": -0.5}
 
@@ -624,8 +626,8 @@ def main():
     fmpy_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", fmi=3)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.12-A", ssp=True)
     libcosim_master(a.gpcmod, a.fmus, a.work, "fig6.18-A", ssp=True)
-    # The run's measurement noise as the plant FMUs' sensor noise: the same
-    # noise sample for sample, so the traces stay equal. A folder of their
+    # The run's measurement noise and load step as the plant FMUs' own: the
+    # same noise sample for sample, so the traces stay equal. A folder of their
     # own: fmpy keeps the binaries it unzipped for the loops above loaded,
     # and unzipping over a loaded binary crashes the process.
     noisy = os.path.join(a.work, "sensor-noise")

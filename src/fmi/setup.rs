@@ -3,7 +3,7 @@
 //! the Python ones in `tools/`) build the co-simulation from this, so that
 //! it reproduces [`crate::sim::simulate`] exactly.
 
-use crate::params::plant::{OutputNoise, MAX_NOISE_SEED};
+use crate::params::plant::{OutputDisturbance, OutputLoad, OutputNoise, MAX_NOISE_SEED};
 use crate::sim::{initial_theta, ClosedLoopConfig, PlantSpec};
 use serde::Serialize;
 
@@ -47,28 +47,8 @@ pub struct CosimSetup {
 /// The co-simulation that runs `cfg`, or why the FMUs cannot express it.
 pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
     cfg.validate().map_err(|e| e.to_string())?;
-    // The run's measurement noise becomes the plant FMU's sensor noise.
-    let noise = match cfg.noise {
-        None => OutputNoise::default(),
-        Some(n) => {
-            let std = cfg.noise_std_per_loop();
-            OutputNoise {
-                std1: std[0],
-                std2: std.get(1).copied().unwrap_or(0.0),
-                pole: n.pole,
-                seed: usize::try_from(n.seed)
-                    .ok()
-                    .filter(|s| *s <= MAX_NOISE_SEED)
-                    .ok_or(format!(
-                        "noise.seed = {}: the plant FMUs' noiseSeed is an Integer up to {MAX_NOISE_SEED}",
-                        n.seed
-                    ))?,
-            }
-        }
-    };
-    if cfg.disturbance.is_some() {
-        return Err("the load disturbance is not part of the FMUs".into());
-    }
+    // The run's load step and measurement noise become the plant FMU's.
+    let disturbance = plant_disturbance(cfg)?;
     let h = cfg.plant.h();
     let (plant_model, plant_params, wires): (&'static str, _, Vec<(&'static str, &'static str)>) =
         match &cfg.plant {
@@ -81,7 +61,7 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
             ),
             PlantSpec::FlexibleLink { link, h, .. } => (
                 "FlexibleLink",
-                super::models::flexible_link::parameters_for(link, *h, noise).ok_or(
+                super::models::flexible_link::parameters_for(link, *h, disturbance).ok_or(
                     "the link uses parameters the FlexibleLink FMU does not expose (beam)",
                 )?,
                 vec![("tau", "y_tip")],
@@ -93,7 +73,7 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
                 }
                 (
                     "HydraulicArm",
-                    super::models::hydraulic_arm::parameters_for(arm, scale, noise)
+                    super::models::hydraulic_arm::parameters_for(arm, scale, disturbance)
                         .ok_or("the arm uses parameters the HydraulicArm FMU does not expose")?,
                     vec![("xv1", "theta1"), ("xv2", "theta2")],
                 )
@@ -171,4 +151,40 @@ pub fn cosim_setup(cfg: &ClosedLoopConfig) -> Result<CosimSetup, String> {
         step: h,
         duration: cfg.duration,
     })
+}
+
+/// The run's load step and measurement noise as a plant FMU's parameters:
+/// per controlled output, the loop's amplitude applied.
+fn plant_disturbance(cfg: &ClosedLoopConfig) -> Result<OutputDisturbance, String> {
+    let second = |v: &[f64]| v.get(1).copied().unwrap_or(0.0);
+    let noise = match cfg.noise {
+        None => OutputNoise::default(),
+        Some(n) => {
+            let std = cfg.noise_std_per_loop();
+            OutputNoise {
+                std1: std[0],
+                std2: second(&std),
+                pole: n.pole,
+                seed: usize::try_from(n.seed)
+                    .ok()
+                    .filter(|s| *s <= MAX_NOISE_SEED)
+                    .ok_or(format!(
+                        "noise.seed = {}: the plant FMUs' noiseSeed is an Integer up to {MAX_NOISE_SEED}",
+                        n.seed
+                    ))?,
+            }
+        }
+    };
+    let load = match cfg.disturbance {
+        None => OutputLoad::default(),
+        Some(_) => {
+            let step = cfg.load_per_loop();
+            OutputLoad {
+                step1: step[0],
+                step2: second(&step),
+                time: cfg.load_from(),
+            }
+        }
+    };
+    Ok(OutputDisturbance { noise, load })
 }

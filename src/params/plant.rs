@@ -22,9 +22,32 @@ pub struct OutputNoise {
     pub seed: usize,
 }
 
-/// The largest noise level a plant FMU takes (in its output's unit): the
-/// noisy output stays far inside f64's range.
-pub const MAX_NOISE_STD: f64 = 1e12;
+/// A load step a plant FMU adds to its controlled outputs from `time` on
+/// (the simulator's `disturbance.*`: it moves the true output). `Default`:
+/// none.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OutputLoad {
+    /// Step on the first controlled output.
+    pub step1: f64,
+    /// Step on the second (the link has one).
+    pub step2: f64,
+    /// When it steps in \[s\].
+    pub time: f64,
+}
+
+/// What a plant FMU adds to its controlled outputs: a load step and a
+/// sensor's noise.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OutputDisturbance {
+    /// The sensor's noise.
+    pub noise: OutputNoise,
+    /// The load step.
+    pub load: OutputLoad,
+}
+
+/// The largest noise level or load step a plant FMU takes (in its
+/// output's unit): the disturbed output stays far inside f64's range.
+pub const MAX_OUTPUT_DISTURBANCE: f64 = 1e12;
 
 /// The largest `noiseSeed` (an FMI Integer).
 pub const MAX_NOISE_SEED: usize = i32::MAX as usize;
@@ -37,8 +60,8 @@ pub struct SampledLink {
     pub link: FlexibleLinkConfig,
     /// Sample period \[s\].
     pub h: f64,
-    /// The FMU's measurement noise on `y_tip` (the simulator's is the run's).
-    pub noise: OutputNoise,
+    /// What the FMU adds to `y_tip` (the simulator's is the run's).
+    pub disturbance: OutputDisturbance,
 }
 
 impl Default for SampledLink {
@@ -46,7 +69,7 @@ impl Default for SampledLink {
         SampledLink {
             link: FlexibleLinkConfig::default(),
             h: 0.01,
-            noise: OutputNoise::default(),
+            disturbance: OutputDisturbance::default(),
         }
     }
 }
@@ -59,9 +82,9 @@ pub struct ArmSettings {
     pub arm: HydraulicArmConfig,
     /// Spool position \[m\] per unit of input.
     pub input_scale: f64,
-    /// The FMU's measurement noise on `theta1`, `theta2` (the simulator's
-    /// is the run's).
-    pub noise: OutputNoise,
+    /// What the FMU adds to `theta1`, `theta2` (the simulator's is the
+    /// run's).
+    pub disturbance: OutputDisturbance,
 }
 
 impl Default for ArmSettings {
@@ -69,7 +92,7 @@ impl Default for ArmSettings {
         ArmSettings {
             arm: HydraulicArmConfig::default(),
             input_scale: 1.0,
-            noise: OutputNoise::default(),
+            disturbance: OutputDisturbance::default(),
         }
     }
 }
@@ -93,12 +116,16 @@ pub static FLEXIBLE_LINK: &[Param<SampledLink>] = &[
         .doc("Viscous damping on the hub and on each mode"),
     real!(link.hub_inertia).key("plant.hub_inertia").fmu_fixed("hubInertia").unit("kg.m2").range(Range::NON_NEGATIVE)
         .doc("Hub and motor inertia added to the beam's (physics source)"),
-    real!(noise.std1).fmu_fixed("noiseStd").range(Range::new(0.0, MAX_NOISE_STD))
+    real!(disturbance.noise.std1).fmu_fixed("noiseStd").range(Range::new(0.0, MAX_OUTPUT_DISTURBANCE))
         .doc("Standard deviation of the measurement noise added to y_tip (a sensor's; 0: none). The simulator's noise.std, noise.pole, noise.seed give the same noise sample for sample"),
-    real!(noise.pole).fmu_fixed("noisePole").range(Range::new(0.0, MAX_POLE))
+    real!(disturbance.noise.pole).fmu_fixed("noisePole").range(Range::new(0.0, MAX_POLE))
         .doc("AR(1) pole p of the noise n(k) = p*n(k-1) + e(k), scaled so that n keeps noiseStd; 0: white"),
-    count!(noise.seed).fmu_fixed("noiseSeed").range(Range::new(0.0, MAX_NOISE_SEED as f64))
+    count!(disturbance.noise.seed).fmu_fixed("noiseSeed").range(Range::new(0.0, MAX_NOISE_SEED as f64))
         .doc("Seed of the noise generator (ChaCha8)"),
+    real!(disturbance.load.step1).fmu_fixed("loadStep").range(Range::new(-MAX_OUTPUT_DISTURBANCE, MAX_OUTPUT_DISTURBANCE))
+        .doc("Load disturbance: a step added to y_tip from loadTime on (it moves the output, not only its measurement; 0: none). The simulator's disturbance.step, disturbance.at give the same step"),
+    real!(disturbance.load.time).fmu_fixed("loadTime").unit("s").range(Range::NON_NEGATIVE)
+        .doc("When the load step comes in (the output at the first sample at or after it carries it)"),
 ];
 
 /// The hydraulic arm's parameters.
@@ -167,22 +194,37 @@ pub static HYDRAULIC_ARM: &[Param<ArmSettings>] = &[
         .unit("N.m.s/rad")
         .range(Range::NON_NEGATIVE)
         .doc("Viscous damping b_m of each hydraulic motor (eq. 4.15; the thesis gives no value): with b_m = 0 a joint at rest, its spool closed, is an undamped oil column"),
-    real!(ArmSettings; noise.std1)
+    real!(ArmSettings; disturbance.noise.std1)
         .fmu_fixed("noiseStd1")
         .unit("rad")
-        .range(Range::new(0.0, MAX_NOISE_STD))
+        .range(Range::new(0.0, MAX_OUTPUT_DISTURBANCE))
         .doc("Standard deviation of the measurement noise added to theta1 (a sensor's; 0: none). The simulator's noise.std, noise.pole, noise.seed give the same noise sample for sample"),
-    real!(ArmSettings; noise.std2)
+    real!(ArmSettings; disturbance.noise.std2)
         .fmu_fixed("noiseStd2")
         .unit("rad")
-        .range(Range::new(0.0, MAX_NOISE_STD))
+        .range(Range::new(0.0, MAX_OUTPUT_DISTURBANCE))
         .doc("Standard deviation of the measurement noise added to theta2 (0: none)"),
-    real!(ArmSettings; noise.pole)
+    real!(ArmSettings; disturbance.noise.pole)
         .fmu_fixed("noisePole")
         .range(Range::new(0.0, MAX_POLE))
         .doc("AR(1) pole p of the noise on both angles, n(k) = p*n(k-1) + e(k), scaled so that n keeps its standard deviation; 0: white"),
-    count!(ArmSettings; noise.seed)
+    count!(ArmSettings; disturbance.noise.seed)
         .fmu_fixed("noiseSeed")
         .range(Range::new(0.0, MAX_NOISE_SEED as f64))
         .doc("Seed of the noise generator (ChaCha8), drawn theta1 then theta2 at each sample"),
+    real!(ArmSettings; disturbance.load.step1)
+        .fmu_fixed("loadStep1")
+        .unit("rad")
+        .range(Range::new(-MAX_OUTPUT_DISTURBANCE, MAX_OUTPUT_DISTURBANCE))
+        .doc("Load disturbance: a step added to theta1 from loadTime on (0: none). The simulator's disturbance.step, disturbance.at give the same step"),
+    real!(ArmSettings; disturbance.load.step2)
+        .fmu_fixed("loadStep2")
+        .unit("rad")
+        .range(Range::new(-MAX_OUTPUT_DISTURBANCE, MAX_OUTPUT_DISTURBANCE))
+        .doc("Load disturbance: a step added to theta2 from loadTime on (0: none)"),
+    real!(ArmSettings; disturbance.load.time)
+        .fmu_fixed("loadTime")
+        .unit("s")
+        .range(Range::NON_NEGATIVE)
+        .doc("When the load steps come in (the outputs at the first sample at or after it carry them)"),
 ];

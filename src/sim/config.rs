@@ -415,6 +415,24 @@ pub struct ClosedLoopConfig {
 }
 
 impl ClosedLoopConfig {
+    /// The load disturbance's step on each loop's output: the step times
+    /// the loop's setpoint amplitude; zeros without one.
+    pub fn load_per_loop(&self) -> Vec<f64> {
+        self.loops
+            .iter()
+            .map(|l| {
+                self.disturbance
+                    .map_or(0.0, |d| d.step * l.setpoint.amplitude().abs())
+            })
+            .collect()
+    }
+
+    /// When the load disturbance steps in \[s\] (∞ without one).
+    pub fn load_from(&self) -> f64 {
+        self.disturbance
+            .map_or(f64::INFINITY, |d| d.at * self.duration)
+    }
+
     /// The measurement noise's standard deviation on each loop's output:
     /// σ, times the loop's setpoint amplitude with [`Noise::relative`];
     /// zeros without noise.

@@ -92,6 +92,23 @@ pub struct Condition {
 }
 
 impl Condition {
+    /// `scenario`'s run under the condition with noise seed `seed`: its
+    /// settings and its least duration (the start at the plant's order is
+    /// [`run_one`]'s, which judges it).
+    pub fn configure(&self, scenario: &Scenario, seed: Option<u64>) -> Result<ClosedLoopConfig> {
+        let mut cfg = scenario.config.clone();
+        for (k, v) in &self.sets {
+            crate::params::set(&mut cfg, k, v)?;
+        }
+        if let Some(seed) = seed {
+            crate::params::set(&mut cfg, "noise.seed", &seed.to_string())?;
+        }
+        if let Some(d) = self.min_duration {
+            cfg.duration = cfg.duration.max(d);
+        }
+        Ok(cfg)
+    }
+
     /// Whether the condition runs `scenario`: on its plant, and, from the
     /// plant's order, not on a plant that changes order mid-run.
     pub fn applies_to(&self, scenario: &Scenario) -> bool {
@@ -517,16 +534,7 @@ pub fn use_fmu_defaults(cfg: &mut ClosedLoopConfig) {
 
 /// Runs `scenario` under `condition` (with `seed`, if given).
 pub fn run_one(scenario: &Scenario, condition: &Condition, seed: Option<u64>) -> Result<Run> {
-    let mut cfg = scenario.config.clone();
-    for (k, v) in &condition.sets {
-        crate::params::set(&mut cfg, k, v)?;
-    }
-    if let Some(seed) = seed {
-        crate::params::set(&mut cfg, "noise.seed", &seed.to_string())?;
-    }
-    if let Some(d) = condition.min_duration {
-        cfg.duration = cfg.duration.max(d);
-    }
+    let mut cfg = condition.configure(scenario, seed)?;
     let mod_loops = if condition.fmu_defaults {
         (0..cfg.loops.len()).collect()
     } else {

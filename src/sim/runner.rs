@@ -49,17 +49,8 @@ fn run<'s>(cfg: &ClosedLoopConfig, sink: Option<&'s mut RecordSink<'s>>) -> Resu
         .noise
         .map(|n| SensorNoise::new(n.seed, n.pole, &cfg.noise_std_per_loop()))
         .transpose()?;
-    let load: Vec<f64> = cfg
-        .loops
-        .iter()
-        .map(|l| {
-            cfg.disturbance
-                .map_or(0.0, |d| d.step * l.setpoint.amplitude().abs())
-        })
-        .collect();
-    let load_from = cfg
-        .disturbance
-        .map_or(f64::INFINITY, |d| d.at * cfg.duration);
+    let load = cfg.load_per_loop();
+    let load_from = cfg.load_from();
     let mut w_future: Vec<Vec<f64>> = cfg
         .loops
         .iter()

@@ -1,12 +1,12 @@
 //! `FlexibleLink.fmu`: the flexible one-link arm (thesis ch. 3, App. B),
 //! sampled exactly (ZOH) at its period `h`.
 
-use super::{parameters_reproducing, sensor_noise, PlantIo, PlantRuntime, Runtime};
+use super::{parameters_reproducing, OutputAdditions, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
-use crate::params::plant::{OutputNoise, SampledLink, FLEXIBLE_LINK};
+use crate::params::plant::{OutputDisturbance, SampledLink, FLEXIBLE_LINK};
 use crate::plant::flexible_link::{FlexibleLink, FlexibleLinkConfig};
 use std::sync::OnceLock;
 
@@ -47,23 +47,23 @@ fn config(values: &Values) -> Result<SampledLink> {
 }
 
 /// The FMU parameters that reproduce `cfg` sampled at `h` with measurement
-/// noise `noise` on `y_tip`, or `None` if `cfg` uses something the FMU does
+/// `disturbance` added to `y_tip`, or `None` if `cfg` uses something the FMU does
 /// not expose (a custom beam).
 pub fn parameters_for(
     cfg: &FlexibleLinkConfig,
     h: f64,
-    noise: OutputNoise,
+    disturbance: OutputDisturbance,
 ) -> Option<Vec<(&'static str, f64)>> {
     let wanted = SampledLink {
         link: cfg.clone(),
         h,
-        noise,
+        disturbance,
     };
     parameters_reproducing(FLEXIBLE_LINK, spec(), &wanted, config)
 }
 
 /// Builds the plant at rest.
-pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
+pub fn build(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
     let t = config(values)?;
     let plant = FlexibleLink::new(&t.link, t.h)?;
     let io = PlantIo {
@@ -72,7 +72,7 @@ pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> 
         outputs: &["y_tip", "theta"],
         input_scale: 1.0,
         work_per_sample: 1.0,
-        noise: sensor_noise(&t.noise, 1)?,
+        additions: OutputAdditions::new(&t.disturbance, 1, start_time, t.h)?,
     };
     Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

@@ -1,12 +1,12 @@
 //! `HydraulicArm.fmu`: the rigid two-link arm on nonlinear hydraulic motors
 //! (thesis ch. 4), integrated by RK4 with sub-steps.
 
-use super::{parameters_reproducing, sensor_noise, PlantIo, PlantRuntime, Runtime};
+use super::{parameters_reproducing, OutputAdditions, PlantIo, PlantRuntime, Runtime};
 use crate::error::Result;
 use crate::fmi::variables::{
     apply_params, DefaultExperiment, ModelSpec, Values, VarType, Variability, Variable,
 };
-use crate::params::plant::{ArmSettings, OutputNoise, HYDRAULIC_ARM};
+use crate::params::plant::{ArmSettings, OutputDisturbance, HYDRAULIC_ARM};
 use crate::plant::hydraulic_arm::{HydraulicArm, HydraulicArmConfig};
 use std::sync::OnceLock;
 
@@ -60,25 +60,25 @@ fn config(values: &Values) -> Result<ArmSettings> {
 }
 
 /// The FMU parameters that reproduce `cfg` with spool = `input_scale` ×
-/// input and measurement noise `noise` on the angles, or `None` if `cfg`
+/// input and `disturbance` added to the angles, or `None` if `cfg`
 /// uses something the FMU does not expose.
 pub fn parameters_for(
     cfg: &HydraulicArmConfig,
     input_scale: f64,
-    noise: OutputNoise,
+    disturbance: OutputDisturbance,
 ) -> Option<Vec<(&'static str, f64)>> {
     let wanted = ArmSettings {
         arm: cfg.clone(),
         input_scale,
-        noise,
+        disturbance,
     };
     parameters_reproducing(HYDRAULIC_ARM, spec(), &wanted, config)
 }
 
 /// Builds the arm at rest in gravity equilibrium.
-pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> {
+pub fn build(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime>> {
     let t = config(values)?;
-    let work = t.arm.substeps as f64;
+    let (work, h) = (t.arm.substeps as f64, t.arm.h);
     let plant = HydraulicArm::new(t.arm)?;
     let io = PlantIo {
         model: "HydraulicArm",
@@ -86,7 +86,7 @@ pub fn build(values: &mut Values, _start_time: f64) -> Result<Box<dyn Runtime>> 
         outputs: &OUTPUTS,
         input_scale: t.input_scale,
         work_per_sample: work,
-        noise: sensor_noise(&t.noise, 2)?,
+        additions: OutputAdditions::new(&t.disturbance, 2, start_time, h)?,
     };
     Ok(Box::new(PlantRuntime::new(plant, spec(), io, values)))
 }

@@ -122,17 +122,38 @@ pub(crate) fn whole_samples(model: &str, h: f64, dt: f64, work: f64) -> Result<u
     Ok(n as usize)
 }
 
-/// The sensor noise of a plant FMU's first `channels` outputs, or `None`
-/// when every σ is 0.
-pub(crate) fn sensor_noise(
-    noise: &crate::params::plant::OutputNoise,
-    channels: usize,
-) -> Result<Option<SensorNoise>> {
-    let std = &[noise.std1, noise.std2][..channels];
-    if std.iter().all(|s| *s == 0.0) {
-        return Ok(None);
+/// What a plant FMU adds to its first `channels` outputs: the sensor
+/// noise (`None` when every σ is 0) and the load step, with the time of the
+/// outputs' first sample and the sample period.
+pub(crate) struct OutputAdditions {
+    pub noise: Option<SensorNoise>,
+    pub load: Vec<f64>,
+    pub load_time: f64,
+    pub start_time: f64,
+    pub h: f64,
+}
+
+impl OutputAdditions {
+    pub fn new(
+        d: &crate::params::plant::OutputDisturbance,
+        channels: usize,
+        start_time: f64,
+        h: f64,
+    ) -> Result<Self> {
+        let std = &[d.noise.std1, d.noise.std2][..channels];
+        let noise = if std.iter().all(|s| *s == 0.0) {
+            None
+        } else {
+            Some(SensorNoise::new(d.noise.seed as u64, d.noise.pole, std)?)
+        };
+        Ok(OutputAdditions {
+            noise,
+            load: [d.load.step1, d.load.step2][..channels].to_vec(),
+            load_time: d.load.time,
+            start_time,
+            h,
+        })
     }
-    SensorNoise::new(noise.seed as u64, noise.pole, std).map(Some)
 }
 
 /// A sampled plant as an FMU runtime: each communication step holds the
@@ -155,6 +176,13 @@ pub(crate) struct PlantRuntime<P> {
     /// the current sample.
     pub noise: Option<SensorNoise>,
     pub noise_now: Vec<f64>,
+    /// The load step on the first outputs and when it comes in.
+    pub load: Vec<f64>,
+    pub load_time: f64,
+    /// The outputs' sample: t = start_time + sample·h.
+    pub start_time: f64,
+    pub h: f64,
+    pub sample: u64,
 }
 
 /// How a plant FMU connects to its variables.
@@ -169,14 +197,15 @@ pub(crate) struct PlantIo<'a> {
     pub input_scale: f64,
     /// Sub-steps per sample (the bound on a step's work).
     pub work_per_sample: f64,
-    /// Noise on the first outputs ([`sensor_noise`]).
-    pub noise: Option<SensorNoise>,
+    /// What is added to the first outputs.
+    pub additions: OutputAdditions,
 }
 
 impl<P: Plant> PlantRuntime<P> {
     /// The runtime, with the plant's initial outputs written to `values`.
     pub fn new(plant: P, spec: &ModelSpec, io: PlantIo<'_>, values: &mut Values) -> Self {
-        let channels = io.noise.as_ref().map_or(0, SensorNoise::channels);
+        let a = io.additions;
+        let channels = a.load.len();
         let mut rt = PlantRuntime {
             u: vec![0.0; io.inputs.len()],
             y: vec![0.0; plant.output_names().len().max(io.outputs.len())],
@@ -186,8 +215,13 @@ impl<P: Plant> PlantRuntime<P> {
             outputs: io.outputs.iter().map(|n| spec.vr(n)).collect(),
             input_scale: io.input_scale,
             work_per_sample: io.work_per_sample,
-            noise: io.noise,
+            noise: a.noise,
             noise_now: vec![0.0; channels],
+            load: a.load,
+            load_time: a.load_time,
+            start_time: a.start_time,
+            h: a.h,
+            sample: 0,
         };
         // Sample 0's noise, as the simulator draws it before the first control step.
         rt.draw_noise();
@@ -204,11 +238,23 @@ impl<P: Plant> PlantRuntime<P> {
         }
     }
 
-    fn write_outputs(&mut self, values: &mut Values) {
+    /// The plant's outputs with the load (from its time on, as the
+    /// simulator adds it) and the noise of the current sample added.
+    fn measure(&mut self) {
         self.plant.outputs(&mut self.y);
-        for (y, n) in self.y.iter_mut().zip(&self.noise_now) {
+        let t = self.start_time + self.sample as f64 * self.h;
+        let loaded = t + 1e-9 * self.h >= self.load_time;
+        for ((y, n), l) in self.y.iter_mut().zip(&self.noise_now).zip(&self.load) {
+            // In the simulator's order: the loaded output, then its measurement.
+            if loaded {
+                *y += l;
+            }
             *y += n;
         }
+    }
+
+    fn write_outputs(&mut self, values: &mut Values) {
+        self.measure();
         for (vr, v) in self.outputs.iter().zip(&self.y) {
             values.set(*vr, *v);
         }
@@ -252,12 +298,10 @@ where
         }
         for _ in 0..n {
             self.plant.step(&self.u)?;
+            self.sample += 1;
             self.draw_noise();
         }
-        self.plant.outputs(&mut self.y);
-        for (y, n) in self.y.iter_mut().zip(&self.noise_now) {
-            *y += n;
-        }
+        self.measure();
         if let Some(v) = self.y.iter().find(|v| !v.is_finite()) {
             return Err(crate::error::Error::Numerical {
                 context: "plant step",
@@ -275,6 +319,7 @@ where
 
     fn save(&self, w: &mut SnapshotWriter) {
         self.plant.save(w);
+        w.usize(self.sample as usize);
         if let Some(n) = &self.noise {
             n.save(w);
             w.f64s(&self.noise_now);
@@ -285,6 +330,7 @@ where
         // Into copies: a snapshot refused part-way changes nothing.
         let mut plant = self.plant.clone();
         plant.restore(r)?;
+        let sample = r.usize()? as u64;
         let mut noise = self.noise.clone();
         let mut noise_now = self.noise_now.clone();
         if let Some(n) = noise.as_mut() {
@@ -298,7 +344,7 @@ where
                 ));
             }
         }
-        (self.plant, self.noise, self.noise_now) = (plant, noise, noise_now);
+        (self.plant, self.noise, self.noise_now, self.sample) = (plant, noise, noise_now, sample);
         Ok(())
     }
 
