@@ -1271,3 +1271,20 @@ fn a_write_that_fails_part_way_names_its_file_and_leaves_nothing() {
     );
     assert!(!out.exists(), "nothing is left of the partial output");
 }
+
+#[test]
+fn columns_far_from_unit_scale_are_named_when_the_estimators_fail_on_them() {
+    let good = arx_log(300, ",", "\n");
+    for (name, scale) in [("huge", 1e200), ("tiny", 1e-300)] {
+        let scaled = rewrite_rows(&good, "t,u,y", |_, f| {
+            let v: Vec<f64> = f.iter().map(|x| x.parse().unwrap()).collect();
+            format!("{},{:e},{:e}", v[0], v[1] * scale, v[2] * scale)
+        });
+        fails(
+            name,
+            &scaled,
+            &[],
+            &["(u → y)", "far from unit scale", "rescale"],
+        );
+    }
+}

@@ -435,6 +435,21 @@ fn plan(a: &ReplayArgs) -> Result<Plan<'_>> {
     })
 }
 
+/// A hint for a failure on columns far from unit scale: their squares
+/// (the estimators' sums) leave f64's range above ~1e150 or below ~1e-150.
+fn scale_hint(u: &[f64], y: &[f64]) -> String {
+    let largest = |c: &[f64]| c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let (lu, ly) = (largest(u), largest(y));
+    let off = |m: f64| m > 1e100 || (m > 0.0 && m < 1e-100);
+    if off(lu) || off(ly) {
+        format!(
+            " (the columns' largest magnitudes are |u| = {lu:e} and |y| = {ly:e}, far from unit scale: rescale their units)"
+        )
+    } else {
+        String::new()
+    }
+}
+
 /// The ARX twin's order: `--twin-order`, or eight above the largest
 /// candidate `n_max` within the estimator's limit.
 fn twin_order(a: &ReplayArgs, n_max: usize) -> usize {
@@ -1075,12 +1090,20 @@ fn run_one(
     let (mut rows, mut jsons) = (vec![], vec![]);
     for (i, (uname, yname)) in p.us.iter().zip(&p.ys).enumerate() {
         let (u, y) = (&data.columns[2 * i], &data.columns[2 * i + 1]);
+        // A numerical failure on data far from unit scale says so.
+        let scaled = |e: gpcmod::Error| {
+            CliError(format!(
+                "{} ({uname} → {yname}): {e}{}",
+                log.display(),
+                scale_hint(u, y)
+            ))
+        };
         let mut s = OpenLoopStudy::new(cfg, Some(samples)).map_err(named)?;
         for (yk, uk) in data.history[2 * i + 1].iter().zip(&data.history[2 * i]) {
-            s.push_history(*yk, *uk).map_err(named)?;
+            s.push_history(*yk, *uk).map_err(scaled)?;
         }
         for (yk, uk) in y.iter().zip(u) {
-            s.push(*yk, *uk).map_err(named)?;
+            s.push(*yk, *uk).map_err(scaled)?;
         }
         let twin = match a.closed_loop {
             Some(ClosedLoop::HydraulicBoom) => Some(ContrastTwin::HydraulicBoom),
@@ -1143,8 +1166,9 @@ fn run_one(
                 _ => log,
             };
             CliError(format!(
-                "{} ({uname} → {yname}): structure study: {e}",
-                whose.display()
+                "{} ({uname} → {yname}): structure study: {e}{}",
+                whose.display(),
+                scale_hint(u, y)
             ))
         })?;
         let contrast = match &twin {
