@@ -318,19 +318,13 @@ impl ModGpc {
                 m.restart_epoch();
             } else if change.is_none() {
                 let spare = m.config().delay_max.max(self.controller.delay()) + extra_rows;
-                let buffered = self.recent.len.saturating_sub(spare);
-                if let Some(rows) = m.lookahead_due(buffered) {
-                    let found = look_ahead(&mut self.controller, &mut self.recent, m, t, rows)?;
-                    (change, b_extra_change, delay_change) = found;
-                } else if self.controller.config().estimator.b_extra > 0
-                    && m.extended_b_end_due(buffered)
-                {
-                    b_extra_change = end_extended_b_without_look_ahead(
-                        &mut self.controller,
-                        &mut self.recent,
-                        m,
-                        t,
-                    )?;
+                if let Some(rows) = m.lookahead_window(self.recent.len.saturating_sub(spare)) {
+                    let tests = m.lookahead_applies();
+                    if tests || self.controller.config().estimator.b_extra > 0 {
+                        let found =
+                            look_ahead(&mut self.controller, &mut self.recent, m, t, rows, tests)?;
+                        (change, b_extra_change, delay_change) = found;
+                    }
                 }
             }
             modelling = m.modelling();
@@ -424,10 +418,11 @@ fn check_structure(
 }
 
 /// The epoch's look-ahead over the newest `rows` recent samples
-/// ([`ModOrder::lookahead_due`]): the start-up extended B ends, the dead
-/// time is searched, and MOD's window tests run. Returns the order change,
-/// the change of B's extra coefficients and the dead-time change, each if
-/// any. Cold: once per epoch.
+/// ([`ModOrder::lookahead_window`]): the start-up extended B ends, and with
+/// `tests` ([`ModOrder::lookahead_applies`]) the dead time is searched and
+/// MOD's window tests run. Returns the order change, the change of B's
+/// extra coefficients and the dead-time change, each if any. Cold: once
+/// per epoch.
 #[cold]
 #[inline(never)]
 fn look_ahead(
@@ -436,6 +431,7 @@ fn look_ahead(
     mod_order: &mut ModOrder,
     t: f64,
     rows: usize,
+    tests: bool,
 ) -> Result<(
     Option<OrderChange>,
     Option<OrderChange>,
@@ -447,8 +443,17 @@ fn look_ahead(
         t,
         from,
         to: 0,
-        reason: "MOD's first look-ahead: its fits and decisions are those of nb = na".into(),
+        reason: if tests {
+            "MOD's first look-ahead: its fits and decisions are those of nb = na"
+        } else {
+            "the epoch's look-ahead time (the look-ahead itself idle at this order or \
+             ratio): the model is nb = na's from here on"
+        }
+        .into(),
     });
+    if !tests {
+        return Ok((None, b_extra_change, None));
+    }
     let delay_change = search_delay(controller, mod_order, t, ys, us, rows)?;
     let d = controller.delay();
     let n_max = mod_order.config().n_max;
@@ -466,29 +471,6 @@ fn look_ahead(
         },
     )?;
     Ok((change, b_extra_change, delay_change))
-}
-
-/// The extended B's end at the epoch's look-ahead time when the look-ahead
-/// itself does not run ([`ModOrder::extended_b_end_due`]). Cold: once.
-#[cold]
-#[inline(never)]
-fn end_extended_b_without_look_ahead(
-    controller: &mut AdaptiveGpc,
-    recent: &mut RecentData,
-    mod_order: &ModOrder,
-    t: f64,
-) -> Result<Option<OrderChange>> {
-    let (ys, us) = recent.newest_first();
-    Ok(
-        end_extended_b(controller, mod_order, ys, us)?.map(|from| OrderChange {
-            t,
-            from,
-            to: 0,
-            reason: "the epoch's look-ahead time (the look-ahead itself idle at this order or \
-                 ratio): the model is nb = na's from here on"
-                .into(),
-        }),
-    )
 }
 
 /// Executes MOD's order change `c`: nothing if it returns to the order a

@@ -1098,24 +1098,27 @@ impl ModOrder {
     /// fit the look-ahead asks for, up to n_max, has those rows complete).
     /// The caller then runs [`lookahead`](Self::lookahead) with them.
     pub fn lookahead_due(&self, buffered: usize) -> Option<usize> {
-        let c = &self.cfg;
-        // Once per epoch: the cheap tests first, every sample pays for them.
-        (self.lookahead_time()
-            && c.enabled
-            && c.lookahead_ratio > 0.0
-            && (self.order < c.n_max || self.window_over_applies()))
-        .then(|| self.window_rows(buffered))
-        .flatten()
+        self.lookahead_window(buffered)
+            .filter(|_| self.lookahead_applies())
     }
 
-    /// Whether an extended B ends now: the epoch's look-ahead
-    /// falls due but does not run ([`lookahead_due`](Self::lookahead_due)
-    /// without its own tests: a look-ahead ratio of 0, or the order at
-    /// n_max with the window over-modelling test idle), so that B's extra
-    /// coefficients end at the epoch's look-ahead time whatever the
-    /// look-ahead then asks.
-    pub fn extended_b_end_due(&self, buffered: usize) -> bool {
-        self.lookahead_time() && self.cfg.enabled && self.window_rows(buffered).is_some()
+    /// The rows of the epoch's look-ahead window when its time has come
+    /// (once per epoch, outside Settling, or NODT samples after a hand-over)
+    /// and the buffer holds them, whether or not the look-ahead's tests
+    /// apply ([`lookahead_applies`](Self::lookahead_applies)): an extended B
+    /// ends there either way.
+    pub fn lookahead_window(&self, buffered: usize) -> Option<usize> {
+        // The cheap tests first: every sample pays for them.
+        (self.lookahead_time() && self.cfg.enabled)
+            .then(|| self.window_rows(buffered))
+            .flatten()
+    }
+
+    /// Whether the look-ahead has a test to run: a ratio above 0, and the
+    /// order below n_max or the window over-modelling test active.
+    pub fn lookahead_applies(&self) -> bool {
+        self.cfg.lookahead_ratio > 0.0
+            && (self.order < self.cfg.n_max || self.window_over_applies())
     }
 
     /// The epoch's look-ahead time: once per epoch outside Settling, or

@@ -629,18 +629,15 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
         )));
     }
     if window.is_none() && (from.is_some() || to.is_some()) {
-        let edge = |x: Option<f64>| x.map_or("…".to_string(), |x| compact(x.to_string()));
+        let num = |x: f64| compact(x.to_string());
+        let edge = |x: Option<f64>| x.map_or("…".to_string(), num);
         let span = match (t_log_first, t_prev, stopped_past_to) {
             (None, _, _) => "the log has no data rows".to_string(),
-            (Some(f), _, true) => format!("the log starts at {}", compact(f.to_string())),
-            (Some(f), Some(l), false) => format!(
-                "the log's time runs from {} to {}",
-                compact(f.to_string()),
-                compact(l.to_string())
-            ),
-            (Some(f), None, false) => {
-                format!("the log's time runs from {}", compact(f.to_string()))
+            (Some(f), _, true) => format!("the log starts at {}", num(f)),
+            (Some(f), Some(l), false) => {
+                format!("the log's time runs from {} to {}", num(f), num(l))
             }
+            (Some(f), None, false) => format!("the log's time runs from {}", num(f)),
         };
         return Err(CliError(format!(
             "{}: no row inside --from {} --to {} ({span}; {})",

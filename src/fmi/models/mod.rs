@@ -125,6 +125,7 @@ pub(crate) fn whole_samples(model: &str, h: f64, dt: f64, work: f64) -> Result<u
 /// What a plant FMU adds to its first `channels` outputs: the sensor
 /// noise (`None` when every σ is 0) and the load step, with the time of the
 /// outputs' first sample and the sample period.
+#[derive(Debug, Clone)]
 pub(crate) struct OutputAdditions {
     pub noise: Option<SensorNoise>,
     pub load: Vec<f64>,
@@ -172,16 +173,11 @@ pub(crate) struct PlantRuntime<P> {
     /// Scratch for the inputs and outputs of one sample.
     pub u: Vec<f64>,
     pub y: Vec<f64>,
-    /// The noise on the first outputs, one channel each, and its value at
-    /// the current sample.
-    pub noise: Option<SensorNoise>,
+    /// What is added to the first outputs, one channel each.
+    pub additions: OutputAdditions,
+    /// The noise at the current sample, per channel.
     pub noise_now: Vec<f64>,
-    /// The load step on the first outputs and when it comes in.
-    pub load: Vec<f64>,
-    pub load_time: f64,
     /// The outputs' sample: t = start_time + sample·h.
-    pub start_time: f64,
-    pub h: f64,
     pub sample: u64,
 }
 
@@ -204,8 +200,7 @@ pub(crate) struct PlantIo<'a> {
 impl<P: Plant> PlantRuntime<P> {
     /// The runtime, with the plant's initial outputs written to `values`.
     pub fn new(plant: P, spec: &ModelSpec, io: PlantIo<'_>, values: &mut Values) -> Self {
-        let a = io.additions;
-        let channels = a.load.len();
+        let channels = io.additions.load.len();
         let mut rt = PlantRuntime {
             u: vec![0.0; io.inputs.len()],
             y: vec![0.0; plant.output_names().len().max(io.outputs.len())],
@@ -215,12 +210,8 @@ impl<P: Plant> PlantRuntime<P> {
             outputs: io.outputs.iter().map(|n| spec.vr(n)).collect(),
             input_scale: io.input_scale,
             work_per_sample: io.work_per_sample,
-            noise: a.noise,
+            additions: io.additions,
             noise_now: vec![0.0; channels],
-            load: a.load,
-            load_time: a.load_time,
-            start_time: a.start_time,
-            h: a.h,
             sample: 0,
         };
         // Sample 0's noise, as the simulator draws it before the first control step.
@@ -231,7 +222,7 @@ impl<P: Plant> PlantRuntime<P> {
 
     /// The noise of the next sample, channel by channel.
     fn draw_noise(&mut self) {
-        if let Some(n) = self.noise.as_mut() {
+        if let Some(n) = self.additions.noise.as_mut() {
             for (c, v) in self.noise_now.iter_mut().enumerate() {
                 *v = n.sample(c);
             }
@@ -242,9 +233,10 @@ impl<P: Plant> PlantRuntime<P> {
     /// simulator adds it) and the noise of the current sample added.
     fn measure(&mut self) {
         self.plant.outputs(&mut self.y);
-        let t = self.start_time + self.sample as f64 * self.h;
-        let loaded = t + 1e-9 * self.h >= self.load_time;
-        for ((y, n), l) in self.y.iter_mut().zip(&self.noise_now).zip(&self.load) {
+        let a = &self.additions;
+        let t = a.start_time + self.sample as f64 * a.h;
+        let loaded = t + 1e-9 * a.h >= a.load_time;
+        for ((y, n), l) in self.y.iter_mut().zip(&self.noise_now).zip(&a.load) {
             // In the simulator's order: the loaded output, then its measurement.
             if loaded {
                 *y += l;
@@ -320,7 +312,7 @@ where
     fn save(&self, w: &mut SnapshotWriter) {
         self.plant.save(w);
         w.usize(self.sample as usize);
-        if let Some(n) = &self.noise {
+        if let Some(n) = &self.additions.noise {
             n.save(w);
             w.f64s(&self.noise_now);
         }
@@ -331,7 +323,7 @@ where
         let mut plant = self.plant.clone();
         plant.restore(r)?;
         let sample = r.usize()? as u64;
-        let mut noise = self.noise.clone();
+        let mut noise = self.additions.noise.clone();
         let mut noise_now = self.noise_now.clone();
         if let Some(n) = noise.as_mut() {
             n.restore(r)?;
@@ -344,7 +336,8 @@ where
                 ));
             }
         }
-        (self.plant, self.noise, self.noise_now, self.sample) = (plant, noise, noise_now, sample);
+        (self.plant, self.additions.noise) = (plant, noise);
+        (self.noise_now, self.sample) = (noise_now, sample);
         Ok(())
     }
 
