@@ -766,6 +766,61 @@ fn fmu_run_follows_a_native_run_that_stops() {
     );
 }
 
+/// A run started with SIGINT ignored (a shell's background job, `gpcmod …
+/// &` in a script) keeps it ignored: the terminal's Ctrl-C does not stop
+/// it, while SIGTERM still ends it cleanly.
+#[cfg(unix)]
+#[test]
+fn an_inherited_ignored_interrupt_stays_ignored() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let root = std::env::temp_dir().join(format!("gpcmod-cli-ignored-int-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let out = root.join("run");
+    // `trap '' INT` ignores SIGINT, and an ignored signal stays ignored
+    // across exec.
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("trap '' INT; exec \"$0\" simulate fig6.4-B --duration 100000 --out \"$1\"")
+        .arg(env!("CARGO_BIN_EXE_gpcmod"))
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run gpcmod");
+    let started = Instant::now();
+    while !std::fs::read_dir(&out).is_ok_and(|mut e| e.next().is_some()) {
+        assert!(
+            child.try_wait().expect("poll gpcmod").is_none(),
+            "the run ended early"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no trace started"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let pid = child.id().to_string();
+    let kill = |name: &str| {
+        let sent = Command::new("kill")
+            .args([format!("-{name}"), pid.clone()])
+            .status()
+            .expect("run kill");
+        assert!(sent.success());
+    };
+    kill("INT");
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        child.try_wait().expect("poll gpcmod").is_none(),
+        "an ignored SIGINT stopped the run"
+    );
+    kill("TERM");
+    let status = child.wait_with_output().expect("wait for gpcmod");
+    assert_eq!(status.status.signal(), Some(15), "{}", status.status);
+    assert!(!root.exists(), "the folders the run made stay");
+}
+
 /// An interrupt mid-run (Ctrl-C, or a master's SIGTERM) removes the partial
 /// trace and the folders the run made, and the program ends by the signal
 /// (a shell's status 128 + its number).

@@ -51,14 +51,25 @@ fn remove(files: &[PathBuf], folders: &[PathBuf]) {
 /// folders made for it, then ends the program by the signal itself, as it
 /// would have ended without the handler (a shell sees status 128 + the
 /// signal's number). A commit in progress completes first, so an interrupt
-/// leaves either all of a result's files or none.
+/// leaves either all of a result's files or none. A signal the program
+/// started with ignored stays ignored: a shell runs a background job
+/// (`gpcmod … &` in a script) with SIGINT ignored so that the terminal's
+/// Ctrl-C does not stop it, and a handler would undo that.
 pub fn remove_partial_output_on_interrupt() {
     #[cfg(unix)]
     {
         // Not SIGHUP: `nohup` ignores it for a run that should outlive its
         // terminal, and a handler would undo that.
         use signal_hook::consts::{SIGINT, SIGTERM};
-        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        let ignored = inherited_ignored_signals();
+        let handled: Vec<i32> = [SIGINT, SIGTERM]
+            .into_iter()
+            .filter(|&s| ignored & (1 << (s - 1)) == 0)
+            .collect();
+        if handled.is_empty() {
+            return;
+        }
+        let Ok(mut signals) = signal_hook::iterator::Signals::new(handled) else {
             // Without the handler an interrupt ends the program as it would
             // have anyway; only the clean-up is lost.
             return;
@@ -78,6 +89,27 @@ pub fn remove_partial_output_on_interrupt() {
             }
         });
     }
+}
+
+/// The signals this process started with ignored, as the kernel's mask
+/// (bit s − 1 for signal s), read from `/proc/self/status`'s `SigIgn` line:
+/// no system call needs `unsafe` for it. Where that file does not exist
+/// (not Linux), none.
+#[cfg(unix)]
+fn inherited_ignored_signals() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|status| parse_ignored_signals(&status))
+        .unwrap_or(0)
+}
+
+/// The `SigIgn` mask of a `/proc/PID/status` text.
+#[cfg(unix)]
+fn parse_ignored_signals(status: &str) -> Option<u64> {
+    let mask = status
+        .lines()
+        .find_map(|line| line.strip_prefix("SigIgn:"))?;
+    u64::from_str_radix(mask.trim(), 16).ok()
 }
 
 /// Several files written to temporary names and renamed into place only
@@ -326,6 +358,17 @@ mod tests {
         let _ = fs::remove_dir_all(&d);
         fs::create_dir(&d).unwrap();
         d
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn the_ignored_signals_are_read_from_the_status_mask() {
+        let status =
+            "Name:\tgpcmod\nSigBlk:\t0000000000000000\nSigIgn:\t0000000000000006\nSigCgt:\t0\n";
+        // Bits 1 and 2: SIGINT (2) and SIGQUIT (3).
+        assert_eq!(parse_ignored_signals(status), Some(0b110));
+        assert_eq!(parse_ignored_signals("Name:\tx\n"), None);
+        assert_eq!(parse_ignored_signals("SigIgn:\tzz\n"), None);
     }
 
     #[test]
