@@ -766,6 +766,43 @@ fn fmu_run_follows_a_native_run_that_stops() {
     );
 }
 
+/// The temporary file a running `simulate` streams its trace into, in
+/// `out`, once it exists (at most a minute; the run must still go on).
+#[cfg(unix)]
+fn started_trace(child: &mut std::process::Child, out: &std::path::Path) -> std::path::PathBuf {
+    use std::time::{Duration, Instant};
+    let started = Instant::now();
+    loop {
+        let found = std::fs::read_dir(out).ok().and_then(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .find(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        });
+        if let Some(entry) = found {
+            return entry.path();
+        }
+        assert!(
+            child.try_wait().expect("poll gpcmod").is_none(),
+            "the run ended before its trace was started"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no trace started"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// Sends the signal `name` (INT, TERM) to `child` with kill(1).
+#[cfg(unix)]
+fn send_signal(child: &std::process::Child, name: &str) {
+    let sent = std::process::Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(sent.success(), "kill -{name}");
+}
+
 /// A run started with SIGINT ignored (a shell's background job, `gpcmod …
 /// &` in a script) keeps it ignored: the terminal's Ctrl-C does not stop
 /// it, while SIGTERM still ends it cleanly.
@@ -774,7 +811,7 @@ fn fmu_run_follows_a_native_run_that_stops() {
 fn an_inherited_ignored_interrupt_stays_ignored() {
     use std::os::unix::process::ExitStatusExt;
     use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
+    use std::time::Duration;
     let root = std::env::temp_dir().join(format!("gpcmod-cli-ignored-int-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     let out = root.join("run");
@@ -789,33 +826,14 @@ fn an_inherited_ignored_interrupt_stays_ignored() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("run gpcmod");
-    let started = Instant::now();
-    while !std::fs::read_dir(&out).is_ok_and(|mut e| e.next().is_some()) {
-        assert!(
-            child.try_wait().expect("poll gpcmod").is_none(),
-            "the run ended early"
-        );
-        assert!(
-            started.elapsed() < Duration::from_secs(60),
-            "no trace started"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let pid = child.id().to_string();
-    let kill = |name: &str| {
-        let sent = Command::new("kill")
-            .args([format!("-{name}"), pid.clone()])
-            .status()
-            .expect("run kill");
-        assert!(sent.success());
-    };
-    kill("INT");
+    started_trace(&mut child, &out);
+    send_signal(&child, "INT");
     std::thread::sleep(Duration::from_millis(300));
     assert!(
         child.try_wait().expect("poll gpcmod").is_none(),
         "an ignored SIGINT stopped the run"
     );
-    kill("TERM");
+    send_signal(&child, "TERM");
     let status = child.wait_with_output().expect("wait for gpcmod");
     assert_eq!(status.status.signal(), Some(15), "{}", status.status);
     assert!(!root.exists(), "the folders the run made stay");
@@ -829,7 +847,6 @@ fn an_inherited_ignored_interrupt_stays_ignored() {
 fn an_interrupt_leaves_no_partial_output() {
     use std::os::unix::process::ExitStatusExt;
     use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
     for (signal, name) in [(2, "INT"), (15, "TERM")] {
         let root = std::env::temp_dir().join(format!(
             "gpcmod-cli-interrupt-{name}-{}",
@@ -844,32 +861,8 @@ fn an_interrupt_leaves_no_partial_output() {
             .stderr(Stdio::piped())
             .spawn()
             .expect("run gpcmod");
-        // The trace streams into a temporary file while the run goes on.
-        let started = Instant::now();
-        let partial = loop {
-            let found = std::fs::read_dir(&out).ok().and_then(|entries| {
-                entries
-                    .filter_map(|e| e.ok())
-                    .find(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
-            });
-            if let Some(entry) = found {
-                break entry.path();
-            }
-            assert!(
-                child.try_wait().expect("poll gpcmod").is_none(),
-                "the run ended before its trace was started"
-            );
-            assert!(
-                started.elapsed() < Duration::from_secs(60),
-                "no trace started"
-            );
-            std::thread::sleep(Duration::from_millis(2));
-        };
-        let killed = Command::new("kill")
-            .args([format!("-{name}"), child.id().to_string()])
-            .status()
-            .expect("run kill");
-        assert!(killed.success());
+        let partial = started_trace(&mut child, &out);
+        send_signal(&child, name);
         let status = child.wait_with_output().expect("wait for gpcmod");
         assert_eq!(
             status.status.signal(),
