@@ -883,3 +883,32 @@ fn an_interrupt_leaves_no_partial_output() {
         assert!(!root.exists(), "SIG{name}: the folders the run made stay");
     }
 }
+
+/// `simulate` without `--out` writes its run to out/NAME below the working
+/// folder, and says so.
+#[test]
+fn simulate_writes_to_out_name_by_default() {
+    let here = std::env::temp_dir().join(format!("gpcmod-cli-default-out-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&here);
+    std::fs::create_dir_all(&here).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .args(["simulate", "fig3.2", "--duration", "0.5"])
+        .current_dir(&here)
+        .output()
+        .expect("run gpcmod");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run = here.join("out").join("fig3.2");
+    for file in ["trace.csv", "summary.json", "plot.svg"] {
+        assert!(run.join(file).is_file(), "{file} not in {}", run.display());
+    }
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("-> out/fig3.2"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    std::fs::remove_dir_all(&here).unwrap();
+}

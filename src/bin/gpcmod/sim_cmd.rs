@@ -47,9 +47,10 @@ pub struct SimulateArgs {
     /// Same as --set sim.exchange=….
     #[arg(long, value_name = "immediate|delayed")]
     exchange: Option<String>,
-    /// Output directory: trace.csv, summary.json, plot.svg.
+    /// Output directory: trace.csv, summary.json, plot.svg [default:
+    /// out/NAME].
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
 }
 
 /// Applies `--set` overrides and `--duration`.
@@ -117,9 +118,13 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         sets.push(format!("sim.exchange={e}"));
     }
     let s = configure(&a.name, &sets, a.duration)?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&s.name));
     // Streamed: the trace goes to disk and the plot's series are decimated
     // as the run goes, so a run of any length keeps nothing per sample.
-    let outcome = write_run(&s, &a.out, |sink| {
+    let outcome = write_run(&s, &out, |sink| {
         Ok(gpcmod::sim::simulate_into(&s.config, sink)?)
     })?;
     let m = &outcome.summary;
@@ -132,7 +137,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         m.max_abs_error,
         m.final_order,
         m.steps,
-        a.out.display()
+        out.display()
     );
     Ok(())
 }
