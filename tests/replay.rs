@@ -200,6 +200,36 @@ fn study_of_a_known_order_log_writes_all_outputs_and_bic_finds_the_order() {
     assert_eq!(json(&out2)["picks"]["bic"], 3);
 }
 
+/// Without `--out` a log's study goes to out/replay/NAME below the working
+/// folder (NAME the log's file name without extension), several logs' to
+/// out/replay, and stderr says where.
+#[test]
+fn without_out_the_study_goes_to_out_replay_name() {
+    let d = tmp("default-out");
+    for name in ["press.csv", "boom.csv"] {
+        std::fs::write(d.join(name), arx_log(600, ",", "\n")).unwrap();
+    }
+    let run = |logs: &[&str]| {
+        let r = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+            .arg("replay")
+            .args(logs)
+            .args(["--orders", "1..3"])
+            .current_dir(&d)
+            .output()
+            .expect("run gpcmod");
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        String::from_utf8_lossy(&r.stderr).into_owned()
+    };
+    let said = run(&["press.csv"]);
+    assert!(d.join("out/replay/press/study.json").is_file());
+    assert!(said.contains("study in out/replay/press"), "{said}");
+    let said = run(&["press.csv", "boom.csv"]);
+    for f in ["summary.md", "press/study.json", "boom/study.json"] {
+        assert!(d.join("out/replay").join(f).is_file(), "{f}");
+    }
+    assert!(said.contains("summary in out/replay"), "{said}");
+}
+
 #[test]
 fn crlf_bom_quotes_and_semicolons_are_read() {
     let d = tmp("dialect");

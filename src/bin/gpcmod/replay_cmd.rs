@@ -145,9 +145,10 @@ pub struct ReplayArgs {
     /// Logs studied at once [default: the machine's cores].
     #[arg(long)]
     threads: Option<usize>,
-    /// Output directory.
+    /// Output directory [default: out/replay/NAME for one log or folder
+    /// NAME, out/replay for several].
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Also print the study (one log) or the summary (many) as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -772,16 +773,29 @@ fn log_dirs(out: &Path, logs: &[PathBuf]) -> Vec<PathBuf> {
         .collect()
 }
 
+/// The output folder when `--out` is not given: out/replay/NAME for one
+/// log (its file name without extension) or folder, out/replay for several.
+fn default_out(logs: &[PathBuf]) -> PathBuf {
+    let base = PathBuf::from("out").join("replay");
+    match logs {
+        [one] => one.file_stem().map_or(base.clone(), |name| base.join(name)),
+        _ => base,
+    }
+}
+
 pub fn run(a: &ReplayArgs) -> Result<()> {
+    let out_dir = a.out.clone().unwrap_or_else(|| default_out(&a.logs));
+    let out_dir = &out_dir;
     let mut p = plan(a)?;
     let (logs, folder) = expand_logs(&a.logs)?;
     p.progress &= logs.len() == 1;
     if logs.len() == 1 && !folder {
-        let (rows, jsons) = run_one(&p, &logs[0], &a.out, a.json)?;
+        let (rows, jsons) = run_one(&p, &logs[0], out_dir, a.json)?;
         if !a.quiet {
             for r in &rows {
                 eprintln!("{}", r.verdict);
             }
+            eprintln!("study in {}", out_dir.display());
         }
         if a.json {
             let mut jsons = jsons;
@@ -794,7 +808,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let dirs = log_dirs(&a.out, &logs);
+    let dirs = log_dirs(out_dir, &logs);
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -844,7 +858,10 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     for (_, e) in &failed {
         eprintln!("error: {e}");
     }
-    write_summary(&a.out, &rows, &failed)?;
+    write_summary(out_dir, &rows, &failed)?;
+    if !a.quiet {
+        eprintln!("studies and their summary in {}", out_dir.display());
+    }
     if a.json {
         let doc = summary_document(&rows, &failed);
         outln!("{}", serde_json::to_string_pretty(&doc)?);
@@ -856,7 +873,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             "{} of {} logs failed (the others' results are in {})",
             failed.len(),
             logs.len(),
-            a.out.display()
+            out_dir.display()
         )))
     }
 }
