@@ -885,7 +885,7 @@ fn an_interrupt_leaves_no_partial_output() {
 }
 
 /// `simulate` without `--out` writes its run to out/NAME below the working
-/// folder, and says so.
+/// folder, and says so; `plant simulate` to out/plant/PLANT.
 #[test]
 fn simulate_writes_to_out_name_by_default() {
     let here = std::env::temp_dir().join(format!("gpcmod-cli-default-out-{}", std::process::id()));
@@ -910,5 +910,17 @@ fn simulate_writes_to_out_name_by_default() {
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
+    // `plant simulate` likewise, to out/plant/PLANT.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+        .args(["plant", "simulate", "flexible-link", "--duration", "0.1"])
+        .current_dir(&here)
+        .output()
+        .expect("run gpcmod");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(here.join("out/plant/flexible-link/trace.csv").is_file());
     std::fs::remove_dir_all(&here).unwrap();
 }

@@ -142,9 +142,10 @@ pub struct SimulateArgs {
     /// Sample period [s] [default: 0.01 for the link, 0.005 for the arm].
     #[arg(long, allow_negative_numbers = true)]
     h: Option<f64>,
-    /// Output directory (trace.csv is written there).
+    /// Output directory (trace.csv is written there) [default:
+    /// out/plant/PLANT].
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Flexible link: vibration modes, 0..=5.
     #[arg(long, default_value_t = 2)]
     modes: usize,
@@ -467,7 +468,11 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
     let mut header = vec!["t".to_string()];
     header.extend(plant.input_names());
     header.extend(plant.output_names());
-    let path = a.out.join("trace.csv");
+    let out = a.out.clone().unwrap_or_else(|| {
+        let name = a.plant.to_possible_value().expect("no plant is skipped");
+        PathBuf::from("out").join("plant").join(name.get_name())
+    });
+    let path = out.join("trace.csv");
     let mut last = Vec::new();
     write_atomic(&path, |w| {
         let mut csv = csv::Writer::from_writer(w);
