@@ -479,6 +479,41 @@ struct WindowJson {
     history_rows: usize,
 }
 
+/// The sample time of a log's studied stretch (the window and the rows
+/// before it that serve as initial conditions): the first step sets Ts,
+/// every later one must stay within the tolerance of it.
+struct SampleTime<'a> {
+    path: &'a Path,
+    column: &'a str,
+    tolerance: f64,
+    ts: Option<f64>,
+}
+
+impl SampleTime<'_> {
+    /// Judges the step `dt` that ends at line `line`.
+    fn step(&mut self, line: u64, dt: f64) -> Result<()> {
+        match self.ts {
+            None => self.ts = Some(dt),
+            Some(h) if (dt - h).abs() > self.tolerance * h => {
+                let what = if dt > h { "gap" } else { "irregular step" };
+                return Err(CliError(format!(
+                    "{}:{line}: {what} in `{}`: Δt = {dt} where Ts = {h} (tolerance {} × Ts)",
+                    self.path.display(),
+                    self.column,
+                    self.tolerance
+                )));
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
+}
+
+/// A row read before `--from`, kept in case it becomes one of the
+/// estimators' initial conditions: its line, time and values (or the error
+/// its values raise).
+type EarlyRow = (u64, f64, Result<Vec<f64>>);
+
 /// Reads and checks the selected columns of `path`, keeping the rows
 /// whose time lies in the `--from`/`--to` window when `windowed`.
 ///
@@ -518,33 +553,20 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
     let progress = progress_bar(path, !p.progress);
     let off = usize::from(use_t);
     let width = p.columns.len();
-    let (mut t_prev, mut ts) = (None::<f64>, a.ts);
+    let mut clock = SampleTime {
+        path,
+        column: &a.t,
+        tolerance: a.time_tolerance,
+        ts: a.ts,
+    };
+    let mut t_prev = None::<f64>;
     let mut t_log_first = None::<f64>;
     let mut stopped_past_to = false;
-    // The rows just before the window: line, time, values (or the error
-    // their values raise, if they end up among the initial conditions).
-    let mut before = std::collections::VecDeque::<(u64, f64, Result<Vec<f64>>)>::new();
+    let mut before = std::collections::VecDeque::<EarlyRow>::new();
     let mut history = vec![Vec::new(); width];
     let mut data = vec![Vec::new(); width];
     let mut window: Option<WindowJson> = None;
     let mut row_index = 0usize;
-    // Judges one step of the studied stretch (history and window).
-    let judge_step = |line: u64, dt: f64, ts: &mut Option<f64>| -> Result<()> {
-        match *ts {
-            None => *ts = Some(dt),
-            Some(h) if (dt - h).abs() > a.time_tolerance * h => {
-                let what = if dt > h { "gap" } else { "irregular step" };
-                return Err(CliError(format!(
-                    "{}:{line}: {what} in `{}`: Δt = {dt} where Ts = {h} (tolerance {} × Ts)",
-                    path.display(),
-                    a.t,
-                    a.time_tolerance
-                )));
-            }
-            Some(_) => {}
-        }
-        Ok(())
-    };
     let values = |reader: &LogReader| -> Result<Vec<f64>> {
         (0..width).map(|k| reader.value(k + off)).collect()
     };
@@ -579,29 +601,15 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
             t_prev = Some(t);
             continue;
         }
-        if window.is_none() {
-            // The initial conditions: checked as the window is.
-            let mut t_h = None::<f64>;
-            for (l, th, v) in before.drain(..) {
-                if let (true, Some(tp)) = (use_t, t_h) {
-                    judge_step(l, th - tp, &mut ts)?;
-                }
-                t_h = Some(th);
-                let v = v.map_err(|e| {
-                    CliError(format!(
-                        "{} (a row before --from that the RLS study takes as one of its {} initial conditions: start the window after it)",
-                        e.0, keep_before
-                    ))
-                })?;
-                for (c, x) in history.iter_mut().zip(v) {
-                    c.push(x);
-                }
-            }
-            if let (true, Some(tp)) = (use_t, t_h) {
-                judge_step(line, t - tp, &mut ts)?;
-            }
-        } else if let (true, Some(tp)) = (use_t, t_prev) {
-            judge_step(line, t - tp, &mut ts)?;
+        // The step into this row: from the last initial condition for the
+        // window's first row, from the previous row after it.
+        let t_last = if window.is_none() {
+            take_initial_conditions(&mut before, &mut history, &mut clock, use_t, keep_before)?
+        } else {
+            t_prev
+        };
+        if let (true, Some(tp)) = (use_t, t_last) {
+            clock.step(line, t - tp)?;
         }
         t_prev = Some(t);
         for (c, x) in data.iter_mut().zip(values(&reader)?) {
@@ -623,41 +631,99 @@ fn read_log(p: &Plan<'_>, path: &Path, windowed: bool) -> Result<LogData> {
         }
     }
     progress.finish_and_clear();
-    if t_log_first.is_none() {
+    let Some(t_first) = t_log_first else {
         return Err(CliError(format!(
             "{}: no data rows after the header",
             path.display()
         )));
-    }
+    };
     if window.is_none() && (from.is_some() || to.is_some()) {
-        let num = |x: f64| compact(x.to_string());
-        let edge = |x: Option<f64>| x.map_or("…".to_string(), num);
-        let span = match (t_log_first, t_prev, stopped_past_to) {
-            (None, _, _) => "the log has no data rows".to_string(),
-            (Some(f), _, true) => format!("the log starts at {}", num(f)),
-            (Some(f), Some(l), false) => {
-                format!("the log's time runs from {} to {}", num(f), num(l))
-            }
-            (Some(f), None, false) => format!("the log's time runs from {}", num(f)),
+        let span = LogSpan {
+            first: t_first,
+            last: t_prev,
+            stopped_past_to,
         };
-        return Err(CliError(format!(
-            "{}: no row inside --from {} --to {} ({span}; {})",
-            path.display(),
-            edge(from),
-            edge(to),
-            if use_t {
-                format!("time from column `{}`", a.t)
-            } else {
-                "time k·Ts from --ts".to_string()
-            }
-        )));
+        return Err(no_row_in_window(path, a, (from, to), span));
     }
     Ok(LogData {
-        ts: ts.unwrap_or(1.0),
+        ts: clock.ts.unwrap_or(1.0),
         columns: data,
         history,
         window,
     })
+}
+
+/// Moves the rows kept before `--from` into `history`, the estimators'
+/// initial conditions, checking them as the window is (their steps and
+/// values). Returns the last one's time, if any.
+fn take_initial_conditions(
+    before: &mut std::collections::VecDeque<EarlyRow>,
+    history: &mut [Vec<f64>],
+    clock: &mut SampleTime<'_>,
+    use_t: bool,
+    keep_before: usize,
+) -> Result<Option<f64>> {
+    let mut t_h = None::<f64>;
+    for (line, t, v) in before.drain(..) {
+        if let (true, Some(tp)) = (use_t, t_h) {
+            clock.step(line, t - tp)?;
+        }
+        t_h = Some(t);
+        let v = v.map_err(|e| {
+            CliError(format!(
+                "{} (a row before --from that the RLS study takes as one of its {keep_before} initial conditions: start the window after it)",
+                e.0
+            ))
+        })?;
+        for (c, x) in history.iter_mut().zip(v) {
+            c.push(x);
+        }
+    }
+    Ok(t_h)
+}
+
+/// The times a log's rows were read over: the first, the last before
+/// reading stopped, and whether it stopped at a row past `--to`.
+struct LogSpan {
+    first: f64,
+    last: Option<f64>,
+    stopped_past_to: bool,
+}
+
+/// The error of a window (`--from`, `--to`) that holds no row of the log,
+/// naming the log's own span and where its time comes from.
+fn no_row_in_window(
+    path: &Path,
+    a: &ReplayArgs,
+    (from, to): (Option<f64>, Option<f64>),
+    span: LogSpan,
+) -> CliError {
+    let num = |x: f64| compact(x.to_string());
+    let edge = |x: Option<f64>| x.map_or("…".to_string(), num);
+    let span = match span {
+        LogSpan {
+            first,
+            stopped_past_to: true,
+            ..
+        } => format!("the log starts at {}", num(first)),
+        LogSpan {
+            first,
+            last: Some(last),
+            ..
+        } => format!("the log's time runs from {} to {}", num(first), num(last)),
+        LogSpan { first, .. } => format!("the log's time runs from {}", num(first)),
+    };
+    CliError(format!(
+        "{}: no row inside --from {} --to {} ({span}; {})",
+        path.display(),
+        edge(from),
+        edge(to),
+        if a.ts.is_none() {
+            format!("time from column `{}`", a.t)
+        } else {
+            "time k·Ts from --ts".to_string()
+        }
+    ))
 }
 
 /// Decimates `data` by `factor` ([`gpcmod::study::decimate`]): each

@@ -121,7 +121,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&s.name));
+        .unwrap_or_else(|| PathBuf::from("out").join(s.name));
     // Streamed: the trace goes to disk and the plot's series are decimated
     // as the run goes, so a run of any length keeps nothing per sample.
     let outcome = write_run(&s, &out, |sink| {
