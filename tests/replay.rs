@@ -230,6 +230,67 @@ fn without_out_the_study_goes_to_out_replay_name() {
     assert!(said.contains("summary in out/replay"), "{said}");
 }
 
+/// A folder whose logs lie in sub-folders is refused with a hint, and read
+/// whole with `--recursive`; the run's own output folder, inside that tree,
+/// is not read as logs on the next run.
+#[test]
+fn recursive_reads_the_logs_of_sub_folders_but_not_the_output() {
+    let d = tmp("recursive");
+    for sub in ["bench/motor", "field"] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+        std::fs::write(d.join(sub).join("log.csv"), arx_log(600, ",", "\n")).unwrap();
+    }
+    std::fs::create_dir_all(d.join(".cache")).unwrap();
+    std::fs::write(d.join(".cache/old.csv"), "not,a\nlog,here\n").unwrap();
+    let out = d.join("out");
+    let run = || {
+        gpcmod(&[
+            "replay",
+            d.to_str().unwrap(),
+            "--orders",
+            "1..3",
+            "--recursive",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+    };
+    let plain = gpcmod(&[
+        "replay",
+        d.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!plain.status.success());
+    let said = String::from_utf8_lossy(&plain.stderr);
+    assert!(
+        said.contains(
+            "a folder without *.csv logs (2 in its sub-folders: name them, or add --recursive)"
+        ),
+        "{said}"
+    );
+    for _ in 0..2 {
+        let r = run();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(
+            summary["logs"].as_array().map(Vec::len),
+            Some(2),
+            "{summary}"
+        );
+        assert_eq!(
+            summary["failed"].as_array().map(Vec::len),
+            Some(0),
+            "{summary}"
+        );
+    }
+    for f in ["log/study.json", "log-2/study.json"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+}
+
 #[test]
 fn crlf_bom_quotes_and_semicolons_are_read() {
     let d = tmp("dialect");

@@ -155,6 +155,10 @@ pub struct ReplayArgs {
     /// No progress output.
     #[arg(long)]
     quiet: bool,
+    /// A folder's logs include those in its sub-folders, at any depth
+    /// (hidden folders and the output folder left out).
+    #[arg(long)]
+    recursive: bool,
 }
 
 /// `--at` when not given (the excavator's 2000, or the log's end if shorter).
@@ -756,21 +760,28 @@ fn decimate_log(data: &mut LogData, factor: usize, history: usize) {
 
 /// The logs the arguments name: files as given, folders as their *.csv
 /// files in name order.
-fn expand_logs(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
+fn expand_logs(paths: &[PathBuf], recursive: bool, out: &Path) -> Result<(Vec<PathBuf>, bool)> {
     let mut logs = vec![];
     let mut folder = false;
     for p in paths {
         if p.is_dir() {
             folder = true;
-            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| CliError::io(p, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
-                .collect();
+            let depth = if recursive { usize::MAX } else { 0 };
+            let mut inside = csv_files_below(p, depth, out)?;
             inside.sort();
             if inside.is_empty() {
+                let deeper = if recursive {
+                    0
+                } else {
+                    csv_files_below(p, usize::MAX, out)?.len()
+                };
+                let hint = if deeper > 0 {
+                    format!(" ({deeper} in its sub-folders: name them, or add --recursive)")
+                } else {
+                    String::new()
+                };
                 return Err(CliError(format!(
-                    "{}: a folder without *.csv logs",
+                    "{}: a folder without *.csv logs{hint}",
                     p.display()
                 )));
             }
@@ -780,6 +791,40 @@ fn expand_logs(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, bool)> {
         }
     }
     Ok((logs, folder))
+}
+
+/// The *.csv files in `dir` and, `depth` levels down, in its sub-folders;
+/// hidden folders and `out` (the run's output folder, whose tables are no
+/// logs) are left out, and links to folders are not followed.
+fn csv_files_below(dir: &Path, depth: usize, out: &Path) -> Result<Vec<PathBuf>> {
+    let mut found = vec![];
+    for entry in std::fs::read_dir(dir).map_err(|e| CliError::io(dir, e))? {
+        let Ok(entry) = entry else { continue };
+        let path = entry.path();
+        let Ok(kind) = entry.file_type() else {
+            continue;
+        };
+        if kind.is_dir() {
+            let hidden = entry.file_name().to_string_lossy().starts_with('.');
+            if depth > 0 && !hidden && !same_folder(&path, out) {
+                found.extend(csv_files_below(&path, depth - 1, out)?);
+            }
+        } else if path
+            .extension()
+            .is_some_and(|x| x.eq_ignore_ascii_case("csv"))
+        {
+            found.push(path);
+        }
+    }
+    Ok(found)
+}
+
+/// Whether `a` and `b` name the same existing folder.
+fn same_folder(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
 }
 
 /// Each channel's folder name in a log's folder, `U__Y`, made a plain file
@@ -853,7 +898,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     let out_dir = a.out.clone().unwrap_or_else(|| default_out(&a.logs));
     let out_dir = &out_dir;
     let mut p = plan(a)?;
-    let (logs, folder) = expand_logs(&a.logs)?;
+    let (logs, folder) = expand_logs(&a.logs, a.recursive, out_dir)?;
     p.progress &= logs.len() == 1;
     if logs.len() == 1 && !folder {
         let (rows, jsons) = run_one(&p, &logs[0], out_dir, a.json)?;
