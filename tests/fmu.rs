@@ -664,3 +664,49 @@ fn every_robustness_condition_runs_through_the_fmus_as_natively() {
     assert!(ran.len() >= 2 * conditions().len() - 2, "{ran:?}");
     assert!(ran.contains(&("load-step", "fig6.18-A")), "{ran:?}");
 }
+
+/// `delayInUse` shows the dead time the prior's check found behind a
+/// step-all-then-exchange master's extra sample, and `noiseLevel` MOD's
+/// estimate of the plant FMU's sensor noise.
+#[test]
+fn the_diagnostic_outputs_show_the_dead_time_and_noise_the_controller_found() {
+    let h = 0.01;
+    let (w, y, u) = (vr("GpcMod", "w"), vr("GpcMod", "y"), vr("GpcMod", "u"));
+    let (tau, tip) = (vr("FlexibleLink", "tau"), vr("FlexibleLink", "y_tip"));
+    let (delay, level) = (vr("GpcMod", "delayInUse"), vr("GpcMod", "noiseLevel"));
+    // Jacobi (both read the other's output of the last step, then step) or
+    // Gauss-Seidel; the controller's dead time and noise level at the end.
+    let run = |jacobi: bool, noise: f64| -> (i32, f64) {
+        let (mut c, _) = link_pair();
+        let mut p = initialised("FlexibleLink", "plant", &[("noiseStd", noise)], &[]);
+        let (mut d, mut sigma) = ([-1], [-1.0]);
+        assert_eq!(c.get_integer(&[delay], &mut d), OK);
+        assert_eq!(c.get_real(&[level], &mut sigma), OK);
+        assert_eq!((d[0], sigma[0]), (0, 0.0), "before the first sample");
+        let (mut yv, mut uv) = ([0.0], [0.0]);
+        for k in 0..200 {
+            let t = k as f64 * h;
+            assert_eq!(p.get_real(&[tip], &mut yv), OK);
+            assert_eq!(c.set_real(&[w, y], &[1.0, yv[0]]), OK);
+            if jacobi {
+                assert_eq!(p.set_real(&[tau], &uv), OK);
+            }
+            assert_eq!(c.do_step(t, h), OK);
+            assert_eq!(c.get_real(&[u], &mut uv), OK);
+            if !jacobi {
+                assert_eq!(p.set_real(&[tau], &uv), OK);
+            }
+            assert_eq!(p.do_step(t, h), OK);
+        }
+        assert_eq!(c.get_integer(&[delay], &mut d), OK);
+        assert_eq!(c.get_real(&[level], &mut sigma), OK);
+        (d[0], sigma[0])
+    };
+    assert_eq!(run(false, 0.0).0, 0);
+    assert_eq!(run(true, 0.0).0, 1, "the master's extra sample");
+    let (_, sigma) = run(false, 1e-3);
+    assert!(
+        (0.5e-3..3e-3).contains(&sigma),
+        "MOD's noise level {sigma} for a sensor noise of 1e-3"
+    );
+}

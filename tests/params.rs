@@ -79,6 +79,24 @@ fn every_declared_fmu_variable_keeps_its_reference_type_start_and_range() {
     }
 }
 
+/// Within each FMU, every variable (parameters, inputs, outputs, array
+/// elements) has a name of its own: a master finds variables by name.
+#[test]
+fn every_fmu_variable_name_is_unique() {
+    for kind in &KINDS {
+        let spec = (kind.spec)();
+        let mut seen = HashSet::new();
+        for v in &spec.variables {
+            assert!(
+                seen.insert(v.name.as_str()),
+                "{}: `{}` declared twice",
+                spec.identifier,
+                v.name
+            );
+        }
+    }
+}
+
 fn keys_of<T>(t: &[Param<T>]) -> Vec<&'static str> {
     t.iter().filter_map(|p| p.key).collect()
 }

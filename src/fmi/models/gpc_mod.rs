@@ -35,6 +35,10 @@ const LAST_BEFORE_THETA0: &str = "refitWindow";
 /// The registry's FMU parameter after which the output `phase` is declared.
 const LAST_BEFORE_PHASE: &str = "delayMax";
 
+/// The registry's FMU parameter after which the outputs `delayInUse` and
+/// `noiseLevel` are declared.
+const LAST_BEFORE_DIAGNOSTICS: &str = "openDelayExtension";
+
 /// The table; start values are the library's defaults
 /// ([`AdaptiveGpcConfig::default`], [`ModConfig::default`]).
 pub fn spec() -> &'static ModelSpec {
@@ -69,7 +73,11 @@ pub fn spec() -> &'static ModelSpec {
         let before_phase = params.iter().position(|p| p.fmu.is_some_and(|f| f.name == LAST_BEFORE_PHASE)).map_or(params.len(), |i| i + 1).max(before_theta0);
         v.extend(params[before_theta0..before_phase].iter().map(|p| Variable::from_param(p, &defaults)));
         v.push(disc("phase", VarType::Integer, "Start-up phase: 0 probing (input held plus a PRBS, the estimate not yet informative), 1 control (GPC acts)"));
-        v.extend(params[before_phase..].iter().map(|p| Variable::from_param(p, &defaults)));
+        let before_diagnostics = params.iter().position(|p| p.fmu.is_some_and(|f| f.name == LAST_BEFORE_DIAGNOSTICS)).map_or(params.len(), |i| i + 1).max(before_phase);
+        v.extend(params[before_phase..before_diagnostics].iter().map(|p| Variable::from_param(p, &defaults)));
+        v.push(disc("delayInUse", VarType::Integer, "Dead time in use [samples]: delay, or what the prior's dead-time check or the on-line estimate (delayMax) found"));
+        v.push(disc("noiseLevel", VarType::Real, "Measurement-noise standard deviation MOD's decisions stand on: noiseStd if set, else its on-line estimate (0 before the first)"));
+        v.extend(params[before_diagnostics..].iter().map(|p| Variable::from_param(p, &defaults)));
         ModelSpec::new(
             "GpcMod",
             "Adaptive Generalized Predictive Control (RLS-estimated CARIMA model) with on-line Model Order Determination (MOD): the model order follows the estimator's cost function J and its slope while the loop runs.",
@@ -200,6 +208,8 @@ struct Vrs {
     modeling: u32,
     changes: u32,
     phase: u32,
+    delay: u32,
+    noise_level: u32,
 }
 
 /// `e` with the controller's `--set` keys it names (the parameter, and
@@ -253,6 +263,8 @@ fn build_runtime(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime
         modeling: s.vr("modeling"),
         changes: s.vr("orderChanges"),
         phase: s.vr("phase"),
+        delay: s.vr("delayInUse"),
+        noise_level: s.vr("noiseLevel"),
     };
     let rt = GpcModRuntime {
         w_future: vec![0.0; cfg.max_n2()],
@@ -272,10 +284,19 @@ fn build_runtime(values: &mut Values, start_time: f64) -> Result<Box<dyn Runtime
         vr.phase,
         rt.controller.controller().probing().phase().code() as f64,
     );
+    rt.set_diagnostics(values);
     Ok(Box::new(rt))
 }
 
 impl GpcModRuntime {
+    /// The outputs that show what the controller found: the dead time in
+    /// use and MOD's noise level.
+    fn set_diagnostics(&self, values: &mut Values) {
+        values.set(self.vr.delay, self.controller.controller().delay() as f64);
+        let noise = self.controller.mod_order().map_or(0.0, |m| m.noise_std());
+        values.set(self.vr.noise_level, noise);
+    }
+
     /// The samples a step from `t` by `dt` runs, or why it cannot be taken.
     fn samples_due(&self, t: f64, dt: f64) -> Result<u64> {
         // Sample k lies at t_k = startTime + k·h, and the step [t, t + dt)
@@ -396,6 +417,7 @@ impl Runtime for GpcModRuntime {
             );
             values.set(self.vr.changes, self.changes as f64);
             values.set(self.vr.phase, c.phase.code() as f64);
+            self.set_diagnostics(values);
         }
         Ok(())
     }
