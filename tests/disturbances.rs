@@ -145,3 +145,28 @@ fn bad_noise_and_disturbance_settings_are_refused_by_name() {
         assert!(e.contains(key), "{key}={value}: {e}");
     }
 }
+
+/// The summary's `final_noise_level` is the σ MOD stood on: its on-line
+/// estimate of the sensor's noise (σ̂ from order n_max's residual, which
+/// keeps part of the equation error's colour: within a factor of 2 here),
+/// and 0 where MOD estimates none (the thesis's thresholds).
+#[test]
+fn the_summary_reports_the_noise_level_mod_stood_on() {
+    let noisy = [("noise.std", "1e-3"), ("sim.duration", "3")];
+    let l = &run("fig6.4-B", &noisy).summary.loops[0];
+    assert!(
+        (0.5e-3..2e-3).contains(&l.final_noise_level),
+        "{}",
+        l.final_noise_level
+    );
+    let thesis = [noisy[0], noisy[1], ("mod.preset", "thesis")];
+    assert_eq!(
+        run("fig6.4-B", &thesis).summary.loops[0].final_noise_level,
+        0.0
+    );
+    let told = [noisy[0], noisy[1], ("mod.noise_std", "1.5e-3")];
+    assert_eq!(
+        run("fig6.4-B", &told).summary.loops[0].final_noise_level,
+        1.5e-3
+    );
+}

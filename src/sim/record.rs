@@ -74,6 +74,10 @@ pub struct LoopSummary {
     pub b_extra_changes: Vec<OrderChange>,
     /// The dead time in use at the end \[samples\].
     pub final_delay: usize,
+    /// The measurement-noise σ MOD's decisions stood on at the end: the
+    /// told `mod.noise_std`, or its on-line estimate (0 without MOD, or
+    /// before its first estimate).
+    pub final_noise_level: f64,
     /// Final estimate â₁ … â_n of Â(q⁻¹) = 1 + â₁q⁻¹ + … .
     pub final_a: Vec<f64>,
     /// Final estimate b̂₁ … b̂_n of B̂(q⁻¹) = b̂₁ + b̂₂q⁻¹ + … of the CARIMA
@@ -328,6 +332,7 @@ fn summarise(
                 delay_changes: vec![],
                 b_extra_changes: vec![],
                 final_delay: c.delay(),
+                final_noise_level: ctrls[i].mod_order().map_or(0.0, |m| m.noise_std()),
                 final_a: est.a().to_vec(),
                 final_b: est.b().to_vec(),
                 time_to_last_order_change: None,
