@@ -891,36 +891,27 @@ fn simulate_writes_to_out_name_by_default() {
     let here = std::env::temp_dir().join(format!("gpcmod-cli-default-out-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&here);
     std::fs::create_dir_all(&here).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
-        .args(["simulate", "fig3.2", "--duration", "0.5"])
-        .current_dir(&here)
-        .output()
-        .expect("run gpcmod");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // gpcmod with `args` in `here`, which must succeed; its stdout.
+    let run_here = |args: &[&str]| -> String {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
+            .args(args)
+            .current_dir(&here)
+            .output()
+            .expect("run gpcmod");
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let said = run_here(&["simulate", "fig3.2", "--duration", "0.5"]);
     let run = here.join("out").join("fig3.2");
     for file in ["trace.csv", "summary.json", "plot.svg"] {
         assert!(run.join(file).is_file(), "{file} not in {}", run.display());
     }
-    assert!(
-        String::from_utf8_lossy(&out.stdout).contains("-> out/fig3.2"),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    // `plant simulate` likewise, to out/plant/PLANT.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gpcmod"))
-        .args(["plant", "simulate", "flexible-link", "--duration", "0.1"])
-        .current_dir(&here)
-        .output()
-        .expect("run gpcmod");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(said.contains("-> out/fig3.2"), "{said}");
+    run_here(&["plant", "simulate", "flexible-link", "--duration", "0.1"]);
     assert!(here.join("out/plant/flexible-link/trace.csv").is_file());
     std::fs::remove_dir_all(&here).unwrap();
 }
