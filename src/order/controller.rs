@@ -226,6 +226,13 @@ impl ModGpc {
         self.mod_order.as_ref()
     }
 
+    /// The measurement-noise σ MOD's decisions stand on
+    /// ([`ModOrder::noise_std`]: told, or estimated on line), 0 without
+    /// MOD or before its first estimate.
+    pub fn noise_level(&self) -> f64 {
+        self.mod_order.as_ref().map_or(0.0, |m| m.noise_std())
+    }
+
     /// Changes the tuning between samples (see [`AdaptiveGpc::retune`] and
     /// [`ModOrder::set_config`]); nothing changes if either is rejected.
     pub fn retune(&mut self, cfg: AdaptiveGpcConfig, mod_config: Option<ModConfig>) -> Result<()> {

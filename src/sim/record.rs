@@ -332,7 +332,7 @@ fn summarise(
                 delay_changes: vec![],
                 b_extra_changes: vec![],
                 final_delay: c.delay(),
-                final_noise_level: ctrls[i].mod_order().map_or(0.0, |m| m.noise_std()),
+                final_noise_level: ctrls[i].noise_level(),
                 final_a: est.a().to_vec(),
                 final_b: est.b().to_vec(),
                 time_to_last_order_change: None,

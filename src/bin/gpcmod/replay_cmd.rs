@@ -763,6 +763,9 @@ fn decimate_log(data: &mut LogData, factor: usize, history: usize) {
 fn expand_logs(paths: &[PathBuf], recursive: bool, out: &Path) -> Result<(Vec<PathBuf>, bool)> {
     let mut logs = vec![];
     let mut folder = false;
+    // Compared with every sub-folder a walk meets; absent before its run.
+    let out = out.canonicalize().ok();
+    let out = out.as_deref();
     for p in paths {
         if p.is_dir() {
             folder = true;
@@ -794,9 +797,9 @@ fn expand_logs(paths: &[PathBuf], recursive: bool, out: &Path) -> Result<(Vec<Pa
 }
 
 /// The *.csv files in `dir` and, `depth` levels down, in its sub-folders;
-/// hidden folders and `out` (the run's output folder, whose tables are no
-/// logs) are left out, and links to folders are not followed.
-fn csv_files_below(dir: &Path, depth: usize, out: &Path) -> Result<Vec<PathBuf>> {
+/// hidden folders and `out` (the run's output folder, canonical, whose
+/// tables are no logs) are left out, and links to folders are not followed.
+fn csv_files_below(dir: &Path, depth: usize, out: Option<&Path>) -> Result<Vec<PathBuf>> {
     let mut found = vec![];
     for entry in std::fs::read_dir(dir).map_err(|e| CliError::io(dir, e))? {
         let Ok(entry) = entry else { continue };
@@ -806,7 +809,8 @@ fn csv_files_below(dir: &Path, depth: usize, out: &Path) -> Result<Vec<PathBuf>>
         };
         if kind.is_dir() {
             let hidden = entry.file_name().to_string_lossy().starts_with('.');
-            if depth > 0 && !hidden && !same_folder(&path, out) {
+            let is_out = || out.is_some_and(|o| path.canonicalize().is_ok_and(|p| p == o));
+            if depth > 0 && !hidden && !is_out() {
                 found.extend(csv_files_below(&path, depth - 1, out)?);
             }
         } else if path
@@ -817,14 +821,6 @@ fn csv_files_below(dir: &Path, depth: usize, out: &Path) -> Result<Vec<PathBuf>>
         }
     }
     Ok(found)
-}
-
-/// Whether `a` and `b` name the same existing folder.
-fn same_folder(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
 }
 
 /// Each channel's folder name in a log's folder, `U__Y`, made a plain file

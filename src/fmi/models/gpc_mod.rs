@@ -293,8 +293,7 @@ impl GpcModRuntime {
     /// use and MOD's noise level.
     fn set_diagnostics(&self, values: &mut Values) {
         values.set(self.vr.delay, self.controller.controller().delay() as f64);
-        let noise = self.controller.mod_order().map_or(0.0, |m| m.noise_std());
-        values.set(self.vr.noise_level, noise);
+        values.set(self.vr.noise_level, self.controller.noise_level());
     }
 
     /// The samples a step from `t` by `dt` runs, or why it cannot be taken.
